@@ -1,0 +1,343 @@
+"""Compiled learning kernels behind the plain Python learner classes.
+
+Conventions shared by every kernel here:
+
+* features are lists of active indices (int64), repeats counting as values
+  of 2, 3, ... (hash collisions);
+* weights are one row-major matrix ``W[n_features, K]`` per learner, so the
+  columns of one feature share a cache line;
+* a kernel validates its inputs and checks that its results are finite
+  before it writes anything, and reports problems through a status code
+  (0 success) that the Python wrapper turns into an exception naming them.
+  Weights are never left half-updated.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, types
+from numba.experimental import structref
+
+from ..features._kernels import tile_code
+from . import traces as tr
+from .rng import normal
+
+OK = 0
+NEED_GROW = 1
+BAD_CUMULANT = 2
+BAD_GAMMA = 3
+DIVERGED = 4
+BAD_REWARD = 5
+BAD_INDEX = 6
+BAD_SHAPE = 7
+
+
+@njit(cache=True, inline="always")
+def _indices_ok(x, n):
+    for s in range(x.shape[0]):
+        if x[s] < 0 or x[s] >= n:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _dot_col(W, x, k):
+    acc = 0.0
+    for s in range(x.shape[0]):
+        acc += W[x[s], k]
+    return acc
+
+
+@njit(cache=True, inline="always")
+def predict(W, x, out):
+    """``out[k] = W[:, k] . x`` for every column k."""
+    K = W.shape[1]
+    for k in range(K):
+        out[k] = 0.0
+    for s in range(x.shape[0]):
+        f = x[s]
+        for k in range(K):
+            out[k] += W[f, k]
+
+
+# --------------------------------------------------------------------------- TD(lambda) / Horde
+@njit(cache=True, inline="always")
+def horde_update(
+    W, x, xn, cumulant, gamma_next, gamma_prev, lam, alpha, group, group_first,
+    kinds, decay_uses_gamma, idx, val, scale, n_arr, pos, threshold,
+    v_buf, delta, decays, ones,
+):
+    """One TD(lambda) step for G GVFs (columns of W) sharing the features x -> xn.
+
+    GVF ``i`` belongs to trace group ``group[i]`` (same gamma and lambda);
+    group ``g``'s trace decays by ``lam[g] * gamma_prev[group_first[g]]``
+    (or ``lam[g]`` alone when ``decay_uses_gamma`` is false, the 2011/2013
+    papers' literal pseudocode). ``gamma_prev`` (the discount at S_t) is
+    replaced by ``gamma_next`` (at S_{t+1}) at the end of the step.
+
+    ``delta = c + gamma_next * W.xn - W.x``; ``e_g <- decay_g e_g + x``;
+    ``W[:, i] += alpha[i] * delta[i] * e_{group[i]}``.
+    """
+    G = W.shape[1]
+    Kt = val.shape[1]
+    m = x.shape[0]
+    if not (_indices_ok(x, W.shape[0]) and _indices_ok(xn, W.shape[0])):
+        return BAD_INDEX
+    if n_arr[0] + m > idx.shape[0]:
+        return NEED_GROW
+    for i in range(G):
+        if not np.isfinite(cumulant[i]):
+            return BAD_CUMULANT
+        g = gamma_next[i]
+        if not (g >= 0.0 and g <= 1.0):
+            return BAD_GAMMA
+    predict(W, x, v_buf)
+    for i in range(G):
+        delta[i] = cumulant[i] - v_buf[i]
+    predict(W, xn, v_buf)
+    for i in range(G):
+        d = delta[i] + gamma_next[i] * v_buf[i]
+        if not np.isfinite(d):
+            return DIVERGED
+        delta[i] = d
+    for g in range(Kt):
+        decays[g] = lam[g] * gamma_prev[group_first[g]] if decay_uses_gamma else lam[g]
+    for i in range(G):
+        v_buf[i] = alpha[i] * delta[i]  # reuse as alpha * delta
+    tr.step_apply(idx, val, scale, n_arr, pos, x, decays, ones, kinds, W, group, v_buf, threshold)
+    for i in range(G):
+        gamma_prev[i] = gamma_next[i]
+    return OK
+
+
+@njit(cache=True)
+def horde_learn_batch(
+    W, X, C, gamma_next, gamma_prev, lam, alpha, group, group_first,
+    kinds, decay_uses_gamma, idx, val, scale, n_arr, pos, threshold,
+    v_buf, delta, decays, ones, P,
+):
+    """Learn from the transitions X[t] -> X[t+1] with cumulants C[t] (t < T-1).
+
+    ``P[t]`` receives the predictions at X[t] made before the update of step
+    t (``P[T-1]`` after the last update). Returns ``(t, status)``; t = -1 on
+    success, else the step that failed (nothing of that step was written).
+    """
+    T = X.shape[0]
+    for t in range(T - 1):
+        predict(W, X[t], P[t])
+        s = horde_update(
+            W, X[t], X[t + 1], C[t], gamma_next, gamma_prev, lam, alpha, group, group_first,
+            kinds, decay_uses_gamma, idx, val, scale, n_arr, pos, threshold, v_buf, delta, decays, ones,
+        )
+        if s != OK:
+            return t, s
+    if T > 0:
+        predict(W, X[T - 1], P[T - 1])
+    return -1, OK
+
+
+# --------------------------------------------------------------------------- true online TD(lambda)
+@njit(cache=True)
+def true_online_update(W, x, xn, cumulant, gamma_next, gamma_prev, lam, alpha,
+                       idx, val, n_arr, pos, threshold, fstate):
+    """True online TD(lambda) (van Seijen and Sutton 2014; Sutton and Barto 2018, p. 300).
+
+    ``fstate = [v_old, delta]``. With v = w.x, v' = w.xn::
+
+        delta = c + gamma' v' - v
+        z     = gamma lambda z + (1 - alpha gamma lambda z.x) x      (dutch trace)
+        w     = w + alpha (delta + v - v_old) z - alpha (v - v_old) x
+        v_old = v'
+    """
+    m = x.shape[0]
+    if not (_indices_ok(x, W.shape[0]) and _indices_ok(xn, W.shape[0])):
+        return BAD_INDEX
+    if n_arr[0] + m > idx.shape[0]:
+        return NEED_GROW
+    if not np.isfinite(cumulant):
+        return BAD_CUMULANT
+    if not (gamma_next >= 0.0 and gamma_next <= 1.0):
+        return BAD_GAMMA
+    v = _dot_col(W, x, 0)
+    vn = _dot_col(W, xn, 0)
+    d = cumulant + gamma_next * vn - v
+    if not np.isfinite(d):
+        return DIVERGED
+    gl = gamma_prev[0] * lam
+    tr.dutch_add(idx, val, n_arr, pos, x, alpha, gl, threshold)
+    a1 = alpha * (d + v - fstate[0])
+    a2 = alpha * (v - fstate[0])
+    for j in range(n_arr[0]):
+        W[idx[j], 0] += a1 * val[j, 0]
+    for s in range(m):
+        W[x[s], 0] -= a2
+    fstate[0] = vn
+    fstate[1] = d
+    gamma_prev[0] = gamma_next
+    return OK
+
+
+# --------------------------------------------------------------------------- continuous actor-critic
+MEAN_PAPER = 0  # (a - mu) x, as the 2011 and 2013 papers write it
+MEAN_SCORE = 1  # (a - mu) / sigma^2 x, the score of the Gaussian
+SIGMA_2011 = 0  # [(a - mu)^2 / sigma^2 - 1] x
+SIGMA_2013 = 1  # [(a - mu)^2 - sigma^2] x
+
+
+# --------------------------------------------------------------------------- packed arguments
+# Unboxing ~45 arguments costs ~2.5 us per call from Python, and CPython
+# compiles calls with more than 30 arguments as *args calls, which numba can
+# neither inline nor make cheap. So an ActorCritic's arrays and constants
+# live in one StructRef (``ACArgs``, built by ActorCritic._bind), and the
+# kernels take it as one argument.
+AC_ARG_NAMES = (
+    # tile coder (TileCoder.kernel_args, in order)
+    "lo", "inv_span", "n_values", "t_inputs", "t_ndim", "t_res", "t_shift", "t_stride", "t_base",
+    "memory", "bias_index", "seed", "u", "clip_counts",
+    # learner
+    "W", "x", "xn", "mu", "sigma", "a_raw", "a_out", "a_low", "a_high", "istate", "fstate", "rng",
+    "idx", "val", "scale", "n_arr", "pos", "decays", "alphas", "kinds", "scales", "ad", "cols",
+    "gamma", "log_sigma_c", "sigma_min", "hold_steps", "mean_mode", "sigma_mode", "threshold",
+)
+
+
+@structref.register
+class ACArgsType(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class ACArgs(structref.StructRefProxy):
+    """Opaque holder of an ActorCritic's kernel arguments (see AC_ARG_NAMES)."""
+
+
+structref.define_proxy(ACArgs, ACArgsType, list(AC_ARG_NAMES))
+
+
+@njit(cache=True, inline="always")
+def ac_step(obs, reward, learn, greedy, p):
+    """One full actor-critic step: features of ``obs``, learning, next action.
+
+    ``p`` is an :class:`ACArgs`. Column 0 of ``p.W`` is the critic ``v``;
+    columns ``1 + 2i`` and ``2 + 2i`` are ``w_mu`` and ``w_sigma`` of action
+    i. ``istate = [hold_left, started, steps]``; ``fstate = [v.x]`` caches the
+    critic's value of the current state, computed after the last update. On
+    the first call after a start (``istate[1] == 0``) there is no transition
+    to learn from: the observation is coded and an action selected.
+    Otherwise, with x = x(s_t), a = a_t and mu, sigma computed at s_t, and
+    xn = x(s_{t+1})::
+
+        delta    = r + gamma v.xn - v.x
+        e_v      = decays[0] e_v + x            (replacing: min(1, ...))
+        e_mu_i   = decays[1+2i] e_mu_i + g_mu_i x
+        e_sig_i  = decays[2+2i] e_sig_i + g_sig_i x
+        W[:, k] += alphas[k] delta e_k
+
+    then ``x <- xn`` and an action is drawn from N(mu(xn), sigma(xn)^2)
+    (unless the previous one is still held), clipped into [a_low, a_high]
+    into ``a_out``; ``a_raw`` keeps the unclipped draw, which is what the
+    gradients use. Returns a status code; nothing is written on failure.
+    """
+    if obs.shape[0] != p.lo.shape[0]:
+        return BAD_SHAPE
+    xn = p.xn
+    s = tile_code(obs, p.lo, p.inv_span, p.n_values, p.t_inputs, p.t_ndim, p.t_res, p.t_shift,
+                  p.t_stride, p.t_base, p.memory, p.bias_index, p.seed, p.u, p.clip_counts, xn)
+    if s != 0:
+        return s
+    W = p.W
+    x = p.x
+    mu = p.mu
+    sigma = p.sigma
+    a_raw = p.a_raw
+    istate = p.istate
+    fstate = p.fstate
+    m = xn.shape[0]
+    A = mu.shape[0]
+    if istate[1] != 0:
+        if not np.isfinite(reward):
+            return BAD_REWARD
+        if learn:
+            if p.n_arr[0] + m > p.idx.shape[0]:
+                return NEED_GROW
+            delta = reward + p.gamma * _dot_col(W, xn, 0) - fstate[0]
+            if not np.isfinite(delta):
+                return DIVERGED
+            scales = p.scales
+            scales[0] = 1.0
+            for i in range(A):
+                dv = a_raw[i] - mu[i]
+                s2 = sigma[i] * sigma[i]
+                g_mu = dv if p.mean_mode == MEAN_PAPER else dv / s2
+                g_sg = dv * dv / s2 - 1.0 if p.sigma_mode == SIGMA_2011 else dv * dv - s2
+                if not (np.isfinite(g_mu) and np.isfinite(g_sg)):
+                    return DIVERGED
+                scales[1 + 2 * i] = g_mu
+                scales[2 + 2 * i] = g_sg
+            ad = p.ad
+            alphas = p.alphas
+            for k in range(W.shape[1]):
+                ad[k] = alphas[k] * delta
+            tr.step_apply(p.idx, p.val, p.scale, p.n_arr, p.pos, x, p.decays, scales, p.kinds, W,
+                          p.cols, ad, p.threshold)
+    for s_ in range(m):
+        x[s_] = xn[s_]
+    # policy (and critic value) at the new state, in one pass over its features
+    v = 0.0
+    for i in range(A):
+        mu[i] = 0.0
+        sigma[i] = p.log_sigma_c
+    for s_ in range(m):
+        f = x[s_]
+        v += W[f, 0]
+        for i in range(A):
+            mu[i] += W[f, 1 + 2 * i]
+            sigma[i] += W[f, 2 + 2 * i]
+    fstate[0] = v
+    for i in range(A):
+        ls = sigma[i]
+        if ls > 700.0:
+            ls = 700.0
+        sg = np.exp(ls)
+        if sg < p.sigma_min:
+            sg = p.sigma_min
+        sigma[i] = sg
+    if istate[0] <= 0:  # time for a new action (held for hold_steps steps)
+        for i in range(A):
+            a_raw[i] = mu[i] if greedy else mu[i] + sigma[i] * normal(p.rng)
+        istate[0] = p.hold_steps
+    istate[0] -= 1
+    a_out = p.a_out
+    for i in range(A):
+        a = a_raw[i]
+        if a < p.a_low[i]:
+            a = p.a_low[i]
+        elif a > p.a_high[i]:
+            a = p.a_high[i]
+        a_out[i] = a
+    istate[1] = 1
+    istate[2] += 1
+    return OK
+
+
+@njit(cache=True)
+def ac_step_packed(obs, reward, learn, greedy, p):
+    """:func:`ac_step`, compiled as its own entry point for calls from Python."""
+    return ac_step(obs, reward, learn, greedy, p)
+
+
+@njit(cache=True)
+def ac_run(O, R, learn, greedy, A_out, p):
+    """:func:`ac_step` over every row: ``R[t]`` is the reward on arriving at ``O[t]``.
+
+    Writes the clipped actions into ``A_out[t]``. Returns ``(t, status)``:
+    t = -1 on success, else the first row that failed (rows before it done).
+    """
+    a_out = p.a_out
+    for t in range(O.shape[0]):
+        s = ac_step(O[t], R[t], learn, greedy, p)
+        if s != OK:
+            return t, s
+        for i in range(a_out.shape[0]):
+            A_out[t, i] = a_out[i]
+    return -1, OK

@@ -1,0 +1,337 @@
+"""Continuous-action actor-critic (ACRL) with Gaussian actors over tile-coded features.
+
+The algorithm of Pilarski et al. 2011 (Algorithm 1) and Pilarski, Dick and
+Sutton 2013 (Sec. II-A), one Gaussian actor per action dimension::
+
+    mu_i    = w_mu_i . x(s)
+    sigma_i = max(sigma_min, exp(w_sigma_i . x(s) + log sigma_c))
+    a_i     ~ N(mu_i, sigma_i^2), held for ``hold_steps`` steps, clipped to the actuator range
+    delta   = r + gamma v.x(s') - v.x(s)
+    e_v     = d_v e_v + x(s)                   (critic_trace="replacing": min(1, ...))
+    v      += alpha_v delta e_v
+    e_mu_i  = d_w e_mu_i + g_mu_i x(s);        w_mu_i    += alpha_mu delta e_mu_i
+    e_sig_i = d_w e_sig_i + g_sigma_i x(s);    w_sigma_i += alpha_sigma delta e_sig_i
+
+with the decays ``d_v = gamma lambda_v`` and ``d_w = gamma lambda_w``
+(``trace_decay="gamma_lambda"``) or ``lambda_v`` and ``lambda_w`` as the papers
+print them (``trace_decay="lambda"``), and the actor gradients chosen by name:
+
+* ``mean_update="paper"``: ``g_mu = a - mu`` (both papers' text);
+  ``"score"``: ``g_mu = (a - mu) / sigma^2`` (the Gaussian score);
+* ``sigma_update="pilarski2011"``: ``g_sigma = (a - mu)^2 / sigma^2 - 1``
+  (the exact score); ``"pilarski2013"``: ``g_sigma = (a - mu)^2 - sigma^2``.
+
+Readings (fidelity notes): with ``hold_steps > 1`` (the 2013 paper holds
+each action for 3 steps, ~100 ms) learning still happens every step, with
+the held action and the mu, sigma of the current state, which is the
+papers' per-step procedure applied literally. The gradients use the drawn,
+unclipped action; the clipped one is what is sent to the actuator. sigma's
+exponent is capped at 700 so that it stays finite.
+
+The whole step (tile coding, learning, action choice) is one compiled call,
+and :meth:`ActorCritic.run` replays a whole recording in one compiled loop
+with the identical arithmetic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ..features import TileCoder
+from . import _kernels as K
+from .base import Learner, check_fraction, check_positive, status_error
+from .horde import TRACE_DECAYS
+from .rng import seed_state
+from .traces import ACCUMULATING, PRUNE_THRESHOLD, REPLACING, TRACE_KINDS, SparseTrace
+
+__all__ = ["ActorCritic", "MEAN_UPDATES", "SIGMA_UPDATES"]
+
+MEAN_UPDATES = {"paper": K.MEAN_PAPER, "score": K.MEAN_SCORE}
+SIGMA_UPDATES = {"pilarski2011": K.SIGMA_2011, "pilarski2013": K.SIGMA_2013}
+
+
+class ActorCritic(Learner):
+    """Continuous actor-critic over a tile coder (see the module docstring).
+
+    Parameters
+    ----------
+    tiles : TileCoder or its ``config()`` dict
+        Maps raw observations to features.
+    n_actions : int
+        Number of action dimensions (one Gaussian actor each).
+    alpha_v, alpha_mu : float
+        Critic and actor-mean step sizes (the papers: ``c / m``).
+    alpha_sigma : float, optional
+        Actor-sigma step size (default ``alpha_mu``, the 2011 paper's single ``alpha_w``).
+    gamma, lambda_v, lambda_w : float
+        Discount, critic and actor trace decay, in [0, 1].
+    critic_trace : {"accumulating", "replacing"}
+        2011: accumulating; 2013: replacing. Actor traces always accumulate.
+    mean_update : {"paper", "score"}
+    sigma_update : {"pilarski2011", "pilarski2013"}
+    sigma_c : float
+        Initial sigma (the 2011 paper: 1023; the 2013 paper: 1).
+    sigma_min : float
+        Lower bound on sigma (2011: 1; 2013: 0.01).
+    action_low, action_high : float or sequence
+        Actuator range; actions are clipped into it (default unbounded).
+    hold_steps : int
+        Steps each drawn action is held (2013: 3).
+    trace_decay : {"gamma_lambda", "lambda"}
+    seed : int
+        Seed of the learner's own random generator (part of the state).
+    threshold : float
+        Trace pruning threshold.
+
+    State (``get_state()``)
+    -----------------------
+    ``W`` float64 (n_features, 1 + 2 A): columns v, w_mu_0, w_sigma_0, w_mu_1, ...
+    ``trace_idx`` int64 (n,), ``trace_val`` float64 (n, 1 + 2 A): traces, same columns.
+    ``x`` int64 (m,): active features of the current state.
+    ``mu``, ``sigma``, ``a_raw`` float64 (A,): policy at the current state and the drawn action.
+    ``istate`` int64 (3,): [steps left to hold the action, started flag, steps].
+    ``v`` float64 (1,): the critic's value of the current state (after the last update).
+    ``rng`` uint64 (4,): xoshiro256** state.
+    ``clip_counts`` int64 (n_inputs,): inputs clipped by the tile coder.
+    """
+
+    STATE_KEYS = ("W", "trace_idx", "trace_val", "trace_scale", "x", "mu", "sigma", "a_raw", "istate", "v", "rng",
+                  "clip_counts")
+
+    def __init__(
+        self,
+        tiles: TileCoder | Mapping[str, Any],
+        n_actions: int = 1,
+        *,
+        alpha_v: float,
+        alpha_mu: float,
+        alpha_sigma: float | None = None,
+        gamma: float,
+        lambda_v: float,
+        lambda_w: float,
+        critic_trace: str = "accumulating",
+        mean_update: str = "paper",
+        sigma_update: str = "pilarski2011",
+        sigma_c: float = 1.0,
+        sigma_min: float = 0.01,
+        action_low: float | Sequence[float] = -np.inf,
+        action_high: float | Sequence[float] = np.inf,
+        hold_steps: int = 1,
+        trace_decay: str = "gamma_lambda",
+        seed: int = 0,
+        threshold: float = PRUNE_THRESHOLD,
+    ) -> None:
+        self.tiles = tiles if isinstance(tiles, TileCoder) else TileCoder.from_config(tiles)
+        A = int(n_actions)
+        if A < 1:
+            raise ValueError(f"n_actions must be >= 1, got {n_actions}")
+        self.n_actions = A
+        self.alpha_v = check_positive("alpha_v", alpha_v, allow_zero=True)
+        self.alpha_mu = check_positive("alpha_mu", alpha_mu, allow_zero=True)
+        self.alpha_sigma = self.alpha_mu if alpha_sigma is None else check_positive(
+            "alpha_sigma", alpha_sigma, allow_zero=True)
+        self.gamma = check_fraction("gamma", gamma)
+        self.lambda_v = check_fraction("lambda_v", lambda_v)
+        self.lambda_w = check_fraction("lambda_w", lambda_w)
+        for name, val, allowed in (("critic_trace", critic_trace, TRACE_KINDS), ("mean_update", mean_update,
+                                   MEAN_UPDATES), ("sigma_update", sigma_update, SIGMA_UPDATES),
+                                   ("trace_decay", trace_decay, TRACE_DECAYS)):
+            if val not in allowed:
+                raise ValueError(f"{name} must be one of {sorted(allowed)}, got {val!r}")
+        self.critic_trace, self.mean_update, self.sigma_update = critic_trace, mean_update, sigma_update
+        self.trace_decay = trace_decay
+        self.sigma_c = check_positive("sigma_c", sigma_c)
+        self.sigma_min = check_positive("sigma_min", sigma_min, allow_zero=True)
+        self.action_low = np.broadcast_to(np.asarray(action_low, dtype=np.float64), (A,)).copy()
+        self.action_high = np.broadcast_to(np.asarray(action_high, dtype=np.float64), (A,)).copy()
+        if np.isnan(self.action_low).any() or np.isnan(self.action_high).any() or (
+                self.action_low > self.action_high).any():
+            raise ValueError(f"action range must have low <= high, got {self.action_low} and {self.action_high}")
+        self.hold_steps = int(hold_steps)
+        if self.hold_steps < 1:
+            raise ValueError(f"hold_steps must be >= 1, got {hold_steps}")
+        self.seed = int(seed)
+
+        n, m, Kc = self.tiles.n_features, self.tiles.n_active, 1 + 2 * A
+        self.W = np.zeros((n, Kc))
+        self.trace = SparseTrace(n, Kc, capacity=max(1024, 16 * m), threshold=threshold)
+        self._x = np.zeros(m, dtype=np.int64)
+        self._xn = np.zeros(m, dtype=np.int64)
+        self._mu = np.zeros(A)
+        self._sigma = np.full(A, self.sigma_c)
+        self._a_raw = np.zeros(A)
+        self._a = np.zeros(A)
+        self._istate = np.zeros(3, dtype=np.int64)
+        self._fstate = np.zeros(1)
+        self._rng = seed_state(self.seed)
+        self._scales = np.zeros(Kc)
+        self._ad = np.zeros(Kc)
+        self._cols = np.arange(Kc, dtype=np.int64)
+        g = self.gamma if trace_decay == "gamma_lambda" else 1.0
+        self._decays = np.array([g * self.lambda_v] + [g * self.lambda_w] * (2 * A))
+        self._alphas = np.array([self.alpha_v] + [self.alpha_mu, self.alpha_sigma] * A)
+        self._kinds = ((REPLACING if critic_trace == "replacing" else ACCUMULATING),) + (ACCUMULATING,) * (2 * A)
+        self.learning = True
+        self.greedy = False
+        self._bind()
+
+    def _bind(self) -> None:
+        """Build the kernel's arguments (arrays are shared, so this is done once per reallocation)."""
+        t = self.trace
+        self._args = (
+            *self.tiles.kernel_args,
+            self.W, self._x, self._xn, self._mu, self._sigma, self._a_raw, self._a,
+            self.action_low, self.action_high, self._istate, self._fstate, self._rng,
+            t.idx, t.val, t.scale, t.n, t.pos, self._decays, self._alphas, self._kinds, self._scales, self._ad,
+            self._cols,
+            self.gamma, float(np.log(self.sigma_c)), self.sigma_min, self.hold_steps,
+            MEAN_UPDATES[self.mean_update], SIGMA_UPDATES[self.sigma_update], t.threshold,
+        )
+        assert len(self._args) == len(K.AC_ARG_NAMES)
+        self._packed = K.ACArgs(*self._args)
+
+    # ------------------------------------------------------------------ stepping
+    def start(self, obs: np.ndarray) -> np.ndarray:
+        """Begin (or restart) acting from observation ``obs``; returns the first action.
+
+        Traces are cleared; weights are kept.
+        """
+        self.trace.clear()
+        self._istate[0] = 0
+        self._istate[1] = 0
+        return self.step(0.0, obs)
+
+    def step(self, reward: float, obs: np.ndarray) -> np.ndarray:
+        """Learn from the reward of the last action and the new observation, then act.
+
+        Parameters
+        ----------
+        reward : float
+            r_{t+1}, the reward that followed the last action.
+        obs : array (n_inputs,)
+            The raw observation s_{t+1} (normalised by the tile coder's ranges).
+
+        Returns
+        -------
+        ndarray (n_actions,): the action to send, clipped to the actuator range
+        (a view, overwritten by the next call: copy it to keep it).
+        """
+        o = obs if (type(obs) is np.ndarray and obs.dtype == np.float64) else np.asarray(obs, dtype=np.float64)
+        while True:
+            s = K.ac_step_packed(o, float(reward), self.learning, self.greedy, self._packed)
+            if s == K.OK:
+                return self._a
+            self._handle(s, o, f"at step {int(self._istate[2])}")
+
+    def run(self, observations: np.ndarray, rewards: np.ndarray) -> np.ndarray:
+        """Replay a whole recording in one compiled loop (same arithmetic as :meth:`step`).
+
+        Parameters
+        ----------
+        observations : array (T, n_inputs)
+        rewards : array (T,): ``rewards[t]`` is the reward on arriving at
+            ``observations[t]`` (``rewards[0]`` is ignored if the learner has not started).
+
+        Returns
+        -------
+        array (T, n_actions): the clipped actions chosen at each step.
+        """
+        O = np.ascontiguousarray(observations, dtype=np.float64)
+        R = np.ascontiguousarray(rewards, dtype=np.float64)
+        if O.ndim != 2 or O.shape[1] != self.tiles.n_inputs:
+            raise ValueError(f"observations must be (T, {self.tiles.n_inputs}), got {O.shape}")
+        if R.shape != (O.shape[0],):
+            raise ValueError(f"rewards must have shape ({O.shape[0]},), got {R.shape}")
+        out = np.zeros((O.shape[0], self.n_actions))
+        start = 0
+        while start < O.shape[0]:
+            t, s = K.ac_run(O[start:], R[start:], self.learning, self.greedy, out[start:], self._packed)
+            if s == K.OK:
+                break
+            self._handle(s, O[start + t], f"at row {start + t}")
+            start += t
+        return out
+
+    def _handle(self, s: int, obs: np.ndarray, where: str) -> None:
+        if s == K.BAD_SHAPE or obs.ndim != 1:
+            raise ValueError(f"observation must have shape ({self.tiles.n_inputs},), got {obs.shape}")
+        if s == K.NEED_GROW:
+            self.trace.reserve(self.tiles.n_active)
+            self._bind()
+            return
+        if s < 0:
+            raise self.tiles.error(s, obs) from None
+        raise status_error(s, where=where)
+
+    # ------------------------------------------------------------------ inspection
+    @property
+    def mu(self) -> np.ndarray:
+        """Means of the actors at the current state (copy)."""
+        return self._mu.copy()
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """Standard deviations of the actors at the current state (copy)."""
+        return self._sigma.copy()
+
+    @property
+    def steps(self) -> int:
+        return int(self._istate[2])
+
+    def value(self, obs: np.ndarray) -> float:
+        """The critic's estimate v.x(obs)."""
+        return float(self.W[self.tiles.indices(obs), 0].sum())
+
+    def policy(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(mu, sigma) of each actor at ``obs``, without acting or learning."""
+        x = self.tiles.indices(obs)
+        mu = self.W[x][:, 1::2].sum(axis=0)
+        ls = np.minimum(self.W[x][:, 2::2].sum(axis=0) + np.log(self.sigma_c), 700.0)
+        return mu, np.maximum(np.exp(ls), self.sigma_min)
+
+    # ------------------------------------------------------------------ state
+    def params(self) -> dict[str, Any]:
+        return {
+            "tiles": self.tiles.config(), "n_actions": self.n_actions, "alpha_v": self.alpha_v,
+            "alpha_mu": self.alpha_mu, "alpha_sigma": self.alpha_sigma, "gamma": self.gamma,
+            "lambda_v": self.lambda_v, "lambda_w": self.lambda_w, "critic_trace": self.critic_trace,
+            "mean_update": self.mean_update, "sigma_update": self.sigma_update, "sigma_c": self.sigma_c,
+            "sigma_min": self.sigma_min, "action_low": self.action_low.tolist(),
+            "action_high": self.action_high.tolist(), "hold_steps": self.hold_steps,
+            "trace_decay": self.trace_decay, "seed": self.seed, "threshold": self.trace.threshold,
+        }
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any]) -> ActorCritic:
+        p = dict(params)
+        return cls(p.pop("tiles"), p.pop("n_actions"), **p)
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        return {"W": self.W.copy(), **self.trace.get_state("trace"), "x": self._x.copy(), "mu": self._mu.copy(),
+                "sigma": self._sigma.copy(), "a_raw": self._a_raw.copy(), "istate": self._istate.copy(),
+                "v": self._fstate.copy(),
+                "rng": self._rng.copy(), "clip_counts": self.tiles.clip_counts.copy()}
+
+    def set_state(self, state: Mapping[str, np.ndarray]) -> None:
+        A, m = self.n_actions, self.tiles.n_active
+        W = self._require(state, "W", self.W.shape)
+        x = self._require(state, "x", (m,), np.int64)
+        if x.size and (x.min() < 0 or x.max() >= self.tiles.n_features):
+            raise ValueError("state['x'] holds a feature index outside the tile coder")
+        vals = {k: self._require(state, k, (A,)) for k in ("mu", "sigma", "a_raw")}
+        ist = self._require(state, "istate", (3,), np.int64)
+        v = self._require(state, "v", (1,))
+        rng = self._require(state, "rng", (4,), np.uint64)
+        cc = self._require(state, "clip_counts", (self.tiles.n_inputs,), np.int64)
+        self.trace.set_state(state, "trace")
+        self.W[...] = W
+        self._x[...] = x
+        self._mu[...], self._sigma[...], self._a_raw[...] = vals["mu"], vals["sigma"], vals["a_raw"]
+        self._istate[...] = ist
+        self._fstate[...] = v
+        self._rng[...] = rng
+        self.tiles.clip_counts[...] = cc
+        self._bind()
