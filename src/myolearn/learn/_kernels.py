@@ -236,7 +236,10 @@ def ac_step(obs, reward, learn, greedy, p):
     then ``x <- xn`` and an action is drawn from N(mu(xn), sigma(xn)^2)
     (unless the previous one is still held), clipped into [a_low, a_high]
     into ``a_out``; ``a_raw`` keeps the unclipped draw, which is what the
-    gradients use. Returns a status code; nothing is written on failure.
+    gradients use. Returns a status code. Invalid inputs and a non-finite TD
+    error or gradient are caught before anything is written; if the update
+    itself overflows, the non-finite value or mean at the new state is
+    reported (DIVERGED) instead of acting on it.
     """
     if obs.shape[0] != p.lo.shape[0]:
         return BAD_SHAPE
@@ -294,7 +297,11 @@ def ac_step(obs, reward, learn, greedy, p):
             mu[i] += W[f, 1 + 2 * i]
             sigma[i] += W[f, 2 + 2 * i]
     fstate[0] = v
+    if not np.isfinite(v):
+        return DIVERGED
     for i in range(A):
+        if not np.isfinite(mu[i]):
+            return DIVERGED
         ls = sigma[i]
         if ls > 700.0:
             ls = 700.0

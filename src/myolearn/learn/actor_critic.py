@@ -251,11 +251,11 @@ class ActorCritic(Learner):
             t, s = K.ac_run(O[start:], R[start:], self.learning, self.greedy, out[start:], self._packed)
             if s == K.OK:
                 break
-            self._handle(s, O[start + t], f"at row {start + t}")
+            self._handle(s, O[start + t], f"at row {start + t}", row=start + t)
             start += t
         return out
 
-    def _handle(self, s: int, obs: np.ndarray, where: str) -> None:
+    def _handle(self, s: int, obs: np.ndarray, where: str, row: int | None = None) -> None:
         if s == K.BAD_SHAPE or obs.ndim != 1:
             raise ValueError(f"observation must have shape ({self.tiles.n_inputs},), got {obs.shape}")
         if s == K.NEED_GROW:
@@ -263,7 +263,7 @@ class ActorCritic(Learner):
             self._bind()
             return
         if s < 0:
-            raise self.tiles.error(s, obs) from None
+            raise self.tiles.error(s, obs, row=row) from None
         raise status_error(s, where=where)
 
     # ------------------------------------------------------------------ inspection

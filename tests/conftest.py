@@ -1,0 +1,31 @@
+"""Shared test set-up: hypothesis settings and the shared recordings folder."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, settings
+
+# numba compiles on first use: no per-example deadline
+settings.register_profile("myolearn", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("myolearn")
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def data_dir() -> Path:
+    """``$MYOLEARN_DATA`` or ``../shared/data`` beside the checkout."""
+    return Path(os.environ.get("MYOLEARN_DATA", REPO.parent / "shared" / "data"))
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    """The shared recordings: skipped where absent, a failure where CI requires them."""
+    d = data_dir()
+    if not d.is_dir():
+        if os.environ.get("MYOLEARN_REQUIRE_DATA") == "1":
+            pytest.fail(f"MYOLEARN_REQUIRE_DATA=1 but the shared recordings are not at {d}")
+        pytest.skip(f"shared recordings not found at {d} (set MYOLEARN_DATA)")
+    return d

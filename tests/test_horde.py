@@ -1,0 +1,75 @@
+"""Horde: many GVFs in one call equal independent dense TD(lambda) learners."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from myolearn.learn import GVF, Horde
+from reference import td_lambda
+
+N = 25
+
+
+@given(st.integers(0, 10_000), st.integers(1, 6), st.booleans())
+def test_horde_equals_independent_dense_learners(seed, G, mixed):
+    rng = np.random.default_rng(seed)
+    gammas = [0.9, 0.5, 0.99] if mixed else [0.9]
+    lams = [0.7, 0.0, 1.0] if mixed else [0.7]
+    gvfs = [GVF(f"g{i}", gammas[i % len(gammas)], lams[i % len(lams)], 0.02 + 0.01 * i,
+                "replacing" if (mixed and i % 2) else "accumulating") for i in range(G)]
+    h = Horde(N, gvfs, threshold=0.0)  # shared support outlives a column's own truncation: compare exactly
+    T = 40
+    X = rng.integers(0, N, size=(T, 3))
+    C = rng.normal(size=(T - 1, G))
+    for t in range(T - 1):
+        h.update(X[t], C[t], X[t + 1])
+    for i, g in enumerate(gvfs):
+        ref = td_lambda(N, X, C[:, i], [g.gamma] * (T - 1), alpha=g.alpha, lam=g.lambda_, gamma0=g.gamma,
+                        replacing=g.trace == "replacing")
+        assert np.abs(h.W[:, i] - ref[-1]).max() <= 1e-9
+
+
+def test_shared_trace_groups():
+    h = Horde(10, [GVF("a", 0.9, 0.5, 0.1), GVF("b", 0.9, 0.5, 0.2), GVF("c", 0.5, 0.5, 0.1)])
+    assert h.n_groups == 2
+    big = Horde(100, [GVF(f"g{i}", 0.97, 0.9, 0.01) for i in range(1000)])
+    assert big.n_groups == 1 and big.trace.n_columns == 1
+
+
+def test_predictions_and_batch():
+    rng = np.random.default_rng(0)
+    gvfs = [GVF("a", 0.9, 0.8, 0.05), GVF("b", 0.0, 0.0, 0.1)]
+    a, b = Horde(N, gvfs), Horde(N, gvfs)
+    X = rng.integers(0, N, size=(200, 3))
+    C = rng.normal(size=(200, 2))
+    P = a.learn_batch(X, C)
+    for t in range(199):
+        assert np.array_equal(P[t], b.predict(X[t]))
+        b.update(X[t], C[t], X[t + 1])
+    assert np.array_equal(a.W, b.W)
+    assert np.allclose(a.normalized_prediction(X[0]), a.predict(X[0]) * [0.1, 1.0])
+
+
+def test_gamma_zero_predicts_next_cumulant():
+    """With gamma = 0 a GVF is a regression on the next cumulant."""
+    h = Horde(4, [GVF("next", 0.0, 0.0, 0.2)])
+    for _ in range(300):
+        h.update([0], [3.0], [1])
+        h.update([1], [-1.0], [0])
+    assert h.predict([0])[0] == pytest.approx(3.0, abs=1e-3)
+    assert h.predict([1])[0] == pytest.approx(-1.0, abs=1e-3)
+
+
+def test_validation():
+    h = Horde(5, [GVF("a", 0.9, 0.5, 0.1)])
+    with pytest.raises(ValueError, match="cumulants must have shape"):
+        h.update([0], [1.0, 2.0], [1])
+    with pytest.raises(ValueError, match="gamma"):
+        GVF("bad", 1.5, 0.5, 0.1)
+    with pytest.raises(ValueError, match="trace"):
+        GVF("bad", 0.5, 0.5, 0.1, "dutch")
+    with pytest.raises(ValueError, match="at least one GVF"):
+        Horde(5, [])

@@ -1,0 +1,175 @@
+"""Tile coding: the papers' feature counts, an independent reference, hashing, validation."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from myolearn.features import RangeNormalizer, TileCoder, Tiling
+from reference import tiles_unhashed
+
+
+def pilarski2011():
+    return TileCoder([(0, 1)] * 4, [Tiling((0, 1, 2, 3), n, 25) for n in (5, 8, 12, 20)])
+
+
+def vasan():
+    return TileCoder([(0, 1), (-1, 1), (0, 3), (-1, 1)], [Tiling((0, 1, 2, 3), 10, 32)],
+                     integer_inputs={2: 3}, memory_size=8192)
+
+
+def test_pilarski2011_feature_counts():
+    """Paper: 25 tilings at N = 5, 8, 12, 20 over 4 inputs plus a baseline unit: 4,636,426 features, 101 active."""
+    tc = pilarski2011()
+    assert tc.n_features == 4_636_426
+    assert tc.n_active == 101
+    x = tc.indices([0.3, 0.9, 0.0, 1.0])
+    assert len(x) == 101 and len(set(x.tolist())) == 101
+    assert x[-1] == tc.n_features - 1  # the bias unit
+    assert x.min() >= 0 and x.max() < tc.n_features
+
+
+def test_vasan_hashed_counts():
+    """Paper: 32 tilings, N = 10, hashed into 8192, plus the bias: m = 33."""
+    tc = vasan()
+    assert tc.n_active == 33
+    assert tc.n_features == 8193
+    x = tc.indices([0.4, 0.2, 1, -0.5])
+    assert len(x) == 33 and x[-1] == 8192 and x[:-1].max() < 8192
+
+
+@given(st.lists(st.floats(0, 1), min_size=3, max_size=3), st.sampled_from(["asymmetric", "uniform"]))
+def test_unhashed_matches_reference(u, offsets):
+    tc = TileCoder([(0, 1)] * 3, [Tiling((0, 1, 2), 4, 5), Tiling((0, 1, 2), 7, 3)], offsets=offsets)
+    expect = tiles_unhashed(u, 4, 5, 0, offsets) + tiles_unhashed(u, 7, 3, 5 * 4**3, offsets)
+    assert tc.indices(u)[:-1].tolist() == expect
+    assert tc.n_features == 5 * 4**3 + 3 * 7**3 + 1
+
+
+def test_ranges_normalise():
+    tc = TileCoder([(-2, 2), (10, 20)], [Tiling((0, 1), 6, 4)])
+    ref = TileCoder([(0, 1), (0, 1)], [Tiling((0, 1), 6, 4)])
+    assert np.array_equal(tc.indices([1.0, 12.5]), ref.indices([0.75, 0.25]))
+
+
+def test_generalisation():
+    """Nearby points share most tiles, distant ones only the bias."""
+    tc = pilarski2011()
+    a = set(tc.indices([0.5, 0.5, 0.5, 0.5]).tolist())
+    b = set(tc.indices([0.505, 0.5, 0.5, 0.5]).tolist())
+    c = set(tc.indices([0.0, 0.0, 0.0, 0.0]).tolist())
+    assert len(a & b) > 80
+    assert a & c == {tc.n_features - 1}
+
+
+def test_subset_tilings_ignore_other_inputs():
+    tc = TileCoder([(0, 1)] * 3, [Tiling((0,), 10, 4), Tiling((1, 2), 5, 2)])
+    x1 = tc.indices([0.31, 0.2, 0.9])
+    x2 = tc.indices([0.31, 0.7, 0.1])
+    assert np.array_equal(x1[:4], x2[:4])  # group 0 sees input 0 only
+    assert not np.array_equal(x1[4:6], x2[4:6])
+    assert tc.n_features == 4 * 10 + 2 * 25 + 1
+
+
+def test_integer_input_no_generalisation():
+    tc = TileCoder([(0, 1), (0, 0)], [Tiling((0, 1), 8, 4)], integer_inputs={1: 3})
+    assert tc.n_features == 4 * 8 * 3 + 1
+    per_class = [set(tc.indices([0.5, k]).tolist()[:-1]) for k in range(3)]
+    for i in range(3):
+        for j in range(i + 1, 3):
+            assert not per_class[i] & per_class[j]
+    with pytest.raises(ValueError, match="integer input 1"):
+        tc.indices([0.5, 3])
+    with pytest.raises(ValueError, match="integer input 1"):
+        tc.indices([0.5, 1.5])
+
+
+def test_clipping_is_counted():
+    tc = TileCoder([(0, 1)] * 2, [Tiling((0, 1), 5, 2)])
+    inside = tc.indices([1.0, 0.0]).copy()
+    assert np.array_equal(tc.indices([7.0, -3.0]), inside)
+    assert tc.clip_counts.tolist() == [1, 1]
+    tc.indices([0.5, 2.0])
+    assert tc.clip_counts.tolist() == [1, 2]
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_raises_naming_input(bad):
+    tc = pilarski2011()
+    out = np.full(tc.n_active, -7, dtype=np.int64)
+    with pytest.raises(ValueError, match="input 2 is not finite"):
+        tc.indices([0.1, 0.2, bad, 0.3], out=out)
+    assert (out == -7).all()  # nothing written
+    assert tc.clip_counts.sum() == 0
+    with pytest.raises(ValueError, match="input 1 in row 3 is not finite"):
+        tc.indices_batch(np.array([[0.1] * 4] * 3 + [[0.1, bad, 0.1, 0.1]]))
+
+
+def test_shape_errors():
+    tc = pilarski2011()
+    with pytest.raises(ValueError, match=r"shape \(4,\)"):
+        tc.indices([0.1, 0.2])
+    with pytest.raises(ValueError, match="range of input 1"):
+        TileCoder([(0, 1), (1, 1)], [Tiling((0, 1), 2, 1)])
+    with pytest.raises(ValueError, match="names input 3"):
+        TileCoder([(0, 1)] * 2, [Tiling((0, 3), 2, 1)])
+
+
+@given(st.lists(st.lists(st.floats(-0.5, 1.5), min_size=4, max_size=4), min_size=1, max_size=30))
+def test_batch_equals_single(rows):
+    for tc in (pilarski2011(), TileCoder([(0, 1)] * 4, [Tiling((0, 1, 2, 3), 10, 32)], memory_size=8192)):
+        X = np.array(rows)
+        B = tc.indices_batch(X)
+        S = np.array([tc.indices(r) for r in X])
+        assert np.array_equal(B, S)
+
+
+def _mix(z):
+    m = (1 << 64) - 1
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & m
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & m
+    return z ^ (z >> 31)
+
+
+def test_hash_matches_independent_formula():
+    """The hashed index is SplitMix64 of (seed, tiling, flat tile), computed here in pure Python."""
+    tc = TileCoder([(0, 1)] * 2, [Tiling((0, 1), 10, 3)], memory_size=1000, hash_seed=12345)
+    u = [0.37, 0.81]
+    mask = (1 << 64) - 1
+    expect = []
+    for t, index in enumerate(tiles_unhashed(u, 10, 3, 0)):
+        flat = index - t * 10**2  # the tile's number within its tiling
+        h = _mix(12345 ^ ((t * 0x9E3779B97F4A7C15) & mask))
+        expect.append(_mix(h ^ flat) % 1000)
+    assert tc.indices(u)[:-1].tolist() == expect
+
+
+def test_hash_identical_across_processes():
+    code = ("from myolearn.features import TileCoder, Tiling;"
+            "tc=TileCoder([(0,1)]*4,[Tiling((0,1,2,3),10,32)],memory_size=8192);"
+            "print(tc.indices([0.1,0.5,0.9,0.3]).tolist())")
+    outs = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                           env={"PYTHONHASHSEED": str(seed), "PATH": ""}).stdout for seed in (1, 2)}
+    assert len(outs) == 1
+    tc = TileCoder([(0, 1)] * 4, [Tiling((0, 1, 2, 3), 10, 32)], memory_size=8192)
+    assert outs.pop().strip() == str(tc.indices([0.1, 0.5, 0.9, 0.3]).tolist())
+
+
+def test_config_round_trip():
+    tc = vasan()
+    tc2 = TileCoder.from_config(tc.config())
+    assert np.array_equal(tc.indices([0.2, 0.3, 2, 0.1]), tc2.indices([0.2, 0.3, 2, 0.1]))
+
+
+def test_range_normalizer():
+    n = RangeNormalizer([(0, 10), (-1, 1)])
+    assert np.allclose(n([5, 0]), [0.5, 0.5])
+    assert np.allclose(n([[20, -3], [0, 1]]), [[1, 0], [0, 1]])
+    assert n.clip_counts.tolist() == [1, 1]
+    with pytest.raises(ValueError, match="input 1 is not finite"):
+        n([1.0, np.nan])
