@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench clean clean-cache
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,3 +23,8 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build *.egg-info src/*.egg-info .pytest_cache bench.json runs
+
+# numba's cache notices edits only to a kernel's own file, not to the kernels it
+# inlines from other files: clear it after editing any *_kernels.py or traces.py
+clean-cache:
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete

@@ -54,8 +54,8 @@ def test_step_apply_matches_dense(xs, d0, d1, s1, replacing, G):
         assert np.abs(W - Wd).max() <= 1e-9 * max(1.0, np.abs(Wd).max())
     n = len(sp)
     assert np.array_equal(np.sort(sp.idx[:n]), np.flatnonzero(np.abs(e).max(axis=1) > 0))
-    assert (sp.pos[sp.idx[:n]] == np.arange(n)).all()
-    assert (np.delete(sp.pos, sp.idx[:n]) == -1).all()
+    assert (sp.pos[sp.idx[:n]] == np.arange(1, n + 1)).all()  # pos holds row + 1
+    assert (np.delete(sp.pos, sp.idx[:n]) == 0).all()
 
 
 def test_pruning_keeps_support_small():

@@ -214,6 +214,24 @@ class ACArgs(structref.StructRefProxy):
 structref.define_proxy(ACArgs, ACArgsType, list(AC_ARG_NAMES))
 
 
+@njit(cache=True)
+def make_ac_args(
+    lo, inv_span, n_values, t_inputs, t_ndim, t_res, t_shift, t_stride, t_base, memory,
+    bias_index, seed, u, clip_counts, W, x, xn, mu, sigma, a_raw, a_out, a_low, a_high, istate,
+    fstate, rng, idx, val, scale, n_arr, pos, decays, alphas, kinds, scales, ad, cols, gamma,
+    log_sigma_c, sigma_min, hold_steps, mean_mode, sigma_mode, threshold,
+):
+    """Build an :class:`ACArgs` in compiled, cached code (constructing the proxy
+    from Python would compile its constructor in every process: ~20 MB and a
+    second of LLVM work)."""
+    return ACArgs(
+        lo, inv_span, n_values, t_inputs, t_ndim, t_res, t_shift, t_stride, t_base, memory,
+        bias_index, seed, u, clip_counts, W, x, xn, mu, sigma, a_raw, a_out, a_low, a_high,
+        istate, fstate, rng, idx, val, scale, n_arr, pos, decays, alphas, kinds, scales, ad,
+        cols, gamma, log_sigma_c, sigma_min, hold_steps, mean_mode, sigma_mode, threshold,
+    )
+
+
 @njit(cache=True, inline="always")
 def ac_step(obs, reward, learn, greedy, p):
     """One full actor-critic step: features of ``obs``, learning, next action.

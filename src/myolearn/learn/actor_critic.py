@@ -42,7 +42,7 @@ import numpy as np
 
 from ..features import TileCoder
 from . import _kernels as K
-from .base import Learner, check_fraction, check_positive, status_error
+from .base import Learner, check_fraction, check_positive, status_error, weight_matrix
 from .horde import TRACE_DECAYS
 from .rng import seed_state
 from .traces import ACCUMULATING, PRUNE_THRESHOLD, REPLACING, TRACE_KINDS, SparseTrace
@@ -85,6 +85,8 @@ class ActorCritic(Learner):
         Seed of the learner's own random generator (part of the state).
     threshold : float
         Trace pruning threshold.
+    prefault : bool
+        Touch the weights at construction (see :func:`~myolearn.learn.base.weight_matrix`).
 
     State (``get_state()``)
     -----------------------
@@ -123,6 +125,7 @@ class ActorCritic(Learner):
         trace_decay: str = "gamma_lambda",
         seed: int = 0,
         threshold: float = PRUNE_THRESHOLD,
+        prefault: bool = False,
     ) -> None:
         self.tiles = tiles if isinstance(tiles, TileCoder) else TileCoder.from_config(tiles)
         A = int(n_actions)
@@ -156,8 +159,9 @@ class ActorCritic(Learner):
         self.seed = int(seed)
 
         n, m, Kc = self.tiles.n_features, self.tiles.n_active, 1 + 2 * A
-        self.W = np.zeros((n, Kc))
-        self.trace = SparseTrace(n, Kc, capacity=max(1024, 16 * m), threshold=threshold)
+        self.prefault = bool(prefault)
+        self.W = weight_matrix(n, Kc, self.prefault)
+        self.trace = SparseTrace(n, Kc, capacity=max(1024, 16 * m), threshold=threshold, prefault=self.prefault)
         self._x = np.zeros(m, dtype=np.int64)
         self._xn = np.zeros(m, dtype=np.int64)
         self._mu = np.zeros(A)
@@ -191,7 +195,7 @@ class ActorCritic(Learner):
             MEAN_UPDATES[self.mean_update], SIGMA_UPDATES[self.sigma_update], t.threshold,
         )
         assert len(self._args) == len(K.AC_ARG_NAMES)
-        self._packed = K.ACArgs(*self._args)
+        self._packed = K.make_ac_args(*self._args)
 
     # ------------------------------------------------------------------ stepping
     def start(self, obs: np.ndarray) -> np.ndarray:
@@ -302,6 +306,7 @@ class ActorCritic(Learner):
             "sigma_min": self.sigma_min, "action_low": self.action_low.tolist(),
             "action_high": self.action_high.tolist(), "hold_steps": self.hold_steps,
             "trace_decay": self.trace_decay, "seed": self.seed, "threshold": self.trace.threshold,
+            "prefault": self.prefault,
         }
 
     @classmethod

@@ -9,8 +9,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from . import _kernels as K
+from ._memory import lazy_zeros
 
-__all__ = ["Learner", "LEARNERS", "check_fraction", "check_positive"]
+__all__ = ["Learner", "LEARNERS", "check_fraction", "check_positive", "weight_matrix"]
 
 #: class name -> class, for rebuilding a learner from a checkpoint
 LEARNERS: dict[str, type[Learner]] = {}
@@ -91,3 +92,15 @@ def check_positive(name: str, v: float, *, allow_zero: bool = False) -> float:
     if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         raise ValueError(f"{name} must be {'>= 0' if allow_zero else '> 0'} and finite, got {v}")
     return v
+
+
+def weight_matrix(n_features: int, n_columns: int, prefault: bool = False) -> np.ndarray:
+    """A zeroed float64 (n_features, n_columns) weight matrix.
+
+    By default only the rows of features that were ever active become
+    resident (lazily allocated 4 KiB pages, see :mod:`myolearn.learn._memory`).
+    With ``prefault`` the whole matrix is written now, on huge pages: the
+    fastest steps and no first-touch page fault later, at the cost of the
+    full matrix in memory from the start.
+    """
+    return lazy_zeros((n_features, n_columns), np.float64, prefault)

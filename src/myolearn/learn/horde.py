@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from . import _kernels as K
-from .base import Learner, check_fraction, check_positive, status_error
+from .base import Learner, check_fraction, check_positive, status_error, weight_matrix
 from .traces import PRUNE_THRESHOLD, TRACE_KINDS, SparseTrace
 
 __all__ = ["GVF", "Horde", "TRACE_DECAYS"]
@@ -82,6 +82,8 @@ class Horde(Learner):
         Trace decay factor (see the module docstring).
     threshold : float
         Trace pruning threshold.
+    prefault : bool
+        Touch the weights at construction (see :func:`~myolearn.learn.base.weight_matrix`).
 
     State (``get_state()``)
     -----------------------
@@ -94,7 +96,8 @@ class Horde(Learner):
     STATE_KEYS = ("W", "trace_idx", "trace_val", "gamma_prev", "steps")
 
     def __init__(self, n_features: int, gvfs: Sequence[GVF | Mapping[str, Any]], *,
-                 trace_decay: str = "gamma_lambda", threshold: float = PRUNE_THRESHOLD) -> None:
+                 trace_decay: str = "gamma_lambda", threshold: float = PRUNE_THRESHOLD,
+                 prefault: bool = False) -> None:
         gvfs = [g if isinstance(g, GVF) else GVF(**g) for g in gvfs]
         if not gvfs:
             raise ValueError("a Horde needs at least one GVF")
@@ -115,8 +118,10 @@ class Horde(Learner):
                 keys.append(key)
             group[i] = keys.index(key)
         self.n_groups = len(keys)
-        self.W = np.zeros((n_features, G), dtype=np.float64)
-        self.trace = SparseTrace(n_features, self.n_groups, capacity=1024, threshold=threshold)
+        self.prefault = bool(prefault)
+        self.W = weight_matrix(n_features, G, self.prefault)
+        self.trace = SparseTrace(n_features, self.n_groups, capacity=1024, threshold=threshold,
+                                 prefault=self.prefault)
         self.gamma = np.array([g.gamma for g in gvfs], dtype=np.float64)
         self.alpha = np.array([g.alpha for g in gvfs], dtype=np.float64)
         self.gamma_prev = self.gamma.copy()
@@ -221,7 +226,7 @@ class Horde(Learner):
     # state ---------------------------------------------------------------
     def params(self) -> dict[str, Any]:
         return {"n_features": self.n_features, "gvfs": [asdict(g) for g in self.gvfs],
-                "trace_decay": self.trace_decay, "threshold": self.trace.threshold}
+                "trace_decay": self.trace_decay, "threshold": self.trace.threshold, "prefault": self.prefault}
 
     def get_state(self) -> dict[str, np.ndarray]:
         return {"W": self.W.copy(), **self.trace.get_state("trace"),

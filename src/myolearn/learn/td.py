@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from . import _kernels as K
-from .base import Learner, check_fraction, check_positive, status_error
+from .base import Learner, check_fraction, check_positive, status_error, weight_matrix
 from .horde import GVF, Horde, _as_idx
 from .traces import PRUNE_THRESHOLD, SparseTrace
 
@@ -49,6 +49,8 @@ class TDLambda(Learner):
     trace_decay : {"gamma_lambda", "lambda"}
     threshold : float
         Trace pruning threshold.
+    prefault : bool
+        Touch the weights at construction (see :func:`~myolearn.learn.base.weight_matrix`).
 
     State: as :class:`~myolearn.learn.Horde` with one column.
     """
@@ -57,9 +59,9 @@ class TDLambda(Learner):
 
     def __init__(self, n_features: int, *, alpha: float, gamma: float, lambda_: float,
                  trace: str = "replacing", trace_decay: str = "gamma_lambda",
-                 threshold: float = PRUNE_THRESHOLD) -> None:
+                 threshold: float = PRUNE_THRESHOLD, prefault: bool = False) -> None:
         self._h = Horde(n_features, [GVF("v", gamma, lambda_, alpha, trace)],
-                        trace_decay=trace_decay, threshold=threshold)
+                        trace_decay=trace_decay, threshold=threshold, prefault=prefault)
         self._c = np.zeros(1)
         self._g = np.zeros(1)
 
@@ -100,7 +102,8 @@ class TDLambda(Learner):
     def params(self) -> dict[str, Any]:
         g = self._h.gvfs[0]
         return {"n_features": self.n_features, "alpha": g.alpha, "gamma": g.gamma, "lambda_": g.lambda_,
-                "trace": g.trace, "trace_decay": self._h.trace_decay, "threshold": self._h.trace.threshold}
+                "trace": g.trace, "trace_decay": self._h.trace_decay, "threshold": self._h.trace.threshold,
+                "prefault": self._h.prefault}
 
     def get_state(self) -> dict[str, np.ndarray]:
         return self._h.get_state()
@@ -127,13 +130,14 @@ class TrueOnlineTDLambda(Learner):
     STATE_KEYS = ("W", "trace_idx", "trace_val", "gamma_prev", "v_old", "steps")
 
     def __init__(self, n_features: int, *, alpha: float, gamma: float, lambda_: float,
-                 threshold: float = PRUNE_THRESHOLD) -> None:
+                 threshold: float = PRUNE_THRESHOLD, prefault: bool = False) -> None:
         self.n_features = int(n_features)
+        self.prefault = bool(prefault)
         self.alpha = check_positive("alpha", alpha)
         self.gamma = check_fraction("gamma", gamma)
         self.lambda_ = check_fraction("lambda_", lambda_)
-        self.W = np.zeros((self.n_features, 1))
-        self.trace = SparseTrace(self.n_features, 1, capacity=1024, threshold=threshold)
+        self.W = weight_matrix(self.n_features, 1, self.prefault)
+        self.trace = SparseTrace(self.n_features, 1, capacity=1024, threshold=threshold, prefault=self.prefault)
         self.gamma_prev = np.array([self.gamma])
         self._f = np.zeros(2)  # v_old, last delta
         self.steps = np.zeros(1, dtype=np.int64)
@@ -172,7 +176,7 @@ class TrueOnlineTDLambda(Learner):
 
     def params(self) -> dict[str, Any]:
         return {"n_features": self.n_features, "alpha": self.alpha, "gamma": self.gamma,
-                "lambda_": self.lambda_, "threshold": self.trace.threshold}
+                "lambda_": self.lambda_, "threshold": self.trace.threshold, "prefault": self.prefault}
 
     def get_state(self) -> dict[str, np.ndarray]:
         return {"W": self.W.copy(), **self.trace.get_state("trace"), "gamma_prev": self.gamma_prev.copy(),

@@ -9,7 +9,9 @@ their set of non-zero features. One :class:`SparseTrace` therefore holds
 * ``idx[:n]`` are the feature indices with a non-zero entry in some column,
   in order of first appearance;
 * ``val[:n, k]`` are column ``k``'s values;
-* ``pos[f]`` is the row of feature ``f`` (or -1), for O(1) look-up;
+* ``pos[f]`` is one plus the row of feature ``f`` (0: no row), for O(1)
+  look-up; stored this way the array starts as untouched zero pages, so only
+  the pages of features that were ever active become resident;
 * ``scale[k]`` is a lazily applied decay: the trace values are
   ``val[:, k] * scale[k]`` (so decaying a column costs one multiplication).
 
@@ -29,6 +31,8 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from ._memory import lazy_zeros
 
 __all__ = [
     "ACCUMULATING",
@@ -66,10 +70,10 @@ def decay(idx, val, n_arr, pos, decays, threshold):
                 idx[j] = f
                 for k in range(K):
                     val[j, k] = val[i, k]
-            pos[f] = j
+            pos[f] = j + 1
             j += 1
         else:
-            pos[f] = -1
+            pos[f] = 0
     n_arr[0] = j
 
 
@@ -84,20 +88,20 @@ def add(idx, val, n_arr, pos, x, scales, kinds):
     K = val.shape[1]
     for s in range(x.shape[0]):
         f = x[s]
-        p = pos[f]
+        p = pos[f] - 1
         if p < 0:
             p = n
             idx[p] = f
             for k in range(K):
                 val[p, k] = 0.0
-            pos[f] = p
+            pos[f] = p + 1
             n += 1
         for k in range(K):
             val[p, k] += scales[k]
     for k in range(K):
         if kinds[k] == REPLACING:
             for s in range(x.shape[0]):
-                p = pos[x[s]]
+                p = pos[x[s]] - 1
                 if val[p, k] > 1.0:
                     val[p, k] = 1.0
     n_arr[0] = n
@@ -108,7 +112,7 @@ def dot(val, pos, x, k):
     """``e_k . x`` for a list of active indices ``x``."""
     acc = 0.0
     for s in range(x.shape[0]):
-        p = pos[x[s]]
+        p = pos[x[s]] - 1
         if p >= 0:
             acc += val[p, k]
     return acc
@@ -143,10 +147,12 @@ class SparseTrace:
         Initial number of rows; grown automatically by :meth:`reserve`.
     threshold : float
         Pruning threshold (magnitude).
+    prefault : bool
+        Write the position array now (see :mod:`myolearn.learn._memory`).
     """
 
     def __init__(self, n_features: int, n_columns: int = 1, capacity: int = 1024,
-                 threshold: float = PRUNE_THRESHOLD) -> None:
+                 threshold: float = PRUNE_THRESHOLD, prefault: bool = False) -> None:
         if n_features >= 2**31:
             raise ValueError(f"n_features must be < 2**31, got {n_features}")
         if threshold < 0 or not np.isfinite(threshold):
@@ -156,7 +162,7 @@ class SparseTrace:
         self.idx = np.zeros(capacity, dtype=np.int64)
         self.val = np.zeros((capacity, n_columns), dtype=np.float64)
         self.n = np.zeros(1, dtype=np.int64)
-        self.pos = np.full(self.n_features, -1, dtype=np.int32)
+        self.pos = lazy_zeros((self.n_features,), np.int32, prefault)  # row + 1; zero pages stay unallocated
         self.scale = np.ones(n_columns, dtype=np.float64)
 
     @property
@@ -187,7 +193,7 @@ class SparseTrace:
     def clear(self) -> None:
         """Set every trace to zero (for example at the start of an episode)."""
         n = int(self.n[0])
-        self.pos[self.idx[:n]] = -1
+        self.pos[self.idx[:n]] = 0
         self.n[0] = 0
         self.scale[:] = 1.0
 
@@ -244,7 +250,7 @@ class SparseTrace:
         n = len(idx)
         self.idx[:n] = idx
         self.val[:n] = val
-        self.pos[idx] = np.arange(n, dtype=np.int32)
+        self.pos[idx] = np.arange(1, n + 1, dtype=np.int32)
         self.n[0] = n
 
 
@@ -286,13 +292,13 @@ def step_apply(idx, val, scale, n_arr, pos, x, decays, scales, kinds, W, group, 
     m = x.shape[0]
     for s in range(m):
         f = x[s]
-        p = pos[f]
+        p = pos[f] - 1
         if p < 0:
             p = n
             idx[p] = f
             for k in range(Kt):
                 val[p, k] = 0.0
-            pos[f] = p
+            pos[f] = p + 1
             n += 1
         for k in range(Kt):
             val[p, k] += inc[k]
@@ -300,7 +306,7 @@ def step_apply(idx, val, scale, n_arr, pos, x, decays, scales, kinds, W, group, 
         if kinds[k] == REPLACING:  # e <- min(1, e), i.e. val <= 1 / scale
             cap = 1.0 / scale[k]
             for s in range(m):
-                p = pos[x[s]]
+                p = pos[x[s]] - 1
                 if val[p, k] > cap:
                     val[p, k] = cap
     coef = np.empty(G)
@@ -332,12 +338,12 @@ def step_apply(idx, val, scale, n_arr, pos, x, decays, scales, kinds, W, group, 
         if keep:
             i += 1
             continue
-        pos[idx[i]] = -1
+        pos[idx[i]] = 0
         n -= 1
         if i < n:
             f = idx[n]
             idx[i] = f
             for k in range(Kt):
                 val[i, k] = val[n, k]
-            pos[f] = i
+            pos[f] = i + 1
     n_arr[0] = n

@@ -1,0 +1,1 @@
+"""Experiments: benchmarks, demos and (later) the papers' protocols."""

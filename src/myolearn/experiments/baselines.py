@@ -1,0 +1,83 @@
+"""Textbook dense-numpy learners, used as in-process baselines by the benchmarks.
+
+They follow the same equations as :mod:`myolearn.learn` with full-length
+vectors, the way the papers' Algorithm 1 reads: every step touches every
+feature. They are deliberately plain; the benchmarks report myolearn's speed
+as a ratio to them measured in the same process, which stays meaningful on
+a noisy machine.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..features import TileCoder
+
+__all__ = ["DenseActorCritic", "DenseHorde"]
+
+
+class DenseActorCritic:
+    """Algorithm 1 of Pilarski et al. 2011 with dense numpy vectors (accumulating traces)."""
+
+    def __init__(self, tiles: TileCoder, n_actions: int, *, alpha_v: float, alpha_w: float, gamma: float,
+                 lambda_: float, sigma_c: float, sigma_min: float, low: float, high: float, seed: int = 0) -> None:
+        n = tiles.n_features
+        self.tiles, self.A = tiles, n_actions
+        self.v = np.zeros(n)
+        self.ev = np.zeros(n)
+        self.wm = np.zeros((n_actions, n))
+        self.ws = np.zeros((n_actions, n))
+        self.em = np.zeros((n_actions, n))
+        self.es = np.zeros((n_actions, n))
+        self.alpha_v, self.alpha_w, self.gamma, self.lam = alpha_v, alpha_w, gamma, lambda_
+        self.log_sc, self.sigma_min, self.low, self.high = np.log(sigma_c), sigma_min, low, high
+        self.rng = np.random.default_rng(seed)
+        self.x = None
+
+    def _features(self, obs):
+        x = np.zeros(self.v.shape[0])
+        np.add.at(x, self.tiles.indices(obs), 1.0)
+        return x
+
+    def _act(self):
+        self.mu = self.wm @ self.x
+        self.sigma = np.maximum(np.exp(self.ws @ self.x + self.log_sc), self.sigma_min)
+        self.a = self.rng.normal(self.mu, self.sigma)
+        return np.clip(self.a, self.low, self.high)
+
+    def start(self, obs):
+        self.x = self._features(obs)
+        return self._act()
+
+    def step(self, reward, obs):
+        xn = self._features(obs)
+        delta = reward + self.gamma * self.v @ xn - self.v @ self.x
+        self.ev = self.lam * self.ev + self.x
+        self.v += self.alpha_v * delta * self.ev
+        d = self.a - self.mu
+        self.em = self.lam * self.em + d[:, None] * self.x[None, :]
+        self.wm += self.alpha_w * delta * self.em
+        self.es = self.lam * self.es + (d**2 / self.sigma**2 - 1)[:, None] * self.x[None, :]
+        self.ws += self.alpha_w * delta * self.es
+        self.x = xn
+        return self._act()
+
+
+class DenseHorde:
+    """Many TD(lambda) GVFs with dense weights and one dense shared trace."""
+
+    def __init__(self, n_features: int, n_gvfs: int, *, alpha: float, gamma: float, lambda_: float) -> None:
+        self.W = np.zeros((n_gvfs, n_features))
+        self.e = np.zeros(n_features)
+        self.alpha, self.gamma, self.lam = alpha, gamma, lambda_
+
+    def update(self, x_idx, cumulants, xn_idx):
+        n = self.e.shape[0]
+        x = np.zeros(n)
+        np.add.at(x, x_idx, 1.0)
+        xn = np.zeros(n)
+        np.add.at(xn, xn_idx, 1.0)
+        delta = cumulants + self.gamma * self.W @ xn - self.W @ x
+        self.e = self.gamma * self.lam * self.e + x
+        self.W += self.alpha * np.outer(delta, self.e)
+        return delta
