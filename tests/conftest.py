@@ -10,7 +10,9 @@ from hypothesis import HealthCheck, settings
 
 # numba compiles on first use: no per-example deadline
 settings.register_profile("myolearn", deadline=None, suppress_health_check=[HealthCheck.too_slow])
-settings.load_profile("myolearn")
+# HYPOTHESIS_PROFILE=thorough: ten times the examples, for a deeper search before a release
+settings.register_profile("thorough", parent=settings.get_profile("myolearn"), max_examples=1000)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "myolearn"))
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -23,7 +23,9 @@ def test_step_matches_dense(xs, decays, scales, replacing):
     e = np.zeros((N, 3))
     for x in xs:
         sp.step(x, decays, scales, kinds)
-        e = e * np.array(decays) + dense(x, N)[:, None] * np.array(scales)
+        e = e * np.array(decays)
+        e[np.abs(e).max(axis=1) < sp.threshold] = 0.0  # the documented truncation, after the decay
+        e = e + dense(x, N)[:, None] * np.array(scales)
         for k in range(3):
             if replacing[k]:
                 e[:, k] = np.minimum(e[:, k], 1.0)
