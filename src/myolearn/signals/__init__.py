@@ -1,0 +1,12 @@
+"""Signals: causal EMG filters, conditioning, windowed features, proportional
+control, and the vision context."""
+
+from .emg import Calibration, Smoother, StreamingMAV, differential, windowed_mav
+from .features import FEATURES, extract, windows
+from .filters import StreamingFilter, bandpass, emg_prefilter, highpass, lowpass, notch
+from .proportional import ProportionalControl
+from .vision import OBJECTS, ColourClassifier, Detection, SceneRenderer
+
+__all__ = ["StreamingFilter", "notch", "highpass", "lowpass", "bandpass", "emg_prefilter", "Smoother",
+           "StreamingMAV", "windowed_mav", "differential", "Calibration", "FEATURES", "extract", "windows",
+           "ProportionalControl", "SceneRenderer", "ColourClassifier", "Detection", "OBJECTS"]
