@@ -1,0 +1,23 @@
+"""Recordings: one Recording type and loaders for the shared public datasets."""
+
+from .datasets import (
+                       LIBEMG_CLASSES,
+                       MYO_GESTURES,
+                       data_root,
+                       load_bento_log,
+                       load_csv,
+                       load_dymnz,
+                       load_jhu_ntx,
+                       load_libemg_onesubject,
+                       load_libemg_reference,
+                       load_libemg_stream,
+                       load_myo_readings,
+                       load_myo_session,
+                       load_mythesis,
+                       load_ninapro,
+)
+from .recording import Recording, RecordingError
+
+__all__ = ["Recording", "RecordingError", "data_root", "load_dymnz", "load_myo_readings", "load_myo_session",
+           "load_ninapro", "load_mythesis", "load_jhu_ntx", "load_libemg_onesubject", "load_libemg_stream",
+           "load_libemg_reference", "load_bento_log", "load_csv", "LIBEMG_CLASSES", "MYO_GESTURES"]

@@ -1,0 +1,147 @@
+"""Recordings: the loaders on every shared dataset, the Recording type, and malformed files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from myolearn.io import (
+    LIBEMG_CLASSES,
+    Recording,
+    RecordingError,
+    load_bento_log,
+    load_csv,
+    load_dymnz,
+    load_jhu_ntx,
+    load_libemg_onesubject,
+    load_libemg_stream,
+    load_myo_readings,
+    load_myo_session,
+    load_mythesis,
+    load_ninapro,
+)
+
+
+def test_dymnz_all_files(shared_data):
+    files = sorted((shared_data / "dymnz_wrist").glob("raw_S2WA_10_*.txt"))
+    assert len(files) == 25
+    for f in files:
+        r = load_dymnz(f)
+        lines = sum(1 for _ in open(f))
+        assert r.n_samples + len(r.metadata["malformed_lines"]) == lines
+        assert len(r.metadata["malformed_lines"]) <= 2  # "about one malformed line per file"
+        assert r.rate == 460.0 and r.kinds.count("emg") == 4
+        assert 0 <= r.emg.min() and r.emg.max() <= 4095  # 12-bit ADC
+        assert 1500 < np.median(r.emg) < 2600  # around 2048
+        assert (r.data[:, 4:] != 0).mean() > 0.5  # zero "no reading" gaps were filled
+        assert np.abs(r.data[:, 4:]).max() < 100  # no ~107 degree spikes left
+
+
+def test_dymnz_spike_on_first_row_is_dropped(shared_data):
+    r = load_dymnz(shared_data / "dymnz_wrist" / "raw_S2WA_10_PROSUP_3.txt")
+    assert open(shared_data / "dymnz_wrist" / "raw_S2WA_10_PROSUP_3.txt").readline().split(",")[4] == "107.0"
+    assert r.metadata["spikes_dropped"]["flex_ext_deg"] >= 1
+    assert abs(r.data[0, 4]) < 20
+
+
+def test_myo_readings_sessions(shared_data):
+    root = shared_data / "myo_readings" / "_readings_right_hand"
+    for session in ("12345-1", "12345-2", "12345-3"):
+        r = load_myo_session(root / session)
+        assert r.rate == 200.0 and r.data.shape[1] == 8
+        assert sorted(set(r.labels.tolist())) == list(range(8))
+        assert -128 <= r.data.min() and r.data.max() <= 127
+        assert 8 * 11_000 < r.n_samples < 8 * 12_500  # ~12,000 rows per gesture file
+    one = load_myo_readings(root / "12345-1" / "2.txt")
+    assert set(one.labels.tolist()) == {0, 2} and one.metadata["gesture"] == "extension"
+    # labels alternate every 5 s (about 1000 rows at 200 Hz)
+    runs = np.diff(np.flatnonzero(np.diff(one.labels) != 0))
+    assert 800 < np.median(runs) < 1200
+
+
+def test_ninapro(shared_data):
+    r = load_ninapro(shared_data / "ninapro_db1" / "S2_A1_E1.mat")
+    assert r.rate == 100.0 and r.kinds.count("emg") == 10 and r.kinds.count("glove") == 22
+    assert sorted(set(r.labels.tolist())) == list(range(13))  # rest + 12 movements
+    assert r.extras["rerepetition"].max() == 10
+    assert r.emg.min() >= 0  # already rectified by the Otto Bock electrodes
+    assert 900 < r.duration < 1100
+
+
+def test_mythesis_all_recordings(shared_data):
+    files = sorted((shared_data / "mythesis_force").glob("recording_force_*.mat"))
+    assert len(files) == 8
+    for f in files:
+        r = load_mythesis(f)
+        assert r.rate == pytest.approx(200.0)
+        assert r.kinds.count("emg") == 8 and r.kinds.count("force") == 1
+        lim = 1.0 if r.metadata["emg_scale"] == "divided by 128" else 128
+        assert np.abs(r.emg).max() <= lim
+        assert r.channel("force").min() >= 0
+        assert r.n_samples > 5000
+
+
+def test_jhu_alignment(shared_data):
+    r = load_jhu_ntx(shared_data / "jhu_ntx2023")
+    assert 600 < r.metadata["overlap_s"] < 640  # "overlapping about 620 s"
+    assert 50 < r.rate < 58 and 15 < r.metadata["tracker_rate_hz"] < 19
+    assert r.timestamps[0] == 0 and (np.diff(r.timestamps) >= 0).all()
+    assert r.kinds.count("angle") == 5 and r.channels[-5:] == ["thumb", "index", "middle", "ring", "little"]
+    assert 0 < r.of_kind("angle").data.min() and r.of_kind("angle").data.max() < 360
+
+
+def test_libemg_onesubject(shared_data):
+    r = load_libemg_onesubject(shared_data / "libemg_onesubjectmyo")
+    assert r.rate == 200.0 and r.data.shape[1] == 8
+    assert sorted(set(r.labels.tolist())) == sorted(LIBEMG_CLASSES)
+    assert sorted(set(r.extras["trial"].tolist())) == [1, 2, 3, 4, 5, 6]
+    assert sorted(set(r.extras["repetition"].tolist())) == [0, 1]
+    s = load_libemg_stream(shared_data / "libemg_onesubjectmyo")
+    assert s.data.shape[1] == 8 and s.n_samples > 1000
+
+
+def test_bento_logs(shared_data):
+    raw = load_bento_log(shared_data / "bento_arm_logs" / "2023_09_14_124801_dynavalues.csv")
+    norm = load_bento_log(shared_data / "bento_arm_logs" / "2023_09_14_124629_normalized.csv")
+    assert raw.units[0] == "counts" and raw.data.max() <= 4095 and raw.n_samples == 1203
+    assert norm.units[0] == "fraction" and 0 <= norm.data.min() and norm.data.max() <= 1 and norm.n_samples == 1026
+
+
+def test_malformed_csv_names_file_and_line(tmp_path):
+    f = tmp_path / "bad.csv"
+    f.write_text("a,b\n1,2\n3,x\n")
+    with pytest.raises(RecordingError, match=r"bad\.csv, line 3: not a number"):
+        load_csv(f, rate=10.0)
+    g = tmp_path / "short.csv"
+    g.write_text("1,2\n3\n")
+    with pytest.raises(RecordingError, match=r"short\.csv, line 2: expected 2 fields"):
+        load_csv(g, rate=10.0)
+    h = tmp_path / "7.txt"
+    h.write_text("1,2,3,4,5,6,7,8,0\n1,2,3,4,5,6,7,8\n")
+    with pytest.raises(RecordingError, match=r"7\.txt, line 2"):
+        load_myo_readings(h)
+    m = tmp_path / "x.mat"
+    m.write_bytes(b"MATLAB 5.0 truncated")
+    with pytest.raises(RecordingError, match=r"x\.mat"):
+        load_ninapro(m)
+
+
+def test_dymnz_malformed_lines_are_skipped_and_counted(tmp_path):
+    f = tmp_path / "raw.txt"
+    f.write_text("2048,2048,2048,2048,0.0,0.0,\n2049,2047,2050,2046,10.0,0.0,\n20\n2048,2048,2048,2048,0.0,4.0,\n"
+                 "2048,2048,2048,2048,20.0,0.0,\n")
+    r = load_dymnz(f)
+    assert r.n_samples == 4 and r.metadata["malformed_lines"] == [3]
+    assert np.allclose(r.data[:, 4], [10, 10, 15, 20])  # zeros interpolated, held at the start
+
+
+def test_recording_time_and_resample():
+    t = np.array([0.0, 0.1, 0.25, 0.4])
+    r = Recording(np.array([[0.0], [1.0], [2.5], [4.0]]), ["x"], ["a.u."], ["emg"], timestamps=t,
+                  labels=[0, 0, 1, 1])
+    g = r.resample(10.0)
+    assert g.rate == 10.0 and np.allclose(g.data[:, 0], [0, 1, 2, 3, 4])
+    assert g.labels.tolist() == [0, 0, 0, 1, 1]  # held, never blended
+    assert r.slice(0.1, 0.3).n_samples == 2
+    with pytest.raises(ValueError, match="rate or timestamps"):
+        Recording(np.zeros((2, 1)), ["x"], ["a"], ["emg"])
