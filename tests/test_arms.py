@@ -73,8 +73,9 @@ def test_transport_delay_and_lag():
     assert np.allclose(moved[:10], 0.0)  # 10 steps of 10 ms: nothing yet
     assert moved[10] == pytest.approx(0.01)
     lag = ServoModel([JointSpec("j", -10, 10, 5.0, tau=0.1)], dt=0.01)
-    v = [lag.step([1.0]) is not None and lag.velocity[0] for _ in range(10)]
-    assert v[-1] == pytest.approx(1 - np.exp(-1.0), rel=1e-9)  # one time constant: 63 %
+    for _ in range(10):
+        lag.step([1.0])
+    assert lag.velocity[0] == pytest.approx(1 - np.exp(-1.0), rel=1e-9)  # one time constant: 63 %
 
 
 def test_three_joint_arm_delay_is_visible():

@@ -93,7 +93,8 @@ def load_dymnz(path: str | Path, spike_deg: float = 60.0) -> Recording:
         if len(valid) > 5:
             from scipy.ndimage import median_filter
 
-            med = median_filter(a[valid], size=9, mode="mirror")  # mirror: a spike on the first row is not padded into its own window
+            # mirror, not nearest: a spike on the first row must not be padded into its own window
+            med = median_filter(a[valid], size=9, mode="mirror")
             spike[valid[np.abs(a[valid] - med) > spike_deg]] = True
         gap = missing | spike
         good = np.flatnonzero(~gap)
