@@ -84,7 +84,7 @@ def test_three_joint_arm_delay_is_visible():
     while arm.position[2] == 0.0:
         arm.step([0.0, 0.0, 1.0])
         steps += 1
-    assert steps * arm.dt == pytest.approx(0.1 + arm.dt, abs=arm.dt)
+    assert steps == 2  # one step of transport delay, then it moves
 
 
 def test_non_finite_command_refused():

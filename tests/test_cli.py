@@ -18,7 +18,7 @@ def run(*args):
 def test_help_lists_subcommands():
     r = run("--help")
     assert r.returncode == 0
-    for cmd in ("bench", "demo"):
+    for cmd in ("bench", "demo", "replicate"):
         assert cmd in r.stdout
 
 
@@ -52,7 +52,22 @@ def test_bench_writes_json(tmp_path):
 
 
 @pytest.mark.slow
-def test_demo_runs():
-    r = run("demo", "--rounds", "1")
+def test_demo_runs_the_2013_comparison(tmp_path):
+    r = run("demo", "--quick", "--trials", "1", "--out", str(tmp_path / "demo"), "--no-progress")
     assert r.returncode == 0, r.stderr
-    assert "4,636,426 features" in r.stdout and "on target" in r.stdout
+    assert "Direct W-Predictive" in r.stdout and "claims:" in r.stdout
+    for f in ("report.html", "metrics.json", "config.json", "learning_curves_online.png", "boxplots_offline.png",
+              "wrist_trajectories.png", "anticipation.png"):
+        assert (tmp_path / "demo" / f).exists(), f
+
+
+def test_replicate_errors_are_clear(tmp_path, capsys):
+    assert main(["replicate", "pilarski2013", "--data", str(tmp_path / "nope")]) == 2
+    assert "no such folder" in capsys.readouterr().err
+    bad = tmp_path / "c.json"
+    bad.write_text('{"experiment": "pilarski2013", "trails": 3}')
+    assert main(["replicate", "pilarski2013", "--config", str(bad)]) == 2
+    assert "unknown key(s) ['trails']" in capsys.readouterr().err
+    bad.write_text('{"experiment": "vasan2017"}')
+    assert main(["replicate", "pilarski2013", "--config", str(bad)]) == 2
+    assert "configures 'vasan2017'" in capsys.readouterr().err

@@ -24,11 +24,78 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_demo(args: argparse.Namespace) -> int:
-    from .experiments.core_demo import run_core_demo
+EXPERIMENTS = ("pilarski2011", "pilarski2013", "vasan2017")
 
-    run_core_demo(rounds=args.rounds, seed=args.seed)
+
+def _experiment(name: str):
+    """(config class, run function) of an experiment, imported on demand."""
+    if name == "pilarski2013":
+        from .experiments.pilarski2013 import Config2013, run_2013
+
+        return Config2013, run_2013
+    if name == "pilarski2011":
+        from .experiments.pilarski2011 import Config2011, run_2011
+
+        return Config2011, run_2011
+    if name == "vasan2017":
+        from .experiments.vasan2017 import ConfigVasan, run_vasan
+
+        return ConfigVasan, run_vasan
+    raise ValueError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS)}")
+
+
+def _config(args: argparse.Namespace, cls):
+    import dataclasses
+
+    if args.config:
+        path = Path(args.config)
+        if not path.exists():
+            raise FileNotFoundError(f"{path}: no such configuration file")
+        try:
+            raw = json.loads(path.read_text())
+        except json.JSONDecodeError as e:
+            raise ValueError(f"{path}: not valid JSON ({e})") from e
+        exp = raw.pop("experiment", args.name)
+        if exp != args.name:
+            raise ValueError(f"{path} configures {exp!r}, not {args.name!r}")
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(raw) - known)
+        if unknown:
+            raise ValueError(f"{path}: unknown key(s) {unknown} for {args.name}; known: {sorted(known)}")
+        cfg = cls(**raw)
+    else:
+        cfg = cls.quick() if args.quick else cls()
+    updates = {}
+    if args.seed is not None:
+        updates["seed"] = args.seed
+    if args.trials is not None:
+        if args.trials < 1:
+            raise ValueError("--trials must be at least 1")
+        updates["trials"] = args.trials
+    if args.data is not None:
+        if not Path(args.data).is_dir():
+            raise FileNotFoundError(f"--data {args.data}: no such folder")
+        updates["data"] = str(args.data)
+    return dataclasses.replace(cfg, **updates)
+
+
+def _cmd_replicate(args: argparse.Namespace) -> int:
+    import time
+
+    cls, run = _experiment(args.name)
+    cfg = _config(args, cls)
+    out = Path(args.out) if args.out else Path("runs") / f"{args.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    t0 = time.time()
+    run(cfg, out, progress=not args.no_progress)
+    print(f"report: {out / 'report.html'}  ({time.time() - t0:.0f} s)")
     return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    args.name = "pilarski2013"
+    args.config = None
+    args.data = None
+    return _cmd_replicate(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -47,10 +114,26 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     b.set_defaults(func=_cmd_bench)
 
-    d = sub.add_parser("demo", help="a short learning session on an embedded simulated task (no data needed)",
-                       description="The 2011 actor-critic learning a reduced two-joint pose task.")
-    d.add_argument("--rounds", type=int, default=8, help="training rounds of 75,000 steps (default 8)")
-    d.add_argument("--seed", type=int, default=0)
+    r = sub.add_parser("replicate", help="run a paper's protocol and write a report",
+                       description="Run one of the papers' experiments and write report.html, the figures, "
+                                   "metrics.json and config.json into the run folder.")
+    r.add_argument("name", choices=EXPERIMENTS, metavar="NAME", help=f"one of {', '.join(EXPERIMENTS)}")
+    r.add_argument("--quick", action="store_true", help="shorter phases and fewer trials")
+    r.add_argument("--data", metavar="DIR", help="the shared recordings folder (real EMG instead of simulated)")
+    r.add_argument("--out", metavar="DIR", help="run folder (default runs/NAME-TIME)")
+    r.add_argument("--seed", type=int, help="random seed")
+    r.add_argument("--trials", type=int, help="number of trials")
+    r.add_argument("--config", metavar="FILE", help="a config.json from an earlier run, to rerun it")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.set_defaults(func=_cmd_replicate)
+
+    d = sub.add_parser("demo", help="the 2013 comparison on the embedded simulated subject (no data needed)",
+                       description="Pilarski, Dick and Sutton 2013: five wrist controllers, online and offline.")
+    d.add_argument("--quick", action="store_true", help="shorter phases and fewer trials")
+    d.add_argument("--out", metavar="DIR", help="run folder (default runs/pilarski2013-TIME)")
+    d.add_argument("--seed", type=int, help="random seed")
+    d.add_argument("--trials", type=int, help="number of trials (default 4, as in the paper)")
+    d.add_argument("--no-progress", action="store_true", help="no progress bar")
     d.set_defaults(func=_cmd_demo)
     return p
 

@@ -20,8 +20,9 @@ Numbers used (fidelity notes):
   2-88.5 degrees (as 0.035-1.545 rad of flexion), wrist yaw +-104.5 degrees,
   hand 0 (closed) to 1 (open); velocity limits 2 rad/s (elbow), 3 rad/s
   (wrist) and 1 unit/s (hand, the paper notes the hand is the slowest joint);
-  a 0.1 s transport delay and 0.05 s lag give the paper's "minor but
-  consistent delay" of reactive control.
+  a one-step (1/30 s) transport delay and a 0.05 s lag give the paper's
+  "minor but consistent delay" of reactive control (with 0.1 s its ACRL
+  learners barely learn in 21 min).
 * Bento Arm: Dynamixel MX positions 0-4095 (0.088 degrees per count, 2048 =
   centre), speed unit 0.114 rpm; joint limits chosen to contain the Bento
   Arm logs in ``shared/data/bento_arm_logs`` (a lab's own profile should
@@ -160,9 +161,9 @@ class ThreeJointArm(Arm):
     """
 
     joints = (
-        JointSpec("elbow", 0.035, 1.545, 2.0, tau=0.05, delay=0.1, rest=0.035),
-        JointSpec("hand", 0.0, 1.0, 1.0, tau=0.05, delay=0.1, rest=1.0),
-        JointSpec("wrist", -1.824, 1.824, 3.0, tau=0.05, delay=0.1, rest=0.0),
+        JointSpec("elbow", 0.035, 1.545, 2.0, tau=0.05, delay=1 / 30, rest=0.035),
+        JointSpec("hand", 0.0, 1.0, 1.0, tau=0.05, delay=1 / 30, rest=1.0),
+        JointSpec("wrist", -1.824, 1.824, 3.0, tau=0.05, delay=1 / 30, rest=0.0),
     )
 
     def __init__(self, dt: float = 1 / 30) -> None:

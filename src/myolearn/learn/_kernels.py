@@ -262,6 +262,8 @@ def ac_step(obs, reward, learn, greedy, p):
     if obs.shape[0] != p.lo.shape[0]:
         return BAD_SHAPE
     xn = p.xn
+    if learn and p.istate[1] != 0 and p.n_arr[0] + xn.shape[0] > p.idx.shape[0]:
+        return NEED_GROW  # before anything is written, so the retry repeats nothing
     s = tile_code(obs, p.lo, p.inv_span, p.n_values, p.t_inputs, p.t_ndim, p.t_res, p.t_shift,
                   p.t_stride, p.t_base, p.memory, p.bias_index, p.seed, p.u, p.clip_counts, xn)
     if s != 0:
@@ -279,8 +281,6 @@ def ac_step(obs, reward, learn, greedy, p):
         if not np.isfinite(reward):
             return BAD_REWARD
         if learn:
-            if p.n_arr[0] + m > p.idx.shape[0]:
-                return NEED_GROW
             delta = reward + p.gamma * _dot_col(W, xn, 0) - fstate[0]
             if not np.isfinite(delta):
                 return DIVERGED

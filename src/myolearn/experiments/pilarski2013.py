@@ -1,0 +1,438 @@
+"""Pilarski, Dick and Sutton 2013: real-time prediction learning feeding five wrist controllers.
+
+Protocol (Sec. II-D), at 30 Hz: 1.7 min of pre-learning with the wrist under
+Direct W-Reactive control (the prediction learners already learn), then 21
+min of learning; the user is cued to a new elbow/hand pose every 5-15 s;
+the reward is ``-|theta_w* - theta_w|``. Online trials (the paper had 4),
+then the offline study: 2.5 passes through each logged learning phase with a
+simulated wrist actuator.
+
+Readings (fidelity notes, also in the report):
+
+* The user's elbow and hand, and so the wrist target, do not depend on the
+  wrist. Each trial simulates the closed-loop user once (its own seed: a new
+  session) and runs the five controllers through that stream, each learning
+  online in one pass: a paired comparison.
+* "Two levels of discretization on each signal axis (3 and 5 for ACRL
+  learners and 4 and 9 for prediction learners, with 5 and 8 overlapping
+  tilings respectively) and a single bias unit": each learner tiles all its
+  inputs jointly at two resolutions (ACRL: N = 3 and 5, 5 tilings each, m =
+  11; predictions: N = 4 and 9, 8 tilings each, m = 17), as the 2011
+  learner does ("as per Pilarski et al. [26]").
+* ACRL: sigma = exp(w_sigma . x) (sigma_c = 1), the 2013 sigma update
+  [(a-mu)^2 - sigma^2] x and mean update (a-mu) x, replacing critic trace,
+  actions (wrist velocity, rad/s) held 3 steps. Predictions: replacing
+  traces decaying by gamma_p lambda_p (see :mod:`myolearn.learn.horde`).
+* Controller inputs use the normalised predictions P (1 - gamma_p), on the
+  signals' own scale; Direct W-Predictive steers towards P_w* (1 - gamma_p).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control import WristTarget
+from ..control.envs import WristEnv
+from ..control.subject import SplicedEMG
+from ..control.wrist import WristActuator, run_wrist
+from ..features import TileCoder, Tiling
+from ..learn import GVF, ActorCritic, Horde
+
+__all__ = ["Config2013", "CONTROLLERS", "run_2013", "user_stream"]
+
+CONTROLLERS = ("Direct W-Reactive", "Direct W-Predictive", "Full-Reactive ACRL", "EH-Predictive ACRL",
+               "W-Predictive ACRL")
+ACRL = CONTROLLERS[2:]
+# signal ranges (the 2013 arm and the device): elbow, hand, wrist, elbow velocity, hand velocity, channel pairs
+RANGES = {"elbow": (0.035, 1.545), "hand": (0.0, 1.0), "wrist": (-1.824, 1.824), "d_elbow": (-2.0, 2.0),
+          "d_hand": (-1.0, 1.0), "ch12": (-1.0, 1.0), "ch34": (-1.0, 1.0)}
+PRED_INPUTS = ("elbow", "hand", "d_elbow", "d_hand", "ch12", "ch34")
+STATE = {"Full-Reactive ACRL": ("elbow", "hand", "wrist", "d_elbow", "d_hand", "ch12", "ch34"),
+         "EH-Predictive ACRL": ("P_elbow", "P_hand", "wrist"),
+         "W-Predictive ACRL": ("P_wrist", "wrist")}
+
+
+@dataclass
+class Config2013:
+    """Everything a 2013 run depends on (written to ``config.json``; ``--config`` reads it back)."""
+
+    trials: int = 4
+    seed: int = 0
+    rate: float = 30.0
+    prelearning_min: float = 1.7
+    learning_min: float = 21.0
+    offline_passes: float = 2.5
+    emg: str = "synthetic"  # or "spliced": real myo_readings segments (needs --data)
+    data: str | None = None
+    alpha_v: float = 0.1  # / m
+    alpha_mu: float = 0.005  # / m
+    alpha_sigma_online: float = 0.5  # x alpha_mu
+    alpha_sigma_offline: float = 0.25  # x alpha_mu
+    gamma: float = 0.96
+    lambda_w: float = 0.3
+    lambda_v: float = 0.7
+    sigma_min: float = 0.01
+    hold_steps: int = 3
+    lambda_p: float = 0.999
+    gamma_p: float = 0.97
+    alpha_p: float = 0.3  # / m
+    direct_gain: float = 10.0
+    wrist_delay: float = 1 / 30  # s, the simulated wrist actuator's transport delay (one step)
+    bin_steps: int = 100
+    last_steps: int = 3000
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def quick(cls, **kw) -> Config2013:
+        """A short run for tests and CI: 2 trials of 8 min, 1.5 offline passes."""
+        base = dict(trials=2, learning_min=8.0, offline_passes=1.5)
+        base.update(kw)
+        return cls(**base)
+
+
+# ---------------------------------------------------------------------------- the user's stream
+def user_stream(cfg: Config2013, seed: int, progress=None) -> dict[str, np.ndarray]:
+    """Simulate the closed-loop user for pre-learning + learning; returns per-step signals."""
+    emg = None
+    if cfg.emg == "spliced":
+        if not cfg.data:
+            raise ValueError("emg='spliced' needs the shared recordings (--data)")
+        folder = Path(cfg.data) / "myo_readings" / "_readings_right_hand" / "12345-1"
+        emg = SplicedEMG.from_myo_session(folder, seed=seed)
+    elif cfg.emg != "synthetic":
+        raise ValueError(f"emg must be 'synthetic' or 'spliced', got {cfg.emg!r}")
+    env = WristEnv(dt=1.0 / cfg.rate, emg=emg)
+    env.reset(seed=seed)
+    target = WristTarget()
+    T = int(round((cfg.prelearning_min + cfg.learning_min) * 60 * cfg.rate))
+    out = {k: np.zeros(T) for k in ("elbow", "hand", "d_elbow", "d_hand", "ch12", "ch34", "target")}
+    arm = env.arm
+    for t in range(T):
+        v_user, _ = env.user_step()
+        arm.step([v_user[0], v_user[1], 0.0])
+        p, v = arm.servo.position, arm.servo.velocity
+        out["elbow"][t], out["hand"][t] = p[0], p[1]
+        out["d_elbow"][t], out["d_hand"][t] = v[0], v[1]
+        out["ch12"][t], out["ch34"][t] = env._d
+        out["target"][t] = target(p[0], p[1])
+        if progress is not None and t % 1000 == 0:
+            progress(1000)
+    out["n_pre"] = np.array(int(round(cfg.prelearning_min * 60 * cfg.rate)))
+    return out
+
+
+def _coder(names, resolutions, tilings) -> TileCoder:
+    d = len(names)
+    return TileCoder([RANGES[n.replace("P_", "") if n != "P_wrist" else "wrist"] for n in names],
+                     [Tiling(tuple(range(d)), r, tilings) for r in resolutions])
+
+
+def prediction_coder() -> TileCoder:
+    return _coder(PRED_INPUTS, (4, 9), 8)
+
+
+def acrl_coder(name: str) -> TileCoder:
+    return _coder(STATE[name], (3, 5), 5)
+
+
+def predictions(cfg: Config2013, s: dict[str, np.ndarray], order: np.ndarray) -> np.ndarray:
+    """Online normalised predictions P (1 - gamma_p) of elbow, hand and wrist target along ``order``.
+
+    ``order`` lists the stream's steps in the order they are experienced
+    (one pass online; pre-learning then several passes offline). The
+    prediction learners start at the first step (in pre-learning).
+    """
+    coder = prediction_coder()
+    m = coder.n_active
+    X = coder.indices_batch(np.stack([s[k][order] for k in PRED_INPUTS], axis=1))
+    sig = np.stack([s["elbow"][order], s["hand"][order], s["target"][order]], axis=1)
+    h = Horde(coder.n_features, [GVF(n, cfg.gamma_p, cfg.lambda_p, cfg.alpha_p / m)
+                                 for n in ("P_elbow", "P_hand", "P_wrist")])
+    P = h.learn_batch(X, sig[1:])  # cumulant of step t -> t+1 is the signal at t+1
+    return P * (1.0 - cfg.gamma_p)
+
+
+def _acrl(cfg: Config2013, name: str, sigma_frac: float, seed: int) -> ActorCritic:
+    coder = acrl_coder(name)
+    m = coder.n_active
+    return ActorCritic(coder, 1, alpha_v=cfg.alpha_v / m, alpha_mu=cfg.alpha_mu / m,
+                       alpha_sigma=sigma_frac * cfg.alpha_mu / m, gamma=cfg.gamma, lambda_v=cfg.lambda_v,
+                       lambda_w=cfg.lambda_w, critic_trace="replacing", mean_update="paper",
+                       sigma_update="pilarski2013", sigma_c=1.0, sigma_min=cfg.sigma_min, action_low=-3.0,
+                       action_high=3.0, hold_steps=cfg.hold_steps, seed=seed)
+
+
+def run_controllers(cfg: Config2013, s: dict[str, np.ndarray], order: np.ndarray, n_pre: int, P: np.ndarray,
+                    sigma_frac: float, seed: int) -> dict[str, dict[str, np.ndarray]]:
+    """Every controller through the steps ``order`` (the first ``n_pre`` under Direct W-Reactive)."""
+    target = s["target"][order]
+    cols = {k: s[k][order] for k in RANGES if k != "wrist"}
+    cols.update({"P_elbow": P[:, 0], "P_hand": P[:, 1], "P_wrist": P[:, 2], "wrist": np.zeros(len(order))})
+    act = WristActuator(dt=1.0 / cfg.rate, gain=cfg.direct_gain, delay=cfg.wrist_delay)
+    T = len(order)
+    res = {}
+    for i, name in enumerate(CONTROLLERS):
+        mode = np.zeros(T, dtype=np.int64)
+        goal = target.copy()
+        if name == "Direct W-Predictive":
+            goal[n_pre:] = P[n_pre:, 2]
+        learner = None
+        O = np.zeros((T, 1))
+        w_col = -1
+        if name in ACRL:
+            mode[n_pre:] = 1
+            names = STATE[name]
+            O = np.stack([cols[k] for k in names], axis=1)
+            w_col = names.index("wrist")
+            learner = _acrl(cfg, name, sigma_frac, seed * 100 + i)
+        r = run_wrist(O, target, mode, goal=goal, learner=learner, w_col=w_col, actuator=act)
+        r["target"] = target
+        r["prediction"] = P[:, 2]
+        if learner is not None:
+            r["sigma_end"] = learner.sigma.copy()
+        res[name] = r
+    return res
+
+
+# ---------------------------------------------------------------------------- analysis
+def _bins(r: np.ndarray, k: int) -> np.ndarray:
+    n = len(r) // k
+    return r[: n * k].reshape(n, k).mean(axis=1)
+
+
+def notch_ci(x: np.ndarray) -> tuple[float, float, float]:
+    """Median and its 95 % confidence interval as box-plot notches draw it (1.57 IQR / sqrt(n))."""
+    q1, med, q3 = np.percentile(x, [25, 50, 75])
+    h = 1.57 * (q3 - q1) / np.sqrt(len(x))
+    return float(med), float(med - h), float(med + h)
+
+
+def lead_times(theta: np.ndarray, target: np.ndarray, rate: float, window_s: float = 2.0,
+               move: float = 0.05) -> np.ndarray:
+    """Anticipation per target change, in s (positive: the wrist moved first).
+
+    For each change of the target (with no other change in the ``window_s``
+    before it), the onset is the start of the wrist's final approach: from
+    then until ``window_s`` after the change it stays more than ``move`` rad
+    past where it was ``window_s`` before the change, towards the new target.
+    Changes the wrist does not follow for good within the window are skipped.
+    """
+    w = int(window_s * rate)
+    changes = np.flatnonzero(np.abs(np.diff(target)) > 0.1) + 1
+    out = []
+    for c in changes:
+        if c - w < 0 or c + w >= len(theta):
+            continue
+        if np.any(np.abs(np.diff(target[c - w:c])) > 0.1):  # another change in the window
+            continue
+        d = np.sign(target[c] - target[c - 1])
+        above = (theta[c - w:c + w] - theta[c - w]) * d > move
+        if not above[-1]:
+            continue
+        below = np.flatnonzero(~above)
+        onset = 0 if len(below) == 0 else below[-1] + 1
+        out.append((w - onset) / rate)
+    return np.array(out)
+
+
+def analyse(cfg: Config2013, online: list[dict], offline: list[dict], n_pre: int) -> dict[str, Any]:
+    """Learning curves, final-period statistics, anticipation and the paper's claims."""
+    k, last = cfg.bin_steps, cfg.last_steps
+    m: dict[str, Any] = {"online": {}, "offline": {}}
+    for phase, runs in (("online", online), ("offline", offline)):
+        for name in CONTROLLERS:
+            rw = np.stack([r[name]["reward"][n_pre:] for r in runs])
+            curve = np.stack([_bins(x, k) for x in rw])
+            pooled_last = rw[:, -last:].ravel()
+            med, lo, hi = notch_ci(pooled_last)
+            leads = np.concatenate([lead_times(r[name]["theta"][-int(5 * 60 * cfg.rate):],
+                                               r[name]["target"][-int(5 * 60 * cfg.rate):], cfg.rate) for r in runs])
+            m[phase][name] = {
+                "curve_mean": curve.mean(axis=0).tolist(), "curve_std": curve.std(axis=0).tolist(),
+                "last_median": med, "last_ci95": [lo, hi], "last_mean": float(pooled_last.mean()),
+                "first_mean": float(rw[:, :last].mean()),
+                "first20min_mean": float(rw[:, : int(20 * 60 * cfg.rate)].mean()),
+                "lead_s_median": float(np.median(leads)) if len(leads) else None, "lead_events": int(len(leads)),
+            }
+    pre = np.concatenate([r["Direct W-Reactive"]["reward"][:n_pre] for r in online])
+    m["prelearning_reactive"] = dict(zip(("median", "ci_low", "ci_high"), notch_ci(pre), strict=True))
+    m["prelearning_reactive"]["mean"] = float(pre.mean())
+    # time for Direct W-Predictive to reach a viable policy: its error averaged over 10 bins (~33 s) first
+    # within 1.5 times its final error (last 3000 steps)
+    curve = np.array(m["online"]["Direct W-Predictive"]["curve_mean"])
+    final = m["online"]["Direct W-Predictive"]["last_mean"]
+    smooth = np.array([curve[i:i + 10].mean() for i in range(max(1, len(curve) - 9))])
+    ok = np.flatnonzero(smooth >= 1.5 * final)
+    t_viable = None if len(ok) == 0 else float(ok[0] * k / cfg.rate / 60)
+    on, off = m["online"], m["offline"]
+    dp = on["Direct W-Predictive"]["last_median"]
+    claims = [
+        {"claim": "Direct W-Predictive reaches a viable policy within about 2.5 min",
+         "held": t_viable is not None and t_viable <= 3.0,
+         "values": {"minutes_to_viable": t_viable,
+                    "viable_means": "33 s mean error within 1.5x its final (last 3000 steps) error"}},
+        {"claim": "Direct W-Predictive earns more reward than every ACRL method (last 3000 steps)",
+         "held": all(dp > on[a]["last_median"] for a in ACRL),
+         "values": {n: on[n]["last_median"] for n in ("Direct W-Predictive", *ACRL)}},
+        {"claim": "the ACRL methods improve over learning",
+         "held": all(on[a]["last_mean"] > on[a]["first_mean"] for a in ACRL),
+         "values": {a: {"first_3000": on[a]["first_mean"], "last_3000": on[a]["last_mean"]} for a in ACRL}},
+        {"claim": "offline, W-Predictive ACRL learns fastest of the ACRL methods",
+         "held": off["W-Predictive ACRL"]["first20min_mean"] > max(off[a]["first20min_mean"] for a in ACRL[:2]),
+         "values": {a: off[a]["first20min_mean"] for a in ACRL}},
+        {"claim": "the predictive controllers start moving before the target changes, the reactive one after",
+         "held": (on["Direct W-Predictive"]["lead_s_median"] or -1) > 0 > (on["Direct W-Reactive"]["lead_s_median"]
+                                                                             or 1),
+         "values": {n: on[n]["lead_s_median"] for n in CONTROLLERS}},
+    ]
+    m["claims"] = claims
+    return m
+
+
+# ---------------------------------------------------------------------------- figures
+def figures(cfg: Config2013, report, online, offline, metrics, n_pre) -> None:
+    import matplotlib.pyplot as plt
+
+    colours = dict(zip(CONTROLLERS, ("#555555", "#d62728", "#1f77b4", "#2ca02c", "#9467bd"), strict=True))
+    for phase in ("online", "offline"):
+        fig, ax = plt.subplots(figsize=(9, 4.2))
+        for name in CONTROLLERS:
+            c = np.array(metrics[phase][name]["curve_mean"])
+            sd = np.array(metrics[phase][name]["curve_std"])
+            t = (np.arange(len(c)) + 0.5) * cfg.bin_steps / cfg.rate / 60
+            ax.plot(t, c, color=colours[name], label=name, lw=1.2)
+            ax.fill_between(t, c - sd, c + sd, color=colours[name], alpha=0.12)
+        ax.axhline(metrics["prelearning_reactive"]["mean"], color="k", ls=":", lw=1,
+                   label="Direct W-Reactive in pre-learning")
+        ax.set_xlabel(f"{phase} learning time (min)")
+        ax.set_ylabel(f"reward per step (mean of {cfg.bin_steps}-step bins)")
+        ax.legend(fontsize=8, loc="lower right")
+        ax.set_title(f"Learning curves, {phase} (n = {len(online if phase == 'online' else offline)})")
+        report.figure(fig, f"learning_curves_{phase}", f"Like Fig. {3 if phase == 'online' else 4}a: binned reward "
+                      "over learning, mean and spread (one standard deviation) over trials.")
+        fig, ax = plt.subplots(figsize=(9, 4))
+        runs = online if phase == "online" else offline
+        data = [np.concatenate([r["Direct W-Reactive"]["reward"][:n_pre] for r in online])]
+        data += [np.concatenate([r[n]["reward"][-cfg.last_steps:] for r in runs]) for n in CONTROLLERS]
+        ax.boxplot(data, notch=True, showfliers=False)
+        ax.set_xticks(range(1, len(data) + 1), ["W-Reactive\n(pre-learning)"] + [n.replace(" ", "\n", 1)
+                                                                                   for n in CONTROLLERS], fontsize=8)
+        ax.set_ylabel("reward per step")
+        ax.set_title(f"Last {cfg.last_steps} steps of {phase} learning (notches: 95 % CI of the median)")
+        report.figure(fig, f"boxplots_{phase}", f"Like Fig. {3 if phase == 'online' else 4}b: quartiles of the reward "
+                      f"over the last {cfg.last_steps} steps, against Direct W-Reactive in pre-learning.")
+    fig, axes = plt.subplots(2, 4, figsize=(13, 5), sharey=True)
+    span = int(40 * cfg.rate)
+    for row, runs in enumerate((online, offline)):
+        for col, name in enumerate(("Direct W-Predictive", "Full-Reactive ACRL", "W-Predictive ACRL",
+                                    "EH-Predictive ACRL")):
+            r = runs[0][name]
+            t = np.arange(span) / cfg.rate
+            axes[row, col].plot(t, r["target"][-span:], color="0.6", lw=2)
+            axes[row, col].plot(t, r["theta"][-span:], color="#d62728", lw=1)
+            axes[row, col].set_title(f"{name}\n({'online' if row == 0 else 'offline'})", fontsize=9)
+    axes[1, 0].set_xlabel("time (s)")
+    axes[0, 0].set_ylabel("wrist (rad)")
+    report.figure(fig, "wrist_trajectories", "Like Fig. 5: target (grey) and achieved (red) wrist angle in the last "
+                  "40 s of online (top) and offline (bottom) learning.")
+    fig, axes = plt.subplots(1, 4, figsize=(13, 3.2), sharey=True)
+    cases = (("Direct W-Reactive", online, -1), ("Direct W-Predictive", online, -1),
+             ("Direct W-Predictive", online, 0), ("W-Predictive ACRL", offline, -1))
+    for ax, (name, runs, where) in zip(axes, cases, strict=True):
+        r = runs[0][name]
+        tg = r["target"]
+        ch = np.flatnonzero(np.abs(np.diff(tg)) > 0.1) + 1
+        ch = ch[ch > n_pre + 60] if where == 0 else ch[ch < len(tg) - 60]
+        c = ch[0] if where == 0 else ch[-1]
+        sl = slice(c - int(2 * cfg.rate), c + int(2 * cfg.rate))
+        t = np.arange(sl.stop - sl.start) / cfg.rate - 2
+        ax.plot(t, tg[sl], color="0.6", lw=2, label="target")
+        ax.plot(t, r["theta"][sl], color="#d62728", lw=1.2, label="achieved")
+        ax.plot(t, r["prediction"][sl], "--", color="#1f77b4", lw=1, label="predicted")
+        ax.axvline(0, color="k", lw=0.5)
+        ax.set_title(f"{name}\n{'start' if where == 0 else 'end'} of {'online' if runs is online else 'offline'}",
+                     fontsize=9)
+        ax.set_xlabel("time from target change (s)")
+    axes[0].legend(fontsize=7)
+    report.figure(fig, "anticipation", "Like Fig. 6: 4 s around a target change: target (grey), achieved (red) and "
+                  "predicted (dashed blue) wrist angle.")
+
+
+# ---------------------------------------------------------------------------- driver
+NOTES = [
+    "Each trial simulates the closed-loop user once (new seed = new session) and runs all five controllers "
+    "through the same stream; the user's elbow and hand (and so the wrist target) do not depend on the wrist, so "
+    "this is the online protocol with a paired comparison.",
+    "Tile coding read as joint tilings of all inputs at two resolutions: ACRL N = 3 and 5 with 5 tilings each "
+    "(m = 11), predictions N = 4 and 9 with 8 tilings each (m = 17), plus a bias unit.",
+    "Prediction traces decay by gamma_p lambda_p (the printed form omits gamma; see the README).",
+    "Controllers see normalised predictions P (1 - gamma_p); Direct W-Predictive steers towards P_w* (1 - gamma_p).",
+    "Direct controllers: v = clip(10 (goal - wrist), +-3 rad/s), 'as quickly as possible' without chattering.",
+    "The simulated user, its EMG and the wrist target table for closed-hand poses are ours (see README).",
+    "'Viable policy': Direct W-Predictive's error averaged over 10 bins (about 33 s) first comes within 1.5 times "
+    "its final error (mean of the last 3000 steps); minutes counted from the start of learning.",
+    "Anticipation lead: per target change (no other change within 2 s), seconds between the start of the wrist's "
+    "final approach (staying 0.05 rad past its earlier position, toward the new target) and the change, over the "
+    "last 5 min; positive = anticipation.",
+    "The simulated wrist actuator (and the 2013 arm) has a one-step (33 ms) transport delay and a 50 ms lag: the "
+    "paper's 'minor but consistent delay'. With 0.1 s the ACRL learners, whose actor traces decay by 0.29 per "
+    "step, barely learn in 21 min.",
+]
+
+
+def run_2013(cfg: Config2013, out: str | Path, progress: bool = True, echo=print) -> dict[str, Any]:
+    """Run the 2013 protocol and write the report; returns the metrics."""
+    from ..report import Report
+
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        tqdm = None
+    n_pre = int(round(cfg.prelearning_min * 60 * cfg.rate))
+    n_learn = int(round(cfg.learning_min * 60 * cfg.rate))
+    T = n_pre + n_learn
+    online, offline = [], []
+    bar = tqdm(total=cfg.trials * T, desc="2013 user sessions", unit="step", disable=not progress,
+               mininterval=1.0) if tqdm else None
+    for trial in range(cfg.trials):
+        seed = cfg.seed * 1000 + trial
+        s = user_stream(cfg, seed, progress=bar.update if bar else None)
+        order = np.arange(T)
+        P = predictions(cfg, s, order)
+        online.append(run_controllers(cfg, s, order, n_pre, P, cfg.alpha_sigma_online, seed))
+        n_off = int(round(cfg.offline_passes * n_learn))
+        off_order = np.concatenate([np.arange(n_pre), n_pre + (np.arange(n_off) % n_learn)])
+        P_off = predictions(cfg, s, off_order)
+        offline.append(run_controllers(cfg, s, off_order, n_pre, P_off, cfg.alpha_sigma_offline, seed + 500))
+    if bar:
+        bar.close()
+    metrics = analyse(cfg, online, offline, n_pre)
+    metrics["protocol"] = {"steps_prelearning": n_pre, "steps_learning": n_learn, "rate_hz": cfg.rate,
+                           "trials": cfg.trials, "offline_steps": int(round(cfg.offline_passes * n_learn))}
+    rep = Report("Pilarski, Dick and Sutton 2013: prediction learning for multi-joint control", out,
+                 paper="Real-time prediction learning for the simultaneous actuation of multiple prosthetic joints "
+                       "(ICORR 2013), replicated with a simulated user and arm.")
+    rows = [{"controller": n, "online last-3000 median": metrics["online"][n]["last_median"],
+             "95% CI": metrics["online"][n]["last_ci95"], "offline last-3000 median": metrics["offline"][n][
+                 "last_median"], "anticipation lead (s)": metrics["online"][n]["lead_s_median"]}
+            for n in CONTROLLERS]
+    rep.table("Summary (reward per step = -|wrist error| in rad)", rows)
+    rep.claims(metrics["claims"])
+    figures(cfg, rep, online, offline, metrics, n_pre)
+    rep.write(metrics, {"experiment": "pilarski2013", **asdict(cfg)}, NOTES)
+    echo(_summary(metrics))
+    return metrics
+
+
+def _summary(m: dict[str, Any]) -> str:
+    lines = [f"{'controller':22s} {'online median':>14s} {'offline median':>15s} {'lead (s)':>9s}"]
+    for n in CONTROLLERS:
+        lead = m["online"][n]["lead_s_median"]
+        lines.append(f"{n:22s} {m['online'][n]['last_median']:14.3f} {m['offline'][n]['last_median']:15.3f} "
+                     f"{'' if lead is None else f'{lead:9.2f}'}")
+    lines.append("claims: " + "; ".join(f"{'HELD' if c['held'] else 'not held'}: {c['claim']}" for c in m["claims"]))
+    return "\n".join(lines)
