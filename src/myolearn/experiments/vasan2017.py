@@ -1,0 +1,303 @@
+"""Vasan and Pilarski: context-aware learning from demonstration with a camera's colour context.
+
+The task (Sec. III): grasp an object on the table, lift it by flexing the
+elbow, extend the arm, drop it. The elbow follows the user's myoelectric
+signal (biceps minus triceps MAV) through proportional control and is the
+same for the three objects (a large blue ball, a red sponge, a small yellow
+ball); the wrist rotation, wrist flexion and hand trajectories that the
+training arm demonstrates differ per object. Three GVFs predict those three
+target angles at a 1 s time scale from the elbow angle and velocity, the
+object class (from the camera, by colour) and the EMG difference, with a
+hashed tile coding (32 tilings, N = 10, 8192 + bias: m = 33), alpha =
+0.1/m, lambda = 0.7, gamma = 0.99.
+
+Readings (fidelity notes, also in the report):
+
+* Rate 100 Hz, so gamma = 0.99 is the paper's 1 s time scale (1/(1-gamma) =
+  100 steps).
+* Demonstrations are simulated (rest, lift, examine, extend, with jittered
+  durations; the per-object wrist trajectories scale with the lift progress
+  and the hand closes on the object over the first 15 % of the lift, so
+  "there exists a policy that could map any given elbow position uniquely
+  into a combination of higher dimensional joint movements"); camera frames
+  are rendered and classified by colour; the EMG is synthetic. Each object
+  is demonstrated in a block (15 min to train, 5 min to test, as the paper).
+* Training is two passes over the training recording; testing is one pass
+  over the test recording with learning continuing (the paper replays its
+  recordings to "simulate real-time sampling and learning"); the error with
+  the trained weights frozen is reported too (the shared bias unit drifts
+  towards the last-demonstrated object).
+* "Without vision" is the same learner with the object-class input held at
+  0 (same coder, same features per other input).
+* GVF traces accumulate, ``e <- gamma lambda e + x`` (the paper's equation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control.subject import MAV_SCALE, SyntheticEMG
+from ..features import TileCoder, Tiling
+from ..learn import GVF, Horde
+from ..signals import ColourClassifier, ProportionalControl, SceneRenderer
+
+__all__ = ["ConfigVasan", "run_vasan", "demonstrations", "true_returns", "OBJECT_POSES"]
+
+JOINTS = ("wrist_rotation", "wrist_flexion", "hand")
+#: object -> (wrist rotation at full lift, wrist flexion at full lift, hand grip) in rad / open fraction
+OBJECT_POSES = {1: (0.9, -0.3, 0.6), 2: (0.0, 0.6, 0.25), 3: (-0.8, 0.25, 0.05)}
+NAMES = {1: "blue ball", 2: "red sponge", 3: "yellow ball"}
+ELBOW_REST, ELBOW_UP = 0.2, 1.3
+
+
+@dataclass
+class ConfigVasan:
+    """Everything a Vasan and Pilarski run depends on (written to ``config.json``)."""
+
+    seed: int = 0
+    trials: int = 1  # independent repetitions of the whole study (seeds)
+    rate: float = 100.0
+    train_min: float = 15.0  # per object
+    test_min: float = 5.0  # per object
+    passes: int = 2
+    gamma: float = 0.99
+    lambda_: float = 0.7
+    alpha: float = 0.1  # / m
+    tilings: int = 32
+    resolution: int = 10
+    memory: int = 8192
+    camera_fps: float = 5.0
+    frame_height: int = 60
+    frame_width: int = 80
+    data: str | None = None
+
+    @classmethod
+    def quick(cls, **kw) -> ConfigVasan:
+        base = dict(train_min=3.0, test_min=1.0)
+        base.update(kw)
+        return cls(**base)
+
+
+def _smooth(x0, x1, n):
+    s = 0.5 - 0.5 * np.cos(np.linspace(0, np.pi, max(n, 1)))
+    return x0 + (x1 - x0) * s
+
+
+def demonstrations(cfg: ConfigVasan, minutes: float, seed: int, classifier: ColourClassifier) -> dict[str, np.ndarray]:
+    """Simulated demonstrations of each object in turn: inputs, class, EMG difference and targets."""
+    rng = np.random.default_rng(seed)
+    dt = 1.0 / cfg.rate
+    per_object = int(minutes * 60 * cfg.rate)
+    parts = []
+    for obj in (1, 2, 3):
+        rot, flx, grip = OBJECT_POSES[obj]
+        qe, grips = [], []
+        while len(qe) < per_object:
+            amp = rng.uniform(0.9, 1.1)
+            top = ELBOW_REST + (ELBOW_UP - ELBOW_REST) * amp
+            g = float(np.clip(grip * rng.uniform(0.85, 1.15), 0, 1))
+            for dur, e0, e1 in ((rng.uniform(0.8, 1.6), ELBOW_REST, ELBOW_REST),  # reach, rest
+                                (rng.uniform(1.6, 2.4), ELBOW_REST, top),  # grasp and lift
+                                (rng.uniform(0.7, 1.3), top, top),  # examine
+                                (rng.uniform(1.6, 2.4), top, ELBOW_REST)):  # extend, drop
+                n = int(dur * cfg.rate)
+                qe.append(_smooth(e0, e1, n))
+                grips.append(np.full(n, g))
+        qe = np.concatenate(qe)[:per_object]
+        g = np.concatenate(grips)[:per_object]
+        lift = (qe - ELBOW_REST) / (ELBOW_UP - ELBOW_REST)
+        # every target is a function of the elbow position (the paper: "there exists a policy that could map any
+        # given elbow position uniquely" into them): the hand closes on the object over the first 15 % of the
+        # lift and opens again at the end of the extension
+        hand = 1.0 - (1.0 - g) * np.clip(lift / 0.15, 0.0, 1.0)
+        parts.append({"intent": qe, "hand": hand, "wrist_rotation": rot * lift + 0.02 * rng.standard_normal(per_object),
+                      "wrist_flexion": flx * lift + 0.02 * rng.standard_normal(per_object), "object": np.full(per_object, obj)})
+    d = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    T = len(d["intent"])
+    # the elbow under proportional myoelectric control, driven by synthetic biceps/triceps EMG
+    pc = ProportionalControl(threshold=0.1, gain=2.0, max_velocity=1.5)
+    emg_rate = 200.0
+    per = int(round(emg_rate * dt)) or 1
+    src = SyntheticEMG(2, emg_rate, seed=seed + 7)
+    intent_v = np.gradient(d["intent"], dt)
+    elbow = np.empty(T)
+    d_elbow = np.empty(T)
+    diff = np.empty(T)
+    theta, mav = ELBOW_REST, np.zeros(2)
+    for t in range(T):
+        v_star = intent_v[t] + 4.0 * (d["intent"][t] - theta)
+        dd = 0.0 if abs(v_star) < 0.03 else np.sign(v_star) * (pc.threshold + min(abs(v_star), pc.max_velocity) / pc.gain)
+        act = np.array([max(dd, 0.0), max(-dd, 0.0)]) + 0.03
+        x = src.samples(act, per)
+        mav = 0.9 * mav + 0.1 * np.abs(x).mean(axis=0) / MAV_SCALE  # ~100 ms smoothing, as MAV windows
+        diff[t] = mav[0] - mav[1]
+        v = pc(diff[t])
+        theta = float(np.clip(theta + v * dt, 0.0, 1.6))
+        elbow[t], d_elbow[t] = theta, v
+    # the camera: a rendered frame every 1/camera_fps s, classified by colour, held between frames
+    cam = SceneRenderer(cfg.frame_height, cfg.frame_width, seed=seed + 11)
+    every = max(1, int(round(cfg.rate / cfg.camera_fps)))
+    cls = np.empty(T, dtype=np.int64)
+    conf = np.empty(T)
+    for t in range(0, T, every):
+        det = classifier(cam.render(int(d["object"][t])))
+        cls[t:t + every], conf[t:t + every] = det.label, det.confidence
+    d.update({"elbow": elbow, "d_elbow": d_elbow, "emg_diff": diff, "class": cls, "class_confidence": conf})
+    return d
+
+
+def true_returns(c: np.ndarray, gamma: float) -> np.ndarray:
+    """Discounted return of the cumulant from each step, computed backwards from the recorded future:
+    ``G_t = c_{t+1} + gamma G_{t+1}`` (the recording's end treated as the horizon)."""
+    G = np.zeros(len(c))
+    acc = 0.0
+    for t in range(len(c) - 2, -1, -1):
+        acc = c[t + 1] + gamma * acc
+        G[t] = acc
+    return G
+
+
+def _coder(cfg: ConfigVasan) -> TileCoder:
+    return TileCoder([(0.0, 1.6), (-1.5, 1.5), (0, 0), (-1.0, 1.0)],
+                     [Tiling((0, 1, 2, 3), cfg.resolution, cfg.tilings)], integer_inputs={2: 4},
+                     memory_size=cfg.memory)
+
+
+def _inputs(d, vision: bool) -> np.ndarray:
+    cls = d["class"] if vision else np.zeros_like(d["class"])
+    return np.stack([d["elbow"], np.clip(d["d_elbow"], -1.5, 1.5), cls, np.clip(d["emg_diff"], -1, 1)], axis=1)
+
+
+def _learn(cfg, train, test, vision):
+    coder = _coder(cfg)
+    m = coder.n_active
+    h = Horde(coder.n_features, [GVF(j, cfg.gamma, cfg.lambda_, cfg.alpha / m, "accumulating") for j in JOINTS])
+    Xtr = coder.indices_batch(_inputs(train, vision))
+    C = np.stack([train[j] for j in JOINTS], axis=1)
+    online = []
+    for _ in range(cfg.passes):
+        online.append(h.learn_batch(Xtr, C[1:]) * (1 - cfg.gamma))
+    Xte = coder.indices_batch(_inputs(test, vision))
+    frozen = np.zeros((len(Xte), len(JOINTS)))
+    for t in range(len(Xte)):  # the trained weights, not learning: exposes interference between blocks
+        frozen[t] = h.predict(Xte[t])
+    Cte = np.stack([test[j] for j in JOINTS], axis=1)
+    P = h.learn_batch(Xte, Cte[1:])  # the test pass: real-time sampling and learning continue
+    return {"train": np.concatenate(online), "test": P * (1 - cfg.gamma), "frozen": frozen * (1 - cfg.gamma), "m": m}
+
+
+def run_vasan(cfg: ConfigVasan, out: str | Path, progress: bool = True, echo=print) -> dict[str, Any]:
+    """Run the study and write the report; returns the metrics."""
+    import matplotlib.pyplot as plt
+
+    from ..report import Report
+
+    results = []
+    for trial in range(cfg.trials):
+        seed = cfg.seed * 1000 + trial
+        calib = SceneRenderer(cfg.frame_height, cfg.frame_width, seed=seed + 101)
+        frames, labels = zip(*[(calib.render(k % 4), k % 4) for k in range(120)], strict=True)
+        clf = ColourClassifier().fit(frames, labels)
+        train = demonstrations(cfg, cfg.train_min, seed, clf)
+        test = demonstrations(cfg, cfg.test_min, seed + 1, clf)
+        res = {"train": train, "test": test, "class_accuracy": float(np.mean(test["class"] == test["object"]))}
+        for vision in (True, False):
+            res["vision" if vision else "no_vision"] = _learn(cfg, train, test, vision)
+        results.append(res)
+    metrics: dict[str, Any] = {"joints": {}, "class_accuracy": [r["class_accuracy"] for r in results]}
+    for j, name in enumerate(JOINTS):
+        row = {}
+        for key in ("vision", "no_vision"):
+            rr, rt, rf = [], [], []
+            for r in results:
+                G = true_returns(r["test"][name], cfg.gamma) * (1 - cfg.gamma)
+                keep = slice(0, len(G) - int(5 / (1 - cfg.gamma)))  # drop the last 5 time scales: G is truncated there
+                P = r[key]["test"][:, j]
+                rr.append(np.sqrt(np.mean((P[keep] - G[keep]) ** 2)))
+                rt.append(np.sqrt(np.mean((P - r["test"][name]) ** 2)))
+                rf.append(np.sqrt(np.mean((r[key]["frozen"][keep, j] - G[keep]) ** 2)))
+            row[key] = {"rmse_vs_return": float(np.mean(rr)), "rmse_vs_target": float(np.mean(rt)),
+                        "frozen_rmse_vs_return": float(np.mean(rf))}
+        row["ratio"] = row["vision"]["rmse_vs_return"] / row["no_vision"]["rmse_vs_return"]
+        metrics["joints"][name] = row
+    # when the vision predictions became accurate in the first training pass: their 1-min RMSE against the
+    # true return first within 1.5x its value in the pass's last minute
+    r0 = results[0]
+    n_tr = len(r0["train"]["hand"])
+    G_tr = np.stack([true_returns(r0["train"][n], cfg.gamma) * (1 - cfg.gamma) for n in JOINTS], axis=1)
+    err = np.sqrt(((r0["vision"]["train"][:n_tr] - G_tr[:n_tr]) ** 2).mean(axis=1))
+    win = int(60 * cfg.rate)
+    roll = np.array([err[i:i + win].mean() for i in range(0, n_tr - win, win)])
+    final = roll[-1]
+    t_acc = float(np.flatnonzero(roll <= 1.5 * final)[0]) if len(roll) else None
+    metrics["minutes_to_accurate"] = t_acc
+    claims = [
+        {"claim": "vision context lets the GVFs tell apart synergies with the same EMG: prediction error clearly "
+                  "below the no-vision GVFs' for every joint (with vision at least 20 % lower)",
+         "held": all(metrics["joints"][n]["ratio"] < 0.8 for n in JOINTS),
+         "values": {n: metrics["joints"][n]["ratio"] for n in JOINTS}},
+        {"claim": "accurate predictions after about 5-6 min of real-time sampling and learning",
+         "held": t_acc is not None and t_acc <= 7.0,
+         "values": {"minutes_to_accurate": t_acc, "training_minutes_per_pass": 3 * cfg.train_min}},
+    ]
+    metrics["claims"] = claims
+    rep = Report("Vasan and Pilarski: context-aware learning from demonstration", out,
+                 paper="Context-aware learning from demonstration: using camera data to support the synergistic "
+                       "control of a multi-joint prosthetic arm; replicated with simulated demonstrations and "
+                       "rendered camera frames.")
+    rep.table("Test error of the normalised predictions P (1 - gamma), rad (hand: open fraction)",
+              [{"joint": n, "with vision vs return": metrics["joints"][n]["vision"]["rmse_vs_return"],
+                "without vs return": metrics["joints"][n]["no_vision"]["rmse_vs_return"],
+                "with vision vs target": metrics["joints"][n]["vision"]["rmse_vs_target"],
+                "without vs target": metrics["joints"][n]["no_vision"]["rmse_vs_target"],
+                "ratio": metrics["joints"][n]["ratio"],
+                "frozen weights, with / without vision": [metrics["joints"][n]["vision"]["frozen_rmse_vs_return"],
+                                                          metrics["joints"][n]["no_vision"]["frozen_rmse_vs_return"]]}
+               for n in JOINTS])
+    rep.claims(claims)
+    for j, name in enumerate(JOINTS):
+        fig, axes = plt.subplots(1, 2, figsize=(13, 3.4), sharey=True)
+        span = int(40 * cfg.rate)
+        for ax, phase in zip(axes, ("train", "test"), strict=True):
+            data = r0[phase]
+            n = len(data[name])
+            if phase == "train":  # the end of the second pass, last object
+                tgt, pv, pn = data[name][-span:], r0["vision"]["train"][-span:, j], r0["no_vision"]["train"][-span:, j]
+            else:  # the start of each object's test block
+                idx = np.concatenate([np.arange(int(k * n / 3), int(k * n / 3) + span // 3) for k in range(3)])
+                tgt, pv, pn = data[name][idx], r0["vision"]["test"][idx, j], r0["no_vision"]["test"][idx, j]
+            t = np.arange(len(tgt)) / cfg.rate
+            ax.plot(t, tgt, color="0.6", lw=2, label="target")
+            ax.plot(t, pv, color="#d62728", lw=1.1, label="prediction, with vision")
+            ax.plot(t, pn, color="#1f77b4", lw=1, ls="--", label="prediction, without vision")
+            ax.set_title(f"{name.replace('_', ' ')}: {'training (end)' if phase == 'train' else 'testing (3 objects)'}")
+            ax.set_xlabel("time (s)")
+        axes[0].legend(fontsize=8)
+        rep.figure(fig, f"predictions_{name}", f"Like Fig. {4 + j}: target (grey) and normalised predictions "
+                   f"P (1 - gamma) at a 1 s time scale, with (red) and without (blue) the vision input.")
+    notes = [
+        "Rate 100 Hz, so gamma = 0.99 is the paper's 1 s time scale.",
+        "Demonstrations are simulated and camera frames are rendered (no public frames fit); the object class comes "
+        "from the colour classifier on those frames, calibrated on separately rendered labelled frames.",
+        "Training: two passes over 15 min per object (blocks); testing: one pass over 5 min per object with learning "
+        "continuing (the paper replays recordings to 'simulate real-time sampling and learning'). The report also "
+        "gives the test error with the trained weights frozen: demonstrated in blocks, the always-active bias unit "
+        "(shared by every object) drifts towards the last object, which pulls every object's predictions.",
+        "Without vision = the same learner with the object-class input held at 0.",
+        "The paper's 'feature vector of length 5,000,000 hashed to 8192' cannot be 32 tilings of 10^4 tiles; the "
+        "coder hashes each (tiling, tile) into 8192 and adds a bias: m = 33.",
+        "Error against the true discounted return excludes the last 5 time scales of each test recording, where "
+        "the recorded future is too short.",
+    ]
+    rep.write(metrics, {"experiment": "vasan2017", **asdict(cfg)}, notes)
+    echo("\n".join([f"{'joint':16s} {'with vision':>12s} {'without':>9s} {'ratio':>6s}"] +
+                   [f"{n:16s} {metrics['joints'][n]['vision']['rmse_vs_return']:12.3f} "
+                    f"{metrics['joints'][n]['no_vision']['rmse_vs_return']:9.3f} {metrics['joints'][n]['ratio']:6.2f}"
+                    for n in JOINTS] + [f"class accuracy {np.mean(metrics['class_accuracy']):.3f}",
+                                        "claims: " + "; ".join(f"{'HELD' if c['held'] else 'not held'}: {c['claim']}"
+                                                               for c in claims)]))
+    return metrics
