@@ -8,8 +8,15 @@ import numpy as np
 import pytest
 
 from myolearn.cli import main
-from myolearn.experiments.pilarski2013 import (ACRL, CONTROLLERS, Config2013, acrl_coder, lead_times,
-                                               prediction_coder, run_2013)
+from myolearn.experiments.pilarski2013 import (
+    ACRL,
+    CONTROLLERS,
+    Config2013,
+    acrl_coder,
+    lead_times,
+    prediction_coder,
+    run_2013,
+)
 
 
 def test_tile_codings_are_the_papers():

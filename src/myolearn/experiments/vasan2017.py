@@ -114,8 +114,9 @@ def demonstrations(cfg: ConfigVasan, minutes: float, seed: int, classifier: Colo
         # given elbow position uniquely" into them): the hand closes on the object over the first 15 % of the
         # lift and opens again at the end of the extension
         hand = 1.0 - (1.0 - g) * np.clip(lift / 0.15, 0.0, 1.0)
-        parts.append({"intent": qe, "hand": hand, "wrist_rotation": rot * lift + 0.02 * rng.standard_normal(per_object),
-                      "wrist_flexion": flx * lift + 0.02 * rng.standard_normal(per_object), "object": np.full(per_object, obj)})
+        noise = 0.02 * rng.standard_normal((2, per_object))
+        parts.append({"intent": qe, "hand": hand, "wrist_rotation": rot * lift + noise[0],
+                      "wrist_flexion": flx * lift + noise[1], "object": np.full(per_object, obj)})
     d = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     T = len(d["intent"])
     # the elbow under proportional myoelectric control, driven by synthetic biceps/triceps EMG
@@ -130,7 +131,8 @@ def demonstrations(cfg: ConfigVasan, minutes: float, seed: int, classifier: Colo
     theta, mav = ELBOW_REST, np.zeros(2)
     for t in range(T):
         v_star = intent_v[t] + 4.0 * (d["intent"][t] - theta)
-        dd = 0.0 if abs(v_star) < 0.03 else np.sign(v_star) * (pc.threshold + min(abs(v_star), pc.max_velocity) / pc.gain)
+        dd = 0.0 if abs(v_star) < 0.03 else np.sign(v_star) * (pc.threshold
+                                                               + min(abs(v_star), pc.max_velocity) / pc.gain)
         act = np.array([max(dd, 0.0), max(-dd, 0.0)]) + 0.03
         x = src.samples(act, per)
         mav = 0.9 * mav + 0.1 * np.abs(x).mean(axis=0) / MAV_SCALE  # ~100 ms smoothing, as MAV windows
