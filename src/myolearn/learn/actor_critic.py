@@ -270,6 +270,17 @@ class ActorCritic(Learner):
             raise self.tiles.error(s, obs, row=row) from None
         raise status_error(s, where=where)
 
+    def freeze_actor(self, i: int, frozen: bool = True) -> None:
+        """Stop (or resume) learning the mean and sigma of actor ``i`` (the 2011 staged training).
+
+        Its traces still accumulate; only its step sizes are set to zero. The
+        critic and the other actors keep learning.
+        """
+        if not 0 <= i < self.n_actions:
+            raise IndexError(f"actor {i} does not exist (there are {self.n_actions})")
+        self._alphas[1 + 2 * i] = 0.0 if frozen else self.alpha_mu
+        self._alphas[2 + 2 * i] = 0.0 if frozen else self.alpha_sigma
+
     # ------------------------------------------------------------------ inspection
     @property
     def mu(self) -> np.ndarray:

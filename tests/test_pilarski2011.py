@@ -1,0 +1,55 @@
+"""The 2011 replication: the paper's configuration, and a short run that must beat a still arm."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from myolearn.experiments.pilarski2011 import (
+    Config2011,
+    Task2011,
+    dymnz_session,
+    make_learner,
+    run_2011,
+    simulated_session,
+)
+
+
+def test_papers_configuration():
+    cfg = Config2011()
+    task = Task2011(simulated_session(10.0, 0))
+    tiles = task.tiles()
+    assert (tiles.n_features, tiles.n_active) == (4_636_426, 101)
+    ac = make_learner(cfg, tiles, 0)
+    assert ac.alpha_v == pytest.approx(0.1 / 101) and ac.alpha_mu == pytest.approx(0.01 / 101)
+    assert ac.alpha_sigma == ac.alpha_mu and (ac.gamma, ac.lambda_v, ac.lambda_w) == (0.99, 0.3, 0.3)
+    assert (ac.sigma_c, ac.sigma_min, ac.action_low[0], ac.action_high[0]) == (1023, 1, -1023, 1023)
+    assert (cfg.goal_steps, cfg.human_steps, cfg.stage_steps, cfg.trace_decay) == (750_000, 300_000, 100_000, 0.01)
+    assert task.arm.dt == 0.005  # one step per 5 ms of data
+
+
+def test_dymnz_session(shared_data):
+    folder = shared_data / "dymnz_wrist"
+    tr = dymnz_session([folder / "raw_S2WA_10_FLXEXTPROSUP_1.txt", folder / "raw_S2WA_10_FLXEXTPROSUP_2.txt"])
+    te = dymnz_session([folder / "raw_S2WA_10_FLXEXTPROSUP_3.txt"], calib=tr)
+    assert tr.rate == 200.0 and tr.metadata["joints"] == ("wrist_rotation", "wrist_flexion")
+    assert np.abs(tr.data[:, 2:]).max() < np.deg2rad(100)  # wrist angles in rad
+    assert np.percentile(np.abs(tr.data[:, :2]), 99) == pytest.approx(1.0, abs=0.05)
+    assert np.array_equal(te.metadata["emg_scale"], tr.metadata["emg_scale"])  # test scaled like training
+
+
+@pytest.mark.slow
+def test_goal_policy_beats_a_still_arm(tmp_path):
+    cfg = Config2011.quick(goal_steps=160_000, human_steps=20_000, stage_steps=25_000)
+    m = run_2011(cfg, tmp_path / "run", progress=False, echo=lambda s: None)
+    still = m["still_arm_test"]["on_target"]
+    got = m["goal"]["test_on_target"]
+    assert all(g > s + 0.2 for g, s in zip(got, still, strict=True)), (got, still)
+    assert m["goal"]["test_both"] > m["still_arm_test"]["both"] + 0.3
+    assert all(e < s for e, s in zip(m["goal"]["sigma_end"], m["goal"]["sigma_start"], strict=True))
+    saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert len(saved["claims"]) == 4
+    for f in ("report.html", "tracking_goal.png", "tracking_human.png", "mu_sigma.png", "config.json"):
+        assert (tmp_path / "run" / f).exists()
