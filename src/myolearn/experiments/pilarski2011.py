@@ -341,5 +341,6 @@ def run_2011(cfg: Config2011, out: str | Path, progress: bool = True, echo=print
                     f" {metrics[k]['test_both']:6.2f}" for k in runs] +
                    [f"{'arm never moves':18s} " + " ".join(f"{v:15.2f}" for v in base["on_target"]) +
                     f" {base['both']:6.2f}",
-                    "claims: " + "; ".join(f"{'HELD' if c['held'] else 'not held'}: {c['claim'][:60]}" for c in claims)]))
+                    "claims: " + "; ".join(f"{'HELD' if c['held'] else 'not held'}: {c['claim'][:60]}"
+                                           for c in claims)]))
     return metrics
