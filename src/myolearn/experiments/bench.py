@@ -88,6 +88,24 @@ def _rate(fn: Callable[[], int]) -> float:
     return n / (time.perf_counter() - t0)
 
 
+def _dense_2011(tiles: TileCoder, O: np.ndarray) -> DenseActorCritic:
+    dense = DenseActorCritic(tiles, 2, alpha_v=0.1 / 101, alpha_w=0.01 / 101, gamma=0.99, lambda_=0.3,
+                             sigma_c=1023.0, sigma_min=1.0, low=-1023.0, high=1023.0)
+    dense.start(O[0])
+    return dense
+
+
+def _dense_rate(dense: DenseActorCritic, O: np.ndarray, R: np.ndarray, steps: int) -> float:
+    """Steps per second of the dense textbook baseline over the next ``steps`` rows."""
+
+    def loop() -> int:
+        for i in range(1, steps + 1):
+            dense.step(R[i], O[i])
+        return steps
+
+    return _rate(loop)
+
+
 def _summary(xs: list[float]) -> tuple[float, float, float]:
     return float(np.median(xs)), float(np.min(xs)), float(np.max(xs))
 
@@ -98,9 +116,7 @@ def bench_ac_step(repeats: int, steps: int, baseline_steps: int) -> Figure:
     O = smooth_stream(steps + 1)
     R = _goal_reward(O)
     ours, base = [], []
-    dense = DenseActorCritic(tiles, 2, alpha_v=0.1 / 101, alpha_w=0.01 / 101, gamma=0.99, lambda_=0.3,
-                             sigma_c=1023.0, sigma_min=1.0, low=-1023.0, high=1023.0)
-    dense.start(O[0])
+    dense = _dense_2011(tiles, O)
     warm = pilarski2011_learner(tiles)
     warm.start(O[0])
     warm.step(R[1], O[1])  # compile before timing
@@ -116,12 +132,7 @@ def bench_ac_step(repeats: int, steps: int, baseline_steps: int) -> Figure:
 
         ours.append(_rate(loop))
 
-        def dloop() -> int:
-            for i in range(1, baseline_steps + 1):
-                dense.step(R[i], O[i])
-            return baseline_steps
-
-        base.append(_rate(dloop))
+        base.append(_dense_rate(dense, O, R, baseline_steps))
     med, lo, hi = _summary(ours)
     bmed = float(np.median(base))
     return Figure("ac2011_step", "steps/s", med, lo, hi, target=100_000,
@@ -138,20 +149,13 @@ def bench_ac_run(repeats: int, steps: int, baseline_steps: int, prefault: bool =
     O = smooth_stream(steps)
     R = _goal_reward(O)
     pilarski2011_learner(tiles).run(O[:10], R[:10])  # compile
-    dense = DenseActorCritic(tiles, 2, alpha_v=0.1 / 101, alpha_w=0.01 / 101, gamma=0.99, lambda_=0.3,
-                             sigma_c=1023.0, sigma_min=1.0, low=-1023.0, high=1023.0)
-    dense.start(O[0])
+    dense = _dense_2011(tiles, O)
     ours, base = [], []
     for r in range(repeats):
         ac = pilarski2011_learner(tiles, seed=r, prefault=prefault)
         ours.append(_rate(lambda: len(ac.run(O, R))))
 
-        def dloop() -> int:
-            for i in range(1, baseline_steps + 1):
-                dense.step(R[i], O[i])
-            return baseline_steps
-
-        base.append(_rate(dloop))
+        base.append(_dense_rate(dense, O, R, baseline_steps))
     med, lo, hi = _summary(ours)
     bmed = float(np.median(base))
     return Figure("ac2011_run" if prefault else "ac2011_run_fresh_lazy", "steps/s", med, lo, hi,
