@@ -297,8 +297,8 @@ def run_2011(cfg: Config2011, out: str | Path, progress: bool = True, echo=print
     for key, fig_no in (("goal", 5), ("human", 6)):
         r = results[key][0]
         fig, axes = plt.subplots(2, 2, figsize=(12, 5), sharex=True)
-        span = int(60 * train_rec.rate)
         for row, (name, ev) in enumerate((("training", r["train_eval"]), ("testing", r["test"]))):
+            span = min(int(60 * train_rec.rate), len(ev["targets"]))  # a minute, or the whole recording
             for col in range(2):
                 ax = axes[row, col]
                 t = np.arange(span) / train_rec.rate
