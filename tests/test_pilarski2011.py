@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 
 from myolearn.experiments.pilarski2011 import (
+    MYO_POSES,
     Config2011,
     Task2011,
     dymnz_session,
     make_learner,
+    myo_session,
     run_2011,
     simulated_session,
 )
@@ -53,3 +55,24 @@ def test_goal_policy_beats_a_still_arm(tmp_path):
     assert len(saved["claims"]) == 4
     for f in ("report.html", "tracking_goal.png", "tracking_human.png", "mu_sigma.png", "config.json"):
         assert (tmp_path / "run" / f).exists()
+
+
+def test_myo_session(shared_data):
+    root = shared_data / "myo_readings" / "_readings_right_hand"
+    tr = myo_session([root / "12345-1", root / "12345-2"])
+    te = myo_session([root / "12345-3"], calib=tr)
+    assert tr.rate == 200.0 and te.rate == 200.0  # the Myo's rate: one learning step per 5 ms
+    assert set(map(tuple, np.unique(tr.data[:, 2:], axis=0).tolist())) == set(MYO_POSES.values())
+    assert 5 * 60 < tr.duration < 7 * 60 and 2.5 * 60 < te.duration < 3.5 * 60
+
+
+@pytest.mark.slow
+def test_goal_policy_on_real_myo_emg(shared_data, tmp_path):
+    cfg = Config2011.quick(goal_steps=160_000, human_steps=10_000, stage_steps=25_000, data=str(shared_data))
+    m = run_2011(cfg, tmp_path / "run", progress=False, echo=lambda s: None)
+    assert m["data"] == "myo_readings"
+    still = m["still_arm_test"]
+    # inside the target region (both joints within 0.1 rad) far more than an arm that never moves; the still
+    # arm's wrist is on target whenever the pose keeps the wrist at 0 (rest, fist), so the elbow is the joint
+    assert m["goal"]["test_both"] > still["both"] + 0.3
+    assert m["goal"]["test_on_target"][0] > still["on_target"][0] + 0.3

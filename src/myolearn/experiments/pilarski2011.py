@@ -12,11 +12,15 @@ by the trace ``r <- 0.01 r + r_h``) for 300k steps. Then learning is frozen
 and the policy runs on an independent test recording.
 
 Data: by default two sessions of the simulated 2011 subject (different
-seeds, "recorded on different days"); with ``data`` the dymnz wrist
-recordings: train on ``_1`` and ``_2``, test on ``_3``; their two wrist
-angles are the targets of the Smart Arm's wrist flexion and wrist rotation,
-and the four channels form the pairs ch1 - ch2 (pronator teres - supinator)
-and ch3 - ch4 (flexor carpi radialis - extensor carpi ulnaris).
+seeds, "recorded on different days"). With ``data``, real recordings:
+``dataset="myo_readings"`` (the default) trains on sessions 1 and 2 and
+tests on session 3, each gesture mapped to a target pose (:data:`MYO_POSES`;
+rest and the gesture alternate every 5 s, like the paper's cued
+activities); ``dataset="dymnz"`` trains on the dymnz wrist recordings
+``_1`` and ``_2`` and tests on ``_3``: their two wrist angles are the
+targets of the Smart Arm's wrist rotation and flexion, and the four
+channels form the pairs ch1 - ch2 (pronator teres - supinator) and ch3 -
+ch4 (flexor carpi radialis - extensor carpi ulnaris).
 
 Readings (fidelity notes): traces decay by gamma lambda (see the README);
 the test policy is the learned stochastic policy (the paper does not say it
@@ -37,11 +41,16 @@ from ..arms import SmartArm
 from ..control import GoalReward, HumanRewardTrace, session_2011
 from ..control.trainer import SimulatedTrainer
 from ..features import TileCoder, Tiling
-from ..io import Recording, load_dymnz
+from ..io import Recording, load_dymnz, load_myo_readings
 from ..learn import ActorCritic
 from ..signals import Smoother, differential, emg_prefilter
 
-__all__ = ["Config2011", "run_2011", "dymnz_session"]
+__all__ = ["Config2011", "run_2011", "dymnz_session", "myo_session", "MYO_POSES"]
+
+#: myo_readings gesture -> (elbow, wrist flexion) target in rad: rest relaxes, flexion and extension bend the
+#: wrist, a fist bends the elbow (a grasp-and-retract); the EMG pairs are electrodes 5 - 2 and 7 - 4
+MYO_POSES = {0: (0.9, 0.0), 1: (0.9, 0.8), 2: (0.9, -0.8), 7: (1.5, 0.0)}
+MYO_PAIRS = [(4, 1), (6, 3)]
 
 
 @dataclass
@@ -62,7 +71,8 @@ class Config2011:
     lambda_: float = 0.3
     sigma_c: float = 1023.0
     sigma_min: float = 1.0
-    movement: str = "FLXEXTPROSUP"  # dymnz recordings used with data
+    dataset: str = "myo_readings"  # with data: "myo_readings" or "dymnz"
+    movement: str = "FLXEXTPROSUP"  # the dymnz recordings used with dataset="dymnz"
     data: str | None = None
 
     @classmethod
@@ -94,6 +104,31 @@ def dymnz_session(paths: list[Path], calib: Recording | None = None, dt: float =
     scale = calib.metadata["emg_scale"] if calib is not None else np.percentile(np.abs(out.data[:, :2]), 99, axis=0)
     out.data[:, :2] /= scale
     out.metadata.update({"emg_scale": scale, "joints": ("wrist_rotation", "wrist_flexion"), "source": "dymnz_wrist"})
+    return out
+
+
+def myo_session(folders: list[Path], calib: Recording | None = None, gestures=(1, 2, 7)) -> Recording:
+    """myo_readings sessions -> a 2011-style session at 200 Hz (the Myo's rate: one step per 5 ms).
+
+    Each gesture file alternates rest and the gesture every 5 s, like the
+    paper's cued activities; targets follow :data:`MYO_POSES`. EMG: rectified
+    and smoothed (tau = 0.05), pairs :data:`MYO_PAIRS`, scaled by the
+    training session's 99th percentile of |s|.
+    """
+    parts = []
+    for folder in folders:
+        for g in gestures:
+            r = load_myo_readings(Path(folder) / f"{g}.txt")
+            sm = Smoother(8, 0.05)(r.data)
+            diff = differential(sm, MYO_PAIRS)
+            tg = np.array([MYO_POSES[int(v)] for v in r.labels])
+            parts.append(Recording(np.hstack([diff, tg]), ["s1", "s2", "target_a", "target_b"],
+                                   ["a.u.", "a.u.", "rad", "rad"], ["emg", "emg", "angle", "angle"], rate=r.rate,
+                                   labels=r.labels, metadata={"file": r.metadata["file"]}))
+    out = Recording.concatenate(parts)
+    scale = calib.metadata["emg_scale"] if calib is not None else np.percentile(np.abs(out.data[:, :2]), 99, axis=0)
+    out.data[:, :2] /= scale
+    out.metadata.update({"emg_scale": scale, "joints": ("elbow", "wrist_flexion"), "source": "myo_readings"})
     return out
 
 
@@ -229,10 +264,16 @@ def run_2011(cfg: Config2011, out: str | Path, progress: bool = True, echo=print
         from tqdm import tqdm
     except ImportError:  # pragma: no cover
         tqdm = None
-    if cfg.data:
+    if cfg.data and cfg.dataset == "dymnz":
         folder = Path(cfg.data) / "dymnz_wrist"
         train_rec = dymnz_session([folder / f"raw_S2WA_10_{cfg.movement}_{i}.txt" for i in (1, 2)])
         test_rec = dymnz_session([folder / f"raw_S2WA_10_{cfg.movement}_3.txt"], calib=train_rec)
+    elif cfg.data and cfg.dataset == "myo_readings":
+        root = Path(cfg.data) / "myo_readings" / "_readings_right_hand"
+        train_rec = myo_session([root / "12345-1", root / "12345-2"])
+        test_rec = myo_session([root / "12345-3"], calib=train_rec)
+    elif cfg.data:
+        raise ValueError(f"dataset must be 'myo_readings' or 'dymnz', got {cfg.dataset!r}")
     else:
         train_rec = simulated_session(cfg.session_s, cfg.seed * 1000 + 1)
         test_rec = simulated_session(cfg.session_s, cfg.seed * 1000 + 2)
