@@ -139,6 +139,8 @@ def test_bad_input_is_reported():
         ac.step(1.0, [0.3, np.inf])
     with pytest.raises(ValueError, match=r"shape \(2,\)"):
         ac.step(1.0, [0.3, 0.4, 0.5])
+    with pytest.raises(ValueError, match=r"shape \(2,\)"):
+        ac.step(1.0, [[0.3, 0.4]])
     with pytest.raises(ValueError, match="input 0 in row 2 is not finite"):
         ac.run(np.array([[0.1, 0.1], [0.2, 0.2], [np.nan, 0.1]]), np.zeros(3))
     assert ac.steps == before["istate"][2] + 2  # the two good rows were learned from, then it stopped
@@ -177,3 +179,21 @@ def test_parameter_validation():
         ActorCritic(tc, 1, **{**base, "gamma": 1.5})
     with pytest.raises(ValueError, match="action range"):
         ActorCritic(tc, 1, action_low=1, action_high=0, **base)
+
+
+def test_freeze_actor_stops_only_that_actor():
+    tc = small_coder()
+    ac = ActorCritic(tc, 2, alpha_v=0.1, alpha_mu=0.1, gamma=0.9, lambda_v=0.5, lambda_w=0.5, seed=3)
+    rng = np.random.default_rng(0)
+    ac.start(rng.random(2))
+    ac.freeze_actor(0)
+    for _ in range(50):
+        ac.step(rng.normal(), rng.random(2))
+    assert np.all(ac.W[:, 1:3] == 0.0)  # actor 0: mean and sigma untouched
+    assert np.any(ac.W[:, 0] != 0.0) and np.any(ac.W[:, 3:5] != 0.0)
+    ac.freeze_actor(0, False)
+    for _ in range(50):
+        ac.step(rng.normal(), rng.random(2))
+    assert np.any(ac.W[:, 1:3] != 0.0)
+    with pytest.raises(IndexError):
+        ac.freeze_actor(2)

@@ -180,10 +180,6 @@ class Subject2013:
         self._react_at = 0.0
         self._seen.clear()
 
-    @property
-    def samples_per_step(self) -> int:
-        return int(round(self.emg.rate * self.dt))
-
     def _pick_cue(self) -> tuple[str, str]:
         poses = [(e, h) for e in ELBOW_ENDPOINTS for h in HAND_ENDPOINTS if (e, h) != self.cue]
         return poses[int(self.rng.integers(len(poses)))]

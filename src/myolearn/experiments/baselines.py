@@ -13,7 +13,7 @@ import numpy as np
 
 from ..features import TileCoder
 
-__all__ = ["DenseActorCritic", "DenseHorde"]
+__all__ = ["DenseActorCritic"]
 
 
 class DenseActorCritic:
@@ -61,23 +61,3 @@ class DenseActorCritic:
         self.ws += self.alpha_w * delta * self.es
         self.x = xn
         return self._act()
-
-
-class DenseHorde:
-    """Many TD(lambda) GVFs with dense weights and one dense shared trace."""
-
-    def __init__(self, n_features: int, n_gvfs: int, *, alpha: float, gamma: float, lambda_: float) -> None:
-        self.W = np.zeros((n_gvfs, n_features))
-        self.e = np.zeros(n_features)
-        self.alpha, self.gamma, self.lam = alpha, gamma, lambda_
-
-    def update(self, x_idx, cumulants, xn_idx):
-        n = self.e.shape[0]
-        x = np.zeros(n)
-        np.add.at(x, x_idx, 1.0)
-        xn = np.zeros(n)
-        np.add.at(xn, xn_idx, 1.0)
-        delta = cumulants + self.gamma * self.W @ xn - self.W @ x
-        self.e = self.gamma * self.lam * self.e + x
-        self.W += self.alpha * np.outer(delta, self.e)
-        return delta

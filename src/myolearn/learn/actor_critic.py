@@ -224,6 +224,8 @@ class ActorCritic(Learner):
         (a view, overwritten by the next call: copy it to keep it).
         """
         o = obs if (type(obs) is np.ndarray and obs.dtype == np.float64) else np.asarray(obs, dtype=np.float64)
+        if o.ndim != 1:  # (the length is checked in the kernel)
+            raise ValueError(f"observation must have shape ({self.tiles.n_inputs},), got {o.shape}")
         while True:
             s = K.ac_step_packed(o, float(reward), self.learning, self.greedy, self._packed)
             if s == K.OK:
@@ -274,7 +276,8 @@ class ActorCritic(Learner):
         """Stop (or resume) learning the mean and sigma of actor ``i`` (the 2011 staged training).
 
         Its traces still accumulate; only its step sizes are set to zero. The
-        critic and the other actors keep learning.
+        critic and the other actors keep learning. The freeze is a setting of
+        this object, not part of the saved state.
         """
         if not 0 <= i < self.n_actions:
             raise IndexError(f"actor {i} does not exist (there are {self.n_actions})")
