@@ -198,18 +198,28 @@ def run_vasan(cfg: ConfigVasan, out: str | Path, progress: bool = True, echo=pri
 
     from ..report import Report
 
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        tqdm = None
     results = []
+    bar = tqdm(total=cfg.trials * 4, desc="vasan2017", unit="phase", disable=not progress) if tqdm else None
     for trial in range(cfg.trials):
         seed = cfg.seed * 1000 + trial
         calib = SceneRenderer(cfg.frame_height, cfg.frame_width, seed=seed + 101)
         frames, labels = zip(*[(calib.render(k % 4), k % 4) for k in range(120)], strict=True)
         clf = ColourClassifier().fit(frames, labels)
         train = demonstrations(cfg, cfg.train_min, seed, clf)
+        bar and bar.update()
         test = demonstrations(cfg, cfg.test_min, seed + 1, clf)
+        bar and bar.update()
         res = {"train": train, "test": test, "class_accuracy": float(np.mean(test["class"] == test["object"]))}
         for vision in (True, False):
             res["vision" if vision else "no_vision"] = _learn(cfg, train, test, vision)
+            bar and bar.update()
         results.append(res)
+    if bar:
+        bar.close()
     metrics: dict[str, Any] = {"joints": {}, "class_accuracy": [r["class_accuracy"] for r in results]}
     for j, name in enumerate(JOINTS):
         row = {}
