@@ -240,6 +240,57 @@ def bench_horde_1000(repeats: int, steps: int) -> Figure:
                          steps, 5_000)
 
 
+def bench_loop(seconds: float, busy: bool) -> Figure:
+    """The 2011 learner and the simulated Smart Arm in the fixed-rate loop at 200 Hz, real clock.
+
+    ``busy``: another process spins on the second core meanwhile. The figure
+    is the p99 lateness (jitter) of step starts, in ms.
+    """
+    import multiprocessing as mp
+
+    from ..arms import SmartArm
+    from ..runtime import FixedRateLoop
+
+    tiles = pilarski2011_tiles()
+    ac = pilarski2011_learner(tiles)
+    arm = SmartArm(dt=0.005)
+    O = smooth_stream(int(seconds * 200) + 2)
+    a = ac.start(O[0])
+
+    def step(k: int) -> None:
+        nonlocal a
+        u = np.zeros(5)
+        u[1], u[3] = a[0], a[1]
+        arm.command(u)
+        a = ac.step(-0.5, O[k + 1])
+
+    spinner = None
+    if busy:
+        spinner = mp.get_context("spawn").Process(target=_spin, args=(seconds + 2,), daemon=True)
+        spinner.start()
+        time.sleep(0.5)
+    try:
+        stats = FixedRateLoop(200.0, step, watchdog_periods=20).run(duration=seconds)
+    finally:
+        if spinner is not None:
+            spinner.terminate()
+    s = stats.summary()
+    return Figure("loop200hz_p99_jitter_" + ("busy" if busy else "idle"), "ms", s["lateness_p99_ms"],
+                  float(np.min(stats.lateness)) * 1e3, s["lateness_max_ms"], target=None if busy else 1.0,
+                  higher_is_better=False,
+                  details={"steps": stats.steps, "overruns": stats.overruns, "missed": stats.missed,
+                           "watchdog_stop": stats.stopped_by, "latency_p50_ms": s["latency_p50_ms"],
+                           "latency_p99_ms": s["latency_p99_ms"], "latency_max_ms": s["latency_max_ms"],
+                           "other_core": "busy" if busy else "idle"})
+
+
+def _spin(seconds: float) -> None:
+    end = time.monotonic() + seconds
+    x = 0
+    while time.monotonic() < end:
+        x += 1
+
+
 _MEM_SCRIPT = """
 import json, resource, sys
 import numpy as np
@@ -287,6 +338,8 @@ def run_benchmarks(quick: bool = False, only: list[str] | None = None, progress:
         ("step_cost_1e7_over_1e4_fresh_lazy", lambda: bench_feature_invariance(rep, s, prefault=False)),
         ("horde_100gvf_4.6M", lambda: bench_horde_100(rep, s // 5)),
         ("horde_1000gvf_100k", lambda: bench_horde_1000(rep, s // 20)),
+        ("loop200hz_p99_jitter_idle", lambda: bench_loop(3.0 if quick else 20.0, busy=False)),
+        ("loop200hz_p99_jitter_busy", lambda: bench_loop(3.0 if quick else 20.0, busy=True)),
         ("memory_ac2011", lambda: bench_memory("ac2011", s)),
         ("memory_horde100", lambda: bench_memory("horde100", s // 5)),
     ]

@@ -1,5 +1,7 @@
-"""Runtime support: checkpoints (and, later, the fixed-rate loop and watchdog)."""
+"""Runtime support: checkpoints, and the fixed-rate loop with its watchdog."""
 
 from .checkpoint import CheckpointError, load_checkpoint, read_checkpoint, save_checkpoint
+from .loop import FixedRateLoop, LoopStats
 
-__all__ = ["CheckpointError", "save_checkpoint", "load_checkpoint", "read_checkpoint"]
+__all__ = ["CheckpointError", "save_checkpoint", "load_checkpoint", "read_checkpoint", "FixedRateLoop",
+           "LoopStats"]

@@ -1,0 +1,145 @@
+"""A fixed-rate loop for live learning (30-1000 Hz), with a watchdog.
+
+Step ``k`` is due at ``t0 + k * period`` on a monotonic clock: deadlines are
+absolute, so the rate does not drift however long the loop runs. Each step's
+latency (its own run time) and lateness (how late it started) are kept for
+statistics (p50, p99, max).
+
+Overruns: a step that ends after the next deadline is an overrun. The
+documented policy (``overrun="skip"``, the default) starts the next step at
+once and, if whole periods were missed, skips their deadlines (counted in
+``missed``) instead of bursting to catch up, so the loop never runs faster
+than its rate; ``overrun="catch_up"`` runs every missed step back to back.
+
+Watchdog: if a step overruns its deadline by more than ``watchdog_periods``
+periods, or an input has not been fed for longer than ``stall_timeout``
+seconds (inputs call :meth:`FixedRateLoop.feed`), the loop calls
+``on_stop(reason)`` (which must command zero velocity) and stops, reporting
+the reason in :attr:`LoopStats.stopped_by`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["FixedRateLoop", "LoopStats"]
+
+
+@dataclass
+class LoopStats:
+    """What a run of the loop measured (times in seconds)."""
+
+    rate: float
+    steps: int = 0
+    overruns: int = 0
+    missed: int = 0
+    stopped_by: str | None = None
+    latency: list[float] = field(default_factory=list)
+    lateness: list[float] = field(default_factory=list)
+
+    def summary(self) -> dict[str, float | int | str | None]:
+        """p50, p99 and max of latency and lateness (ms), with the counts."""
+        out: dict[str, float | int | str | None] = {"rate_hz": self.rate, "steps": self.steps,
+                                                    "overruns": self.overruns, "missed": self.missed,
+                                                    "stopped_by": self.stopped_by}
+        for name, xs in (("latency", self.latency), ("lateness", self.lateness)):
+            a = np.asarray(xs) * 1e3
+            for q, v in (("p50", 50), ("p99", 99)):
+                out[f"{name}_{q}_ms"] = float(np.percentile(a, v)) if a.size else None
+            out[f"{name}_max_ms"] = float(a.max()) if a.size else None
+        return out
+
+
+class FixedRateLoop:
+    """Call ``step(k)`` at ``rate`` Hz (see the module docstring).
+
+    Parameters
+    ----------
+    rate : steps per second (0 < rate <= 10,000).
+    step : called with the step number; return False to stop the loop.
+    on_stop : called once with the reason when the watchdog stops the loop
+        (``"overrun"`` or ``"stall"``); it must bring the arm to rest.
+    overrun : ``"skip"`` or ``"catch_up"``.
+    watchdog_periods : an overrun by more than this many periods stops the loop.
+    stall_timeout : seconds without :meth:`feed` before the loop stops (None: off).
+    clock, sleep : the time source and sleeper (monotonic; injectable for tests).
+    """
+
+    def __init__(self, rate: float, step: Callable[[int], bool | None], *,
+                 on_stop: Callable[[str], None] | None = None, overrun: str = "skip",
+                 watchdog_periods: float = 3.0, stall_timeout: float | None = None,
+                 clock: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep,
+                 keep: int = 1_000_000) -> None:
+        if not 0 < rate <= 10_000:
+            raise ValueError(f"rate must be in (0, 10000] Hz, got {rate}")
+        if overrun not in ("skip", "catch_up"):
+            raise ValueError(f"overrun must be 'skip' or 'catch_up', got {overrun!r}")
+        if watchdog_periods <= 0:
+            raise ValueError(f"watchdog_periods must be > 0, got {watchdog_periods}")
+        self.rate, self.period = float(rate), 1.0 / float(rate)
+        self.step, self.on_stop, self.overrun = step, on_stop, overrun
+        self.watchdog_periods, self.stall_timeout = float(watchdog_periods), stall_timeout
+        self.clock, self.sleep, self.keep = clock, sleep, int(keep)
+        self._last_feed: float | None = None
+        self._stop = False
+
+    def feed(self) -> None:
+        """An input arrived (resets the stall timer)."""
+        self._last_feed = self.clock()
+
+    def stop(self) -> None:
+        """Ask the loop to stop after the current step (for signal handlers)."""
+        self._stop = True
+
+    def _halt(self, stats: LoopStats, reason: str) -> LoopStats:
+        stats.stopped_by = reason
+        if self.on_stop is not None:
+            self.on_stop(reason)
+        return stats
+
+    def run(self, steps: int | None = None, duration: float | None = None) -> LoopStats:
+        """Run ``steps`` steps or for ``duration`` seconds (or until ``step`` returns False or :meth:`stop`)."""
+        stats = LoopStats(self.rate)
+        t0 = self.clock()
+        if self._last_feed is None:
+            self._last_feed = t0
+        k = 0  # deadline index
+        while True:
+            if self._stop:
+                stats.stopped_by = "stop"
+                return stats
+            if steps is not None and stats.steps >= steps:
+                return stats
+            now = self.clock()
+            if self.overrun == "skip" and k > 0:
+                behind = int((now - t0) / self.period) - k  # deadlines wholly gone while the last step ran
+                if behind > 0:
+                    stats.missed += behind
+                    k += behind
+            due = t0 + k * self.period
+            if duration is not None and due - t0 >= duration:
+                return stats
+            if now < due:
+                self.sleep(due - now)
+                now = self.clock()
+            if self.stall_timeout is not None and now - self._last_feed > self.stall_timeout:
+                return self._halt(stats, "stall")
+            begin = now
+            go_on = self.step(stats.steps)
+            end = self.clock()
+            stats.steps += 1
+            if len(stats.latency) < self.keep:
+                stats.latency.append(end - begin)
+                stats.lateness.append(begin - due)
+            if go_on is False:
+                stats.stopped_by = "step"
+                return stats
+            if end > due + self.period:
+                stats.overruns += 1
+                if end - (due + self.period) > self.watchdog_periods * self.period:
+                    return self._halt(stats, "overrun")
+            k += 1

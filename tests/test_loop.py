@@ -1,0 +1,106 @@
+"""The fixed-rate loop on a simulated clock: no drift, overrun policy, watchdog."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from myolearn.runtime import FixedRateLoop
+
+
+class FakeClock:
+    """A monotonic clock that only moves when slept on or when a step 'works'."""
+
+    def __init__(self) -> None:
+        self.t = 1000.0
+        self.starts: list[float] = []
+
+    def __call__(self) -> float:
+        return self.t
+
+    def sleep(self, dt: float) -> None:
+        assert dt >= 0
+        self.t += dt
+
+    def work(self, seconds: float) -> None:
+        self.t += seconds
+
+
+def make(rate, costs, **kw):
+    clock = FakeClock()
+
+    def step(k):
+        clock.starts.append(clock.t)
+        clock.work(costs(k))
+
+    return FixedRateLoop(rate, step, clock=clock, sleep=clock.sleep, **kw), clock
+
+
+def test_no_drift_over_a_long_run():
+    loop, clock = make(200.0, lambda k: 0.0031)
+    stats = loop.run(steps=100_000)
+    starts = np.array(clock.starts) - 1000.0
+    assert np.allclose(starts, np.arange(100_000) / 200.0, atol=1e-9)  # absolute deadlines: no drift
+    assert stats.overruns == 0 and stats.missed == 0
+    s = stats.summary()
+    assert s["latency_p50_ms"] == pytest.approx(3.1) and s["lateness_max_ms"] < 1e-6
+
+
+@given(st.lists(st.floats(0.0, 0.035), min_size=1, max_size=200), st.sampled_from(["skip", "catch_up"]))
+def test_overrun_policies(costs, policy):
+    period = 0.01
+    loop, clock = make(100.0, lambda k: costs[k], overrun=policy, watchdog_periods=100)
+    stats = loop.run(steps=len(costs))
+    starts = np.array(clock.starts) - 1000.0
+    ends = starts + np.array(costs)
+    lateness = np.array(stats.lateness)
+    eps = 1e-9
+    assert stats.steps == len(costs)
+    assert (starts[1:] >= ends[:-1] - eps).all()  # one step at a time
+    assert (lateness >= -eps).all()  # never before its deadline
+    dues = starts - lateness
+    if policy == "catch_up":
+        assert np.allclose(dues, np.arange(len(costs)) * period) and stats.missed == 0
+    else:  # skip: never a whole period late, deadlines on the grid, the skipped ones counted
+        assert (lateness < period + eps).all()
+        k = np.round(dues / period)
+        assert np.allclose(dues, k * period) and k[-1] == len(costs) - 1 + stats.missed
+    assert stats.overruns == int(np.sum(ends > dues + period + eps))
+
+
+def test_skip_counts_missed_periods():
+    loop, clock = make(100.0, lambda k: 0.025 if k == 3 else 0.001, watchdog_periods=10)
+    stats = loop.run(steps=10)
+    starts = np.round((np.array(clock.starts) - 1000.0) * 1000, 6)
+    # step 3 runs 30-55 ms: deadlines 40 and 50 pass; the next step starts at once (55 ms), 40 is missed
+    assert starts.tolist()[:6] == [0, 10, 20, 30, 55, 60]
+    assert stats.overruns == 1 and stats.missed == 1
+
+
+def test_watchdog_stops_on_long_overrun():
+    reasons = []
+    loop, clock = make(100.0, lambda k: 0.05 if k == 5 else 0.001, watchdog_periods=3, on_stop=reasons.append)
+    stats = loop.run(steps=100)
+    assert stats.stopped_by == "overrun" and reasons == ["overrun"] and stats.steps == 6
+
+
+def test_watchdog_stops_on_stalled_input():
+    reasons = []
+    clock = FakeClock()
+    loop = FixedRateLoop(100.0, lambda k: loop.feed() if k < 20 else None, clock=clock, sleep=clock.sleep,
+                         stall_timeout=0.1, on_stop=reasons.append)
+    stats = loop.run(steps=1000)
+    assert reasons == ["stall"]
+    assert 29 <= stats.steps <= 31  # fed until step 19 (0.19 s); 0.1 s later it stops
+
+
+def test_stop_and_validation():
+    clock = FakeClock()
+    loop = FixedRateLoop(50.0, lambda k: k < 4, clock=clock, sleep=clock.sleep)
+    assert loop.run(steps=100).stopped_by == "step"
+    with pytest.raises(ValueError, match="rate"):
+        FixedRateLoop(0.0, lambda k: None)
+    with pytest.raises(ValueError, match="overrun"):
+        FixedRateLoop(10.0, lambda k: None, overrun="burst")
