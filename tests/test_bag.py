@@ -1,0 +1,160 @@
+"""Recording to rosbag2/MCAP and playback: round trip, crash safety, other bag formats, reruns."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from myolearn.io.bag import Playback, Recorder
+
+
+def test_round_trip(tmp_path):
+    s = tmp_path / "session"
+    frame = np.random.default_rng(0).integers(0, 255, (48, 64, 3), dtype=np.uint8)
+    with Recorder(s, metadata={"seed": 3, "config": {"rate": 200}}, segment_seconds=0.05) as rec:
+        rec.add_stream("/arm/joint_states", "joint_state")
+        rec.add_stream("/emg", "array", labels=["ch1", "ch2", "ch3", "ch4"])
+        rec.add_stream("/camera", "image")
+        rec.add_stream("/events", "event")
+        for k in range(40):
+            t = 100.0 + k * 0.005
+            rec.joint_state("/arm/joint_states", t, ["elbow", "wrist"], [0.01 * k, -0.02 * k], [0.1, 0.2])
+            rec.array("/emg", t, [k, k + 1, k + 2, k + 3])
+            if k % 10 == 0:
+                rec.image("/camera", t, frame)
+                rec.event("/events", t, f"cue {k}")
+    pb = Playback(s)
+    assert pb.metadata["seed"] == 3 and pb.metadata["format"] == "myolearn-session"
+    assert len(pb.paths) >= 3 and not pb.skipped  # several complete segments
+    msgs = list(pb)
+    assert len(msgs) == 40 * 2 + 4 * 2
+    times = [m.t for m in msgs]
+    assert times == sorted(times)
+    emg = [m for m in msgs if m.topic == "/emg"]
+    assert np.array_equal(np.array([m.data for m in emg]), np.arange(40)[:, None] + np.arange(4))
+    assert emg[0].labels == ["ch1", "ch2", "ch3", "ch4"]
+    js = [m for m in msgs if m.topic == "/arm/joint_states"]
+    assert js[5].data["name"] == ["elbow", "wrist"] and np.allclose(js[5].data["position"], [0.05, -0.1])
+    img = [m for m in msgs if m.kind == "image"]
+    assert len(img) == 4 and np.array_equal(img[0].data, frame)
+    assert [m.data for m in msgs if m.kind == "event"] == ["cue 0", "cue 10", "cue 20", "cue 30"]
+    # standard ROS 2 types, as ROS 2 tools expect
+    meta = (pb.paths[0] / "metadata.yaml").read_text()
+    for t in ("sensor_msgs/msg/JointState", "std_msgs/msg/Float64MultiArray", "sensor_msgs/msg/Image",
+              "std_msgs/msg/String", "mcap"):
+        assert t in meta
+    with pytest.raises(FileExistsError):
+        Recorder(s)
+
+
+def test_bad_input(tmp_path):
+    rec = Recorder(tmp_path / "s")
+    rec.add_stream("/emg", "array")
+    with pytest.raises(KeyError, match="not declared"):
+        rec.array("/nope", 0.0, [1.0])
+    with pytest.raises(ValueError, match="uint8"):
+        rec.add_stream("/cam", "image")
+        rec.image("/cam", 0.0, np.zeros((4, 4, 3)))
+    with pytest.raises(ValueError, match="kind"):
+        rec.add_stream("/x", "video")
+    rec.close()
+
+
+@pytest.mark.slow
+def test_kill_9_loses_at_most_the_last_second(tmp_path):
+    session = tmp_path / "crash"
+    script = textwrap.dedent(f"""
+        import time, sys
+        from myolearn.io.bag import Recorder
+        rec = Recorder({str(session)!r}, segment_seconds=1.0)
+        rec.add_stream("/emg", "array", labels=["a", "b"])
+        print("ready", flush=True)
+        k = 0
+        while True:
+            rec.array("/emg", time.time(), [k, -k])
+            k += 1
+            time.sleep(0.005)
+    """)
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "ready"
+    time.sleep(3.3)
+    t_kill = time.time()
+    os.kill(p.pid, signal.SIGKILL)
+    p.wait()
+    pb = Playback(session)
+    msgs = list(pb)
+    assert len(pb.skipped) <= 1  # only the segment open at the kill is lost
+    assert t_kill - msgs[-1].t <= 1.2  # at most the last second (plus a write's latency)
+    ks = [int(m.data[0]) for m in msgs]
+    assert ks == list(range(len(ks)))  # nothing before it is missing or out of order
+
+
+def test_reads_ros1_and_sqlite_bags(tmp_path):
+    from rosbags.rosbag1 import Writer as Writer1
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts2 = get_typestore(Stores.ROS2_HUMBLE)
+    F = ts2.types["std_msgs/msg/Float64MultiArray"]
+    L, D = ts2.types["std_msgs/msg/MultiArrayLayout"], ts2.types["std_msgs/msg/MultiArrayDimension"]
+    msg = F(layout=L(dim=[D(label="x,y", size=2, stride=2)], data_offset=0), data=np.array([1.5, -2.5]))
+    sq = tmp_path / "sqlite_bag"
+    with Writer(sq, version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
+        c = w.add_connection("/v", F.__msgtype__, typestore=ts2)
+        w.write(c, 5_000_000_000, ts2.serialize_cdr(msg, F.__msgtype__))
+    m = list(Playback(sq))
+    assert m[0].t == 5.0 and np.allclose(m[0].data, [1.5, -2.5]) and m[0].labels == ["x", "y"]
+    ts1 = get_typestore(Stores.ROS1_NOETIC)
+    F1 = ts1.types["std_msgs/msg/Float64MultiArray"]
+    L1, D1 = ts1.types["std_msgs/msg/MultiArrayLayout"], ts1.types["std_msgs/msg/MultiArrayDimension"]
+    b1 = tmp_path / "old.bag"
+    with Writer1(b1) as w:
+        c = w.add_connection("/v", F1.__msgtype__, typestore=ts1)
+        w.write(c, 7_000_000_000, ts1.serialize_ros1(
+            F1(layout=L1(dim=[D1(label="x,y", size=2, stride=2)], data_offset=0), data=np.array([3.0, 4.0])),
+            F1.__msgtype__))
+    m = list(Playback(b1))
+    assert m[0].t == 7.0 and np.allclose(m[0].data, [3.0, 4.0])
+
+
+def test_rerun_on_a_recording_equals_the_live_run(tmp_path):
+    """Learners rerun on a recording with the same parameters reproduce the live run exactly."""
+    from myolearn.features import TileCoder, Tiling
+    from myolearn.learn import TDLambda
+
+    tiles = TileCoder([(-1, 1), (-1, 1)], [Tiling((0, 1), 8, 8)])
+
+    def learner():
+        return TDLambda(tiles.n_features, alpha=0.1 / tiles.n_active, gamma=0.9, lambda_=0.8)
+
+    rng = np.random.default_rng(1)
+    obs = np.cumsum(rng.normal(0, 0.05, (400, 2)), axis=0).clip(-1, 1)
+    live = learner()
+    with Recorder(tmp_path / "live", metadata={"learner": live.params()}, segment_seconds=0.5) as rec:
+        rec.add_stream("/obs", "array", labels=["u", "v"])
+        for k in range(len(obs)):
+            rec.array("/obs", k * 0.005, obs[k])
+            if k:
+                live.update(tiles.indices(obs[k - 1]), obs[k, 0], tiles.indices(obs[k]))
+    replay = learner()
+    rows = np.array([m.data for m in Playback(tmp_path / "live", topics=["/obs"])])
+    for k in range(1, len(rows)):
+        replay.update(tiles.indices(rows[k - 1]), rows[k, 0], tiles.indices(rows[k]))
+    assert np.array_equal(live.w, replay.w)
+
+
+def test_paced_playback_keeps_time(tmp_path):
+    with Recorder(tmp_path / "p") as rec:
+        rec.add_stream("/x", "array")
+        for k in range(11):
+            rec.array("/x", 10.0 + 0.02 * k, [k])
+    t0 = time.monotonic()
+    n = sum(1 for _ in Playback(tmp_path / "p").messages(paced=True))
+    assert n == 11 and time.monotonic() - t0 >= 0.19
