@@ -15,10 +15,12 @@ import pytest
 from myolearn.io.bag import Playback, Recorder
 
 
-def test_round_trip(tmp_path):
+@pytest.mark.parametrize("background", [False, True])
+def test_round_trip(tmp_path, background):
     s = tmp_path / "session"
     frame = np.random.default_rng(0).integers(0, 255, (48, 64, 3), dtype=np.uint8)
-    with Recorder(s, metadata={"seed": 3, "config": {"rate": 200}}, segment_seconds=0.05) as rec:
+    with Recorder(s, metadata={"seed": 3, "config": {"rate": 200}}, segment_seconds=0.05,
+                  background=background) as rec:
         rec.add_stream("/arm/joint_states", "joint_state")
         rec.add_stream("/emg", "array", labels=["ch1", "ch2", "ch3", "ch4"])
         rec.add_stream("/camera", "image")

@@ -98,6 +98,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return _cmd_replicate(args)
 
 
+def _cmd_live(args: argparse.Namespace) -> int:
+    from .experiments.live import run_live
+
+    run_live(args.config)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="myolearn",
@@ -127,6 +134,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_replicate)
 
+    lv = sub.add_parser("live", help="run a learner on EMG and an arm at a fixed rate (see experiments/live.py)",
+                        description="Compose an input (LSL, playback, simulated subject), an arm (simulated or "
+                                    "Dynamixel), the 2011 learner, rewards and recording from a JSON config, and "
+                                    "run them at a fixed rate; Ctrl-C or SIGTERM stops safely.")
+    lv.add_argument("--config", required=True, metavar="FILE", help="the JSON configuration")
+    lv.set_defaults(func=_cmd_live)
+
     d = sub.add_parser("demo", help="the 2013 comparison on the embedded simulated subject (no data needed)",
                        description="Pilarski, Dick and Sutton 2013: five wrist controllers, online and offline.")
     d.add_argument("--quick", action="store_true", help="shorter phases and fewer trials")
@@ -149,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ValueError, FileNotFoundError) as e:
+    except (ValueError, FileNotFoundError, FileExistsError, TimeoutError) as e:
         print(f"myolearn {args.command}: error: {e}", file=sys.stderr)
         return 2
 

@@ -18,6 +18,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -284,6 +285,59 @@ def bench_loop(seconds: float, busy: bool) -> Figure:
                            "other_core": "busy" if busy else "idle"})
 
 
+def bench_recording(seconds: float) -> Figure:
+    """The 2011 learner at 200 Hz recording its streams and a 640 x 480 camera at 30 fps: overruns."""
+    import tempfile
+
+    from ..arms import SmartArm
+    from ..io.bag import Playback, Recorder
+    from ..runtime import FixedRateLoop
+
+    tiles = pilarski2011_tiles()
+    ac = pilarski2011_learner(tiles)
+    arm = SmartArm(dt=0.005)
+    O = smooth_stream(int(seconds * 200) + 2)
+    frame = np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8)
+    with tempfile.TemporaryDirectory() as d:
+        rec = Recorder(Path(d) / "s", metadata={"bench": "recording"}, background=True)
+        for topic, kind, labels in (("/emg", "array", ["s1", "s2"]), ("/targets", "array", ["elbow", "wrist"]),
+                                    ("/arm/joint_states", "joint_state", None), ("/command", "array", ["e", "w"]),
+                                    ("/reward", "array", ["r"]), ("/camera", "image", None)):
+            rec.add_stream(topic, kind, labels)
+        a = ac.start(O[0])
+        rec.image("/camera", 0.0, frame)  # warm the writer
+        t0 = time.monotonic()
+        frames = 0
+
+        def step(k: int) -> None:
+            nonlocal a, frames
+            u = np.zeros(5)
+            u[1], u[3] = a[0], a[1]
+            arm.command(u)
+            a = ac.step(-0.5, O[k + 1])
+            t = time.monotonic() - t0
+            rec.array("/emg", t, O[k + 1, 2:])
+            rec.array("/targets", t, O[k + 1, :2])
+            rec.joint_state("/arm/joint_states", t, ["elbow", "wrist_flexion"], arm.servo.position[[1, 3]])
+            rec.array("/command", t, a)
+            rec.array("/reward", t, [-0.5])
+            if (k * 30) // 200 != ((k - 1) * 30) // 200:
+                rec.image("/camera", t, frame)
+                frames += 1
+
+        stats = FixedRateLoop(200.0, step, watchdog_periods=20).run(duration=seconds)
+        rec.close()
+        size = sum(f.stat().st_size for f in (Path(d) / "s").rglob("*.mcap"))
+        back = sum(1 for _ in Playback(Path(d) / "s"))
+    sm = stats.summary()
+    return Figure("recording_200hz_camera_30fps_overruns", "overruns", float(stats.overruns), float(stats.overruns),
+                  float(stats.overruns), target=0.0, higher_is_better=False,
+                  details={"steps": stats.steps, "frames": frames, "messages_written": rec.messages,
+                           "messages_read_back": back, "MB_per_s": size / 1e6 / seconds,
+                           "lateness_p99_ms": sm["lateness_p99_ms"], "latency_p99_ms": sm["latency_p99_ms"],
+                           "watchdog_stop": stats.stopped_by})
+
+
 def _spin(seconds: float) -> None:
     end = time.monotonic() + seconds
     x = 0
@@ -340,6 +394,7 @@ def run_benchmarks(quick: bool = False, only: list[str] | None = None, progress:
         ("horde_1000gvf_100k", lambda: bench_horde_1000(rep, s // 20)),
         ("loop200hz_p99_jitter_idle", lambda: bench_loop(3.0 if quick else 20.0, busy=False)),
         ("loop200hz_p99_jitter_busy", lambda: bench_loop(3.0 if quick else 20.0, busy=True)),
+        ("recording_200hz_camera_30fps_overruns", lambda: bench_recording(3.0 if quick else 20.0)),
         ("memory_ac2011", lambda: bench_memory("ac2011", s)),
         ("memory_horde100", lambda: bench_memory("horde100", s // 5)),
     ]

@@ -30,6 +30,8 @@ from __future__ import annotations
 import json
 import os
 import platform
+import queue
+import threading
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -66,13 +68,16 @@ class Recorder:
     folder : the session folder (created; must not already hold a session).
     metadata : JSON-serialisable facts about the run (configuration, seeds...).
     segment_seconds : length of a segment in recorded time.
+    background : serialise and write in a thread, so that a real-time loop
+        never waits on the disk (messages are queued; :meth:`close` drains
+        the queue; an error in the writer is raised by the next call).
 
     Use as a context manager, or call :meth:`close`. Times are seconds on
     any clock (usually ``time.time()`` or the loop's), stored as ns.
     """
 
     def __init__(self, folder: str | os.PathLike, metadata: dict[str, Any] | None = None,
-                 segment_seconds: float = 1.0) -> None:
+                 segment_seconds: float = 1.0, background: bool = False) -> None:
         self.folder = Path(folder)
         if (self.folder / "session.json").exists():
             raise FileExistsError(f"{self.folder} already holds a recording session")
@@ -94,6 +99,22 @@ class Recorder:
         self._seg_start: float | None = None
         self._seg = 0
         self.messages = 0
+        self._queue: queue.Queue | None = None
+        self._error: BaseException | None = None
+        if background:
+            self._queue = queue.Queue()
+            self._thread = threading.Thread(target=self._drain, name="myolearn-recorder", daemon=True)
+            self._thread.start()
+
+    def _drain(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            try:
+                self._store(*item)
+            except BaseException as e:  # kept for the caller
+                self._error = e
 
     # ------------------------------------------------------------------ streams
     def add_stream(self, topic: str, kind: str, labels: Sequence[str] | None = None) -> None:
@@ -132,15 +153,22 @@ class Recorder:
             self._open(t)
 
     def _write(self, topic: str, t: float, msg) -> None:
+        if self._error is not None:
+            raise RuntimeError(f"the recorder's writer failed: {self._error}") from self._error
         if topic not in self.streams:
             raise KeyError(f"stream {topic!r} was not declared (add_stream)")
         if not np.isfinite(t):
             raise ValueError(f"time of a {topic!r} message is not finite")
-        self._roll(t)
-        ts = _typestore()
-        kind, _ = self.streams[topic]
-        self._writer.write(self._conns[topic], int(round(t * 1e9)), ts.serialize_cdr(msg, _MSGTYPE[kind]))
         self.messages += 1
+        if self._queue is not None:
+            self._queue.put((topic, t, msg))
+        else:
+            self._store(topic, t, msg)
+
+    def _store(self, topic: str, t: float, msg) -> None:
+        self._roll(t)
+        kind, _ = self.streams[topic]
+        self._writer.write(self._conns[topic], int(round(t * 1e9)), _typestore().serialize_cdr(msg, _MSGTYPE[kind]))
 
     @staticmethod
     def _header(t: float):
@@ -170,7 +198,7 @@ class Recorder:
 
     def image(self, topic: str, t: float, frame: np.ndarray) -> None:
         """An RGB camera frame (height x width x 3, uint8)."""
-        f = np.ascontiguousarray(frame)
+        f = np.array(frame, copy=True, order="C")  # the caller may reuse its buffer
         if f.ndim != 3 or f.shape[2] != 3 or f.dtype != np.uint8:
             raise ValueError(f"frame must be height x width x 3 uint8 (RGB), got {f.dtype} {f.shape}")
         T = _typestore().types
@@ -183,9 +211,16 @@ class Recorder:
         self._write(topic, t, _typestore().types["std_msgs/msg/String"](data=str(text)))
 
     def close(self) -> None:
+        """Write what is queued, finalise the open segment."""
+        if self._queue is not None:
+            self._queue.put(None)
+            self._thread.join()
+            self._queue = None
         if self._writer is not None:
             self._writer.close()
             self._writer = None
+        if self._error is not None:
+            raise RuntimeError(f"the recorder's writer failed: {self._error}") from self._error
 
     def __enter__(self) -> Recorder:
         return self

@@ -11,6 +11,9 @@ once and, if whole periods were missed, skips their deadlines (counted in
 ``missed``) instead of bursting to catch up, so the loop never runs faster
 than its rate; ``overrun="catch_up"`` runs every missed step back to back.
 
+Threads: while it runs the loop lowers the interpreter's thread switch
+interval (see :meth:`FixedRateLoop.run`).
+
 Watchdog: if a step overruns its deadline by more than ``watchdog_periods``
 periods, or an input has not been fed for longer than ``stall_timeout``
 seconds (inputs call :meth:`FixedRateLoop.feed`), the loop calls
@@ -20,6 +23,7 @@ the reason in :attr:`LoopStats.stopped_by`.
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -102,7 +106,21 @@ class FixedRateLoop:
         return stats
 
     def run(self, steps: int | None = None, duration: float | None = None) -> LoopStats:
-        """Run ``steps`` steps or for ``duration`` seconds (or until ``step`` returns False or :meth:`stop`)."""
+        """Run ``steps`` steps or for ``duration`` seconds (or until ``step`` returns False or :meth:`stop`).
+
+        While it runs, CPython's thread switch interval is lowered to a tenth
+        of the period (at most 0.5 ms; the default is 5 ms), so that a
+        background thread (a recorder's writer) cannot keep the loop waiting
+        for the interpreter lock past its deadline.
+        """
+        switch = sys.getswitchinterval()
+        sys.setswitchinterval(min(switch, 0.0005, self.period / 10))
+        try:
+            return self._run(steps, duration)
+        finally:
+            sys.setswitchinterval(switch)
+
+    def _run(self, steps: int | None, duration: float | None) -> LoopStats:
         stats = LoopStats(self.rate)
         t0 = self.clock()
         if self._last_feed is None:

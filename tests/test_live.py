@@ -1,0 +1,84 @@
+"""myolearn live: configuration errors name the key, safe stops, a Dynamixel arm, playback input."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from myolearn.experiments.live import ConfigError, load_config, run_live
+from myolearn.io.bag import Playback
+from myolearn.runtime import load_checkpoint
+
+
+@pytest.mark.parametrize("cfg,key", [
+    ({"rate": 5}, "'rate'"),
+    ({"input": {"kind": "camera"}}, "'input.kind'"),
+    ({"arm": {"kind": "dynamixel", "port": "/dev/null", "protocol": 3, "ids": [1, 2]}}, "'arm.protocol'"),
+    ({"arm": {"kind": "dynamixel", "protocol": 1, "ids": [1, 2]}}, "'arm.port' is missing"),
+    ({"learner": {"learn": "yes"}}, "'learner.learn' must be bool"),
+    ({"duration": True}, "'duration' must be int or float"),
+    ({"speed": 1}, "unknown config key"),
+    ({"input": {"kind": "lsl", "type": "EMG", "name": "x"}}, "exactly one of 'name' and 'type'"),
+])
+def test_config_errors_name_the_key(cfg, key):
+    with pytest.raises(ConfigError, match=key):
+        load_config(cfg)
+
+
+def test_simulated_run_records_and_saves(tmp_path):
+    cfg = {"rate": 200, "duration": 1.0, "input": {"kind": "simulated", "seed": 2},
+           "record": str(tmp_path / "rec"), "save": str(tmp_path / "ac.npz")}
+    out = run_live(cfg, echo=lambda s: None)
+    assert out["stopped_by"] is None and 180 <= out["steps"] <= 200
+    ac = load_checkpoint(tmp_path / "ac.npz")
+    assert ac.steps >= out["steps"] - 1
+    msgs = list(Playback(tmp_path / "rec"))
+    topics = {m.topic for m in msgs}
+    assert {"/emg", "/targets", "/arm/joint_states", "/command", "/reward", "/events"} <= topics
+    cmds = [m.data for m in msgs if m.topic == "/command"]
+    assert np.all(np.abs(np.array(cmds)) <= 1023) and np.array_equal(cmds[-1], [0.0, 0.0])
+    # the recording drives the same loop as input
+    out2 = run_live({"rate": 200, "duration": 0.5, "input": {"kind": "playback", "path": str(tmp_path / "rec")}},
+                    echo=lambda s: None)
+    assert out2["steps"] > 80
+
+
+@pytest.mark.slow
+def test_sigterm_stops_safely(tmp_path):
+    cfg = tmp_path / "c.json"
+    cfg.write_text(json.dumps({"rate": 200, "input": {"kind": "simulated"}, "record": str(tmp_path / "rec"),
+                               "save": str(tmp_path / "ac.npz")}))
+    p = subprocess.Popen([sys.executable, "-m", "myolearn.cli", "live", "--config", str(cfg)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=30)
+    assert p.returncode == 0, err
+    assert json.loads(out)["stopped_by"] == "stop"
+    assert load_checkpoint(tmp_path / "ac.npz").steps > 100
+    pb = Playback(tmp_path / "rec")
+    msgs = list(pb)
+    assert not pb.skipped  # the recording was closed
+    assert [m.data for m in msgs if m.kind == "event"][-1] == "stopped"
+    assert np.array_equal([m.data for m in msgs if m.topic == "/command"][-1], [0.0, 0.0])
+
+
+def test_dynamixel_arm_through_the_sdk(tmp_path):
+    pytest.importorskip("dynamixel_sdk")
+    from myolearn.arms.virtual_dynamixel import VirtualDynamixelBus
+
+    with VirtualDynamixelBus(1, ids=[2, 4], positions=[512, 512], limits=[(200, 800), (200, 800)]) as vb:
+        cfg = {"rate": 50, "duration": 1.0, "input": {"kind": "simulated"},
+               "arm": {"kind": "dynamixel", "port": vb.port, "protocol": 1, "ids": [2, 4],
+                       "limits": [[300, 700], [300, 700]]}, "watchdog_periods": 20}
+        out = run_live(cfg, echo=lambda s: None)
+        assert out["steps"] >= 40
+        assert vb.packets > 4 * out["steps"]  # real SDK packets every step
+        assert vb.value(2, "torque") == 0 and vb.value(4, "torque") == 0  # torque off at the end
+        assert 300 <= vb.value(2, "present_position") <= 700
