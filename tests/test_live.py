@@ -32,7 +32,8 @@ def test_config_errors_name_the_key(cfg, key):
 
 
 def test_simulated_run_records_and_saves(tmp_path):
-    cfg = {"rate": 200, "duration": 1.0, "input": {"kind": "simulated", "seed": 2},
+    # functional checks: a tolerant watchdog (its timing is tested on a simulated clock in test_loop)
+    cfg = {"rate": 200, "duration": 1.0, "input": {"kind": "simulated", "seed": 2}, "watchdog_periods": 20,
            "record": str(tmp_path / "rec"), "save": str(tmp_path / "ac.npz")}
     out = run_live(cfg, echo=lambda s: None)
     assert out["stopped_by"] is None and 180 <= out["steps"] <= 200
@@ -44,8 +45,8 @@ def test_simulated_run_records_and_saves(tmp_path):
     cmds = [m.data for m in msgs if m.topic == "/command"]
     assert np.all(np.abs(np.array(cmds)) <= 1023) and np.array_equal(cmds[-1], [0.0, 0.0])
     # the recording drives the same loop as input
-    out2 = run_live({"rate": 200, "duration": 0.5, "input": {"kind": "playback", "path": str(tmp_path / "rec")}},
-                    echo=lambda s: None)
+    out2 = run_live({"rate": 200, "duration": 0.5, "input": {"kind": "playback", "path": str(tmp_path / "rec")},
+                     "watchdog_periods": 20}, echo=lambda s: None)
     assert out2["steps"] > 80
 
 
@@ -53,7 +54,7 @@ def test_simulated_run_records_and_saves(tmp_path):
 def test_sigterm_stops_safely(tmp_path):
     cfg = tmp_path / "c.json"
     cfg.write_text(json.dumps({"rate": 200, "input": {"kind": "simulated"}, "record": str(tmp_path / "rec"),
-                               "save": str(tmp_path / "ac.npz")}))
+                               "save": str(tmp_path / "ac.npz"), "watchdog_periods": 20}))
     p = subprocess.Popen([sys.executable, "-m", "myolearn.cli", "live", "--config", str(cfg)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(4.0)
@@ -82,3 +83,29 @@ def test_dynamixel_arm_through_the_sdk(tmp_path):
         assert vb.packets > 4 * out["steps"]  # real SDK packets every step
         assert vb.value(2, "torque") == 0 and vb.value(4, "torque") == 0  # torque off at the end
         assert 300 <= vb.value(2, "present_position") <= 700
+
+
+def test_commands_published_on_lsl():
+    pylsl = pytest.importorskip("pylsl")
+    import threading
+    import uuid
+
+    name = f"myolearn-{uuid.uuid4().hex[:8]}"
+    got: list = []
+
+    def listen():
+        res = pylsl.resolve_byprop("name", name, timeout=10.0)
+        inlet = pylsl.StreamInlet(res[0])
+        t0 = time.time()
+        while time.time() - t0 < 6 and len(got) < 50:
+            chunk, _ = inlet.pull_chunk(timeout=0.2)
+            got.extend(chunk)
+
+    th = threading.Thread(target=listen)
+    th.start()
+    run_live({"rate": 100, "duration": 3.0, "input": {"kind": "simulated"}, "publish": name, "watchdog_periods": 20},
+             echo=lambda s: None)
+    th.join()
+    a = np.array(got)
+    assert len(a) >= 50 and a.shape[1] == 3
+    assert np.all(np.abs(a[:, :2]) <= 1023) and set(np.unique(a[:, 2])) <= {0.0, 1.0, -0.5}

@@ -306,6 +306,7 @@ def bench_recording(seconds: float) -> Figure:
             rec.add_stream(topic, kind, labels)
         a = ac.start(O[0])
         rec.image("/camera", 0.0, frame)  # warm the writer
+        rec.flush()
         t0 = time.monotonic()
         frames = 0
 

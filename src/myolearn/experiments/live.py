@@ -14,6 +14,7 @@ A JSON configuration composes the parts::
       "learner": {"checkpoint": "ac.npz", "learn": true},   # the 2011 actor-critic; checkpoint optional
       "record": "runs/live-session",      # optional: rosbag2/MCAP recording of every stream
       "save": "ac.npz",                   # optional: checkpoint written when the run ends
+      "publish": "myolearn",              # optional: an LSL stream of the commands and reward each step
       "watchdog_periods": 3, "stall_timeout": 0.5
     }
 
@@ -40,7 +41,8 @@ import numpy as np
 
 __all__ = ["ConfigError", "load_config", "run_live"]
 
-_KEYS = {"rate", "duration", "input", "arm", "learner", "record", "save", "watchdog_periods", "stall_timeout"}
+_KEYS = {"rate", "duration", "input", "arm", "learner", "record", "save", "publish", "watchdog_periods",
+         "stall_timeout"}
 
 
 class ConfigError(ValueError):
@@ -127,6 +129,7 @@ def load_config(source: str | Path | dict) -> dict[str, Any]:
     _need(lrn, "learn", "learner", bool, True)
     _need(cfg, "record", "", str, None)
     _need(cfg, "save", "", str, None)
+    _need(cfg, "publish", "", str, None)
     wd = _need(cfg, "watchdog_periods", "", (int, float), 3)
     if wd <= 0:
         raise ConfigError(f"config key 'watchdog_periods' must be > 0, got {wd}")
@@ -272,6 +275,11 @@ def run_live(config: str | Path | dict, echo=print) -> dict[str, Any]:
         rec.add_stream("/command", "array", labels=["elbow", "wrist_flexion"])
         rec.add_stream("/reward", "array", labels=["reward"])
         rec.add_stream("/events", "event")
+    out = None
+    if cfg.get("publish"):
+        from ..io.lsl import LSLOutput
+
+        out = LSLOutput(cfg["publish"], "Control", ["command_elbow", "command_wrist", "reward"], rate=rate)
     goal = GoalReward()
     state: dict[str, Any] = {"a": None, "reward_sum": 0.0}
     clock0 = time.monotonic()  # reset once warm
@@ -286,6 +294,7 @@ def run_live(config: str | Path | dict, echo=print) -> dict[str, Any]:
         if state["a"] is None:
             ac.learning = bool(lrn_cfg.get("learn", True)) and tg is not None
             state["a"] = ac.start(o)
+            r = 0.0
         else:
             r = goal(o[:2], tg) if tg is not None else 0.0
             state["reward_sum"] += r
@@ -293,6 +302,8 @@ def run_live(config: str | Path | dict, echo=print) -> dict[str, Any]:
             if rec:
                 rec.array("/reward", time.monotonic() - clock0, [r])
         arm.command(state["a"])
+        if out is not None:
+            out.push([state["a"][0], state["a"][1], r if k else 0.0])
         if rec:
             t = time.monotonic() - clock0
             rec.array("/emg", t, s)
@@ -316,6 +327,7 @@ def run_live(config: str | Path | dict, echo=print) -> dict[str, Any]:
     warm.step(0.0, np.zeros(4))
     if rec:
         rec.event("/events", 0.0, "started")
+        rec.flush()  # the writer has opened its first segment
     arm.angles()
     clock0 = time.monotonic()
     loop.step, loop.on_stop = step, stop_motion

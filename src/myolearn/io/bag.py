@@ -106,15 +106,23 @@ class Recorder:
             self._thread = threading.Thread(target=self._drain, name="myolearn-recorder", daemon=True)
             self._thread.start()
 
+    def flush(self) -> None:
+        """Wait until every queued message is written (no-op without ``background``)."""
+        if self._queue is not None:
+            self._queue.join()
+
     def _drain(self) -> None:
         while True:
             item = self._queue.get()
             if item is None:
+                self._queue.task_done()
                 return
             try:
                 self._store(*item)
             except BaseException as e:  # kept for the caller
                 self._error = e
+            finally:
+                self._queue.task_done()
 
     # ------------------------------------------------------------------ streams
     def add_stream(self, topic: str, kind: str, labels: Sequence[str] | None = None) -> None:
