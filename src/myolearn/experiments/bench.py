@@ -294,7 +294,7 @@ def bench_recording(seconds: float) -> Figure:
     from ..runtime import FixedRateLoop
 
     tiles = pilarski2011_tiles()
-    ac = pilarski2011_learner(tiles)
+    ac = pilarski2011_learner(tiles, prefault=True)  # real time: no page faults inside steps
     arm = SmartArm(dt=0.005)
     O = smooth_stream(int(seconds * 200) + 2)
     frame = np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8)
@@ -389,7 +389,7 @@ def run_benchmarks(quick: bool = False, only: list[str] | None = None, progress:
         ("ac2011_step", lambda: bench_ac_step(rep, s // 2, 3 if quick else 10)),
         ("ac2011_run", lambda: bench_ac_run(rep, 2 * s, 3 if quick else 10)),
         ("ac2011_run_fresh_lazy", lambda: bench_ac_run(rep, 2 * s, 3 if quick else 10, prefault=False)),
-        ("step_cost_1e7_over_1e4", lambda: bench_feature_invariance(rep, s)),
+        ("step_cost_1e7_over_1e4", lambda: bench_feature_invariance(2 * rep, s)),  # a ratio of two noisy times
         ("step_cost_1e7_over_1e4_fresh_lazy", lambda: bench_feature_invariance(rep, s, prefault=False)),
         ("horde_100gvf_4.6M", lambda: bench_horde_100(rep, s // 5)),
         ("horde_1000gvf_100k", lambda: bench_horde_1000(rep, s // 20)),

@@ -23,6 +23,7 @@ the reason in :attr:`LoopStats.stopped_by`.
 
 from __future__ import annotations
 
+import gc
 import sys
 import time
 from collections.abc import Callable
@@ -111,13 +112,17 @@ class FixedRateLoop:
         While it runs, CPython's thread switch interval is lowered to a tenth
         of the period (at most 0.5 ms; the default is 5 ms), so that a
         background thread (a recorder's writer) cannot keep the loop waiting
-        for the interpreter lock past its deadline.
+        for the interpreter lock past its deadline, and the objects that
+        exist at the start are frozen out of garbage collection
+        (``gc.freeze``), so that a collection never scans the whole heap.
         """
         switch = sys.getswitchinterval()
         sys.setswitchinterval(min(switch, 0.0005, self.period / 10))
+        gc.freeze()  # what exists now is never scanned again: collections stay short inside the loop
         try:
             return self._run(steps, duration)
         finally:
+            gc.unfreeze()
             sys.setswitchinterval(switch)
 
     def _run(self, steps: int | None, duration: float | None) -> LoopStats:
