@@ -73,3 +73,19 @@ def test_validation():
         GVF("bad", 0.5, 0.5, 0.1, "dutch")
     with pytest.raises(ValueError, match="at least one GVF"):
         Horde(5, [])
+
+
+def test_trace_growth_keeps_results_exact():
+    """More live trace rows than the initial capacity (1024): the trace grows, the results stay exact."""
+    n = 3000
+    X = [[3 * t, 3 * t + 1, 3 * t + 2] for t in range(600)]  # every step new features; lambda = 1 keeps them
+    C = np.linspace(-1, 1, 599)
+    h = Horde(n, [GVF("g", 1.0, 1.0, 0.01)], threshold=0.0)
+    for t in range(599):
+        h.update(X[t], [C[t]], X[t + 1])
+    assert len(h.trace) > 1024
+    ref = td_lambda(n, X, C, [1.0] * 599, alpha=0.01, lam=1.0, gamma0=1.0, replacing=True)
+    assert np.abs(h.W[:, 0] - ref[-1]).max() <= 1e-9
+    b = Horde(n, [GVF("g", 1.0, 1.0, 0.01)], threshold=0.0)
+    b.learn_batch(np.array(X), C[:, None])  # the compiled batch path grows too
+    assert np.array_equal(b.W, h.W)

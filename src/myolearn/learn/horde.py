@@ -134,22 +134,28 @@ class Horde(Learner):
         self._delta = np.zeros(G)
         self._decays = np.zeros(self.n_groups)
         self._ones = np.ones(self.n_groups)
+        self._bind()
 
     @property
     def names(self) -> list[str]:
         return [g.name for g in self.gvfs]
 
-    def _kernel_tail(self) -> tuple:
+    def _bind(self) -> None:
+        """The kernel's trailing arguments, built once (and again when the trace grows)."""
         t = self.trace
-        return (self._lam, self.alpha, self._group, self._group_first, self._kinds,
-                self.trace_decay == "gamma_lambda", t.idx, t.val, t.scale, t.n, t.pos, t.threshold,
-                self._v, self._delta, self._decays, self._ones)
+        self._tail = (self._lam, self.alpha, self._group, self._group_first, self._kinds,
+                      self.trace_decay == "gamma_lambda", t.idx, t.val, t.scale, t.n, t.pos, t.threshold,
+                      self._v, self._delta, self._decays, self._ones)
+
+    def _grow(self, m: int) -> None:
+        self.trace.reserve(m)
+        self._bind()
 
     def _update(self, x: np.ndarray, c: np.ndarray, xn: np.ndarray, gamma_next: np.ndarray) -> None:
         while True:
-            s = K.horde_update(self.W, x, xn, c, gamma_next, self.gamma_prev, *self._kernel_tail())
+            s = K.horde_update(self.W, x, xn, c, gamma_next, self.gamma_prev, *self._tail)
             if s == K.NEED_GROW:
-                self.trace.reserve(len(x))
+                self._grow(len(x))
                 continue
             if s != K.OK:
                 raise status_error(s, where=f"at update {int(self.steps[0])}")
@@ -212,12 +218,12 @@ class Horde(Learner):
         start = 0
         while True:
             t, s = K.horde_learn_batch(self.W, X[start:], C[start:], self.gamma, self.gamma_prev,
-                                       *self._kernel_tail(), P[start:])
+                                       *self._tail, P[start:])
             done = (T - 1 - start) if t < 0 else t
             self.steps[0] += max(done, 0)
             if s == K.NEED_GROW:
                 start += t
-                self.trace.reserve(X.shape[1])
+                self._grow(X.shape[1])
                 continue
             if s != K.OK:
                 raise status_error(s, where=f"at row {start + t} of the batch")
@@ -237,6 +243,7 @@ class Horde(Learner):
         gp = self._require(state, "gamma_prev", self.gamma_prev.shape)
         steps = self._require(state, "steps", (1,), np.int64)
         self.trace.set_state(state, "trace")
+        self._bind()  # set_state may have reallocated the trace
         self.W[...] = W
         self.gamma_prev[...] = gp
         self.steps[...] = steps
