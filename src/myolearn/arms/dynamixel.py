@@ -12,7 +12,9 @@ enforced here (in position counts):
 
 Torque is switched off on :meth:`DynamixelBus.close` (also on leaving a
 ``with`` block) and on any communication fault, which raises
-:class:`DynamixelError` naming the servo and what the SDK reported.
+:class:`DynamixelError` naming the servo and what the SDK reported. A lost
+or corrupt status packet is first retried (``retries``, default 2), as
+buses drop one now and then; a servo that keeps failing is a fault.
 """
 
 from __future__ import annotations
@@ -39,11 +41,14 @@ class DynamixelBus:
     ----------
     limits : per servo (low, high) position limits in counts (default: the full range).
     max_speed : largest velocity command magnitude (servo units).
+    retries : how many times a transaction whose status packet was lost or
+        corrupt is repeated before it counts as a fault (writes here are
+        idempotent goal values; :attr:`retried` counts the repeats).
     """
 
     def __init__(self, port: str, protocol: float, ids: Sequence[int], *, baudrate: int = 1_000_000,
                  limits: Sequence[tuple[int, int]] | None = None, max_speed: int = 1023,
-                 names: Sequence[str] | None = None) -> None:
+                 names: Sequence[str] | None = None, retries: int = 2) -> None:
         if protocol not in (1, 1.0, 2, 2.0):
             raise ValueError(f"protocol must be 1.0 or 2.0, got {protocol}")
         self.port_name, self.protocol, self.ids = port, float(protocol), list(ids)
@@ -53,6 +58,7 @@ class DynamixelBus:
         if self.limits.shape != (len(self.ids), 2) or (self.limits[:, 0] >= self.limits[:, 1]).any():
             raise ValueError(f"limits must be one (low, high) pair per servo with low < high, got {limits}")
         self.max_speed, self.baudrate = int(max_speed), int(baudrate)
+        self.retries, self.retried = int(retries), 0
         self._port = self._pk = None
         self._mode: int | None = None
 
@@ -111,14 +117,23 @@ class DynamixelBus:
             finally:
                 raise DynamixelError(f"servo {sid} ({name}) on {self.port_name}: {what} failed: {msg}; torque off")
 
+    def _transact(self, call):
+        """Run an SDK transaction, retrying a lost or corrupt status packet (``retries`` times)."""
+        for attempt in range(self.retries + 1):
+            out = call()
+            res = out[-2]
+            if res not in (self._dxl.COMM_RX_TIMEOUT, self._dxl.COMM_RX_CORRUPT) or attempt == self.retries:
+                return out
+            self.retried += 1
+
     def _w(self, size: int, sid: int, addr: int, value: int) -> None:
         fn = {1: self._pk.write1ByteTxRx, 2: self._pk.write2ByteTxRx, 4: self._pk.write4ByteTxRx}[size]
-        res, err = fn(self._port, sid, addr, int(value) & ((1 << (8 * size)) - 1))
+        res, err = self._transact(lambda: fn(self._port, sid, addr, int(value) & ((1 << (8 * size)) - 1)))
         self._check(sid, f"write of address {addr}", res, err)
 
     def _r(self, size: int, sid: int, addr: int, signed: bool = False) -> int:
         fn = {1: self._pk.read1ByteTxRx, 2: self._pk.read2ByteTxRx, 4: self._pk.read4ByteTxRx}[size]
-        value, res, err = fn(self._port, sid, addr)
+        value, res, err = self._transact(lambda: fn(self._port, sid, addr))
         self._check(sid, f"read of address {addr}", res, err)
         if signed and value >= 1 << (8 * size - 1):
             value -= 1 << (8 * size)
