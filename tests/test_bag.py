@@ -15,7 +15,7 @@ import pytest
 from myolearn.io.bag import Playback, Recorder
 
 
-@pytest.mark.parametrize("background", [False, True])
+@pytest.mark.parametrize("background", [False, "thread", "process"])
 def test_round_trip(tmp_path, background):
     s = tmp_path / "session"
     frame = np.random.default_rng(0).integers(0, 255, (48, 64, 3), dtype=np.uint8)
@@ -56,11 +56,68 @@ def test_round_trip(tmp_path, background):
         Recorder(s)
 
 
+@pytest.mark.parametrize("background", [False, "thread", "process"])
+def test_the_callers_buffers_may_be_reused(tmp_path, background):
+    """A message is the values at the call: refilling the caller's array afterwards changes nothing."""
+    buf = np.zeros(3)
+    frame = np.zeros((8, 8, 3), dtype=np.uint8)
+    with Recorder(tmp_path / "s", background=background) as rec:
+        rec.add_stream("/v", "array")
+        rec.add_stream("/cam", "image")
+        for k in range(50):
+            buf[:] = k
+            frame[:] = k
+            rec.array("/v", k * 0.01, buf)
+            rec.image("/cam", k * 0.01, frame)
+    msgs = list(Playback(tmp_path / "s"))
+    assert [m.data[0] for m in msgs if m.topic == "/v"] == list(range(50))
+    assert [int(m.data[0, 0, 0]) for m in msgs if m.topic == "/cam"] == list(range(50))
+
+
+def test_process_writer_waits_when_its_buffer_is_full_and_drops_nothing(tmp_path):
+    frames = np.random.default_rng(2).integers(0, 255, (12, 480, 640, 3), dtype=np.uint8)  # 0.92 MB each
+    with Recorder(tmp_path / "s", background="process", buffer_bytes=2**21) as rec:  # room for two frames
+        rec.add_stream("/cam", "image")
+        rec.add_stream("/ev", "event")
+        for k, f in enumerate(frames):
+            rec.image("/cam", k * 0.033, f)
+            rec.event("/ev", k * 0.033, f"frame {k}")
+        assert rec.waits > 0
+        with pytest.raises(ValueError, match="'/cam'.*larger than the recorder's buffer"):
+            rec.image("/cam", 1.0, np.zeros((1024, 1024, 3), dtype=np.uint8))
+    msgs = list(Playback(tmp_path / "s"))
+    got = np.array([m.data for m in msgs if m.kind == "image"])
+    assert np.array_equal(got, frames)
+    assert [m.data for m in msgs if m.kind == "event"] == [f"frame {k}" for k in range(12)]
+
+
+def test_a_dead_writer_process_is_an_error_not_lost_data(tmp_path):
+    rec = Recorder(tmp_path / "s", background="process", segment_seconds=0.1)
+    rec.add_stream("/v", "array")
+    for k in range(100):
+        rec.array("/v", k * 0.01, [k])
+    rec.flush()
+    os.kill(rec.writer_pid, signal.SIGKILL)
+    time.sleep(0.2)
+    with pytest.raises(RuntimeError, match="writer process"):
+        for k in range(100, 200):
+            rec.array("/v", k * 0.01, [k])
+            time.sleep(0.001)
+    with pytest.raises(RuntimeError, match="writer process"):
+        rec.close()
+    ks = [int(m.data[0]) for m in Playback(tmp_path / "s")]
+    assert ks == list(range(len(ks))) and len(ks) >= 80  # the closed segments: all but the open one
+
+
 def test_bad_input(tmp_path):
     rec = Recorder(tmp_path / "s")
     rec.add_stream("/emg", "array")
     with pytest.raises(KeyError, match="not declared"):
         rec.array("/nope", 0.0, [1.0])
+    with pytest.raises(ValueError, match="declared as 'array'"):
+        rec.event("/emg", 0.0, "x")
+    with pytest.raises(ValueError, match="background"):
+        Recorder(tmp_path / "s2", background="fork")
     with pytest.raises(ValueError, match="uint8"):
         rec.add_stream("/cam", "image")
         rec.image("/cam", 0.0, np.zeros((4, 4, 3)))
@@ -70,12 +127,15 @@ def test_bad_input(tmp_path):
 
 
 @pytest.mark.slow
-def test_kill_9_loses_at_most_the_last_second(tmp_path):
+@pytest.mark.parametrize("background", [False, "process"])
+def test_kill_9_loses_at_most_the_last_second(tmp_path, background):
+    """``kill -9`` of the recording process: the closed segments read back (at most the open second lost);
+    with a writer process nothing handed over is lost at all, as the writer finalises on its own."""
     session = tmp_path / "crash"
     script = textwrap.dedent(f"""
         import time, sys
         from myolearn.io.bag import Recorder
-        rec = Recorder({str(session)!r}, segment_seconds=1.0)
+        rec = Recorder({str(session)!r}, segment_seconds=1.0, background={background!r})
         rec.add_stream("/emg", "array", labels=["a", "b"])
         print("ready", flush=True)
         k = 0
@@ -90,12 +150,47 @@ def test_kill_9_loses_at_most_the_last_second(tmp_path):
     t_kill = time.time()
     os.kill(p.pid, signal.SIGKILL)
     p.wait()
+    deadline = time.monotonic() + 30  # the writer process (if any) finishes on its own
+    while background and time.monotonic() < deadline and not all(
+            (s / "metadata.yaml").exists() for s in session.glob("segment_*")):
+        time.sleep(0.1)
     pb = Playback(session)
     msgs = list(pb)
-    assert len(pb.skipped) <= 1  # only the segment open at the kill is lost
-    assert t_kill - msgs[-1].t <= 1.2  # at most the last second (plus a write's latency)
+    if background:
+        assert not pb.skipped and t_kill - msgs[-1].t <= 0.1  # all handed over, the open segment finalised
+    else:
+        assert len(pb.skipped) <= 1  # only the segment open at the kill is lost
+        assert t_kill - msgs[-1].t <= 1.2  # at most the last second (plus a write's latency)
     ks = [int(m.data[0]) for m in msgs]
     assert ks == list(range(len(ks)))  # nothing before it is missing or out of order
+
+
+def test_ctrl_c_to_the_process_group_closes_the_recording_whole(tmp_path):
+    """Ctrl-C reaches the terminal's whole process group; the writer process is outside it and finishes."""
+    session = tmp_path / "ctrl_c"
+    script = textwrap.dedent(f"""
+        import time
+        from myolearn.io.bag import Recorder
+        with Recorder({str(session)!r}, segment_seconds=0.2, background="process") as rec:
+            rec.add_stream("/emg", "array")
+            print("ready", flush=True)
+            k = 0
+            try:
+                while True:
+                    rec.array("/emg", k * 0.005, [k])
+                    k += 1
+                    time.sleep(0.002)
+            except KeyboardInterrupt:
+                print(k, flush=True)
+    """)
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, start_new_session=True)
+    assert p.stdout.readline().strip() == "ready"
+    time.sleep(1.0)
+    os.killpg(p.pid, signal.SIGINT)
+    n = int(p.stdout.readline())
+    assert p.wait(timeout=30) == 0
+    pb = Playback(session)
+    assert not pb.skipped and [int(m.data[0]) for m in pb] == list(range(n))
 
 
 def test_reads_ros1_and_sqlite_bags(tmp_path):

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import textwrap
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -104,3 +109,45 @@ def test_stop_and_validation():
         FixedRateLoop(0.0, lambda k: None)
     with pytest.raises(ValueError, match="overrun"):
         FixedRateLoop(10.0, lambda k: None, overrun="burst")
+    with pytest.raises(ValueError, match="rt_priority"):
+        FixedRateLoop(10.0, lambda k: None, realtime=True, rt_priority=0)
+
+
+def _fifo_permitted() -> bool:
+    import resource
+
+    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] >= 50
+
+
+@pytest.mark.skipif(not hasattr(os, "SCHED_FIFO"), reason="no SCHED_FIFO on this platform")
+def test_realtime_runs_under_sched_fifo_and_restores_the_policy():
+    """The real kernel: SCHED_FIFO inside the run where permitted, the old policy after; else a warning."""
+    seen = []
+    before = os.sched_getscheduler(0)
+    loop = FixedRateLoop(200.0, lambda k: seen.append(os.sched_getscheduler(0)), realtime=True, rt_priority=10)
+    if _fifo_permitted():
+        stats = loop.run(steps=5)
+        assert stats.realtime and set(seen) == {os.SCHED_FIFO} and stats.summary()["realtime"] is True
+    else:
+        with pytest.warns(RuntimeWarning, match="SCHED_FIFO was refused"):
+            stats = loop.run(steps=5)
+        assert not stats.realtime and set(seen) == {before}
+    assert os.sched_getscheduler(0) == before
+
+
+@pytest.mark.skipif(not hasattr(os, "SCHED_FIFO") or os.geteuid() != 0, reason="needs root to drop privileges")
+def test_realtime_refused_for_an_unprivileged_user_warns_and_runs():
+    """Run as an unprivileged user with no rtprio limit: the kernel refuses SCHED_FIFO; the loop still runs."""
+    code = textwrap.dedent("""
+        import os, resource, warnings
+        from myolearn.runtime import FixedRateLoop  # imported first: the user cannot read root's files
+        resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
+        os.setgid(65534); os.setuid(65534)
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            stats = FixedRateLoop(200.0, lambda k: None, realtime=True).run(steps=5)
+        print(stats.steps, stats.realtime, [str(x.message)[:40] for x in w])
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd="/")
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("5 False") and "SCHED_FIFO was refused" in out.stdout

@@ -16,6 +16,7 @@ import json
 import subprocess
 import sys
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -285,8 +286,8 @@ def bench_loop(seconds: float, busy: bool) -> Figure:
                            "other_core": "busy" if busy else "idle"})
 
 
-def bench_recording(seconds: float) -> Figure:
-    """The 2011 learner at 200 Hz recording its streams and a 640 x 480 camera at 30 fps: overruns."""
+def _recording_run(seconds: float, record: bool, realtime: bool) -> tuple[Any, dict[str, Any]]:
+    """One 200 Hz run of the 2011 learner and the Smart Arm, recording (or not) its streams and a camera."""
     import tempfile
 
     from ..arms import SmartArm
@@ -299,14 +300,16 @@ def bench_recording(seconds: float) -> Figure:
     O = smooth_stream(int(seconds * 200) + 2)
     frame = np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8)
     with tempfile.TemporaryDirectory() as d:
-        rec = Recorder(Path(d) / "s", metadata={"bench": "recording"}, background=True)
-        for topic, kind, labels in (("/emg", "array", ["s1", "s2"]), ("/targets", "array", ["elbow", "wrist"]),
-                                    ("/arm/joint_states", "joint_state", None), ("/command", "array", ["e", "w"]),
-                                    ("/reward", "array", ["r"]), ("/camera", "image", None)):
-            rec.add_stream(topic, kind, labels)
+        rec = Recorder(Path(d) / "s", metadata={"bench": "recording"}, background="process") if record else None
+        if rec is not None:
+            for topic, kind, labels in (("/emg", "array", ["s1", "s2"]), ("/targets", "array", ["elbow", "wrist"]),
+                                        ("/arm/joint_states", "joint_state", None),
+                                        ("/command", "array", ["e", "w"]), ("/reward", "array", ["r"]),
+                                        ("/camera", "image", None)):
+                rec.add_stream(topic, kind, labels)
+            rec.image("/camera", 0.0, frame)  # warm the writer
+            rec.flush()
         a = ac.start(O[0])
-        rec.image("/camera", 0.0, frame)  # warm the writer
-        rec.flush()
         t0 = time.monotonic()
         frames = 0
 
@@ -316,6 +319,8 @@ def bench_recording(seconds: float) -> Figure:
             u[1], u[3] = a[0], a[1]
             arm.command(u)
             a = ac.step(-0.5, O[k + 1])
+            if rec is None:
+                return
             t = time.monotonic() - t0
             rec.array("/emg", t, O[k + 1, 2:])
             rec.array("/targets", t, O[k + 1, :2])
@@ -326,17 +331,38 @@ def bench_recording(seconds: float) -> Figure:
                 rec.image("/camera", t, frame)
                 frames += 1
 
-        stats = FixedRateLoop(200.0, step, watchdog_periods=20).run(duration=seconds)
-        rec.close()
-        size = sum(f.stat().st_size for f in (Path(d) / "s").rglob("*.mcap"))
-        back = sum(1 for _ in Playback(Path(d) / "s"))
-    sm = stats.summary()
-    return Figure("recording_200hz_camera_30fps_overruns", "overruns", float(stats.overruns), float(stats.overruns),
-                  float(stats.overruns), target=0.0, higher_is_better=False,
-                  details={"steps": stats.steps, "frames": frames, "messages_written": rec.messages,
-                           "messages_read_back": back, "MB_per_s": size / 1e6 / seconds,
-                           "lateness_p99_ms": sm["lateness_p99_ms"], "latency_p99_ms": sm["latency_p99_ms"],
-                           "watchdog_stop": stats.stopped_by})
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # realtime refused: reported in the details
+            stats = FixedRateLoop(200.0, step, watchdog_periods=20, realtime=realtime).run(duration=seconds)
+        sm = stats.summary()
+        out = {"overruns": stats.overruns, "steps": stats.steps, "realtime": stats.realtime,
+               "lateness_p99_ms": sm["lateness_p99_ms"], "lateness_max_ms": sm["lateness_max_ms"],
+               "latency_p99_ms": sm["latency_p99_ms"], "latency_max_ms": sm["latency_max_ms"],
+               "watchdog_stop": stats.stopped_by}
+        if rec is not None:
+            rec.close()
+            size = sum(f.stat().st_size for f in (Path(d) / "s").rglob("*.mcap"))
+            out.update(frames=frames, messages_written=rec.messages, buffer_waits=rec.waits,
+                       messages_read_back=sum(1 for _ in Playback(Path(d) / "s")), MB_per_s=size / 1e6 / seconds)
+    return stats, out
+
+
+def bench_recording(seconds: float) -> Figure:
+    """The 2011 learner at 200 Hz recording its streams and a 640 x 480 camera at 30 fps: overruns.
+
+    The figure is the loop as a lab runs it: the recorder's writer process
+    (SCHED_IDLE) and the loop under SCHED_FIFO where permitted. Measured in
+    the same process: the same recording with the ordinary policy, and the
+    loop without recording (the machine's own noise: late wake-ups that no
+    process causes).
+    """
+    _, rt = _recording_run(seconds, record=True, realtime=True)
+    _, plain = _recording_run(seconds, record=True, realtime=False)
+    _, base = _recording_run(seconds, record=False, realtime=False)
+    n = float(rt["overruns"])
+    return Figure("recording_200hz_camera_30fps_overruns", "overruns", n, n, n, target=0.0, higher_is_better=False,
+                  baseline={"name": "the same loop without recording (overruns)", "median": base["overruns"]},
+                  details={**rt, "ordinary_policy": plain, "without_recording": base})
 
 
 def _spin(seconds: float) -> None:

@@ -15,7 +15,8 @@ A JSON configuration composes the parts::
       "record": "runs/live-session",      # optional: rosbag2/MCAP recording of every stream
       "save": "ac.npz",                   # optional: checkpoint written when the run ends
       "publish": "myolearn",              # optional: an LSL stream of the commands and reward each step
-      "watchdog_periods": 3, "stall_timeout": 0.5
+      "watchdog_periods": 3, "stall_timeout": 0.5,
+      "realtime": false                   # true: the loop under SCHED_FIFO where permitted (else a warning)
     }
 
 The 2011 actor-critic moves two joints (elbow and wrist flexion) from
@@ -42,7 +43,7 @@ import numpy as np
 __all__ = ["ConfigError", "load_config", "run_live"]
 
 _KEYS = {"rate", "duration", "input", "arm", "learner", "record", "save", "publish", "watchdog_periods",
-         "stall_timeout"}
+         "stall_timeout", "realtime"}
 
 
 class ConfigError(ValueError):
@@ -84,6 +85,7 @@ def load_config(source: str | Path | dict) -> dict[str, Any]:
     rate = _need(cfg, "rate", "", (int, float), 200)
     if not 30 <= rate <= 1000:
         raise ConfigError(f"config key 'rate' must be between 30 and 1000 Hz, got {rate}")
+    _need(cfg, "realtime", "", bool, False)
     dur = _need(cfg, "duration", "", (int, float), None)
     if dur is not None and dur <= 0:
         raise ConfigError(f"config key 'duration' must be > 0 s, got {dur}")
@@ -257,7 +259,8 @@ def run_live(config: str | Path | dict, echo=print) -> dict[str, Any]:
         tiles = TileCoder(limits, [Tiling((0, 1, 2, 3), n, 25) for n in (5, 8, 12, 20)])
         ac = make_learner(Config2011(), tiles, seed=int(inp_cfg.get("seed", 0)))
     loop = FixedRateLoop(rate, lambda k: None, watchdog_periods=float(cfg.get("watchdog_periods", 3)),
-                         stall_timeout=float(cfg.get("stall_timeout", 0.5)) if inp_cfg["kind"] == "lsl" else None)
+                         stall_timeout=float(cfg.get("stall_timeout", 0.5)) if inp_cfg["kind"] == "lsl" else None,
+                         realtime=bool(cfg.get("realtime", False)))
     if inp_cfg["kind"] == "simulated":
         source = _SimulatedInput(rate, int(inp_cfg.get("seed", 0)))
     elif inp_cfg["kind"] == "playback":
@@ -268,7 +271,7 @@ def run_live(config: str | Path | dict, echo=print) -> dict[str, Any]:
     rec = None
     if cfg.get("record"):
         rec = Recorder(cfg["record"], metadata={"config": cfg, "learner": ac.params(), "rate_hz": rate},
-                       background=True)
+                       background="process")
         rec.add_stream("/emg", "array", labels=["s1", "s2"])
         rec.add_stream("/targets", "array", labels=["elbow", "wrist_flexion"])
         rec.add_stream("/arm/joint_states", "joint_state")

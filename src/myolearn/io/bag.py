@@ -28,9 +28,13 @@ as possible or at the recorded pace.
 from __future__ import annotations
 
 import json
+import mmap
 import os
 import platform
 import queue
+import signal
+import struct
+import tempfile
 import threading
 import time
 from collections.abc import Iterator, Sequence
@@ -58,6 +62,349 @@ def _typestore():
 
 _MSGTYPE = {"joint_state": "sensor_msgs/msg/JointState", "array": "std_msgs/msg/Float64MultiArray",
             "image": "sensor_msgs/msg/Image", "event": "std_msgs/msg/String"}
+_CODE = {"declare": 0, "joint_state": 1, "array": 2, "image": 3, "event": 4}
+_KIND = {v: k for k, v in _CODE.items()}
+_REC = struct.Struct("<BxHId")  # a ring record's header: kind code, topic index, meta length, time (s)
+_NOTE = struct.Struct("<qI")  # a notification: the record's absolute start in the ring, its length
+
+
+def _header(t: float):
+    T = _typestore().types
+    ns = int(round(t * 1e9))
+    return T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),
+                                    frame_id="")
+
+
+def _ros_message(kind: str, labels: str | None, t: float, meta: Any, payload: Any):
+    """The ROS 2 message for one recorded item (see :meth:`Recorder._submit` for ``meta`` and ``payload``)."""
+    T = _typestore().types
+    if kind == "joint_state":
+        pos, vel, eff = payload
+        return T["sensor_msgs/msg/JointState"](header=_header(t), name=list(meta), position=pos, velocity=vel,
+                                               effort=eff)
+    if kind == "array":
+        dim = T["std_msgs/msg/MultiArrayDimension"](label=labels or "", size=len(payload), stride=len(payload))
+        return T["std_msgs/msg/Float64MultiArray"](layout=T["std_msgs/msg/MultiArrayLayout"](dim=[dim], data_offset=0),
+                                                   data=payload)
+    if kind == "image":
+        h, w = payload.shape[:2]
+        return T["sensor_msgs/msg/Image"](header=_header(t), height=h, width=w, encoding="rgb8", is_bigendian=0,
+                                          step=w * 3, data=payload.reshape(-1))
+    return T["std_msgs/msg/String"](data=str(meta))
+
+
+class _Segments:
+    """The writing side: messages into one-second rosbag2/MCAP segments (used by one thread or process)."""
+
+    def __init__(self, folder: Path, segment_seconds: float) -> None:
+        self.folder, self.segment_seconds = folder, segment_seconds
+        self.streams: dict[str, tuple[str, str | None]] = {}
+        self._writer = None
+        self._conns: dict[str, Any] = {}
+        self._seg_start = 0.0
+        self._seg = 0
+        self.written = 0
+
+    def declare(self, topic: str, kind: str, labels: str | None) -> None:
+        self.streams[topic] = (kind, labels)
+        if self._writer is not None:
+            self._connect(topic)
+
+    def _connect(self, topic: str) -> None:
+        kind, _ = self.streams[topic]
+        self._conns[topic] = self._writer.add_connection(topic, _MSGTYPE[kind], typestore=_typestore())
+
+    def _open(self, t: float) -> None:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        self._writer = Writer(self.folder / f"segment_{self._seg:05d}", version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
+        self._conns = {}
+        for topic in self.streams:
+            self._connect(topic)
+        self._seg_start = t
+
+    def write(self, kind: str, topic: str, t: float, meta: Any, payload: Any) -> None:
+        if self._writer is None:
+            self._open(t)
+        elif t - self._seg_start >= self.segment_seconds:
+            self._writer.close()
+            self._seg += 1
+            self._open(t)
+        msg = _ros_message(kind, self.streams[topic][1], t, meta, payload)
+        self._writer.write(self._conns[topic], int(round(t * 1e9)), _typestore().serialize_cdr(msg, _MSGTYPE[kind]))
+        self.written += 1
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+
+
+def _shm_path() -> Path:
+    base = Path("/dev/shm") if Path("/dev/shm").is_dir() else Path(tempfile.gettempdir())
+    return base / f"myolearn-recorder-{os.getpid()}-{time.monotonic_ns()}"
+
+
+def _map(path: str | Path, size: int) -> mmap.mmap:
+    flags = mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0)  # populated: no page faults in the loop
+    with open(path, "r+b") as f:
+        return mmap.mmap(f.fileno(), size, flags=flags)
+
+
+def _frame(tag: bytes, body: bytes = b"") -> bytes:
+    return tag + len(body).to_bytes(4, "little") + body
+
+
+def _unframe(buf: bytearray) -> Iterator[tuple[bytes, bytes]]:
+    """Complete (tag, body) frames at the head of ``buf`` (removed from it)."""
+    while len(buf) >= 5:
+        n = int.from_bytes(buf[1:5], "little")
+        if len(buf) < 5 + n:
+            return
+        tag, body = bytes(buf[:1]), bytes(buf[5:5 + n])
+        del buf[:5 + n]
+        yield tag, body
+
+
+def _lower_priority(priority: str | int) -> None:
+    """Run below the real-time loop: ``"idle"`` (SCHED_IDLE: only when a core is otherwise idle, never
+    preempting the loop; nice 19 where there is no SCHED_IDLE) or a nice increment."""
+    if priority == "idle":
+        try:
+            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+            return
+        except (AttributeError, OSError):
+            priority = 19
+    try:
+        os.nice(int(priority))
+    except OSError:
+        pass
+
+
+def _writer_main(spec: str) -> None:
+    """The recorder's writer process (``spec``: JSON from :class:`_Ring`).
+
+    It reads record notes from its pipe and writes the records from the
+    shared ring into segments; after each it reports how far it has
+    consumed. When the recorder's end of the pipe closes, because the
+    recorder closed or its process died (even by ``kill -9``), it writes
+    everything handed over, finalises the open segment, reports and exits.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the recorder decides when to stop
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    cfg = json.loads(spec)
+    rx, back, capacity = cfg["rx"], cfg["back"], cfg["capacity"]
+    _lower_priority(cfg["priority"])
+    segs = _Segments(Path(cfg["folder"]), cfg["segment_seconds"])
+    mm = _map(cfg["shm"], capacity)
+    ring = np.frombuffer(mm, dtype=np.uint8)
+    topics: list[str] = []
+    notes = bytearray()
+    os.write(back, _frame(b"R"))
+    try:
+        while True:
+            chunk = os.read(rx, 1 << 16)
+            if not chunk:  # the recorder closed, or died
+                break
+            notes += chunk
+            done = None
+            for k in range(len(notes) // _NOTE.size):
+                start, n = _NOTE.unpack_from(notes, k * _NOTE.size)
+                _write_record(segs, topics, mm, ring, start % capacity, n)
+                done = _pad8(start + n)
+            del notes[:len(notes) // _NOTE.size * _NOTE.size]
+            if done is not None:
+                _report(back, _frame(b"C", done.to_bytes(8, "little")))
+    except BaseException as e:
+        _report(back, _frame(b"E", f"{type(e).__name__}: {e}".encode()))
+        raise
+    finally:
+        try:
+            segs.close()
+        finally:
+            del ring
+            mm.close()
+    _report(back, _frame(b"D", segs.written.to_bytes(8, "little")))
+
+
+def _report(fd: int, frame: bytes) -> None:
+    try:
+        os.write(fd, frame)
+    except OSError:  # the recorder has gone (killed): nobody to tell
+        pass
+
+
+def _write_record(segs: _Segments, topics: list[str], mm: mmap.mmap, ring: np.ndarray, o: int, n: int) -> None:
+    code, idx, mlen, t = _REC.unpack_from(mm, o)
+    m = o + _REC.size
+    p = m + _pad8(mlen)
+    kind = _KIND[code]
+    raw = mm[m:m + mlen]
+    meta = raw.decode() if kind == "event" else json.loads(raw) if mlen else None
+    if kind == "declare":
+        topics.append(meta[0])
+        segs.declare(meta[0], meta[1], meta[2])
+        return
+    body = ring[p:o + n]
+    payload: Any = None
+    if kind == "array":
+        payload = body.view(np.float64)
+    elif kind == "joint_state":
+        v = body.view(np.float64)
+        a, b = meta[1], meta[1] + meta[2]
+        payload, meta = (v[:a], v[a:b], v[b:]), meta[0]
+    elif kind == "image":
+        payload = body.reshape(meta[0], meta[1], 3)
+    segs.write(kind, topics[idx], t, meta, payload)  # serialising copies the record out of the ring
+
+
+def _pad8(n: int) -> int:
+    return (n + 7) & ~7
+
+
+class _Ring:
+    """The recorder's end of the shared-memory hand-off to its writer process.
+
+    Records (a 16-byte header, JSON metadata padded to 8 bytes, the raw
+    payload) lie back to back in a ring of ``capacity`` bytes, each starting
+    on 8 bytes and never wrapping (one that does not fit before the end
+    starts at 0). The writer is sent each record's position and length
+    through a pipe (the wake-up, and a synchronisation point); it answers
+    through another how far it has consumed. When the ring is full the
+    recorder waits (counted in :attr:`waits`): nothing handed over is dropped.
+    """
+
+    def __init__(self, folder: Path, segment_seconds: float, capacity: int, priority: str | int,
+                 timeout: float) -> None:
+        import fcntl
+        import subprocess
+        import sys
+
+        self.capacity, self.timeout = int(capacity), float(timeout)
+        self.waits = 0
+        self._head = 0
+        self._consumed = 0
+        self._written: int | None = None
+        self._inbox = bytearray()
+        path = _shm_path()
+        fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_RDWR, 0o600)
+        try:
+            os.ftruncate(fd, self.capacity)
+            os.close(fd)
+            self._mm = _map(path, self.capacity)
+            self._ring = np.frombuffer(self._mm, dtype=np.uint8)
+            self._ring[::mmap.PAGESIZE] = 0  # every page mapped for writing now, not in the loop
+            rx, self._tx = os.pipe()
+            self._back, back_tx = os.pipe()
+            try:
+                fcntl.fcntl(self._tx, fcntl.F_SETPIPE_SZ, 1 << 20)  # room for ~87,000 notes
+            except (AttributeError, OSError):
+                pass
+            os.set_blocking(self._back, False)
+            spec = json.dumps({"shm": str(path), "capacity": self.capacity, "folder": str(folder),
+                               "segment_seconds": segment_seconds, "priority": priority, "rx": rx, "back": back_tx})
+            code = "import sys; from myolearn.io.bag import _writer_main; _writer_main(sys.argv[1])"
+            self._proc = subprocess.Popen([sys.executable, "-c", code, spec], pass_fds=(rx, back_tx),
+                                          stdin=subprocess.DEVNULL, start_new_session=True)
+            os.close(rx)
+            os.close(back_tx)
+            self._wait_for(b"R", 60.0, "start")
+        finally:
+            path.unlink(missing_ok=True)  # both ends have it mapped; nothing is left behind
+
+    def _receive(self) -> list[tuple[bytes, bytes]]:
+        while True:
+            try:
+                chunk = os.read(self._back, 1 << 16)
+            except BlockingIOError:
+                break
+            if not chunk:
+                self._inbox += _frame(b"X")  # the writer's end closed: it has ended
+                break
+            self._inbox += chunk
+        got = []
+        for tag, body in _unframe(self._inbox):
+            if tag == b"C":
+                self._consumed = int.from_bytes(body, "little")
+            elif tag == b"D":
+                self._written = int.from_bytes(body, "little")
+            elif tag == b"E":
+                raise RuntimeError(f"the recorder's writer failed: {body.decode(errors='replace')}")
+            got.append((tag, body))
+        return got
+
+    def _wait_for(self, tag: bytes, timeout: float, what: str) -> None:
+        import select
+
+        deadline = time.monotonic() + timeout
+        while True:
+            tags = [t for t, _ in self._receive()]
+            if tag in tags:
+                return
+            if b"X" in tags:
+                raise RuntimeError(f"the recorder's writer process ended (exit code {self._proc.poll()})")
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise RuntimeError(f"the recorder's writer process did not {what} within {timeout:g} s")
+            select.select([self._back], [], [], min(left, 0.5))
+
+    def check(self) -> None:
+        """Read the writer's reports; raise if it has failed or ended."""
+        if any(t == b"X" for t, _ in self._receive()):
+            raise RuntimeError(f"the recorder's writer process ended (exit code {self._proc.poll()})")
+
+    def _space(self, end: int, topic: str) -> None:
+        self.waits += 1
+        deadline = time.monotonic() + self.timeout
+        while end - self._consumed > self.capacity:
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the recorder's writer has not freed buffer space for {self.timeout:g} s "
+                                   f"(writing {topic!r}): the disk is too slow for the recorded streams")
+            time.sleep(0.0005)
+            self.check()
+
+    def put(self, kind: str, index: int, t: float, meta: bytes, payload: np.ndarray | None, topic: str) -> None:
+        n = _REC.size + _pad8(len(meta)) + (0 if payload is None else payload.nbytes)
+        if n > self.capacity:
+            raise ValueError(f"a {topic!r} message of {n} bytes is larger than the recorder's buffer "
+                             f"({self.capacity} bytes): raise buffer_bytes")
+        start = self._head
+        if start % self.capacity + n > self.capacity:  # does not fit before the end: start at 0
+            start += self.capacity - start % self.capacity
+        if start + n - self._consumed > self.capacity:
+            self._space(start + n, topic)
+        o = start % self.capacity
+        _REC.pack_into(self._mm, o, _CODE[kind], index, len(meta), t)
+        m = o + _REC.size
+        self._mm[m:m + len(meta)] = meta
+        if payload is not None:
+            self._ring[m + _pad8(len(meta)):o + n] = payload.reshape(-1).view(np.uint8)
+        try:
+            os.write(self._tx, _NOTE.pack(start, n))
+        except OSError:  # a broken pipe: the writer has gone
+            self.check()
+            raise RuntimeError(f"the recorder's writer process has ended (exit code {self._proc.poll()})") from None
+        self._head = _pad8(start + n)
+
+    def flush(self) -> None:
+        while self._consumed < self._head:
+            time.sleep(0.001)
+            self.check()
+
+    def close(self, timeout: float = 60.0) -> int:
+        """Hand over the end and wait for the writer to finalise; the number of messages it wrote."""
+        os.close(self._tx)
+        try:
+            self._wait_for(b"D", timeout, "finish writing")
+            self._proc.wait(timeout)
+        finally:
+            if self._proc.poll() is None:
+                self._proc.kill()
+            os.close(self._back)
+            del self._ring
+            self._mm.close()
+        return int(self._written or 0)
 
 
 class Recorder:
@@ -68,23 +415,55 @@ class Recorder:
     folder : the session folder (created; must not already hold a session).
     metadata : JSON-serialisable facts about the run (configuration, seeds...).
     segment_seconds : length of a segment in recorded time.
-    background : serialise and write in a thread, so that a real-time loop
-        never waits on the disk (messages are queued; :meth:`close` drains
-        the queue; an error in the writer is raised by the next call).
+    background : where messages are serialised and written:
+
+        - ``False``: in the calling thread, at once.
+        - ``"process"`` (or ``True``): in a writer process. Each call copies
+          the message into a shared-memory ring (``buffer_bytes``) and
+          returns; the writer builds the ROS messages and writes the
+          segments at ``writer_priority``. The real-time configuration: the
+          loop's process has no other thread to share the interpreter lock
+          with, and the writer never preempts the loop. A ``kill -9`` of the
+          recording process loses nothing handed over: the writer sees its
+          end close, writes the rest and finalises the open segment. Ctrl-C
+          does not reach the writer (its own session): the recorder decides.
+        - ``"thread"``: in a writer thread of this process (messages are
+          copied and queued). It competes with the loop for the interpreter
+          lock: at 200 Hz with a camera it causes occasional overruns.
+
+        An error in a writer is raised by the next call.
+    buffer_bytes : the shared ring's size (``"process"``; 64 MiB hold 2.4 s
+        of 640 x 480 RGB video at 30 fps); when it is full a call waits for
+        the writer (counted in :attr:`waits`) and after ``writer_timeout``
+        seconds raises.
+    writer_priority : ``"idle"`` (the default: Linux SCHED_IDLE, the writer
+        runs only on otherwise idle core time, so with every core saturated
+        by other work it falls behind and the ring fills) or a nice
+        increment (0-19) for a writer that must share busy cores.
 
     Use as a context manager, or call :meth:`close`. Times are seconds on
     any clock (usually ``time.time()`` or the loop's), stored as ns.
     """
 
     def __init__(self, folder: str | os.PathLike, metadata: dict[str, Any] | None = None,
-                 segment_seconds: float = 1.0, background: bool = False) -> None:
+                 segment_seconds: float = 1.0, background: bool | str = False, *,
+                 buffer_bytes: int = 64 * 2**20, writer_priority: str | int = "idle",
+                 writer_timeout: float = 10.0) -> None:
         self.folder = Path(folder)
         if (self.folder / "session.json").exists():
             raise FileExistsError(f"{self.folder} already holds a recording session")
-        self.folder.mkdir(parents=True, exist_ok=True)
         if not segment_seconds > 0:
             raise ValueError(f"segment_seconds must be > 0, got {segment_seconds}")
+        mode = {False: "inline", True: "process", "process": "process", "thread": "thread"}.get(background)
+        if mode is None:
+            raise ValueError(f"background must be False, True, 'process' or 'thread', got {background!r}")
+        if mode == "process" and not buffer_bytes >= 2**20:
+            raise ValueError(f"buffer_bytes must be at least 1 MiB, got {buffer_bytes}")
+        if not (writer_priority == "idle" or (isinstance(writer_priority, int) and 0 <= writer_priority <= 19)):
+            raise ValueError(f"writer_priority must be 'idle' or a nice increment 0-19, got {writer_priority!r}")
+        self.folder.mkdir(parents=True, exist_ok=True)
         self.segment_seconds = float(segment_seconds)
+        self.mode = mode
         meta = {"format": "myolearn-session", "version": 1, "myolearn": __version__,
                 "python": platform.python_version(), "numpy": np.__version__, "created": time.time(),
                 "segment_seconds": self.segment_seconds, **(metadata or {})}
@@ -94,22 +473,38 @@ class Recorder:
             os.fsync(f.fileno())
         os.replace(tmp, self.folder / "session.json")
         self.streams: dict[str, tuple[str, str | None]] = {}
-        self._writer = None
-        self._conns: dict[str, Any] = {}
-        self._seg_start: float | None = None
-        self._seg = 0
+        self._index: dict[str, int] = {}
         self.messages = 0
-        self._queue: queue.Queue | None = None
+        self._closed = False
         self._error: BaseException | None = None
-        if background:
-            self._queue = queue.Queue()
-            self._thread = threading.Thread(target=self._drain, name="myolearn-recorder", daemon=True)
-            self._thread.start()
+        self._segments: _Segments | None = None
+        self._queue: queue.Queue | None = None
+        self._ring: _Ring | None = None
+        if mode == "process":
+            self._ring = _Ring(self.folder, self.segment_seconds, buffer_bytes, writer_priority, writer_timeout)
+        else:
+            self._segments = _Segments(self.folder, self.segment_seconds)
+            if mode == "thread":
+                self._queue = queue.Queue()
+                self._thread = threading.Thread(target=self._drain, name="myolearn-recorder", daemon=True)
+                self._thread.start()
+
+    @property
+    def writer_pid(self) -> int | None:
+        """The writer process's id (``background="process"``), else None."""
+        return None if self._ring is None else self._ring._proc.pid
+
+    @property
+    def waits(self) -> int:
+        """How many calls had to wait for the writer process to free buffer space."""
+        return 0 if self._ring is None else self._ring.waits
 
     def flush(self) -> None:
-        """Wait until every queued message is written (no-op without ``background``)."""
+        """Wait until every message handed over is written (no-op when not in the background)."""
         if self._queue is not None:
             self._queue.join()
+        if self._ring is not None:
+            self._ring.flush()
 
     def _drain(self) -> None:
         while True:
@@ -118,7 +513,10 @@ class Recorder:
                 self._queue.task_done()
                 return
             try:
-                self._store(*item)
+                if item[0] == "declare":
+                    self._segments.declare(*item[1:])
+                else:
+                    self._segments.write(*item)
             except BaseException as e:  # kept for the caller
                 self._error = e
             finally:
@@ -133,100 +531,93 @@ class Recorder:
             raise ValueError(f"topic must start with '/', got {topic!r}")
         if topic in self.streams:
             raise ValueError(f"stream {topic!r} already declared")
-        self.streams[topic] = (kind, None if labels is None else ",".join(labels))
-        if self._writer is not None:
-            self._connect(topic)
+        self._check()
+        lab = None if labels is None else ",".join(labels)
+        self.streams[topic] = (kind, lab)
+        self._index[topic] = len(self._index)
+        if self._ring is not None:
+            self._ring.put("declare", 0, 0.0, json.dumps([topic, kind, lab]).encode(), None, topic)
+        elif self._queue is not None:
+            self._queue.put(("declare", topic, kind, lab))
+        else:
+            self._segments.declare(topic, kind, lab)
 
-    def _connect(self, topic: str) -> None:
-        kind, _ = self.streams[topic]
-        self._conns[topic] = self._writer.add_connection(topic, _MSGTYPE[kind], typestore=_typestore())
-
-    def _open(self, t: float) -> None:
-        from rosbags.rosbag2 import StoragePlugin, Writer
-
-        path = self.folder / f"segment_{self._seg:05d}"
-        self._writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-        self._writer.open()
-        self._conns = {}
-        for topic in self.streams:
-            self._connect(topic)
-        self._seg_start = t
-
-    def _roll(self, t: float) -> None:
-        if self._writer is None:
-            self._open(t)
-        elif t - self._seg_start >= self.segment_seconds:
-            self._writer.close()
-            self._seg += 1
-            self._open(t)
-
-    def _write(self, topic: str, t: float, msg) -> None:
+    def _check(self) -> None:
+        if self._closed:
+            raise RuntimeError(f"the recorder of {self.folder} is closed")
         if self._error is not None:
             raise RuntimeError(f"the recorder's writer failed: {self._error}") from self._error
-        if topic not in self.streams:
+        if self._ring is not None:
+            self._ring.check()
+
+    def _submit(self, kind: str, topic: str, t: float, meta: Any, payload: Any) -> None:
+        """Hand one message over. ``meta``: joint names (joint_state), the text (event) or None;
+        ``payload``: float64 values (array), ``(position, velocity, effort)`` (joint_state), an
+        h x w x 3 uint8 frame (image) or None (event). Arrays must be the recorder's own copies."""
+        self._check()
+        got = self.streams.get(topic)
+        if got is None:
             raise KeyError(f"stream {topic!r} was not declared (add_stream)")
+        if got[0] != kind:
+            raise ValueError(f"stream {topic!r} was declared as {got[0]!r}, not {kind!r}")
+        t = float(t)
         if not np.isfinite(t):
             raise ValueError(f"time of a {topic!r} message is not finite")
-        self.messages += 1
-        if self._queue is not None:
-            self._queue.put((topic, t, msg))
+        if self._ring is not None:
+            idx = self._index[topic]
+            if kind == "array":
+                self._ring.put(kind, idx, t, b"", payload, topic)
+            elif kind == "joint_state":
+                m = json.dumps([list(meta), len(payload[0]), len(payload[1])]).encode()
+                self._ring.put(kind, idx, t, m, np.concatenate(payload), topic)
+            elif kind == "image":
+                self._ring.put(kind, idx, t, json.dumps(payload.shape[:2]).encode(), payload, topic)
+            else:
+                self._ring.put(kind, idx, t, str(meta).encode(), None, topic)
+        elif self._queue is not None:
+            self._queue.put((kind, topic, t, meta, payload))
         else:
-            self._store(topic, t, msg)
-
-    def _store(self, topic: str, t: float, msg) -> None:
-        self._roll(t)
-        kind, _ = self.streams[topic]
-        self._writer.write(self._conns[topic], int(round(t * 1e9)), _typestore().serialize_cdr(msg, _MSGTYPE[kind]))
-
-    @staticmethod
-    def _header(t: float):
-        T = _typestore().types
-        ns = int(round(t * 1e9))
-        return T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),
-                                        frame_id="")
+            self._segments.write(kind, topic, t, meta, payload)
+        self.messages += 1
 
     # ------------------------------------------------------------------ messages
     def joint_state(self, topic: str, t: float, names: Sequence[str], position, velocity=None, effort=None) -> None:
         """Joint angles (rad) and optionally velocities (rad/s) and efforts."""
-        T = _typestore().types
-        pos = np.asarray(position, dtype=np.float64)
-        vel = np.asarray([] if velocity is None else velocity, dtype=np.float64)
-        eff = np.asarray([] if effort is None else effort, dtype=np.float64)
-        self._write(topic, t, T["sensor_msgs/msg/JointState"](header=self._header(t), name=list(names), position=pos,
-                                                              velocity=vel, effort=eff))
+        arrays = tuple(np.array([] if v is None else v, dtype=np.float64).ravel() for v in (position, velocity, effort))
+        self._submit("joint_state", topic, t, [str(n) for n in names], arrays)
 
     def array(self, topic: str, t: float, values) -> None:
         """A vector of channel values; the stream's labels name them in the layout."""
-        T = _typestore().types
-        v = np.asarray(values, dtype=np.float64).ravel()
-        labels = self.streams.get(topic, ("", None))[1] or ""
-        dim = T["std_msgs/msg/MultiArrayDimension"](label=labels, size=len(v), stride=len(v))
-        self._write(topic, t, T["std_msgs/msg/Float64MultiArray"](
-            layout=T["std_msgs/msg/MultiArrayLayout"](dim=[dim], data_offset=0), data=v))
+        self._submit("array", topic, t, None, np.array(values, dtype=np.float64).ravel())  # a copy: buffers get reused
 
     def image(self, topic: str, t: float, frame: np.ndarray) -> None:
         """An RGB camera frame (height x width x 3, uint8)."""
-        f = np.array(frame, copy=True, order="C")  # the caller may reuse its buffer
+        f = np.asarray(frame)
         if f.ndim != 3 or f.shape[2] != 3 or f.dtype != np.uint8:
             raise ValueError(f"frame must be height x width x 3 uint8 (RGB), got {f.dtype} {f.shape}")
-        T = _typestore().types
-        self._write(topic, t, T["sensor_msgs/msg/Image"](header=self._header(t), height=f.shape[0], width=f.shape[1],
-                                                          encoding="rgb8", is_bigendian=0, step=f.shape[1] * 3,
-                                                          data=f.reshape(-1)))
+        if self._ring is None:
+            f = np.array(f, copy=True, order="C")  # queued or written later: the caller may reuse its buffer
+        else:
+            f = np.ascontiguousarray(f)  # copied into the ring at once
+        self._submit("image", topic, t, None, f)
 
     def event(self, topic: str, t: float, text: str) -> None:
         """A text event (a cue, a key press)."""
-        self._write(topic, t, _typestore().types["std_msgs/msg/String"](data=str(text)))
+        self._submit("event", topic, t, str(text), None)
 
     def close(self) -> None:
-        """Write what is queued, finalise the open segment."""
+        """Write what was handed over and finalise the open segment (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._ring is not None:
+            self._ring.close()
         if self._queue is not None:
             self._queue.put(None)
             self._thread.join()
             self._queue = None
-        if self._writer is not None:
-            self._writer.close()
-            self._writer = None
+        if self._segments is not None:
+            self._segments.close()
         if self._error is not None:
             raise RuntimeError(f"the recorder's writer failed: {self._error}") from self._error
 

@@ -14,6 +14,16 @@ than its rate; ``overrun="catch_up"`` runs every missed step back to back.
 Threads: while it runs the loop lowers the interpreter's thread switch
 interval (see :meth:`FixedRateLoop.run`).
 
+Scheduling: with ``realtime=True`` the thread running the loop asks Linux
+for the SCHED_FIFO real-time policy (priority ``rt_priority``) for the
+run, as real-time control loops are usually run, so that no ordinary
+process (a recorder's writer, a browser, a compiler) can delay a step.
+It needs root, CAP_SYS_NICE or an ``rtprio`` limit (``ulimit -r``); where it
+is not permitted the loop warns and runs with the ordinary policy
+(:attr:`LoopStats.realtime` says which). A SCHED_FIFO thread that never
+sleeps would starve its core; the loop sleeps to each deadline and the
+kernel keeps 5 % of each core for others (``sched_rt_runtime_us``).
+
 Watchdog: if a step overruns its deadline by more than ``watchdog_periods``
 periods, or an input has not been fed for longer than ``stall_timeout``
 seconds (inputs call :meth:`FixedRateLoop.feed`), the loop calls
@@ -24,8 +34,10 @@ the reason in :attr:`LoopStats.stopped_by`.
 from __future__ import annotations
 
 import gc
+import os
 import sys
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -39,6 +51,7 @@ class LoopStats:
     """What a run of the loop measured (times in seconds)."""
 
     rate: float
+    realtime: bool = False
     steps: int = 0
     overruns: int = 0
     missed: int = 0
@@ -48,7 +61,8 @@ class LoopStats:
 
     def summary(self) -> dict[str, float | int | str | None]:
         """p50, p99 and max of latency and lateness (ms), with the counts."""
-        out: dict[str, float | int | str | None] = {"rate_hz": self.rate, "steps": self.steps,
+        out: dict[str, float | int | str | None] = {"rate_hz": self.rate, "realtime": self.realtime,
+                                                    "steps": self.steps,
                                                     "overruns": self.overruns, "missed": self.missed,
                                                     "stopped_by": self.stopped_by}
         for name, xs in (("latency", self.latency), ("lateness", self.lateness)):
@@ -71,6 +85,7 @@ class FixedRateLoop:
     overrun : ``"skip"`` or ``"catch_up"``.
     watchdog_periods : an overrun by more than this many periods stops the loop.
     stall_timeout : seconds without :meth:`feed` before the loop stops (None: off).
+    realtime : run under SCHED_FIFO at ``rt_priority`` (1-99) if permitted (see the module docstring).
     clock, sleep : the time source and sleeper (monotonic; injectable for tests).
     """
 
@@ -78,13 +93,16 @@ class FixedRateLoop:
                  on_stop: Callable[[str], None] | None = None, overrun: str = "skip",
                  watchdog_periods: float = 3.0, stall_timeout: float | None = None,
                  clock: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep,
-                 keep: int = 1_000_000) -> None:
+                 keep: int = 1_000_000, realtime: bool = False, rt_priority: int = 50) -> None:
         if not 0 < rate <= 10_000:
             raise ValueError(f"rate must be in (0, 10000] Hz, got {rate}")
         if overrun not in ("skip", "catch_up"):
             raise ValueError(f"overrun must be 'skip' or 'catch_up', got {overrun!r}")
         if watchdog_periods <= 0:
             raise ValueError(f"watchdog_periods must be > 0, got {watchdog_periods}")
+        if not 1 <= int(rt_priority) <= 99:
+            raise ValueError(f"rt_priority must be in 1-99, got {rt_priority}")
+        self.realtime, self.rt_priority = bool(realtime), int(rt_priority)
         self.rate, self.period = float(rate), 1.0 / float(rate)
         self.step, self.on_stop, self.overrun = step, on_stop, overrun
         self.watchdog_periods, self.stall_timeout = float(watchdog_periods), stall_timeout
@@ -119,14 +137,28 @@ class FixedRateLoop:
         switch = sys.getswitchinterval()
         sys.setswitchinterval(min(switch, 0.0005, self.period / 10))
         gc.freeze()  # what exists now is never scanned again: collections stay short inside the loop
+        policy = self._enter_realtime() if self.realtime else None
         try:
-            return self._run(steps, duration)
+            return self._run(steps, duration, policy is not None)
         finally:
+            if policy is not None:
+                os.sched_setscheduler(0, *policy)
             gc.unfreeze()
             sys.setswitchinterval(switch)
 
-    def _run(self, steps: int | None, duration: float | None) -> LoopStats:
-        stats = LoopStats(self.rate)
+    def _enter_realtime(self) -> tuple[int, os.sched_param] | None:
+        """Switch the calling thread to SCHED_FIFO; its previous policy, or None (with a warning) if refused."""
+        try:
+            before = (os.sched_getscheduler(0), os.sched_getparam(0))
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
+        except (AttributeError, OSError) as e:
+            warnings.warn(f"realtime=True: SCHED_FIFO was refused ({e}); running with the ordinary policy "
+                          "(needs root, CAP_SYS_NICE or an rtprio limit: ulimit -r)", RuntimeWarning, stacklevel=3)
+            return None
+        return before
+
+    def _run(self, steps: int | None, duration: float | None, realtime: bool = False) -> LoopStats:
+        stats = LoopStats(self.rate, realtime=realtime)
         t0 = self.clock()
         if self._last_feed is None:
             self._last_feed = t0
