@@ -52,6 +52,20 @@ def test_bench_writes_json(tmp_path):
 
 
 @pytest.mark.slow
+def test_recording_benchmark_writes_and_reads_back_every_message(tmp_path):
+    """The recording figure's runs: every message handed to the writer process is read back."""
+    out = tmp_path / "b.json"
+    r = run("bench", "--quick", "--only", "recording_200hz_camera_30fps_overruns", "--json", str(out),
+            "--no-progress")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())["figures"][0]["details"]
+    for run_ in (d, d["realtime_policy"]):
+        assert run_["messages_read_back"] == run_["messages_written"] > 0 and run_["watchdog_stop"] is None
+        assert 60 <= run_["frames"] <= 91 and run_["MB_per_s"] > 15  # 3 s of 30 fps 640 x 480 RGB (less if missed)
+    assert d["without_recording"]["steps"] > 500 and "messages_written" not in d["without_recording"]
+
+
+@pytest.mark.slow
 def test_demo_runs_the_2013_comparison(tmp_path):
     r = run("demo", "--quick", "--trials", "1", "--out", str(tmp_path / "demo"), "--no-progress")
     assert r.returncode == 0, r.stderr

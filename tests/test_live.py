@@ -51,6 +51,49 @@ def test_simulated_run_records_and_saves(tmp_path):
     assert out2["steps"] > 80
 
 
+def _writer_pids() -> list[int]:
+    """This process's recorder writer processes (from /proc)."""
+    import os
+    from pathlib import Path
+
+    pids = []
+    for d in Path("/proc").iterdir():
+        try:
+            if d.name.isdigit() and b"_writer_main" in (d / "cmdline").read_bytes():
+                if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == os.getpid():
+                    pids.append(int(d.name))
+        except OSError:
+            continue
+    return pids
+
+
+def test_a_failed_recorder_stops_the_run_and_the_checkpoint_is_still_saved(tmp_path):
+    import os
+    import threading
+
+    def kill_writer():
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            pids = _writer_pids()
+            if pids and (tmp_path / "rec" / "segment_00001").exists():  # the loop has run for a second
+                for pid in pids:
+                    os.kill(pid, signal.SIGKILL)
+                return
+            time.sleep(0.05)
+
+    killer = threading.Thread(target=kill_writer, daemon=True)
+    killer.start()
+    cfg = {"rate": 200, "duration": 10.0, "input": {"kind": "simulated"}, "watchdog_periods": 20,
+           "record": str(tmp_path / "rec"), "save": str(tmp_path / "ac.npz")}
+    t0 = time.monotonic()
+    with pytest.raises(RuntimeError, match="writer process"):
+        run_live(cfg, echo=lambda s: None)
+    assert time.monotonic() - t0 < 9.0  # stopped at the failure, not at the end
+    killer.join()
+    assert load_checkpoint(tmp_path / "ac.npz").steps > 10
+    assert sum(1 for _ in Playback(tmp_path / "rec")) > 0  # the closed segments
+
+
 @pytest.mark.slow
 def test_sigterm_stops_safely(tmp_path):
     cfg = tmp_path / "c.json"

@@ -13,6 +13,7 @@ sinusoids of different phases through [0.1, 0.9] at 0.7 rad/s.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -331,11 +332,14 @@ def _recording_run(seconds: float, record: bool, realtime: bool) -> tuple[Any, d
                 rec.image("/camera", t, frame)
                 frames += 1
 
+        steal0 = _steal_seconds()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # realtime refused: reported in the details
             stats = FixedRateLoop(200.0, step, watchdog_periods=20, realtime=realtime).run(duration=seconds)
+        steal = _steal_seconds() - steal0
         sm = stats.summary()
         out = {"overruns": stats.overruns, "steps": stats.steps, "realtime": stats.realtime,
+               "vm_steal_s": round(steal, 3) if steal == steal else None,
                "lateness_p99_ms": sm["lateness_p99_ms"], "lateness_max_ms": sm["lateness_max_ms"],
                "latency_p99_ms": sm["latency_p99_ms"], "latency_max_ms": sm["latency_max_ms"],
                "watchdog_stop": stats.stopped_by}
@@ -347,22 +351,32 @@ def _recording_run(seconds: float, record: bool, realtime: bool) -> tuple[Any, d
     return stats, out
 
 
+def _steal_seconds() -> float:
+    """Time this virtual machine's CPUs were runnable but not run by the host (Linux /proc/stat), or NaN."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return float("nan")
+
+
 def bench_recording(seconds: float) -> Figure:
     """The 2011 learner at 200 Hz recording its streams and a 640 x 480 camera at 30 fps: overruns.
 
-    The figure is the loop as a lab runs it: the recorder's writer process
-    (SCHED_IDLE) and the loop under SCHED_FIFO where permitted. Measured in
-    the same process: the same recording with the ordinary policy, and the
-    loop without recording (the machine's own noise: late wake-ups that no
-    process causes).
+    The figure is the default configuration: the recorder's writer process
+    (SCHED_IDLE) and the loop under the ordinary policy. Measured in the same
+    process: the loop under SCHED_FIFO (where permitted), and the loop
+    without recording, whose overruns are the machine's own (late wake-ups
+    that no process of ours causes); each run also reports the CPU time the
+    host stole from this virtual machine meanwhile (``vm_steal_s``).
     """
-    _, rt = _recording_run(seconds, record=True, realtime=True)
     _, plain = _recording_run(seconds, record=True, realtime=False)
+    _, rt = _recording_run(seconds, record=True, realtime=True)
     _, base = _recording_run(seconds, record=False, realtime=False)
-    n = float(rt["overruns"])
+    n = float(plain["overruns"])
     return Figure("recording_200hz_camera_30fps_overruns", "overruns", n, n, n, target=0.0, higher_is_better=False,
                   baseline={"name": "the same loop without recording (overruns)", "median": base["overruns"]},
-                  details={**rt, "ordinary_policy": plain, "without_recording": base})
+                  details={**plain, "realtime_policy": rt, "without_recording": base})
 
 
 def _spin(seconds: float) -> None:

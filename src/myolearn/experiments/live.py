@@ -28,6 +28,8 @@ so the learner acts with what it learned (``learn`` is ignored).
 Every key is checked before anything moves; a wrong one raises
 :class:`ConfigError` naming it. Ctrl-C, SIGTERM or the watchdog stop the run
 safely: zero velocity, torque off, the checkpoint saved, the recording closed.
+A recorder that fails (its writer gone, the disk full) stops the run the
+same way, with its error: a session is not continued unrecorded.
 """
 
 from __future__ import annotations
@@ -346,12 +348,16 @@ def run_live(config: str | Path | dict, echo=print) -> dict[str, Any]:
         try:
             arm.close()  # zero velocity, torque off
         finally:
-            if rec:
-                rec.array("/command", time.monotonic() - clock0, [0.0, 0.0])
-                rec.event("/events", time.monotonic() - clock0, "stopped")
-                rec.close()
-            if cfg.get("save"):
-                saved = str(save_checkpoint(cfg["save"], ac, extra={"config": cfg}))
+            try:
+                if rec:
+                    try:
+                        rec.array("/command", time.monotonic() - clock0, [0.0, 0.0])
+                        rec.event("/events", time.monotonic() - clock0, "stopped")
+                    finally:
+                        rec.close()  # a failed recorder (disk full) stops the run but not the saving
+            finally:
+                if cfg.get("save"):
+                    saved = str(save_checkpoint(cfg["save"], ac, extra={"config": cfg}))
     summary = stats.summary()
     summary.update({"saved": saved, "record": cfg.get("record"), "reward_sum": state["reward_sum"]})
     echo(json.dumps(summary, indent=2, default=str))

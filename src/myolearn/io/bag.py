@@ -18,7 +18,16 @@ Crash safety: a rosbag2 bag is finalised (its metadata.yaml and the MCAP
 summary written) only when it is closed, so the recorder closes a segment
 and starts the next every ``segment_seconds`` (1 s). After a ``kill -9``
 every closed segment reads back and at most the open one is lost: the
-data up to at most one second before the kill.
+data up to at most one second before the kill. With a writer process
+(``background="process"``), a ``kill -9`` of the recording process loses
+nothing it handed over: the writer sees its pipe close, writes the rest and
+finalises the open segment.
+
+Real time: with ``background="process"`` a call only copies the message
+into a shared-memory ring (a frame of 640 x 480 RGB in about 0.5 ms) and
+writes 12 bytes to a pipe; building the ROS messages, serialising them
+and the MCAP writing happen in a writer process at SCHED_IDLE, so the
+loop's process has no other thread competing for the interpreter lock.
 
 :class:`Playback` reads a session folder, a single rosbag2 bag (MCAP or
 sqlite3) or a ROS 1 ``.bag`` and yields the messages in time order, as fast
