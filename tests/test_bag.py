@@ -109,6 +109,18 @@ def test_a_dead_writer_process_is_an_error_not_lost_data(tmp_path):
     assert ks == list(range(len(ks))) and len(ks) >= 80  # the closed segments: all but the open one
 
 
+@pytest.mark.skipif(not hasattr(os, "sched_getaffinity"), reason="no CPU affinity on this platform")
+def test_writer_process_runs_on_the_cpus_given_and_below_the_loop(tmp_path):
+    cpu = min(os.sched_getaffinity(0))
+    with Recorder(tmp_path / "s", background="process", writer_cpus=[cpu]) as rec:
+        assert os.sched_getaffinity(rec.writer_pid) == {cpu}
+        assert os.sched_getscheduler(rec.writer_pid) == os.SCHED_IDLE
+    with pytest.raises(ValueError, match="writer_cpus"):
+        Recorder(tmp_path / "s2", background="process", writer_cpus=[max(os.sched_getaffinity(0)) + 1000])
+    with pytest.raises(ValueError, match="writer_priority"):
+        Recorder(tmp_path / "s3", background="process", writer_priority="low")
+
+
 def test_bad_input(tmp_path):
     rec = Recorder(tmp_path / "s")
     rec.add_stream("/emg", "array")

@@ -25,6 +25,7 @@ from myolearn.runtime import load_checkpoint
     ({"duration": True}, "'duration' must be int or float"),
     ({"speed": 1}, "unknown config key"),
     ({"realtime": 1}, "'realtime' must be bool"),
+    ({"cpu": 4096}, "'cpu' must be one of the CPUs"),
     ({"input": {"kind": "lsl", "type": "EMG", "name": "x"}}, "exactly one of 'name' and 'type'"),
 ])
 def test_config_errors_name_the_key(cfg, key):

@@ -113,6 +113,17 @@ def test_stop_and_validation():
         FixedRateLoop(10.0, lambda k: None, realtime=True, rt_priority=0)
 
 
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="no CPU affinity on this platform")
+def test_cpu_pins_the_loop_thread_for_the_run():
+    cpus = os.sched_getaffinity(0)
+    cpu = max(cpus)
+    seen = []
+    FixedRateLoop(500.0, lambda k: seen.append(os.sched_getaffinity(0)), cpu=cpu).run(steps=3)
+    assert seen == [{cpu}] * 3 and os.sched_getaffinity(0) == cpus
+    with pytest.raises(ValueError, match="cpu must be one of the CPUs"):
+        FixedRateLoop(10.0, lambda k: None, cpu=max(cpus) + 1000)
+
+
 def _fifo_permitted() -> bool:
     import resource
 

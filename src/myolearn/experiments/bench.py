@@ -287,8 +287,11 @@ def bench_loop(seconds: float, busy: bool) -> Figure:
                            "other_core": "busy" if busy else "idle"})
 
 
-def _recording_run(seconds: float, record: bool, realtime: bool) -> tuple[Any, dict[str, Any]]:
-    """One 200 Hz run of the 2011 learner and the Smart Arm, recording (or not) its streams and a camera."""
+def _recording_run(seconds: float, record: bool, realtime: bool, pinned: bool) -> tuple[Any, dict[str, Any]]:
+    """One 200 Hz run of the 2011 learner and the Smart Arm, recording (or not) its streams and a camera.
+
+    ``pinned``: the loop on the last CPU and the writer on the others (with at least two CPUs).
+    """
     import tempfile
 
     from ..arms import SmartArm
@@ -301,7 +304,10 @@ def _recording_run(seconds: float, record: bool, realtime: bool) -> tuple[Any, d
     O = smooth_stream(int(seconds * 200) + 2)
     frame = np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8)
     with tempfile.TemporaryDirectory() as d:
-        rec = Recorder(Path(d) / "s", metadata={"bench": "recording"}, background="process") if record else None
+        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+        pin = pinned and len(cpus) >= 2
+        rec = Recorder(Path(d) / "s", metadata={"bench": "recording"}, background="process",
+                       writer_cpus=cpus[:-1] if pin else None) if record else None
         if rec is not None:
             for topic, kind, labels in (("/emg", "array", ["s1", "s2"]), ("/targets", "array", ["elbow", "wrist"]),
                                         ("/arm/joint_states", "joint_state", None),
@@ -335,10 +341,11 @@ def _recording_run(seconds: float, record: bool, realtime: bool) -> tuple[Any, d
         steal0 = _steal_seconds()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # realtime refused: reported in the details
-            stats = FixedRateLoop(200.0, step, watchdog_periods=20, realtime=realtime).run(duration=seconds)
+            stats = FixedRateLoop(200.0, step, watchdog_periods=20, realtime=realtime,
+                                  cpu=cpus[-1] if pin else None).run(duration=seconds)
         steal = _steal_seconds() - steal0
         sm = stats.summary()
-        out = {"overruns": stats.overruns, "steps": stats.steps, "realtime": stats.realtime,
+        out = {"overruns": stats.overruns, "steps": stats.steps, "realtime": stats.realtime, "pinned": pin,
                "vm_steal_s": round(steal, 3) if steal == steal else None,
                "lateness_p99_ms": sm["lateness_p99_ms"], "lateness_max_ms": sm["lateness_max_ms"],
                "latency_p99_ms": sm["latency_p99_ms"], "latency_max_ms": sm["latency_max_ms"],
@@ -363,20 +370,22 @@ def _steal_seconds() -> float:
 def bench_recording(seconds: float) -> Figure:
     """The 2011 learner at 200 Hz recording its streams and a 640 x 480 camera at 30 fps: overruns.
 
-    The figure is the default configuration: the recorder's writer process
-    (SCHED_IDLE) and the loop under the ordinary policy. Measured in the same
-    process: the loop under SCHED_FIFO (where permitted), and the loop
-    without recording, whose overruns are the machine's own (late wake-ups
-    that no process of ours causes); each run also reports the CPU time the
-    host stole from this virtual machine meanwhile (``vm_steal_s``).
+    The figure is the configuration recommended for labs (``myolearn live``
+    with ``"cpu"`` and ``"realtime"``): the loop pinned to the last CPU under
+    SCHED_FIFO (where permitted), the recorder's writer process at
+    SCHED_IDLE on the other CPUs. Measured in the same process: the same
+    recording with no pinning and the ordinary policy (the defaults), and the
+    figure's loop without recording, whose overruns are the machine's own
+    (late wake-ups no process of ours causes). Each run also reports the CPU
+    time the host stole from this virtual machine meanwhile (``vm_steal_s``).
     """
-    _, plain = _recording_run(seconds, record=True, realtime=False)
-    _, rt = _recording_run(seconds, record=True, realtime=True)
-    _, base = _recording_run(seconds, record=False, realtime=False)
-    n = float(plain["overruns"])
+    _, lab = _recording_run(seconds, record=True, realtime=True, pinned=True)
+    _, default = _recording_run(seconds, record=True, realtime=False, pinned=False)
+    _, base = _recording_run(seconds, record=False, realtime=True, pinned=True)
+    n = float(lab["overruns"])
     return Figure("recording_200hz_camera_30fps_overruns", "overruns", n, n, n, target=0.0, higher_is_better=False,
                   baseline={"name": "the same loop without recording (overruns)", "median": base["overruns"]},
-                  details={**plain, "realtime_policy": rt, "without_recording": base})
+                  details={**lab, "defaults": default, "without_recording": base})
 
 
 def _spin(seconds: float) -> None:

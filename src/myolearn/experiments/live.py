@@ -16,7 +16,8 @@ A JSON configuration composes the parts::
       "save": "ac.npz",                   # optional: checkpoint written when the run ends
       "publish": "myolearn",              # optional: an LSL stream of the commands and reward each step
       "watchdog_periods": 3, "stall_timeout": 0.5,
-      "realtime": false                   # true: the loop under SCHED_FIFO where permitted (else a warning)
+      "realtime": false,                  # true: the loop under SCHED_FIFO where permitted (else a warning)
+      "cpu": 1                            # optional: pin the loop to this CPU, the recorder's writer to the others
     }
 
 The 2011 actor-critic moves two joints (elbow and wrist flexion) from
@@ -35,6 +36,7 @@ same way, with its error: a session is not continued unrecorded.
 from __future__ import annotations
 
 import json
+import os
 import signal
 import time
 from pathlib import Path
@@ -45,7 +47,7 @@ import numpy as np
 __all__ = ["ConfigError", "load_config", "run_live"]
 
 _KEYS = {"rate", "duration", "input", "arm", "learner", "record", "save", "publish", "watchdog_periods",
-         "stall_timeout", "realtime"}
+         "stall_timeout", "realtime", "cpu"}
 
 
 class ConfigError(ValueError):
@@ -88,6 +90,11 @@ def load_config(source: str | Path | dict) -> dict[str, Any]:
     if not 30 <= rate <= 1000:
         raise ConfigError(f"config key 'rate' must be between 30 and 1000 Hz, got {rate}")
     _need(cfg, "realtime", "", bool, False)
+    cpu = _need(cfg, "cpu", "", int, None)
+    if cpu is not None:
+        avail = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+        if cpu not in avail:
+            raise ConfigError(f"config key 'cpu' must be one of the CPUs available here {avail}, got {cpu}")
     dur = _need(cfg, "duration", "", (int, float), None)
     if dur is not None and dur <= 0:
         raise ConfigError(f"config key 'duration' must be > 0 s, got {dur}")
@@ -262,7 +269,7 @@ def run_live(config: str | Path | dict, echo=print) -> dict[str, Any]:
         ac = make_learner(Config2011(), tiles, seed=int(inp_cfg.get("seed", 0)))
     loop = FixedRateLoop(rate, lambda k: None, watchdog_periods=float(cfg.get("watchdog_periods", 3)),
                          stall_timeout=float(cfg.get("stall_timeout", 0.5)) if inp_cfg["kind"] == "lsl" else None,
-                         realtime=bool(cfg.get("realtime", False)))
+                         realtime=bool(cfg.get("realtime", False)), cpu=cfg.get("cpu"))
     if inp_cfg["kind"] == "simulated":
         source = _SimulatedInput(rate, int(inp_cfg.get("seed", 0)))
     elif inp_cfg["kind"] == "playback":
@@ -272,8 +279,9 @@ def run_live(config: str | Path | dict, echo=print) -> dict[str, Any]:
     arm = _DxlArm(cfg["arm"]) if cfg.get("arm", {}).get("kind") == "dynamixel" else _SimArm(rate)
     rec = None
     if cfg.get("record"):
+        others = None if cfg.get("cpu") is None else sorted(os.sched_getaffinity(0) - {cfg["cpu"]}) or None
         rec = Recorder(cfg["record"], metadata={"config": cfg, "learner": ac.params(), "rate_hz": rate},
-                       background="process")
+                       background="process", writer_cpus=others)
         rec.add_stream("/emg", "array", labels=["s1", "s2"])
         rec.add_stream("/targets", "array", labels=["elbow", "wrist_flexion"])
         rec.add_stream("/arm/joint_states", "joint_state")

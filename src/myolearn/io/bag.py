@@ -113,6 +113,7 @@ class _Segments:
         self._seg_start = 0.0
         self._seg = 0
         self.written = 0
+        self.durable = bool(os.environ.get("MYO_DURABLE"))
 
     def declare(self, topic: str, kind: str, labels: str | None) -> None:
         self.streams[topic] = (kind, labels)
@@ -137,17 +138,31 @@ class _Segments:
         if self._writer is None:
             self._open(t)
         elif t - self._seg_start >= self.segment_seconds:
-            self._writer.close()
+            self._finish()
             self._seg += 1
             self._open(t)
         msg = _ros_message(kind, self.streams[topic][1], t, meta, payload)
         self._writer.write(self._conns[topic], int(round(t * 1e9)), _typestore().serialize_cdr(msg, _MSGTYPE[kind]))
         self.written += 1
 
+    def _finish(self) -> None:
+        """Close the open segment; with ``durable``, on the disk (fsync) and out of the page cache."""
+        path = self._writer.path
+        self._writer.close()
+        self._writer = None
+        if self.durable:
+            for f in path.glob("*.mcap"):
+                fd = os.open(f, os.O_RDONLY)
+                try:
+                    os.fsync(fd)
+                    if hasattr(os, "posix_fadvise"):
+                        os.posix_fadvise(fd, 0, 0, os.POSIX_FADV_DONTNEED)
+                finally:
+                    os.close(fd)
+
     def close(self) -> None:
         if self._writer is not None:
-            self._writer.close()
-            self._writer = None
+            self._finish()
 
 
 def _shm_path() -> Path:
@@ -205,6 +220,8 @@ def _writer_main(spec: str) -> None:
     cfg = json.loads(spec)
     rx, back, capacity = cfg["rx"], cfg["back"], cfg["capacity"]
     _lower_priority(cfg["priority"])
+    if cfg["cpus"] is not None:
+        os.sched_setaffinity(0, cfg["cpus"])
     segs = _Segments(Path(cfg["folder"]), cfg["segment_seconds"])
     mm = _map(cfg["shm"], capacity)
     ring = np.frombuffer(mm, dtype=np.uint8)
@@ -285,7 +302,7 @@ class _Ring:
     """
 
     def __init__(self, folder: Path, segment_seconds: float, capacity: int, priority: str | int,
-                 timeout: float) -> None:
+                 timeout: float, cpus: list[int] | None = None) -> None:
         import fcntl
         import subprocess
         import sys
@@ -312,7 +329,8 @@ class _Ring:
                 pass
             os.set_blocking(self._back, False)
             spec = json.dumps({"shm": str(path), "capacity": self.capacity, "folder": str(folder),
-                               "segment_seconds": segment_seconds, "priority": priority, "rx": rx, "back": back_tx})
+                               "segment_seconds": segment_seconds, "priority": priority, "cpus": cpus, "rx": rx,
+                               "back": back_tx})
             code = "import sys; from myolearn.io.bag import _writer_main; _writer_main(sys.argv[1])"
             self._proc = subprocess.Popen([sys.executable, "-c", code, spec], pass_fds=(rx, back_tx),
                                           stdin=subprocess.DEVNULL, start_new_session=True)
@@ -449,6 +467,9 @@ class Recorder:
         runs only on otherwise idle core time, so with every core saturated
         by other work it falls behind and the ring fills) or a nice
         increment (0-19) for a writer that must share busy cores.
+    writer_cpus : the CPUs the writer process may run on (Linux; None: any):
+        those the real-time loop is not pinned to (``FixedRateLoop(cpu=...)``
+        in :mod:`myolearn.runtime`), so that neither waits for the other.
 
     Use as a context manager, or call :meth:`close`. Times are seconds on
     any clock (usually ``time.time()`` or the loop's), stored as ns.
@@ -457,7 +478,7 @@ class Recorder:
     def __init__(self, folder: str | os.PathLike, metadata: dict[str, Any] | None = None,
                  segment_seconds: float = 1.0, background: bool | str = False, *,
                  buffer_bytes: int = 64 * 2**20, writer_priority: str | int = "idle",
-                 writer_timeout: float = 10.0) -> None:
+                 writer_cpus: Sequence[int] | None = None, writer_timeout: float = 10.0) -> None:
         self.folder = Path(folder)
         if (self.folder / "session.json").exists():
             raise FileExistsError(f"{self.folder} already holds a recording session")
@@ -468,6 +489,12 @@ class Recorder:
             raise ValueError(f"background must be False, True, 'process' or 'thread', got {background!r}")
         if mode == "process" and not buffer_bytes >= 2**20:
             raise ValueError(f"buffer_bytes must be at least 1 MiB, got {buffer_bytes}")
+        if writer_cpus is not None:
+            writer_cpus = sorted(int(c) for c in writer_cpus)
+            avail = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()
+            if not writer_cpus or not set(writer_cpus) <= avail:
+                raise ValueError(f"writer_cpus must be a non-empty subset of the CPUs available here "
+                                 f"{sorted(avail)}, got {writer_cpus}")
         if not (writer_priority == "idle" or (isinstance(writer_priority, int) and 0 <= writer_priority <= 19)):
             raise ValueError(f"writer_priority must be 'idle' or a nice increment 0-19, got {writer_priority!r}")
         self.folder.mkdir(parents=True, exist_ok=True)
@@ -490,7 +517,8 @@ class Recorder:
         self._queue: queue.Queue | None = None
         self._ring: _Ring | None = None
         if mode == "process":
-            self._ring = _Ring(self.folder, self.segment_seconds, buffer_bytes, writer_priority, writer_timeout)
+            self._ring = _Ring(self.folder, self.segment_seconds, buffer_bytes, writer_priority, writer_timeout,
+                               writer_cpus)
         else:
             self._segments = _Segments(self.folder, self.segment_seconds)
             if mode == "thread":
