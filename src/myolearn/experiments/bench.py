@@ -367,25 +367,34 @@ def _steal_seconds() -> float:
         return float("nan")
 
 
-def bench_recording(seconds: float) -> Figure:
+def bench_recording(seconds: float, repeats: int) -> Figure:
     """The 2011 learner at 200 Hz recording its streams and a 640 x 480 camera at 30 fps: overruns.
 
-    The figure is the configuration recommended for labs (``myolearn live``
+    The figure is the median overrun count over ``repeats`` runs of
+    ``seconds`` in the configuration recommended for labs (``myolearn live``
     with ``"cpu"`` and ``"realtime"``): the loop pinned to the last CPU under
     SCHED_FIFO (where permitted), the recorder's writer process at
-    SCHED_IDLE on the other CPUs. Measured in the same process: the same
-    recording with no pinning and the ordinary policy (the defaults), and the
-    figure's loop without recording, whose overruns are the machine's own
-    (late wake-ups no process of ours causes). Each run also reports the CPU
-    time the host stole from this virtual machine meanwhile (``vm_steal_s``).
+    SCHED_IDLE on the other CPUs. Interleaved with them in the same process,
+    the baseline: the same loop without recording, whose overruns are the
+    machine's own (late wake-ups no process of ours causes). Once more: the
+    recording with no pinning and the ordinary policy (the defaults). Each
+    run reports the CPU time the host stole from this virtual machine
+    meanwhile (``vm_steal_s``, Linux /proc/stat; 10 ms resolution).
     """
-    _, lab = _recording_run(seconds, record=True, realtime=True, pinned=True)
+    labs, bases = [], []
+    for _ in range(repeats):
+        labs.append(_recording_run(seconds, record=True, realtime=True, pinned=True)[1])
+        bases.append(_recording_run(seconds, record=False, realtime=True, pinned=True)[1])
     _, default = _recording_run(seconds, record=True, realtime=False, pinned=False)
-    _, base = _recording_run(seconds, record=False, realtime=True, pinned=True)
-    n = float(lab["overruns"])
-    return Figure("recording_200hz_camera_30fps_overruns", "overruns", n, n, n, target=0.0, higher_is_better=False,
-                  baseline={"name": "the same loop without recording (overruns)", "median": base["overruns"]},
-                  details={**lab, "defaults": default, "without_recording": base})
+    n = [float(r["overruns"]) for r in labs]
+    return Figure("recording_200hz_camera_30fps_overruns", "overruns", float(np.median(n)), min(n), max(n),
+                  target=0.0, higher_is_better=False,
+                  baseline={"name": "the same loop without recording (overruns)",
+                            "median": float(np.median([r["overruns"] for r in bases]))},
+                  details={"runs": labs, "without_recording": bases, "defaults": default,
+                           "overruns_per_run": [r["overruns"] for r in labs],
+                           "overruns_per_run_without_recording": [r["overruns"] for r in bases],
+                           "vm_steal_s_per_run": [r["vm_steal_s"] for r in labs]})
 
 
 def _spin(seconds: float) -> None:
@@ -444,7 +453,7 @@ def run_benchmarks(quick: bool = False, only: list[str] | None = None, progress:
         ("horde_1000gvf_100k", lambda: bench_horde_1000(rep, s // 20)),
         ("loop200hz_p99_jitter_idle", lambda: bench_loop(3.0 if quick else 20.0, busy=False)),
         ("loop200hz_p99_jitter_busy", lambda: bench_loop(3.0 if quick else 20.0, busy=True)),
-        ("recording_200hz_camera_30fps_overruns", lambda: bench_recording(3.0 if quick else 20.0)),
+        ("recording_200hz_camera_30fps_overruns", lambda: bench_recording(3.0 if quick else 20.0, 2 if quick else 5)),
         ("memory_ac2011", lambda: bench_memory("ac2011", s)),
         ("memory_horde100", lambda: bench_memory("horde100", s // 5)),
     ]
