@@ -250,7 +250,10 @@ def _writer_main(spec: str) -> None:
             segs.close()
         finally:
             del ring
-            mm.close()
+            try:
+                mm.close()
+            except BufferError:  # a failed record's views live on in the traceback: the exit unmaps it
+                pass
     _report(back, _frame(b"D", segs.written.to_bytes(8, "little")))
 
 
@@ -299,7 +302,13 @@ class _Ring:
     through a pipe (the wake-up, and a synchronisation point); it answers
     through another how far it has consumed. When the ring is full the
     recorder waits (counted in :attr:`waits`): nothing handed over is dropped.
+    The writer's reports are read when space runs short, at flush and close,
+    and every ``_POLL_EVERY`` calls, so a writer's failure is raised within
+    that many calls (a writer that has gone fails the very next one: its
+    pipe is broken).
     """
+
+    _POLL_EVERY = 16
 
     def __init__(self, folder: Path, segment_seconds: float, capacity: int, priority: str | int,
                  timeout: float, cpus: list[int] | None = None) -> None:
@@ -309,6 +318,7 @@ class _Ring:
 
         self.capacity, self.timeout = int(capacity), float(timeout)
         self.waits = 0
+        self._calls = 0
         self._head = 0
         self._consumed = 0
         self._written: int | None = None
@@ -375,6 +385,13 @@ class _Ring:
             if left <= 0:
                 raise RuntimeError(f"the recorder's writer process did not {what} within {timeout:g} s")
             select.select([self._back], [], [], min(left, 0.5))
+
+    def poll(self) -> None:
+        """:meth:`check` every ``_POLL_EVERY`` calls (each is a system call, a cold one after a sleep)."""
+        self._calls += 1
+        if self._calls >= self._POLL_EVERY:
+            self._calls = 0
+            self.check()
 
     def check(self) -> None:
         """Read the writer's reports; raise if it has failed or ended."""
@@ -458,7 +475,8 @@ class Recorder:
           copied and queued). It competes with the loop for the interpreter
           lock: at 200 Hz with a camera it causes occasional overruns.
 
-        An error in a writer is raised by the next call.
+        An error in a writer is raised by a later call (with a writer
+        process, within 16 calls).
     buffer_bytes : the shared ring's size (``"process"``; 64 MiB hold 2.4 s
         of 640 x 480 RGB video at 30 fps); when it is full a call waits for
         the writer (counted in :attr:`waits`) and after ``writer_timeout``
@@ -585,7 +603,7 @@ class Recorder:
         if self._error is not None:
             raise RuntimeError(f"the recorder's writer failed: {self._error}") from self._error
         if self._ring is not None:
-            self._ring.check()
+            self._ring.poll()
 
     def _submit(self, kind: str, topic: str, t: float, meta: Any, payload: Any) -> None:
         """Hand one message over. ``meta``: joint names (joint_state), the text (event) or None;
