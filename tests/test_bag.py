@@ -121,6 +121,36 @@ def test_writer_process_runs_on_the_cpus_given_and_below_the_loop(tmp_path):
         Recorder(tmp_path / "s3", background="process", writer_priority="low")
 
 
+@pytest.mark.parametrize("background", [False, "process"])
+def test_compressed_image_streams(tmp_path, background):
+    """JPEG and PNG frames as sensor_msgs/msg/CompressedImage: PNG exact, JPEG close, both far smaller."""
+    yy, xx = np.mgrid[0:480, 0:640]
+    frame = np.stack([xx * 255 // 639, yy * 255 // 479, (xx + yy) * 255 // 1118], axis=-1).astype(np.uint8)
+    with Recorder(tmp_path / "s", background=background, durable=True) as rec:
+        rec.add_stream("/cam/jpeg", "image", compression="jpeg")
+        rec.add_stream("/cam/png", "image", compression="png")
+        rec.add_stream("/cam/raw", "image")
+        for k in range(3):
+            for topic in ("/cam/jpeg", "/cam/png", "/cam/raw"):
+                rec.image(topic, k * 0.033, frame)
+    pb = Playback(tmp_path / "s")
+    meta = (pb.paths[0] / "metadata.yaml").read_text()
+    assert "sensor_msgs/msg/CompressedImage" in meta and "sensor_msgs/msg/Image" in meta
+    got = {m.topic: m.data for m in pb}
+    assert np.array_equal(got["/cam/png"], frame) and np.array_equal(got["/cam/raw"], frame)
+    assert got["/cam/jpeg"].shape == frame.shape
+    assert np.abs(got["/cam/jpeg"].astype(int) - frame).mean() < 2.0  # quality 90 on a smooth image
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader(pb.paths) as r:  # the bytes themselves, as a ROS 2 tool sees them
+        sizes = {c.topic: len(raw) for c, _, raw in r.messages()}
+        fmt = {c.topic: r.deserialize(raw, c.msgtype).format for c, _, raw in r.messages() if "jpeg" in c.topic}
+    assert sizes["/cam/jpeg"] < sizes["/cam/raw"] / 10 and sizes["/cam/png"] < sizes["/cam/raw"]
+    assert fmt["/cam/jpeg"] == "rgb8; jpeg compressed rgb8"
+    with pytest.raises(ValueError, match="compression"):
+        Recorder(tmp_path / "s2").add_stream("/emg", "array", compression="jpeg")
+
+
 def test_bad_input(tmp_path):
     rec = Recorder(tmp_path / "s")
     rec.add_stream("/emg", "array")

@@ -84,7 +84,14 @@ def _header(t: float):
                                     frame_id="")
 
 
-def _ros_message(kind: str, labels: str | None, t: float, meta: Any, payload: Any):
+_COMPRESSIONS = {"jpeg": ("JPEG", {"quality": 90}), "png": ("PNG", {"compress_level": 1})}
+
+
+def _msgtype(kind: str, compression: str | None) -> str:
+    return "sensor_msgs/msg/CompressedImage" if compression else _MSGTYPE[kind]
+
+
+def _ros_message(kind: str, labels: str | None, t: float, meta: Any, payload: Any, compression: str | None = None):
     """The ROS 2 message for one recorded item (see :meth:`Recorder._submit` for ``meta`` and ``payload``)."""
     T = _typestore().types
     if kind == "joint_state":
@@ -95,6 +102,17 @@ def _ros_message(kind: str, labels: str | None, t: float, meta: Any, payload: An
         dim = T["std_msgs/msg/MultiArrayDimension"](label=labels or "", size=len(payload), stride=len(payload))
         return T["std_msgs/msg/Float64MultiArray"](layout=T["std_msgs/msg/MultiArrayLayout"](dim=[dim], data_offset=0),
                                                    data=payload)
+    if kind == "image" and compression:
+        import io
+
+        from PIL import Image
+
+        fmt, options = _COMPRESSIONS[compression]
+        out = io.BytesIO()
+        Image.fromarray(np.ascontiguousarray(payload), mode="RGB").save(out, format=fmt, **options)
+        # image_transport's convention for the format: "<raw encoding>; <format> compressed <encoding>"
+        return T["sensor_msgs/msg/CompressedImage"](header=_header(t), format=f"rgb8; {compression} compressed rgb8",
+                                                    data=np.frombuffer(out.getbuffer(), dtype=np.uint8))
     if kind == "image":
         h, w = payload.shape[:2]
         return T["sensor_msgs/msg/Image"](header=_header(t), height=h, width=w, encoding="rgb8", is_bigendian=0,
@@ -105,24 +123,23 @@ def _ros_message(kind: str, labels: str | None, t: float, meta: Any, payload: An
 class _Segments:
     """The writing side: messages into one-second rosbag2/MCAP segments (used by one thread or process)."""
 
-    def __init__(self, folder: Path, segment_seconds: float) -> None:
-        self.folder, self.segment_seconds = folder, segment_seconds
-        self.streams: dict[str, tuple[str, str | None]] = {}
+    def __init__(self, folder: Path, segment_seconds: float, durable: bool = False) -> None:
+        self.folder, self.segment_seconds, self.durable = folder, segment_seconds, durable
+        self.streams: dict[str, tuple[str, str | None, str | None]] = {}
         self._writer = None
         self._conns: dict[str, Any] = {}
         self._seg_start = 0.0
         self._seg = 0
         self.written = 0
-        self.durable = bool(os.environ.get("MYO_DURABLE"))
 
-    def declare(self, topic: str, kind: str, labels: str | None) -> None:
-        self.streams[topic] = (kind, labels)
+    def declare(self, topic: str, kind: str, labels: str | None, compression: str | None = None) -> None:
+        self.streams[topic] = (kind, labels, compression)
         if self._writer is not None:
             self._connect(topic)
 
     def _connect(self, topic: str) -> None:
-        kind, _ = self.streams[topic]
-        self._conns[topic] = self._writer.add_connection(topic, _MSGTYPE[kind], typestore=_typestore())
+        kind, _, compression = self.streams[topic]
+        self._conns[topic] = self._writer.add_connection(topic, _msgtype(kind, compression), typestore=_typestore())
 
     def _open(self, t: float) -> None:
         from rosbags.rosbag2 import StoragePlugin, Writer
@@ -141,22 +158,22 @@ class _Segments:
             self._finish()
             self._seg += 1
             self._open(t)
-        msg = _ros_message(kind, self.streams[topic][1], t, meta, payload)
-        self._writer.write(self._conns[topic], int(round(t * 1e9)), _typestore().serialize_cdr(msg, _MSGTYPE[kind]))
+        _, labels, compression = self.streams[topic]
+        msg = _ros_message(kind, labels, t, meta, payload, compression)
+        self._writer.write(self._conns[topic], int(round(t * 1e9)),
+                           _typestore().serialize_cdr(msg, _msgtype(kind, compression)))
         self.written += 1
 
     def _finish(self) -> None:
-        """Close the open segment; with ``durable``, on the disk (fsync) and out of the page cache."""
+        """Close the open segment; with ``durable``, flushed to the disk (its files, its folder, the session's)."""
         path = self._writer.path
         self._writer.close()
         self._writer = None
         if self.durable:
-            for f in path.glob("*.mcap"):
+            for f in (*sorted(path.iterdir()), path, self.folder):
                 fd = os.open(f, os.O_RDONLY)
                 try:
                     os.fsync(fd)
-                    if hasattr(os, "posix_fadvise"):
-                        os.posix_fadvise(fd, 0, 0, os.POSIX_FADV_DONTNEED)
                 finally:
                     os.close(fd)
 
@@ -222,7 +239,7 @@ def _writer_main(spec: str) -> None:
     _lower_priority(cfg["priority"])
     if cfg["cpus"] is not None:
         os.sched_setaffinity(0, cfg["cpus"])
-    segs = _Segments(Path(cfg["folder"]), cfg["segment_seconds"])
+    segs = _Segments(Path(cfg["folder"]), cfg["segment_seconds"], cfg["durable"])
     mm = _map(cfg["shm"], capacity)
     ring = np.frombuffer(mm, dtype=np.uint8)
     topics: list[str] = []
@@ -273,7 +290,7 @@ def _write_record(segs: _Segments, topics: list[str], mm: mmap.mmap, ring: np.nd
     meta = raw.decode() if kind == "event" else json.loads(raw) if mlen else None
     if kind == "declare":
         topics.append(meta[0])
-        segs.declare(meta[0], meta[1], meta[2])
+        segs.declare(*meta)
         return
     body = ring[p:o + n]
     payload: Any = None
@@ -311,7 +328,7 @@ class _Ring:
     _POLL_EVERY = 16
 
     def __init__(self, folder: Path, segment_seconds: float, capacity: int, priority: str | int,
-                 timeout: float, cpus: list[int] | None = None) -> None:
+                 timeout: float, cpus: list[int] | None = None, durable: bool = False) -> None:
         import fcntl
         import subprocess
         import sys
@@ -339,7 +356,8 @@ class _Ring:
                 pass
             os.set_blocking(self._back, False)
             spec = json.dumps({"shm": str(path), "capacity": self.capacity, "folder": str(folder),
-                               "segment_seconds": segment_seconds, "priority": priority, "cpus": cpus, "rx": rx,
+                               "segment_seconds": segment_seconds, "priority": priority, "cpus": cpus,
+                               "durable": durable, "rx": rx,
                                "back": back_tx})
             code = "import sys; from myolearn.io.bag import _writer_main; _writer_main(sys.argv[1])"
             self._proc = subprocess.Popen([sys.executable, "-c", code, spec], pass_fds=(rx, back_tx),
@@ -488,6 +506,10 @@ class Recorder:
     writer_cpus : the CPUs the writer process may run on (Linux; None: any):
         those the real-time loop is not pinned to (``FixedRateLoop(cpu=...)``
         in :mod:`myolearn.runtime`), so that neither waits for the other.
+    durable : flush each closed segment to the disk (fsync of its files and
+        folders), so that it survives a power cut as well as a crash; it
+        costs the writer a disk flush per segment (keep it in the
+        background with ``background="process"``).
 
     Use as a context manager, or call :meth:`close`. Times are seconds on
     any clock (usually ``time.time()`` or the loop's), stored as ns.
@@ -496,7 +518,8 @@ class Recorder:
     def __init__(self, folder: str | os.PathLike, metadata: dict[str, Any] | None = None,
                  segment_seconds: float = 1.0, background: bool | str = False, *,
                  buffer_bytes: int = 64 * 2**20, writer_priority: str | int = "idle",
-                 writer_cpus: Sequence[int] | None = None, writer_timeout: float = 10.0) -> None:
+                 writer_cpus: Sequence[int] | None = None, writer_timeout: float = 10.0,
+                 durable: bool = False) -> None:
         self.folder = Path(folder)
         if (self.folder / "session.json").exists():
             raise FileExistsError(f"{self.folder} already holds a recording session")
@@ -536,9 +559,9 @@ class Recorder:
         self._ring: _Ring | None = None
         if mode == "process":
             self._ring = _Ring(self.folder, self.segment_seconds, buffer_bytes, writer_priority, writer_timeout,
-                               writer_cpus)
+                               writer_cpus, durable)
         else:
-            self._segments = _Segments(self.folder, self.segment_seconds)
+            self._segments = _Segments(self.folder, self.segment_seconds, durable)
             if mode == "thread":
                 self._queue = queue.Queue()
                 self._thread = threading.Thread(target=self._drain, name="myolearn-recorder", daemon=True)
@@ -578,10 +601,21 @@ class Recorder:
                 self._queue.task_done()
 
     # ------------------------------------------------------------------ streams
-    def add_stream(self, topic: str, kind: str, labels: Sequence[str] | None = None) -> None:
-        """Declare a stream: ``kind`` is "joint_state", "array", "image" or "event"."""
+    def add_stream(self, topic: str, kind: str, labels: Sequence[str] | None = None,
+                   compression: str | None = None) -> None:
+        """Declare a stream: ``kind`` is "joint_state", "array", "image" or "event".
+
+        ``labels`` name an array's channels. ``compression`` (images only):
+        None for ``sensor_msgs/msg/Image`` (rgb8, 0.92 MB per 640 x 480
+        frame), or "jpeg" (quality 90, lossy, about a tenth of that) or "png"
+        (lossless) for ``sensor_msgs/msg/CompressedImage``, encoded by the
+        writer (in the writer process with ``background="process"``).
+        """
         if kind not in _MSGTYPE:
             raise ValueError(f"kind must be one of {sorted(_MSGTYPE)}, got {kind!r}")
+        if compression is not None and (kind != "image" or compression not in _COMPRESSIONS):
+            raise ValueError(f"compression must be None or one of {sorted(_COMPRESSIONS)}, for an image stream; "
+                             f"got {compression!r} for a {kind!r} stream")
         if not topic.startswith("/"):
             raise ValueError(f"topic must start with '/', got {topic!r}")
         if topic in self.streams:
@@ -591,11 +625,11 @@ class Recorder:
         self.streams[topic] = (kind, lab)
         self._index[topic] = len(self._index)
         if self._ring is not None:
-            self._ring.put("declare", 0, 0.0, json.dumps([topic, kind, lab]).encode(), None, topic)
+            self._ring.put("declare", 0, 0.0, json.dumps([topic, kind, lab, compression]).encode(), None, topic)
         elif self._queue is not None:
-            self._queue.put(("declare", topic, kind, lab))
+            self._queue.put(("declare", topic, kind, lab, compression))
         else:
-            self._segments.declare(topic, kind, lab)
+            self._segments.declare(topic, kind, lab, compression)
 
     def _check(self) -> None:
         if self._closed:
@@ -701,6 +735,13 @@ def _decode(msgtype: str, msg) -> tuple[str, Any, list[str] | None]:
     if msgtype.endswith("Float64MultiArray"):
         lab = msg.layout.dim[0].label if msg.layout.dim else ""
         return "array", np.asarray(msg.data), (lab.split(",") if lab else None)
+    if msgtype.endswith("CompressedImage"):
+        import io
+
+        from PIL import Image
+
+        with Image.open(io.BytesIO(np.asarray(msg.data, dtype=np.uint8).tobytes())) as im:
+            return "image", np.asarray(im.convert("RGB")), None
     if msgtype.endswith("msg/Image"):
         return "image", np.asarray(msg.data, dtype=np.uint8).reshape(msg.height, msg.width, -1), None
     if msgtype.endswith("String"):
