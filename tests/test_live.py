@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -35,9 +36,14 @@ def test_config_errors_name_the_key(cfg, key):
 
 def test_simulated_run_records_and_saves(tmp_path):
     # functional checks: a tolerant watchdog (its timing is tested on a simulated clock in test_loop)
+    import os
+
     cfg = {"rate": 200, "duration": 1.0, "input": {"kind": "simulated", "seed": 2}, "watchdog_periods": 20,
-           "record": str(tmp_path / "rec"), "save": str(tmp_path / "ac.npz")}
-    out = run_live(cfg, echo=lambda s: None)
+           "record": str(tmp_path / "rec"), "save": str(tmp_path / "ac.npz"), "realtime": True,
+           "cpu": max(os.sched_getaffinity(0))}  # the loop pinned, the writer on the other CPUs
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # SCHED_FIFO refused where unprivileged
+        out = run_live(cfg, echo=lambda s: None)
     assert out["stopped_by"] is None and 180 <= out["steps"] <= 200
     ac = load_checkpoint(tmp_path / "ac.npz")
     assert ac.steps >= out["steps"] - 1

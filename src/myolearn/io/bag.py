@@ -364,7 +364,14 @@ class _Ring:
                                           stdin=subprocess.DEVNULL, start_new_session=True)
             os.close(rx)
             os.close(back_tx)
-            self._wait_for(b"R", 60.0, "start")
+            try:
+                self._wait_for(b"R", 60.0, "start")
+            except BaseException:
+                self._proc.kill()
+                self._proc.wait()
+                os.close(self._tx)
+                os.close(self._back)
+                raise
         finally:
             path.unlink(missing_ok=True)  # both ends have it mapped; nothing is left behind
 

@@ -28,7 +28,7 @@ CPU: ``cpu=N`` pins the loop's thread to CPU N for the run (Linux), so that
 work placed elsewhere (a recorder's writer given the other CPUs, see
 :class:`myolearn.io.bag.Recorder`) never shares its CPU. On this project's
 2-CPU virtual machine, recording a camera, that cut the p99 lateness from
-1.5-2.1 ms to 0.2-0.4 ms.
+1.5-2.1 ms to 0.2-1.0 ms (0.2-0.4 ms with ``realtime=True``).
 
 Watchdog: if a step overruns its deadline by more than ``watchdog_periods``
 periods, or an input has not been fed for longer than ``stall_timeout``
@@ -152,12 +152,13 @@ class FixedRateLoop:
         switch = sys.getswitchinterval()
         sys.setswitchinterval(min(switch, 0.0005, self.period / 10))
         gc.freeze()  # what exists now is never scanned again: collections stay short inside the loop
-        policy = self._enter_realtime() if self.realtime else None
-        cpus = None
-        if self.cpu is not None:
-            cpus = os.sched_getaffinity(0)
-            os.sched_setaffinity(0, {self.cpu})  # this thread only
+        policy = cpus = None
         try:
+            if self.realtime:
+                policy = self._enter_realtime()
+            if self.cpu is not None:
+                cpus = os.sched_getaffinity(0)
+                os.sched_setaffinity(0, {self.cpu})  # this thread only
             return self._run(steps, duration, policy is not None)
         finally:
             if cpus is not None:
