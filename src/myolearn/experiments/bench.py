@@ -287,75 +287,71 @@ def bench_loop(seconds: float, busy: bool) -> Figure:
                            "other_core": "busy" if busy else "idle"})
 
 
-def _recording_run(seconds: float, record: bool, realtime: bool, pinned: bool) -> tuple[Any, dict[str, Any]]:
-    """One 200 Hz run of the 2011 learner and the Smart Arm, recording (or not) its streams and a camera.
+def _recording_run(setup: tuple, folder: Path | None, seconds: float, realtime: bool,
+                   pinned: bool) -> dict[str, Any]:
+    """One 200 Hz run of the 2011 learner and the Smart Arm, recording its streams and a camera into
+    ``folder`` (None: no recording).
 
+    ``setup``: the learner, arm, input stream and frame, built once for all runs so that no run frees or
+    allocates hundreds of megabytes around the next (the host's free page reporting would stall it).
     ``pinned``: the loop on the last CPU and the writer on the others (with at least two CPUs).
     """
-    import tempfile
-
-    from ..arms import SmartArm
-    from ..io.bag import Playback, Recorder
+    from ..io.bag import Recorder
     from ..runtime import FixedRateLoop
 
-    tiles = pilarski2011_tiles()
-    ac = pilarski2011_learner(tiles, prefault=True)  # real time: no page faults inside steps
-    arm = SmartArm(dt=0.005)
-    O = smooth_stream(int(seconds * 200) + 2)
-    frame = np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8)
-    with tempfile.TemporaryDirectory() as d:
-        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-        pin = pinned and len(cpus) >= 2
-        rec = Recorder(Path(d) / "s", metadata={"bench": "recording"}, background="process",
-                       writer_cpus=cpus[:-1] if pin else None) if record else None
-        if rec is not None:
-            for topic, kind, labels in (("/emg", "array", ["s1", "s2"]), ("/targets", "array", ["elbow", "wrist"]),
-                                        ("/arm/joint_states", "joint_state", None),
-                                        ("/command", "array", ["e", "w"]), ("/reward", "array", ["r"]),
-                                        ("/camera", "image", None)):
-                rec.add_stream(topic, kind, labels)
-            rec.image("/camera", 0.0, frame)  # warm the writer
-            rec.flush()
-        a = ac.start(O[0])
-        t0 = time.monotonic()
-        frames = 0
+    ac, arm, O, frame = setup
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    pin = pinned and len(cpus) >= 2
+    rec = None
+    if folder is not None:
+        rec = Recorder(folder, metadata={"bench": "recording"}, background="process",
+                       writer_cpus=cpus[:-1] if pin else None)
+        for topic, kind, labels in (("/emg", "array", ["s1", "s2"]), ("/targets", "array", ["elbow", "wrist"]),
+                                    ("/arm/joint_states", "joint_state", None),
+                                    ("/command", "array", ["e", "w"]), ("/reward", "array", ["r"]),
+                                    ("/camera", "image", None)):
+            rec.add_stream(topic, kind, labels)
+        rec.image("/camera", 0.0, frame)  # warm the writer
+        rec.flush()
+    a = ac.start(O[0])
+    t0 = time.monotonic()
+    frames = 0
 
-        def step(k: int) -> None:
-            nonlocal a, frames
-            u = np.zeros(5)
-            u[1], u[3] = a[0], a[1]
-            arm.command(u)
-            a = ac.step(-0.5, O[k + 1])
-            if rec is None:
-                return
-            t = time.monotonic() - t0
-            rec.array("/emg", t, O[k + 1, 2:])
-            rec.array("/targets", t, O[k + 1, :2])
-            rec.joint_state("/arm/joint_states", t, ["elbow", "wrist_flexion"], arm.servo.position[[1, 3]])
-            rec.array("/command", t, a)
-            rec.array("/reward", t, [-0.5])
-            if (k * 30) // 200 != ((k - 1) * 30) // 200:
-                rec.image("/camera", t, frame)
-                frames += 1
+    def step(k: int) -> None:
+        nonlocal a, frames
+        u = np.zeros(5)
+        u[1], u[3] = a[0], a[1]
+        arm.command(u)
+        a = ac.step(-0.5, O[k + 1])
+        if rec is None:
+            return
+        t = time.monotonic() - t0
+        rec.array("/emg", t, O[k + 1, 2:])
+        rec.array("/targets", t, O[k + 1, :2])
+        rec.joint_state("/arm/joint_states", t, ["elbow", "wrist_flexion"], arm.servo.position[[1, 3]])
+        rec.array("/command", t, a)
+        rec.array("/reward", t, [-0.5])
+        if (k * 30) // 200 != ((k - 1) * 30) // 200:
+            rec.image("/camera", t, frame)
+            frames += 1
 
-        steal0 = _steal_seconds()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # realtime refused: reported in the details
-            stats = FixedRateLoop(200.0, step, watchdog_periods=20, realtime=realtime,
-                                  cpu=cpus[-1] if pin else None).run(duration=seconds)
-        steal = _steal_seconds() - steal0
-        sm = stats.summary()
-        out = {"overruns": stats.overruns, "steps": stats.steps, "realtime": stats.realtime, "pinned": pin,
-               "vm_steal_s": round(steal, 3) if steal == steal else None,
-               "lateness_p99_ms": sm["lateness_p99_ms"], "lateness_max_ms": sm["lateness_max_ms"],
-               "latency_p99_ms": sm["latency_p99_ms"], "latency_max_ms": sm["latency_max_ms"],
-               "watchdog_stop": stats.stopped_by}
-        if rec is not None:
-            rec.close()
-            size = sum(f.stat().st_size for f in (Path(d) / "s").rglob("*.mcap"))
-            out.update(frames=frames, messages_written=rec.messages, buffer_waits=rec.waits,
-                       messages_read_back=sum(1 for _ in Playback(Path(d) / "s")), MB_per_s=size / 1e6 / seconds)
-    return stats, out
+    steal0 = _steal_seconds()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # realtime refused: reported in the details
+        stats = FixedRateLoop(200.0, step, watchdog_periods=20, realtime=realtime,
+                              cpu=cpus[-1] if pin else None).run(duration=seconds)
+    steal = _steal_seconds() - steal0
+    sm = stats.summary()
+    out = {"overruns": stats.overruns, "steps": stats.steps, "realtime": stats.realtime, "pinned": pin,
+           "vm_steal_s": round(steal, 3) if steal == steal else None,
+           "lateness_p99_ms": sm["lateness_p99_ms"], "lateness_max_ms": sm["lateness_max_ms"],
+           "latency_p99_ms": sm["latency_p99_ms"], "latency_max_ms": sm["latency_max_ms"],
+           "watchdog_stop": stats.stopped_by}
+    if rec is not None:
+        rec.close()
+        size = sum(f.stat().st_size for f in folder.rglob("*.mcap"))
+        out.update(frames=frames, messages_written=rec.messages, buffer_waits=rec.waits, MB_per_s=size / 1e6 / seconds)
+    return out
 
 
 def _steal_seconds() -> float:
@@ -387,11 +383,22 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
     on this project's virtual machine the loop alone does overrun (its
     host stalls it for 5-50 ms at times), so 0 itself is out of reach.
     """
+    import tempfile
+
+    from ..arms import SmartArm
+    from ..io.bag import Playback
+
+    setup = (pilarski2011_learner(pilarski2011_tiles(), prefault=True),  # real time: no page faults in steps
+             SmartArm(dt=0.005), smooth_stream(int(seconds * 200) + 2),
+             np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8))
     labs, bases = [], []
-    for _ in range(repeats):
-        labs.append(_recording_run(seconds, record=True, realtime=True, pinned=True)[1])
-        bases.append(_recording_run(seconds, record=False, realtime=True, pinned=True)[1])
-    _, default = _recording_run(seconds, record=True, realtime=False, pinned=False)
+    with tempfile.TemporaryDirectory() as d:  # kept to the end: no run frees the last one's files
+        for i in range(repeats):
+            labs.append(_recording_run(setup, Path(d) / f"run{i}", seconds, realtime=True, pinned=True))
+            bases.append(_recording_run(setup, None, seconds, realtime=True, pinned=True))
+        default = _recording_run(setup, Path(d) / "defaults", seconds, realtime=False, pinned=False)
+        for i, r in enumerate([*labs, default]):  # every message reads back
+            r["messages_read_back"] = sum(1 for _ in Playback(Path(d) / (f"run{i}" if i < repeats else "defaults")))
     n = [float(r["overruns"]) for r in labs]
     b = float(np.median([r["overruns"] for r in bases]))
     # the target: no overrun that the recording causes, i.e. no more than the same loop without recording
