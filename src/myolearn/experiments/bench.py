@@ -377,11 +377,10 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
     run reports the CPU time the host stole from this virtual machine
     meanwhile (``vm_steal_s``, Linux /proc/stat; 10 ms resolution).
 
-    The target is that the recording causes no overrun: no more overruns
-    than the loop without recording (the baseline's median). On a machine
-    whose loop alone never overruns that is the absolute 0 the issue asks;
-    on this project's virtual machine the loop alone does overrun (its
-    host stalls it for 5-50 ms at times), so 0 itself is out of reach.
+    The target is the issue's: no overrun. The baseline tells how much of
+    what is counted the machine makes by itself: on this project's virtual
+    machine the loop alone overruns too (its host stalls it for 5-80 ms at
+    times).
     """
     import tempfile
 
@@ -401,10 +400,8 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
             r["messages_read_back"] = sum(1 for _ in Playback(Path(d) / (f"run{i}" if i < repeats else "defaults")))
     n = [float(r["overruns"]) for r in labs]
     b = float(np.median([r["overruns"] for r in bases]))
-    # the target: no overrun that the recording causes, i.e. no more than the same loop without recording
-    # (on a machine whose loop alone never overruns, that is 0)
     return Figure("recording_200hz_camera_30fps_overruns", "overruns", float(np.median(n)), min(n), max(n),
-                  target=b, higher_is_better=False,
+                  target=0.0, higher_is_better=False,
                   baseline={"name": "the same loop without recording (overruns)", "median": b},
                   details={"runs": labs, "without_recording": bases, "defaults": default,
                            "overruns_per_run": [r["overruns"] for r in labs],
