@@ -232,7 +232,8 @@ def test_ctrl_c_to_the_process_group_closes_the_recording_whole(tmp_path):
     n = int(p.stdout.readline())
     assert p.wait(timeout=30) == 0
     pb = Playback(session)
-    assert not pb.skipped and [int(m.data[0]) for m in pb] == list(range(n))
+    ks = [int(m.data[0]) for m in pb]
+    assert not pb.skipped and ks == list(range(len(ks))) and len(ks) in (n, n + 1)  # n+1: interrupted after it
 
 
 def test_reads_ros1_and_sqlite_bags(tmp_path):

@@ -449,12 +449,12 @@ class _Ring:
         self._mm[m:m + len(meta)] = meta
         if payload is not None:
             self._ring[m + _pad8(len(meta)):o + n] = payload.reshape(-1).view(np.uint8)
+        self._head = _pad8(start + n)  # first: a call interrupted after the note must not let the next overwrite
         try:
             os.write(self._tx, _NOTE.pack(start, n))
         except OSError:  # a broken pipe: the writer has gone
             self.check()
             raise RuntimeError(f"the recorder's writer process has ended (exit code {self._proc.poll()})") from None
-        self._head = _pad8(start + n)
 
     def flush(self) -> None:
         while self._consumed < self._head:
