@@ -292,8 +292,8 @@ def _recording_run(setup: tuple, folder: Path | None, seconds: float, realtime: 
     """One 200 Hz run of the 2011 learner and the Smart Arm, recording its streams and a camera into
     ``folder`` (None: no recording).
 
-    ``setup``: the learner, arm, input stream and frame, built once for all runs so that no run frees or
-    allocates hundreds of megabytes around the next (the host's free page reporting would stall it).
+    ``setup``: the learner, arm, input stream and frame, built once for all runs, so that no run frees or
+    allocates hundreds of megabytes around the next: work a live session does not do.
     ``pinned``: the loop on the last CPU and the writer on the others (with at least two CPUs).
     """
     from ..io.bag import Recorder

@@ -290,7 +290,7 @@ def step_apply(idx, val, scale, n_arr, pos, x, decays, scales, kinds, W, group, 
     for k in range(Kt):
         inc[k] = scales[k] / scale[k]
     m = x.shape[0]
-    for s in range(m):
+    for s in range(m):  # the row lookup of add(), written out: as a shared inline helper it measured 1.5-1.8x slower
         f = x[s]
         p = pos[f] - 1
         if p < 0:
