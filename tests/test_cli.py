@@ -60,8 +60,11 @@ def test_recording_benchmark_writes_and_reads_back_every_message(tmp_path):
     assert r.returncode == 0, r.stderr
     fig = json.loads(out.read_text())["figures"][0]
     d = fig["details"]
-    assert len(d["runs"]) == len(d["without_recording"]) == 2 and fig["min"] <= fig["median"] <= fig["max"]
-    for run_ in (*d["runs"], d["defaults"]):
+    assert len(d["runs"]) == len(d["without_recording"]) == len(d["sleeping_loop"]) == 2
+    assert fig["min"] <= fig["median"] <= fig["max"]
+    assert all(r["spin_ms"] == 3.5 for r in (*d["runs"], *d["without_recording"]))
+    assert all(r["spin_ms"] == 0 for r in (*d["sleeping_loop"], d["defaults"]))
+    for run_ in (*d["runs"], *d["sleeping_loop"], d["defaults"]):
         assert run_["messages_read_back"] == run_["messages_written"] > 0 and run_["watchdog_stop"] is None
         assert 60 <= run_["frames"] <= 91 and run_["MB_per_s"] > 15  # 3 s of 30 fps 640 x 480 RGB (less if missed)
     assert all(r["steps"] > 500 and "messages_written" not in r for r in d["without_recording"])

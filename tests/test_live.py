@@ -27,6 +27,9 @@ from myolearn.runtime import load_checkpoint
     ({"speed": 1}, "unknown config key"),
     ({"realtime": 1}, "'realtime' must be bool"),
     ({"cpu": 4096}, "'cpu' must be one of the CPUs"),
+    ({"spin": "yes"}, "'spin' must be bool or int or float"),
+    ({"spin": -0.001}, "'spin' must be true, false or seconds >= 0"),
+    ({"realtime": True, "spin": True}, "'realtime' and 'spin'"),
     ({"input": {"kind": "lsl", "type": "EMG", "name": "x"}}, "exactly one of 'name' and 'type'"),
 ])
 def test_config_errors_name_the_key(cfg, key):
@@ -52,10 +55,11 @@ def test_simulated_run_records_and_saves(tmp_path):
     assert {"/emg", "/targets", "/arm/joint_states", "/command", "/reward", "/events"} <= topics
     cmds = [m.data for m in msgs if m.topic == "/command"]
     assert np.all(np.abs(np.array(cmds)) <= 1023) and np.array_equal(cmds[-1], [0.0, 0.0])
-    # the recording drives the same loop as input
+    # the recording drives the same loop as input; this loop busy-waits for its deadlines on its own CPU
     out2 = run_live({"rate": 200, "duration": 0.5, "input": {"kind": "playback", "path": str(tmp_path / "rec")},
-                     "watchdog_periods": 20}, echo=lambda s: None)
-    assert out2["steps"] > 80
+                     "watchdog_periods": 20, "spin": True, "cpu": max(os.sched_getaffinity(0))},
+                    echo=lambda s: None)
+    assert out2["steps"] > 80 and out2["cpu_fraction"] > 0.3 > out["cpu_fraction"]  # about 1.0 and 0.1
 
 
 def _writer_pids() -> list[int]:

@@ -162,3 +162,60 @@ def test_realtime_refused_for_an_unprivileged_user_warns_and_runs():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd="/")
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith("5 False") and "SCHED_FIFO was refused" in out.stdout
+
+
+class TickingClock(FakeClock):
+    """A fake clock whose every read takes 1 us, so that a busy wait on it ends."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.sleeps: list[float] = []
+
+    def __call__(self) -> float:
+        self.t += 1e-6
+        return self.t
+
+    def sleep(self, dt: float) -> None:
+        self.sleeps.append(dt)
+        super().sleep(dt)
+
+
+@pytest.mark.parametrize("spin", [0.0, 0.002, 0.01, float("inf")])
+def test_spin_sleeps_to_spin_seconds_before_the_deadline_then_busy_waits(spin):
+    clock = TickingClock()
+    starts = []
+
+    def step(k):
+        starts.append(clock.t)
+        clock.work(0.003)
+
+    stats = FixedRateLoop(100.0, step, clock=clock, sleep=clock.sleep, spin=spin).run(steps=50)
+    dues = 1000.0 + np.arange(50) * 0.01 + 1e-6  # the first read, at 1000 + 1 us, is t0
+    late = np.array(starts) - dues
+    sleeps = np.array(clock.sleeps)
+    if spin >= 0.01 - 0.003:  # never asleep: a period minus the step is shorter than the spin
+        assert sleeps.size == 0
+    else:  # each wait sleeps to `spin` before the deadline (less the few reads since the step ended)
+        assert sleeps.size == 49 and np.allclose(sleeps, 0.01 - 0.003 - spin, atol=5e-6)
+    if spin > 0:  # and the spin ends on the deadline, within a read or two
+        assert (late >= 0).all() and (late[1:] < 3e-6).all()
+    assert stats.overruns == 0 and stats.steps == 50
+
+
+def test_spin_validation():
+    with pytest.raises(ValueError, match="spin must be >= 0"):
+        FixedRateLoop(100.0, lambda k: None, spin=-0.001)
+    with pytest.raises(ValueError, match="spin must be >= 0"):
+        FixedRateLoop(100.0, lambda k: None, spin=float("nan"))
+    with pytest.raises(ValueError, match="SCHED_FIFO thread that never sleeps"):
+        FixedRateLoop(100.0, lambda k: None, realtime=True, spin=0.01)
+    FixedRateLoop(100.0, lambda k: None, realtime=True, spin=0.005)  # part of the period: allowed
+
+
+def test_a_spinning_loop_uses_its_core_and_a_sleeping_one_does_not():
+    """The real clock and the kernel's count of this thread's CPU time (LoopStats.cpu_fraction)."""
+    asleep = FixedRateLoop(200.0, lambda k: None).run(steps=60)
+    spinning = FixedRateLoop(200.0, lambda k: None, spin=float("inf")).run(steps=60)
+    assert asleep.cpu_fraction < 0.3 < spinning.cpu_fraction  # about 0.01 and 1.0 here
+    assert spinning.summary()["cpu_fraction"] == round(spinning.cpu_fraction, 3)
+    assert 0.29 < spinning.wall_time < 0.5  # 59 periods

@@ -288,13 +288,14 @@ def bench_loop(seconds: float, busy: bool) -> Figure:
 
 
 def _recording_run(setup: tuple, folder: Path | None, seconds: float, realtime: bool,
-                   pinned: bool) -> dict[str, Any]:
+                   pinned: bool, spin: float = 0.0) -> dict[str, Any]:
     """One 200 Hz run of the 2011 learner and the Smart Arm, recording its streams and a camera into
     ``folder`` (None: no recording).
 
     ``setup``: the learner, arm, input stream and frame, built once for all runs, so that no run frees or
     allocates hundreds of megabytes around the next: work a live session does not do.
     ``pinned``: the loop on the last CPU and the writer on the others (with at least two CPUs).
+    ``spin``: the loop's busy wait before each deadline (s; :class:`myolearn.runtime.FixedRateLoop`).
     """
     from ..io.bag import Recorder
     from ..runtime import FixedRateLoop
@@ -339,10 +340,11 @@ def _recording_run(setup: tuple, folder: Path | None, seconds: float, realtime: 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # realtime refused: reported in the details
         stats = FixedRateLoop(200.0, step, watchdog_periods=20, realtime=realtime,
-                              cpu=cpus[-1] if pin else None).run(duration=seconds)
+                              cpu=cpus[-1] if pin else None, spin=spin).run(duration=seconds)
     steal = _steal_seconds() - steal0
     sm = stats.summary()
     out = {"overruns": stats.overruns, "steps": stats.steps, "realtime": stats.realtime, "pinned": pin,
+           "spin_ms": spin * 1e3, "loop_cpu_fraction": round(stats.cpu_fraction, 3),
            "vm_steal_s": round(steal, 3) if steal == steal else None,
            "lateness_p99_ms": sm["lateness_p99_ms"], "lateness_max_ms": sm["lateness_max_ms"],
            "latency_p99_ms": sm["latency_p99_ms"], "latency_max_ms": sm["latency_max_ms"],
@@ -367,20 +369,24 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
     """The 2011 learner at 200 Hz recording its streams and a 640 x 480 camera at 30 fps: overruns.
 
     The figure is the median overrun count over ``repeats`` runs of
-    ``seconds`` (20 s: 4000 steps) in the configuration recommended for labs (``myolearn live``
-    with ``"cpu"`` and ``"realtime"``): the loop pinned to the last CPU under
-    SCHED_FIFO (where permitted), the recorder's writer process at
-    SCHED_IDLE on the other CPUs. Interleaved with them in the same process,
-    the baseline: the same loop without recording, whose overruns are the
-    machine's own (late wake-ups no process of ours causes). Once more: the
-    recording with no pinning and the ordinary policy (the defaults). Each
+    ``seconds`` (20 s: 4000 steps) in the configuration recommended for labs
+    on a virtual machine (``myolearn live`` with ``"cpu"``, ``"realtime"``
+    and ``"spin": 0.0035``): the loop pinned to the last CPU under SCHED_FIFO
+    (where permitted), busy-waiting the last 3.5 ms before each deadline
+    (its CPU halts for about 1 ms of each 5 ms period instead of 4), the
+    recorder's writer process at SCHED_IDLE on the other CPUs. Interleaved
+    with them in the same process: the baseline, the same loop without
+    recording, whose overruns are the machine's own; the same recording with
+    a loop that sleeps to each deadline (``spin=0``); and once, the
+    recording with the defaults (no pinning, ordinary policy, no spin). Each
     run reports the CPU time the host stole from this virtual machine
-    meanwhile (``vm_steal_s``, Linux /proc/stat; 10 ms resolution).
+    meanwhile (``vm_steal_s``, Linux /proc/stat; 10 ms resolution) and the
+    loop thread's share of its CPU (``loop_cpu_fraction``).
 
-    The target is the issue's: no overrun. The baseline tells how much of
-    what is counted the machine makes by itself: on this project's virtual
-    machine the loop alone overruns too (its host stalls it for 5-80 ms at
-    times).
+    The target is the issue's: no overrun. Why the spin: a kernel trace on
+    this project's virtual machine showed overruns of a sleeping loop whose
+    timer interrupt the host delivered 3-8 ms late (see
+    :mod:`myolearn.runtime.loop`).
     """
     import tempfile
 
@@ -390,22 +396,27 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
     setup = (pilarski2011_learner(pilarski2011_tiles(), prefault=True),  # real time: no page faults in steps
              SmartArm(dt=0.005), smooth_stream(int(seconds * 200) + 2),
              np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8))
-    labs, bases = [], []
+    spin = 0.0035  # of the 5 ms period: the loop's CPU stays under the kernel's 95 % limit for SCHED_FIFO
+    labs, bases, sleeping = [], [], []
     with tempfile.TemporaryDirectory() as d:  # kept to the end: no run frees the last one's files
         for i in range(repeats):
-            labs.append(_recording_run(setup, Path(d) / f"run{i}", seconds, realtime=True, pinned=True))
-            bases.append(_recording_run(setup, None, seconds, realtime=True, pinned=True))
+            labs.append(_recording_run(setup, Path(d) / f"run{i}", seconds, realtime=True, pinned=True, spin=spin))
+            bases.append(_recording_run(setup, None, seconds, realtime=True, pinned=True, spin=spin))
+            sleeping.append(_recording_run(setup, Path(d) / f"sleep{i}", seconds, realtime=True, pinned=True))
         default = _recording_run(setup, Path(d) / "defaults", seconds, realtime=False, pinned=False)
-        for i, r in enumerate([*labs, default]):  # every message reads back
-            r["messages_read_back"] = sum(1 for _ in Playback(Path(d) / (f"run{i}" if i < repeats else "defaults")))
+        names = [f"run{i}" for i in range(repeats)] + [f"sleep{i}" for i in range(repeats)] + ["defaults"]
+        for name, r in zip(names, [*labs, *sleeping, default]):  # every message reads back
+            r["messages_read_back"] = sum(1 for _ in Playback(Path(d) / name))
     n = [float(r["overruns"]) for r in labs]
     b = float(np.median([r["overruns"] for r in bases]))
     return Figure("recording_200hz_camera_30fps_overruns", "overruns", float(np.median(n)), min(n), max(n),
                   target=0.0, higher_is_better=False,
                   baseline={"name": "the same loop without recording (overruns)", "median": b},
-                  details={"runs": labs, "without_recording": bases, "defaults": default,
+                  details={"runs": labs, "without_recording": bases, "sleeping_loop": sleeping,
+                           "defaults": default,
                            "overruns_per_run": [r["overruns"] for r in labs],
                            "overruns_per_run_without_recording": [r["overruns"] for r in bases],
+                           "overruns_per_run_sleeping_loop": [r["overruns"] for r in sleeping],
                            "vm_steal_s_per_run": [r["vm_steal_s"] for r in labs]})
 
 

@@ -17,7 +17,9 @@ A JSON configuration composes the parts::
       "publish": "myolearn",              # optional: an LSL stream of the commands and reward each step
       "watchdog_periods": 3, "stall_timeout": 0.5,
       "realtime": false,                  # true: the loop under SCHED_FIFO where permitted (else a warning)
-      "cpu": 1                            # optional: pin the loop to this CPU, the recorder's writer to the others
+      "cpu": 1,                           # optional: pin the loop to this CPU, the recorder's writer to the others
+      "spin": true                        # optional: busy-wait for deadlines (true: never sleep; a number: the
+                                          # last seconds before each); for virtual machines, with "cpu"
     }
 
 The 2011 actor-critic moves two joints (elbow and wrist flexion) from
@@ -47,7 +49,7 @@ import numpy as np
 __all__ = ["ConfigError", "load_config", "run_live"]
 
 _KEYS = {"rate", "duration", "input", "arm", "learner", "record", "save", "publish", "watchdog_periods",
-         "stall_timeout", "realtime", "cpu"}
+         "stall_timeout", "realtime", "cpu", "spin"}
 
 
 class ConfigError(ValueError):
@@ -67,6 +69,11 @@ def _need(cfg: dict, key: str, where: str, types, default=None, required=False):
         names = " or ".join(t.__name__ for t in types)
         raise ConfigError(f"config key {full!r} must be {names}, got {v!r}")
     return v
+
+
+def _spin_seconds(v: bool | int | float) -> float:
+    """The loop's ``spin`` from the config key: true never sleeps, false sleeps, a number is seconds."""
+    return float("inf") if v is True else 0.0 if v is False else float(v)
 
 
 def load_config(source: str | Path | dict) -> dict[str, Any]:
@@ -89,7 +96,13 @@ def load_config(source: str | Path | dict) -> dict[str, Any]:
     rate = _need(cfg, "rate", "", (int, float), 200)
     if not 30 <= rate <= 1000:
         raise ConfigError(f"config key 'rate' must be between 30 and 1000 Hz, got {rate}")
-    _need(cfg, "realtime", "", bool, False)
+    realtime = _need(cfg, "realtime", "", bool, False)
+    spin = _spin_seconds(_need(cfg, "spin", "", (bool, int, float), False))
+    if not spin >= 0:
+        raise ConfigError(f"config key 'spin' must be true, false or seconds >= 0, got {cfg['spin']!r}")
+    if realtime and spin >= 1.0 / rate:
+        raise ConfigError("config keys 'realtime' and 'spin': the kernel stops a SCHED_FIFO loop that never sleeps "
+                          "for 50 ms of every second; spin with \"realtime\": false, or for part of the period")
     cpu = _need(cfg, "cpu", "", int, None)
     if cpu is not None:
         avail = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
@@ -269,7 +282,8 @@ def run_live(config: str | Path | dict, echo=print) -> dict[str, Any]:
         ac = make_learner(Config2011(), tiles, seed=int(inp_cfg.get("seed", 0)))
     loop = FixedRateLoop(rate, lambda k: None, watchdog_periods=float(cfg.get("watchdog_periods", 3)),
                          stall_timeout=float(cfg.get("stall_timeout", 0.5)) if inp_cfg["kind"] == "lsl" else None,
-                         realtime=bool(cfg.get("realtime", False)), cpu=cfg.get("cpu"))
+                         realtime=bool(cfg.get("realtime", False)), cpu=cfg.get("cpu"),
+                         spin=_spin_seconds(cfg.get("spin", False)))
     if inp_cfg["kind"] == "simulated":
         source = _SimulatedInput(rate, int(inp_cfg.get("seed", 0)))
     elif inp_cfg["kind"] == "playback":

@@ -30,6 +30,29 @@ work placed elsewhere (a recorder's writer given the other CPUs, see
 2-CPU virtual machine, recording a camera, that cut the p99 lateness from
 1.5-2.1 ms to 0.2-1.0 ms (0.2-0.4 ms with ``realtime=True``).
 
+Waiting: by default the loop sleeps until each deadline. With ``spin=S``
+it sleeps until ``S`` seconds before the deadline and busy-waits on the
+clock for the rest; with ``spin`` at least the period it never sleeps.
+A sleeping CPU is woken by its timer interrupt, and in a virtual machine a
+halted virtual CPU is woken by its host, which can be late. On this
+project's 2-CPU Firecracker virtual machine (guest halt polling off), a
+kernel trace (ftrace) of one overrun showed the loop's CPU halted and its
+timer interrupt delivered 4.2 ms after it was due; in other 20 s traces,
+up to 2.6 ms. With ``spin=0.0035`` at 200 Hz a wake-up can be that late
+and the step still start on time. Measured there, recording a camera
+(ten interleaved pairs of 20 s runs, pinned, SCHED_FIFO): 0 overruns in
+nine of ten runs and 1 in all with the spin, against 27 in all sleeping;
+the p99 lateness fell from 0.2-0.3 ms to 0.01-0.03 ms. A spin cannot help
+when the host stops a running CPU (late timer ticks while the loop runs:
+up to 5.8 ms in one trace), and in an hour when the host stole much CPU
+time both ways overran alike. The price is the CPU: with a 3.5 ms spin
+the loop uses about 75 % of its core (:attr:`LoopStats.cpu_fraction`),
+never sleeping 100 %, so pin it (``cpu``) to a core of its own. A
+SCHED_FIFO thread that never sleeps is stopped by the kernel for 50 ms of
+every second (``sched_rt_runtime_us``), so ``realtime=True`` refuses a
+``spin`` of a whole period; keep its CPU share (step plus spin over the
+period) under 95 %, or spin with the ordinary policy.
+
 Watchdog: if a step overruns its deadline by more than ``watchdog_periods``
 periods, or an input has not been fed for longer than ``stall_timeout``
 seconds (inputs call :meth:`FixedRateLoop.feed`), the loop calls
@@ -64,13 +87,21 @@ class LoopStats:
     stopped_by: str | None = None
     latency: list[float] = field(default_factory=list)
     lateness: list[float] = field(default_factory=list)
+    cpu_time: float = 0.0
+    wall_time: float = 0.0
+
+    @property
+    def cpu_fraction(self) -> float:
+        """CPU time the loop's thread used over the run's wall-clock time (1.0: a whole core)."""
+        return self.cpu_time / self.wall_time if self.wall_time > 0 else 0.0
 
     def summary(self) -> dict[str, float | int | str | None]:
         """p50, p99 and max of latency and lateness (ms), with the counts."""
         out: dict[str, float | int | str | None] = {"rate_hz": self.rate, "realtime": self.realtime,
                                                     "steps": self.steps,
                                                     "overruns": self.overruns, "missed": self.missed,
-                                                    "stopped_by": self.stopped_by}
+                                                    "stopped_by": self.stopped_by,
+                                                    "cpu_fraction": round(self.cpu_fraction, 3)}
         for name, xs in (("latency", self.latency), ("lateness", self.lateness)):
             a = np.asarray(xs) * 1e3
             for q, v in (("p50", 50), ("p99", 99)):
@@ -93,6 +124,8 @@ class FixedRateLoop:
     stall_timeout : seconds without :meth:`feed` before the loop stops (None: off).
     realtime : run under SCHED_FIFO at ``rt_priority`` (1-99) if permitted (see the module docstring).
     cpu : pin the loop's thread to this CPU while it runs (None: wherever the kernel puts it).
+    spin : seconds before each deadline to busy-wait instead of sleeping (0: sleep; at least the
+        period, or ``math.inf``: never sleep). See the module docstring.
     clock, sleep : the time source and sleeper (monotonic; injectable for tests).
     """
 
@@ -101,7 +134,7 @@ class FixedRateLoop:
                  watchdog_periods: float = 3.0, stall_timeout: float | None = None,
                  clock: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep,
                  keep: int = 1_000_000, realtime: bool = False, rt_priority: int = 50,
-                 cpu: int | None = None) -> None:
+                 cpu: int | None = None, spin: float = 0.0) -> None:
         if not 0 < rate <= 10_000:
             raise ValueError(f"rate must be in (0, 10000] Hz, got {rate}")
         if overrun not in ("skip", "catch_up"):
@@ -118,6 +151,14 @@ class FixedRateLoop:
                 raise ValueError(f"cpu must be one of the CPUs available here {sorted(os.sched_getaffinity(0))}, "
                                  f"got {cpu}")
         self.cpu = cpu
+        spin = float(spin)
+        if not spin >= 0:  # also NaN
+            raise ValueError(f"spin must be >= 0 s, got {spin}")
+        if self.realtime and spin >= 1.0 / float(rate):
+            raise ValueError(f"spin={spin} s never sleeps at {rate} Hz, and the kernel stops a SCHED_FIFO thread "
+                             "that never sleeps for 50 ms of every second: use realtime=False to spin, or a spin "
+                             "shorter than the period")
+        self.spin = spin
         self.rate, self.period = float(rate), 1.0 / float(rate)
         self.step, self.on_stop, self.overrun = step, on_stop, overrun
         self.watchdog_periods, self.stall_timeout = float(watchdog_periods), stall_timeout
@@ -179,8 +220,24 @@ class FixedRateLoop:
             return None
         return before
 
+    def _wait(self, due: float, now: float) -> float:
+        """Sleep, then spin, until ``due``; the clock's time then (with ``spin=0``, as the sleep left it)."""
+        if due - now > self.spin:
+            self.sleep(due - now - self.spin)
+            now = self.clock()
+        while self.spin > 0 and now < due:  # the spin: a busy wait on the clock (the interpreter still switches threads)
+            now = self.clock()
+        return now
+
     def _run(self, steps: int | None, duration: float | None, realtime: bool = False) -> LoopStats:
         stats = LoopStats(self.rate, realtime=realtime)
+        cpu0, wall0 = time.thread_time(), time.monotonic()
+        try:
+            return self._steps(stats, steps, duration)
+        finally:
+            stats.cpu_time, stats.wall_time = time.thread_time() - cpu0, time.monotonic() - wall0
+
+    def _steps(self, stats: LoopStats, steps: int | None, duration: float | None) -> LoopStats:
         t0 = self.clock()
         if self._last_feed is None:
             self._last_feed = t0
@@ -201,8 +258,7 @@ class FixedRateLoop:
             if duration is not None and due - t0 >= duration:
                 return stats
             if now < due:
-                self.sleep(due - now)
-                now = self.clock()
+                now = self._wait(due, now)
             if self.stall_timeout is not None and now - self._last_feed > self.stall_timeout:
                 return self._halt(stats, "stall")
             begin = now
