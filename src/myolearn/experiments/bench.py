@@ -405,7 +405,7 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
             sleeping.append(_recording_run(setup, Path(d) / f"sleep{i}", seconds, realtime=True, pinned=True))
         default = _recording_run(setup, Path(d) / "defaults", seconds, realtime=False, pinned=False)
         names = [f"run{i}" for i in range(repeats)] + [f"sleep{i}" for i in range(repeats)] + ["defaults"]
-        for name, r in zip(names, [*labs, *sleeping, default]):  # every message reads back
+        for name, r in zip(names, [*labs, *sleeping, default], strict=True):  # every message reads back
             r["messages_read_back"] = sum(1 for _ in Playback(Path(d) / name))
     n = [float(r["overruns"]) for r in labs]
     b = float(np.median([r["overruns"] for r in bases]))

@@ -21,8 +21,9 @@ process (a recorder's writer, a browser, a compiler) can delay a step.
 It needs root, CAP_SYS_NICE or an ``rtprio`` limit (``ulimit -r``); where it
 is not permitted the loop warns and runs with the ordinary policy
 (:attr:`LoopStats.realtime` says which). A SCHED_FIFO thread that never
-sleeps would starve its core; the loop sleeps to each deadline and the
-kernel keeps 5 % of each core for others (``sched_rt_runtime_us``).
+sleeps would starve its core; the loop sleeps to each deadline (with
+``spin``, for part of each period) and the kernel keeps 5 % of each core
+for others (``sched_rt_runtime_us``).
 
 CPU: ``cpu=N`` pins the loop's thread to CPU N for the run (Linux), so that
 work placed elsewhere (a recorder's writer given the other CPUs, see
@@ -42,12 +43,13 @@ up to 2.6 ms. With ``spin=0.0035`` at 200 Hz a wake-up can be that late
 and the step still start on time. Measured there, recording a camera
 (ten interleaved pairs of 20 s runs, pinned, SCHED_FIFO): 0 overruns in
 nine of ten runs and 1 in all with the spin, against 27 in all sleeping;
-the p99 lateness fell from 0.2-0.3 ms to 0.01-0.03 ms. A spin cannot help
+the p99 lateness fell from 0.2-1.05 ms to 0.01-0.09 ms. A spin cannot help
 when the host stops a running CPU (late timer ticks while the loop runs:
-up to 5.8 ms in one trace), and in an hour when the host stole much CPU
-time both ways overran alike. The price is the CPU: with a 3.5 ms spin
-the loop uses about 75 % of its core (:attr:`LoopStats.cpu_fraction`),
-never sleeping 100 %, so pin it (``cpu``) to a core of its own. A
+up to 5.8 ms in one trace), and those overruns follow the host's load:
+in one bench run the spinning loop overran 7 times in 100 s against 2
+for the sleeping one, in a noisy hour 37 against 26. The price is the
+CPU: with a 3.5 ms spin the loop uses about 75 % of its core
+(:attr:`LoopStats.cpu_fraction`), never sleeping 100 %, so pin it (``cpu``) to a core of its own. A
 SCHED_FIFO thread that never sleeps is stopped by the kernel for 50 ms of
 every second (``sched_rt_runtime_us``), so ``realtime=True`` refuses a
 ``spin`` of a whole period; keep its CPU share (step plus spin over the
@@ -225,7 +227,9 @@ class FixedRateLoop:
         if due - now > self.spin:
             self.sleep(due - now - self.spin)
             now = self.clock()
-        while self.spin > 0 and now < due:  # the spin: a busy wait on the clock (the interpreter still switches threads)
+        # the spin: a busy wait on the clock (other Python threads still get the interpreter lock,
+        # within the switch interval that run() lowers)
+        while self.spin > 0 and now < due:
             now = self.clock()
         return now
 
