@@ -64,6 +64,7 @@ def test_recording_benchmark_writes_and_reads_back_every_message(tmp_path):
     assert fig["min"] <= fig["median"] <= fig["max"]
     assert all(r["spin_ms"] == 3.5 for r in (*d["runs"], *d["without_recording"]))
     assert all(r["spin_ms"] == 0 for r in (*d["sleeping_loop"], d["defaults"]))
+    assert all(0 <= r["late_wait_overruns"] <= r["overruns"] for r in (*d["runs"], *d["sleeping_loop"]))
     for run_ in (*d["runs"], *d["sleeping_loop"], d["defaults"]):
         assert run_["messages_read_back"] == run_["messages_written"] > 0 and run_["watchdog_stop"] is None
         assert 60 <= run_["frames"] <= 91 and run_["MB_per_s"] > 15  # 3 s of 30 fps 640 x 480 RGB (less if missed)

@@ -219,3 +219,55 @@ def test_a_spinning_loop_uses_its_core_and_a_sleeping_one_does_not():
     assert asleep.cpu_fraction < 0.3 < spinning.cpu_fraction  # about 0.01 and 1.0 here
     assert spinning.summary()["cpu_fraction"] == round(spinning.cpu_fraction, 3)
     assert 0.29 < spinning.wall_time < 0.5  # 59 periods
+
+
+class LateClock(FakeClock):
+    """A fake clock whose sleeps overshoot as told (``late[k]``: seconds for the k-th sleep)."""
+
+    def __init__(self, late: dict[int, float]) -> None:
+        super().__init__()
+        self.late, self.n = late, 0
+
+    def sleep(self, dt: float) -> None:
+        super().sleep(dt + self.late.get(self.n, 0.0))
+        self.n += 1
+
+
+def test_late_waits_and_the_overruns_they_cause_are_counted():
+    # 100 Hz, steps of 2 ms; sleep n comes before step n + 1. Sleep 3 wakes 0.5 ms late (not counted); sleep 5
+    # wakes 2 ms late (late: step 6 ends 4 ms into its period, no overrun); sleep 7 wakes 9 ms late (late:
+    # step 8 ends 11 ms into its period, an overrun); step 11 runs 12 ms (an overrun of its own, not late).
+    clock = LateClock({3: 0.0005, 5: 0.002, 7: 0.009})
+
+    def step(k):
+        clock.work(0.012 if k == 11 else 0.002)
+
+    stats = FixedRateLoop(100.0, step, clock=clock, sleep=clock.sleep, watchdog_periods=10).run(steps=15)
+    assert stats.late_waits == 2 and stats.overruns == 2 and stats.late_wait_overruns == 1
+    s = stats.summary()
+    assert s["late_waits"] == 2 and s["late_wait_overruns"] == 1
+
+
+def test_a_clock_jump_in_the_spin_is_a_late_wait():
+    class JumpingClock(TickingClock):
+        def __call__(self) -> float:
+            self.reads = getattr(self, "reads", 0) + 1
+            if self.reads == 500:  # in the spin before step 1 (a period is 10,000 reads of 1 us)
+                self.t += 0.002
+            return super().__call__()
+
+    clock = JumpingClock()
+    stats = FixedRateLoop(100.0, lambda k: None, clock=clock, sleep=clock.sleep, spin=float("inf")).run(steps=4)
+    assert stats.late_waits == 1 and stats.overruns == 0
+
+
+@pytest.mark.parametrize("spin", [0.0, float("inf")])
+def test_a_stopped_process_is_seen_as_a_late_wait(spin):
+    """The real kernel: the test process is stopped (SIGSTOP) for 30 ms while its loop waits."""
+    proc = subprocess.Popen(["sh", "-c", f"sleep 0.15; kill -STOP {os.getpid()}; sleep 0.03; kill -CONT {os.getpid()}"])
+    try:
+        stats = FixedRateLoop(200.0, lambda k: None, spin=spin, watchdog_periods=20).run(steps=80)
+    finally:
+        proc.wait(timeout=10)
+    # the trivial step takes about 1 us of each 5 ms: the stop falls in a wait (the odds otherwise ~1e-4)
+    assert stats.late_waits >= 1 and stats.overruns >= 1 and stats.late_wait_overruns == stats.overruns

@@ -282,6 +282,7 @@ def bench_loop(seconds: float, busy: bool) -> Figure:
                   float(np.min(stats.lateness)) * 1e3, s["lateness_max_ms"], target=None if busy else 1.0,
                   higher_is_better=False,
                   details={"steps": stats.steps, "overruns": stats.overruns, "missed": stats.missed,
+                           "late_waits": stats.late_waits, "late_wait_overruns": stats.late_wait_overruns,
                            "watchdog_stop": stats.stopped_by, "latency_p50_ms": s["latency_p50_ms"],
                            "latency_p99_ms": s["latency_p99_ms"], "latency_max_ms": s["latency_max_ms"],
                            "other_core": "busy" if busy else "idle"})
@@ -345,6 +346,7 @@ def _recording_run(setup: tuple, folder: Path | None, seconds: float, realtime: 
     sm = stats.summary()
     out = {"overruns": stats.overruns, "steps": stats.steps, "realtime": stats.realtime, "pinned": pin,
            "spin_ms": spin * 1e3, "loop_cpu_fraction": round(stats.cpu_fraction, 3),
+           "late_waits": stats.late_waits, "late_wait_overruns": stats.late_wait_overruns,
            "vm_steal_s": round(steal, 3) if steal == steal else None,
            "lateness_p99_ms": sm["lateness_p99_ms"], "lateness_max_ms": sm["lateness_max_ms"],
            "latency_p99_ms": sm["latency_p99_ms"], "latency_max_ms": sm["latency_max_ms"],
@@ -380,8 +382,10 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
     a loop that sleeps to each deadline (``spin=0``); and once, the
     recording with the defaults (no pinning, ordinary policy, no spin). Each
     run reports the CPU time the host stole from this virtual machine
-    meanwhile (``vm_steal_s``, Linux /proc/stat; 10 ms resolution) and the
-    loop thread's share of its CPU (``loop_cpu_fraction``).
+    meanwhile (``vm_steal_s``, Linux /proc/stat; 10 ms resolution), the
+    loop thread's share of its CPU (``loop_cpu_fraction``), and how many of
+    its overruns followed a wait in which the loop's thread did not run for
+    over 1 ms (``late_wait_overruns``, see :class:`myolearn.runtime.LoopStats`).
 
     The target is the issue's: no overrun. Why the spin: a kernel trace on
     this project's virtual machine showed overruns of a sleeping loop whose
@@ -417,6 +421,8 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
                            "overruns_per_run": [r["overruns"] for r in labs],
                            "overruns_per_run_without_recording": [r["overruns"] for r in bases],
                            "overruns_per_run_sleeping_loop": [r["overruns"] for r in sleeping],
+                           "late_wait_overruns_per_run": [r["late_wait_overruns"] for r in labs],
+                           "late_wait_overruns_per_run_sleeping_loop": [r["late_wait_overruns"] for r in sleeping],
                            "vm_steal_s_per_run": [r["vm_steal_s"] for r in labs]})
 
 

@@ -74,12 +74,29 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["FixedRateLoop", "LoopStats"]
+__all__ = ["FixedRateLoop", "LoopStats", "LATE_WAIT"]
+
+LATE_WAIT = 0.001
+"""A wait is late (:attr:`LoopStats.late_waits`) when its sleep ends this much (s) after it was asked to,
+or when its spin sees the clock jump this much between two reads: time in which the loop's thread did not run."""
 
 
 @dataclass
 class LoopStats:
-    """What a run of the loop measured (times in seconds)."""
+    """What a run of the loop measured (times in seconds).
+
+    ``late_waits`` counts the waits for a deadline in which the loop's
+    thread did not run for more than :data:`LATE_WAIT` (1 ms) when it should
+    have: a sleep that ended over 1 ms after it was asked to, or a spin
+    whose clock jumped over 1 ms between two reads. Under SCHED_FIFO on a
+    CPU of its own, with no other Python thread holding the interpreter
+    lock, nothing in the system should do that to the thread; what is left
+    is interrupts and, in a virtual machine, the host stopping or waking
+    the CPU late. ``late_wait_overruns`` counts the overruns of steps
+    that followed a late wait: overruns the machine made, not the step
+    before. ``cpu_time`` is the CPU time the loop's thread used over the
+    run's ``wall_time``.
+    """
 
     rate: float
     realtime: bool = False
@@ -91,6 +108,8 @@ class LoopStats:
     lateness: list[float] = field(default_factory=list)
     cpu_time: float = 0.0
     wall_time: float = 0.0
+    late_waits: int = 0
+    late_wait_overruns: int = 0
 
     @property
     def cpu_fraction(self) -> float:
@@ -103,7 +122,9 @@ class LoopStats:
                                                     "steps": self.steps,
                                                     "overruns": self.overruns, "missed": self.missed,
                                                     "stopped_by": self.stopped_by,
-                                                    "cpu_fraction": round(self.cpu_fraction, 3)}
+                                                    "cpu_fraction": round(self.cpu_fraction, 3),
+                                                    "late_waits": self.late_waits,
+                                                    "late_wait_overruns": self.late_wait_overruns}
         for name, xs in (("latency", self.latency), ("lateness", self.lateness)):
             a = np.asarray(xs) * 1e3
             for q, v in (("p50", 50), ("p99", 99)):
@@ -222,16 +243,24 @@ class FixedRateLoop:
             return None
         return before
 
-    def _wait(self, due: float, now: float) -> float:
-        """Sleep, then spin, until ``due``; the clock's time then (with ``spin=0``, as the sleep left it)."""
+    def _wait(self, due: float, now: float) -> tuple[float, bool]:
+        """Sleep, then spin, until ``due``: the clock's time then (with ``spin=0``, as the sleep left it),
+        and whether the wait was late (:attr:`LoopStats.late_waits`)."""
+        late = False
         if due - now > self.spin:
-            self.sleep(due - now - self.spin)
+            wake = due - self.spin
+            self.sleep(wake - now)
             now = self.clock()
+            late = now - wake > LATE_WAIT
         # the spin: a busy wait on the clock (other Python threads still get the interpreter lock,
         # within the switch interval that run() lowers)
+        before = now
         while self.spin > 0 and now < due:
             now = self.clock()
-        return now
+            if now - before > LATE_WAIT:
+                late = True
+            before = now
+        return now, late
 
     def _run(self, steps: int | None, duration: float | None, realtime: bool = False) -> LoopStats:
         stats = LoopStats(self.rate, realtime=realtime)
@@ -261,8 +290,10 @@ class FixedRateLoop:
             due = t0 + k * self.period
             if duration is not None and due - t0 >= duration:
                 return stats
+            late = False
             if now < due:
-                now = self._wait(due, now)
+                now, late = self._wait(due, now)
+                stats.late_waits += late
             if self.stall_timeout is not None and now - self._last_feed > self.stall_timeout:
                 return self._halt(stats, "stall")
             begin = now
@@ -277,6 +308,7 @@ class FixedRateLoop:
                 return stats
             if end > due + self.period:
                 stats.overruns += 1
+                stats.late_wait_overruns += late
                 if end - (due + self.period) > self.watchdog_periods * self.period:
                     return self._halt(stats, "overrun")
             k += 1
