@@ -388,9 +388,10 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
     over 1 ms (``late_wait_overruns``, see :class:`myolearn.runtime.LoopStats`).
 
     The target is the issue's: no overrun. Why the spin: a kernel trace on
-    this project's virtual machine showed overruns of a sleeping loop whose
-    timer interrupt the host delivered 3-8 ms late (see
-    :mod:`myolearn.runtime.loop`).
+    this project's virtual machine showed an overrun of a sleeping loop
+    whose timer interrupt the host delivered 4.2 ms late; the spin absorbs
+    such wake-ups and cuts the jitter tenfold, though overruns from the host
+    stopping a running CPU remain (see :mod:`myolearn.runtime.loop`).
     """
     import tempfile
 
