@@ -33,28 +33,28 @@ work placed elsewhere (a recorder's writer given the other CPUs, see
 
 Waiting: by default the loop sleeps until each deadline. With ``spin=S``
 it sleeps until ``S`` seconds before the deadline and busy-waits on the
-clock for the rest; with ``spin`` at least the period it never sleeps.
-A sleeping CPU is woken by its timer interrupt, and in a virtual machine a
+clock for the rest; with ``spin`` at least the period it never sleeps. A
+sleeping CPU is woken by its timer interrupt, and in a virtual machine a
 halted virtual CPU is woken by its host, which can be late. On this
 project's 2-CPU Firecracker virtual machine (guest halt polling off), a
 kernel trace (ftrace) of one overrun showed the loop's CPU halted and its
 timer interrupt delivered 4.2 ms after it was due; in other 20 s traces,
 up to 2.6 ms. With ``spin=0.0035`` at 200 Hz a wake-up can be that late
-and the step still start on time. Measured there, recording a camera
-(ten interleaved pairs of 20 s runs, pinned, SCHED_FIFO): 0 overruns in
-nine of ten runs and 1 in all with the spin, against 27 in all sleeping;
-the p99 lateness fell from 0.2-1.05 ms to 0.01-0.09 ms. A spin cannot help
-when the host stops a running CPU (late timer ticks while the loop runs:
-up to 5.8 ms in one trace), and those overruns follow the host's load:
-over five bench runs (25 recording runs of 20 s each way) the spinning
-loop overran 163 times and the sleeping one 166, most of them in two
-noisy hours. The price is the
-CPU: with a 3.5 ms spin the loop uses about 75 % of its core
-(:attr:`LoopStats.cpu_fraction`), never sleeping 100 %, so pin it (``cpu``) to a core of its own. A
-SCHED_FIFO thread that never sleeps is stopped by the kernel for 50 ms of
-every second (``sched_rt_runtime_us``), so ``realtime=True`` refuses a
-``spin`` of a whole period; keep its CPU share (step plus spin over the
-period) under 95 %, or spin with the ordinary policy.
+and the step still start on time. Measured there, recording a camera (ten
+interleaved pairs of 20 s runs, pinned, SCHED_FIFO): 0 overruns in nine of
+ten runs and 1 in all with the spin, against 27 in all sleeping; the p99
+lateness fell from 0.2-1.05 ms to 0.01-0.09 ms. A spin cannot help when
+the host stops a running CPU (late timer ticks while the loop runs: up to
+5.8 ms in one trace), and those overruns follow the host's load: over five
+bench runs (25 recording runs of 20 s each way) the spinning loop overran
+163 times and the sleeping one 166, most of them in two noisy hours. The
+price is the CPU: with a 3.5 ms spin the loop uses about 75 % of its core
+(:attr:`LoopStats.cpu_fraction`), never sleeping 100 %, so pin it
+(``cpu``) to a core of its own. A SCHED_FIFO thread that never sleeps is
+stopped by the kernel for 50 ms of every second (``sched_rt_runtime_us``),
+so ``realtime=True`` refuses a ``spin`` of a whole period; keep its CPU
+share (step plus spin over the period) under 95 %, or spin with the
+ordinary policy.
 
 Watchdog: if a step overruns its deadline by more than ``watchdog_periods``
 periods, or an input has not been fed for longer than ``stall_timeout``
