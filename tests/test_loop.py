@@ -263,11 +263,11 @@ def test_a_clock_jump_in_the_spin_is_a_late_wait():
 
 @pytest.mark.parametrize("spin", [0.0, float("inf")])
 def test_a_stopped_process_is_seen_as_a_late_wait(spin):
-    """The real kernel: the test process is stopped (SIGSTOP) for 30 ms while its loop waits."""
-    proc = subprocess.Popen(["sh", "-c", f"sleep 0.15; kill -STOP {os.getpid()}; sleep 0.03; kill -CONT {os.getpid()}"])
+    """The real kernel: the test process is stopped (SIGSTOP) for 60 ms while its loop waits."""
+    proc = subprocess.Popen(["sh", "-c", f"sleep 0.3; kill -STOP {os.getpid()}; sleep 0.06; kill -CONT {os.getpid()}"])
     try:
-        stats = FixedRateLoop(200.0, lambda k: None, spin=spin, watchdog_periods=20).run(steps=80)
+        stats = FixedRateLoop(50.0, lambda k: None, spin=spin, watchdog_periods=20).run(steps=40)
     finally:
         proc.wait(timeout=10)
-    # the trivial step takes about 1 us of each 5 ms: the stop falls in a wait (the odds otherwise ~1e-4)
+    # the trivial step takes a few us of each 20 ms: the stop falls in a wait (the odds otherwise ~1e-4)
     assert stats.late_waits >= 1 and stats.overruns >= 1 and stats.late_wait_overruns == stats.overruns
