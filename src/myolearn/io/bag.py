@@ -405,7 +405,7 @@ class _Ring:
             if tag in tags:
                 return
             if b"X" in tags:
-                raise RuntimeError(f"the recorder's writer process ended (exit code {self._proc.poll()})")
+                raise self._ended()
             left = deadline - time.monotonic()
             if left <= 0:
                 raise RuntimeError(f"the recorder's writer process did not {what} within {timeout:g} s")
@@ -421,7 +421,10 @@ class _Ring:
     def check(self) -> None:
         """Read the writer's reports; raise if it has failed or ended."""
         if any(t == b"X" for t, _ in self._receive()):
-            raise RuntimeError(f"the recorder's writer process ended (exit code {self._proc.poll()})")
+            raise self._ended()
+
+    def _ended(self) -> RuntimeError:
+        return RuntimeError(f"the recorder's writer process has ended (exit code {self._proc.poll()})")
 
     def _space(self, end: int, topic: str) -> None:
         self.waits += 1
@@ -454,7 +457,7 @@ class _Ring:
             os.write(self._tx, _NOTE.pack(start, n))
         except OSError:  # a broken pipe: the writer has gone
             self.check()
-            raise RuntimeError(f"the recorder's writer process has ended (exit code {self._proc.poll()})") from None
+            raise self._ended() from None
 
     def flush(self) -> None:
         while self._consumed < self._head:

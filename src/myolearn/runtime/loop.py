@@ -253,14 +253,15 @@ class FixedRateLoop:
             self.sleep(wake - now)
             now = self.clock()
             late = now - wake > LATE_WAIT
-        # the spin: a busy wait on the clock (other Python threads still get the interpreter lock,
-        # within the switch interval that run() lowers)
-        before = now
-        while self.spin > 0 and now < due:
-            now = self.clock()
-            if now - before > LATE_WAIT:
-                late = True
-            before = now
+        if self.spin > 0:
+            # the spin: a busy wait on the clock (other Python threads still get the interpreter lock,
+            # within the switch interval that run() lowers)
+            clock, before = self.clock, now
+            while now < due:
+                now = clock()
+                if now - before > LATE_WAIT:
+                    late = True
+                before = now
         return now, late
 
     def _run(self, steps: int | None, duration: float | None, realtime: bool = False) -> LoopStats:
