@@ -47,7 +47,8 @@ def test_simulated_run_records_and_saves(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # SCHED_FIFO refused where unprivileged
         out = run_live(cfg, echo=lambda s: None)
-    assert out["stopped_by"] is None and 180 <= out["steps"] <= 200
+    # a second at 200 Hz: every period is either stepped or, after a stall of the machine, skipped (missed)
+    assert out["stopped_by"] is None and 199 <= out["steps"] + out["missed"] <= 200 and out["steps"] >= 100
     ac = load_checkpoint(tmp_path / "ac.npz")
     assert ac.steps >= out["steps"] - 1
     msgs = list(Playback(tmp_path / "rec"))
@@ -112,7 +113,13 @@ def test_sigterm_stops_safely(tmp_path):
                                "save": str(tmp_path / "ac.npz"), "watchdog_periods": 20}))
     p = subprocess.Popen([sys.executable, "-m", "myolearn.cli", "live", "--config", str(cfg)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
+    # Stop it once the loop has run for a recorded second (the second segment opened), however long the start
+    # (imports, numba compilation) took on this machine: a fixed sleep raced the start on a slow CI host.
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "rec" / "segment_00001").exists():
+        assert p.poll() is None, p.communicate()[1]
+        assert time.monotonic() < deadline, "the live run did not record a second within 60 s"
+        time.sleep(0.05)
     p.send_signal(signal.SIGTERM)
     out, err = p.communicate(timeout=30)
     assert p.returncode == 0, err

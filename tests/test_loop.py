@@ -218,7 +218,7 @@ def test_a_spinning_loop_uses_its_core_and_a_sleeping_one_does_not():
     spinning = FixedRateLoop(200.0, lambda k: None, spin=float("inf")).run(steps=60)
     assert asleep.cpu_fraction < 0.3 < spinning.cpu_fraction  # about 0.01 and 1.0 here
     assert spinning.summary()["cpu_fraction"] == round(spinning.cpu_fraction, 3)
-    assert 0.29 < spinning.wall_time < 0.5  # 59 periods
+    assert 0.29 < spinning.wall_time < 0.5 + 0.005 * spinning.missed  # 59 periods (and any skipped in a stall)
 
 
 class LateClock(FakeClock):

@@ -44,11 +44,17 @@ def test_reads_a_real_outlet_and_reconnects():
     del out  # the stream drops ...
     time.sleep(1.0)
     out2 = _outlet(name, src)  # ... and comes back with the same source id
-    time.sleep(1.5)
-    for k in range(100, 130):
+    # Samples pushed before the inlet has found the new outlet are not delivered, and how long recovery
+    # takes depends on the machine, so push until they arrive (up to 20 s) rather than after a fixed wait.
+    got, k, t0 = [], 100, time.time()
+    while len(got) < 30 and time.time() - t0 < 20.0:
         out2.push_sample([k] * 4)
-    y = _collect(inp, 30, seconds=8.0)
-    assert len(y) >= 30 and y[0, 0] == 100
+        k += 1
+        x, _ = inp.pull(timeout=0.01)
+        got.extend(x.tolist())
+    y = np.array(got)
+    assert len(y) >= 30, f"{len(y)} samples within 20 s of the stream coming back"
+    assert y[0, 0] >= 100 and np.array_equal(y[:, 0], y[0, 0] + np.arange(len(y)))  # only new, none lost
     inp.close()
 
 
