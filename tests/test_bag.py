@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import os
+import platform
 import signal
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 import time
 
 import numpy as np
@@ -119,6 +121,43 @@ def test_writer_process_runs_on_the_cpus_given_and_below_the_loop(tmp_path):
         Recorder(tmp_path / "s2", background="process", writer_cpus=[max(os.sched_getaffinity(0)) + 1000])
     with pytest.raises(ValueError, match="writer_priority"):
         Recorder(tmp_path / "s3", background="process", writer_priority="low")
+
+
+def _writer_faults(folder, frames, monkeypatch, settings):
+    import myolearn.io.bag as bag
+
+    for k in bag.WRITER_MALLOC:
+        monkeypatch.delenv(k, raising=False)
+    monkeypatch.setattr(bag, "WRITER_MALLOC", settings)
+    frame = np.random.default_rng(1).integers(0, 255, (480, 640, 3), dtype=np.uint8)
+    with Recorder(folder, background="process") as rec:
+        rec.add_stream("/camera", "image")
+        for k in range(5):  # warm: the writer's imports, the first segment
+            rec.image("/camera", k / 30, frame)
+        rec.flush()
+        pid = rec.writer_pid
+
+        def minflt():
+            return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[7])
+
+        before = minflt()
+        for k in range(5, 5 + frames):
+            rec.image("/camera", k / 30, frame)
+        rec.flush()
+        return minflt() - before
+
+
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc" or not Path("/proc/self/stat").exists(),
+                    reason="glibc's malloc settings and /proc fault counts")
+def test_the_writer_reuses_its_frame_buffers_instead_of_faulting_in_new_pages(tmp_path, monkeypatch):
+    """WRITER_MALLOC, measured: the writer's minor page faults per 640 x 480 frame (225 pages of 4 KiB)."""
+    frames = 60
+    from myolearn.io.bag import WRITER_MALLOC
+
+    tuned = _writer_faults(tmp_path / "tuned", frames, monkeypatch, dict(WRITER_MALLOC))
+    default = _writer_faults(tmp_path / "default", frames, monkeypatch, {})  # glibc's own settings
+    assert default > 225 * frames  # each frame's buffers are new pages (about 2 frames' worth here)
+    assert tuned < 20 * frames  # the same pages reused (about 8 faults a frame here)
 
 
 @pytest.mark.parametrize("background", [False, "process"])

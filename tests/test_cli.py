@@ -68,6 +68,7 @@ def test_recording_benchmark_writes_and_reads_back_every_message(tmp_path):
     for run_ in (*d["runs"], *d["sleeping_loop"], d["defaults"]):
         assert run_["messages_read_back"] == run_["messages_written"] > 0 and run_["watchdog_stop"] is None
         assert 60 <= run_["frames"] <= 91 and run_["MB_per_s"] > 15  # 3 s of 30 fps 640 x 480 RGB (less if missed)
+        assert run_["writer_faults_per_s"] < 2000 and 0 < run_["writer_cpu_fraction"] < 1  # ~17,000/s untuned
     assert all(r["steps"] > 500 and "messages_written" not in r for r in d["without_recording"])
 
 

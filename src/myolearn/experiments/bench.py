@@ -338,6 +338,7 @@ def _recording_run(setup: tuple, folder: Path | None, seconds: float, realtime: 
             frames += 1
 
     steal0 = _steal_seconds()
+    w0 = _process_faults_and_cpu(rec.writer_pid) if rec is not None else None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # realtime refused: reported in the details
         stats = FixedRateLoop(200.0, step, watchdog_periods=20, realtime=realtime,
@@ -352,10 +353,24 @@ def _recording_run(setup: tuple, folder: Path | None, seconds: float, realtime: 
            "latency_p99_ms": sm["latency_p99_ms"], "latency_max_ms": sm["latency_max_ms"],
            "watchdog_stop": stats.stopped_by}
     if rec is not None:
+        rec.flush()
+        w1 = _process_faults_and_cpu(rec.writer_pid)
+        if w0 is not None and w1 is not None:
+            out.update(writer_faults_per_s=round((w1[0] - w0[0]) / stats.wall_time),
+                       writer_cpu_fraction=round((w1[1] - w0[1]) / stats.wall_time, 3))
         rec.close()
         size = sum(f.stat().st_size for f in folder.rglob("*.mcap"))
         out.update(frames=frames, messages_written=rec.messages, buffer_waits=rec.waits, MB_per_s=size / 1e6 / seconds)
     return out
+
+
+def _process_faults_and_cpu(pid: int | None) -> tuple[int, float] | None:
+    """A process's minor page faults and CPU seconds so far (Linux /proc), or None."""
+    try:
+        f = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return int(f[7]), (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError, TypeError):
+        return None
 
 
 def _steal_seconds() -> float:
@@ -385,7 +400,10 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
     meanwhile (``vm_steal_s``, Linux /proc/stat; 10 ms resolution), the
     loop thread's share of its CPU (``loop_cpu_fraction``), and how many of
     its overruns followed a wait in which the loop's thread did not run for
-    over 1 ms (``late_wait_overruns``, see :class:`myolearn.runtime.LoopStats`).
+    over 1 ms (``late_wait_overruns``, see :class:`myolearn.runtime.LoopStats`),
+    and the writer process's minor page faults a second and share of a CPU
+    (``writer_faults_per_s``, ``writer_cpu_fraction``; see
+    :data:`myolearn.io.bag.WRITER_MALLOC`).
 
     The target is the issue's: no overrun. Why the spin: a kernel trace on
     this project's virtual machine showed an overrun of a sleeping loop
@@ -424,7 +442,8 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
                            "overruns_per_run_sleeping_loop": [r["overruns"] for r in sleeping],
                            "late_wait_overruns_per_run": [r["late_wait_overruns"] for r in labs],
                            "late_wait_overruns_per_run_sleeping_loop": [r["late_wait_overruns"] for r in sleeping],
-                           "vm_steal_s_per_run": [r["vm_steal_s"] for r in labs]})
+                           "vm_steal_s_per_run": [r["vm_steal_s"] for r in labs],
+                           "writer_faults_per_s_per_run": [r.get("writer_faults_per_s") for r in labs]})
 
 
 def _spin(seconds: float) -> None:

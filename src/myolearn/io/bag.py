@@ -223,6 +223,30 @@ def _lower_priority(priority: str | int) -> None:
         pass
 
 
+WRITER_MALLOC = {"MALLOC_MMAP_THRESHOLD_": str(16 << 20), "MALLOC_TRIM_THRESHOLD_": str(64 << 20)}
+"""glibc's malloc settings for the writer process (unless the environment sets them).
+
+Each camera frame passes through a few buffers of its size (the message,
+its CDR serialisation, the MCAP chunk). By default glibc maps every
+allocation of over 128 KiB afresh and returns it to the kernel when freed,
+so each frame's buffers are new pages: about 17,000 page faults a second at
+30 frames of 640 x 480 (measured), each a zeroed page and, on a virtual
+machine, often a page the host must back again. Served from the heap and
+kept there (allocations up to 16 MiB, up to 64 MiB of free heap kept), the
+same pages are reused: about 100 faults a second, and the writer's CPU time
+falls from about 11 % of a core to 6-8 %. Other C libraries ignore these
+variables. (The thread and synchronous modes serialise in the caller's
+process, whose malloc is the caller's to set.)
+"""
+
+
+def _writer_env() -> dict[str, str]:
+    env = dict(os.environ)
+    for k, v in WRITER_MALLOC.items():
+        env.setdefault(k, v)
+    return env
+
+
 def _writer_main(spec: str) -> None:
     """The recorder's writer process (``spec``: JSON from :class:`_Ring`).
 
@@ -361,7 +385,7 @@ class _Ring:
                                "back": back_tx})
             code = "import sys; from myolearn.io.bag import _writer_main; _writer_main(sys.argv[1])"
             self._proc = subprocess.Popen([sys.executable, "-c", code, spec], pass_fds=(rx, back_tx),
-                                          stdin=subprocess.DEVNULL, start_new_session=True)
+                                          stdin=subprocess.DEVNULL, start_new_session=True, env=_writer_env())
             os.close(rx)
             os.close(back_tx)
             try:
