@@ -421,15 +421,21 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
              np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8))
     spin = 0.0035  # of the 5 ms period: the loop's CPU stays under the kernel's 95 % limit for SCHED_FIFO
     labs, bases, sleeping = [], [], []
+    recorded: list[tuple[Path, dict[str, Any]]] = []  # read back after all runs
+
+    def recording(folder: Path, **kw: Any) -> dict[str, Any]:
+        r = _recording_run(setup, folder, seconds, **kw)
+        recorded.append((folder, r))
+        return r
+
     with tempfile.TemporaryDirectory() as d:  # kept to the end: no run frees the last one's files
         for i in range(repeats):
-            labs.append(_recording_run(setup, Path(d) / f"run{i}", seconds, realtime=True, pinned=True, spin=spin))
+            labs.append(recording(Path(d) / f"run{i}", realtime=True, pinned=True, spin=spin))
             bases.append(_recording_run(setup, None, seconds, realtime=True, pinned=True, spin=spin))
-            sleeping.append(_recording_run(setup, Path(d) / f"sleep{i}", seconds, realtime=True, pinned=True))
-        default = _recording_run(setup, Path(d) / "defaults", seconds, realtime=False, pinned=False)
-        names = [f"run{i}" for i in range(repeats)] + [f"sleep{i}" for i in range(repeats)] + ["defaults"]
-        for name, r in zip(names, [*labs, *sleeping, default], strict=True):  # every message reads back
-            r["messages_read_back"] = sum(1 for _ in Playback(Path(d) / name))
+            sleeping.append(recording(Path(d) / f"sleep{i}", realtime=True, pinned=True))
+        default = recording(Path(d) / "defaults", realtime=False, pinned=False)
+        for folder, r in recorded:  # every message reads back
+            r["messages_read_back"] = sum(1 for _ in Playback(folder))
     n = [float(r["overruns"]) for r in labs]
     b = float(np.median([r["overruns"] for r in bases]))
     return Figure("recording_200hz_camera_30fps_overruns", "overruns", float(np.median(n)), min(n), max(n),

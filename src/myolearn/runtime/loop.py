@@ -45,9 +45,10 @@ interleaved pairs of 20 s runs, pinned, SCHED_FIFO): 0 overruns in nine of
 ten runs and 1 in all with the spin, against 27 in all sleeping; the p99
 lateness fell from 0.2-1.05 ms to 0.01-0.09 ms. A spin cannot help when
 the host stops a running CPU (late timer ticks while the loop runs: up to
-5.8 ms in one trace), and those overruns follow the host's load: over five
-bench runs (25 recording runs of 20 s each way) the spinning loop overran
-163 times and the sleeping one 166, most of them in two noisy hours. The
+5.8 ms in one trace), and those overruns follow the host's load: over seven
+bench runs (35 recording runs of 20 s each way) the spinning loop overran
+174 times and the sleeping one 192, most of them in two noisy hours, and
+the spinning loop without recording overran in 17 of its 35 runs. The
 price is the CPU: with a 3.5 ms spin the loop uses about 75 % of its core
 (:attr:`LoopStats.cpu_fraction`), never sleeping 100 %, so pin it
 (``cpu``) to a core of its own. A SCHED_FIFO thread that never sleeps is
