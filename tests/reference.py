@@ -67,8 +67,10 @@ def true_online_td(n, X, C, G, *, alpha, lam, gamma0, threshold=0.0):
 
 def actor_critic(n, X, R, normals, *, A, alpha_v, alpha_mu, alpha_sigma, gamma, lambda_v, lambda_w,
                  replacing_critic, mean_score, sigma_2013, sigma_c, sigma_min, low, high, hold,
-                 decay_uses_gamma=True, threshold=0.0):
+                 decay_uses_gamma=True, threshold=0.0, deltas=None):
     """Dense continuous actor-critic: returns (W history (T, n, 1+2A), clipped actions (T, A)).
+
+    ``deltas``: a list that receives each step's TD error (0 at the first step).
 
     ``X[t]`` are the active features at step t, ``R[t]`` the reward on
     arriving there (R[0] unused), ``normals`` the standard normal draws in the
@@ -87,11 +89,15 @@ def actor_critic(n, X, R, normals, *, A, alpha_v, alpha_mu, alpha_sigma, gamma, 
     hist, acts = [], []
     for t in range(len(X)):
         x = dense(X[t], n)
+        if t == 0 and deltas is not None:
+            deltas.append(0.0)
         if t > 0:
             xp = dense(X[t - 1], n)
             mu = wm @ xp
             sigma = np.maximum(np.exp(np.minimum(ws @ xp + np.log(sigma_c), 700.0)), sigma_min)
             delta = R[t] + gamma * v @ x - v @ xp
+            if deltas is not None:
+                deltas.append(delta)
             ev = g * lambda_v * ev + xp
             if replacing_critic:
                 ev = np.minimum(ev, 1.0)

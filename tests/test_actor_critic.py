@@ -37,15 +37,23 @@ def test_matches_dense_reference(v, seed, T):
               sigma_c=0.8, sigma_min=0.05, action_low=-1.0, action_high=1.5, seed=seed % 1000)
     ac = ActorCritic(tc, v["n_actions"], critic_trace=v["critic_trace"], mean_update=v["mean_update"],
                      sigma_update=v["sigma_update"], trace_decay=v["trace_decay"], hold_steps=v["hold_steps"], **kw)
-    acts = np.array([ac.start(O[0]).copy()] + [ac.step(R[t], O[t]).copy() for t in range(1, T)])
+    acts = [ac.start(O[0]).copy()]
+    deltas = [ac.delta]
+    for t in range(1, T):
+        acts.append(ac.step(R[t], O[t]).copy())
+        deltas.append(ac.delta)
+    acts = np.array(acts)
     X = tc.indices_batch(O)
+    ref_deltas: list[float] = []
     W_ref, a_ref = dense_ac(
         tc.n_features, X, R, normal_array(seed_state(seed % 1000), 2 * T + 2), A=v["n_actions"],
         alpha_v=0.1, alpha_mu=0.02, alpha_sigma=0.01, gamma=0.9, lambda_v=0.7, lambda_w=0.4,
         replacing_critic=v["critic_trace"] == "replacing", mean_score=v["mean_update"] == "score",
         sigma_2013=v["sigma_update"] == "pilarski2013", sigma_c=0.8, sigma_min=0.05, low=-1.0, high=1.5,
-        hold=v["hold_steps"], decay_uses_gamma=v["trace_decay"] == "gamma_lambda", threshold=1e-8)
+        hold=v["hold_steps"], decay_uses_gamma=v["trace_decay"] == "gamma_lambda", threshold=1e-8,
+        deltas=ref_deltas)
     assert np.abs(ac.W - W_ref[-1]).max() <= 1e-9 * max(1.0, np.abs(W_ref[-1]).max())
+    assert np.allclose(deltas, ref_deltas, rtol=1e-9, atol=1e-9)  # ActorCritic.delta: the TD error of each step
     assert np.allclose(acts, a_ref, atol=1e-9)
 
 

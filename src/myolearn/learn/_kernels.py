@@ -238,8 +238,9 @@ def ac_step(obs, reward, learn, greedy, p):
 
     ``p`` is an :class:`ACArgs`. Column 0 of ``p.W`` is the critic ``v``;
     columns ``1 + 2i`` and ``2 + 2i`` are ``w_mu`` and ``w_sigma`` of action
-    i. ``istate = [hold_left, started, steps]``; ``fstate = [v.x]`` caches the
-    critic's value of the current state, computed after the last update. On
+    i. ``istate = [hold_left, started, steps]``; ``fstate = [v.x, delta]``
+    caches the critic's value of the current state, computed after the last
+    update, and the TD error of the last update (0 when the step learned nothing). On
     the first call after a start (``istate[1] == 0``) there is no transition
     to learn from: the observation is coded and an action selected.
     Otherwise, with x = x(s_t), a = a_t and mu, sigma computed at s_t, and
@@ -277,6 +278,7 @@ def ac_step(obs, reward, learn, greedy, p):
     fstate = p.fstate
     m = xn.shape[0]
     A = mu.shape[0]
+    delta = 0.0
     if istate[1] != 0:
         if not np.isfinite(reward):
             return BAD_REWARD
@@ -315,6 +317,7 @@ def ac_step(obs, reward, learn, greedy, p):
             mu[i] += W[f, 1 + 2 * i]
             sigma[i] += W[f, 2 + 2 * i]
     fstate[0] = v
+    fstate[1] = delta
     if not np.isfinite(v):
         return DIVERGED
     for i in range(A):

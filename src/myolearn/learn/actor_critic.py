@@ -90,8 +90,12 @@ class ActorCritic(Learner):
 
     State (``get_state()``)
     -----------------------
-    ``W`` float64 (n_features, 1 + 2 A): columns v, w_mu_0, w_sigma_0, w_mu_1, ...
-    ``trace_idx`` int64 (n,), ``trace_val`` float64 (n, 1 + 2 A): traces, same columns.
+    ``W_rows`` int64 (r,), ``W_vals`` float64 (r, 1 + 2 A): the rows of the weights
+    ``W`` (n_features, 1 + 2 A) with any non-zero bit, ascending, and their values
+    (columns v, w_mu_0, w_sigma_0, w_mu_1, ...); every other row is zero.
+    :meth:`set_state` also takes a dense ``W`` instead.
+    ``trace_idx`` int64 (n,), ``trace_val`` float64 (n, 1 + 2 A), ``trace_scale`` float64 (1 + 2 A,):
+    traces (``val * scale``), same columns.
     ``x`` int64 (m,): active features of the current state.
     ``mu``, ``sigma``, ``a_raw`` float64 (A,): policy at the current state and the drawn action.
     ``istate`` int64 (3,): [steps left to hold the action, started flag, steps].
@@ -100,8 +104,8 @@ class ActorCritic(Learner):
     ``clip_counts`` int64 (n_inputs,): inputs clipped by the tile coder.
     """
 
-    STATE_KEYS = ("W", "trace_idx", "trace_val", "trace_scale", "x", "mu", "sigma", "a_raw", "istate", "v", "rng",
-                  "clip_counts")
+    STATE_KEYS = ("W_rows", "W_vals", "trace_idx", "trace_val", "trace_scale", "x", "mu", "sigma", "a_raw",
+                  "istate", "v", "rng", "clip_counts")
 
     def __init__(
         self,
@@ -169,7 +173,7 @@ class ActorCritic(Learner):
         self._a_raw = np.zeros(A)
         self._a = np.zeros(A)
         self._istate = np.zeros(3, dtype=np.int64)
-        self._fstate = np.zeros(1)
+        self._fstate = np.zeros(2)  # [the critic's value of the current state, the last TD error]
         self._rng = seed_state(self.seed)
         self._scales = np.zeros(Kc)
         self._ad = np.zeros(Kc)
@@ -296,6 +300,11 @@ class ActorCritic(Learner):
         return self._sigma.copy()
 
     @property
+    def delta(self) -> float:
+        """The TD error of the last step's update (0.0 when it learned nothing: the first step, learning off)."""
+        return float(self._fstate[1])
+
+    @property
     def steps(self) -> int:
         return int(self._istate[2])
 
@@ -329,14 +338,19 @@ class ActorCritic(Learner):
         return cls(p.pop("tiles"), p.pop("n_actions"), **p)
 
     def get_state(self) -> dict[str, np.ndarray]:
-        return {"W": self.W.copy(), **self.trace.get_state("trace"), "x": self._x.copy(), "mu": self._mu.copy(),
-                "sigma": self._sigma.copy(), "a_raw": self._a_raw.copy(), "istate": self._istate.copy(),
-                "v": self._fstate.copy(),
+        """The state (see the class docstring): only the touched weight rows are copied."""
+        return {**self._weights_state(self.W), **self.trace.get_state("trace"), "x": self._x.copy(),
+                "mu": self._mu.copy(), "sigma": self._sigma.copy(), "a_raw": self._a_raw.copy(),
+                "istate": self._istate.copy(), "v": self._fstate[:1].copy(),
                 "rng": self._rng.copy(), "clip_counts": self.tiles.clip_counts.copy()}
 
     def set_state(self, state: Mapping[str, np.ndarray]) -> None:
+        """Restore a state from :meth:`get_state` (validated first; on error nothing changes).
+
+        The weights become a fresh zero matrix with the saved rows written in.
+        """
         A, m = self.n_actions, self.tiles.n_active
-        W = self._require(state, "W", self.W.shape)
+        rows, wv = self._weight_rows(state, self.W.shape)
         x = self._require(state, "x", (m,), np.int64)
         if x.size and (x.min() < 0 or x.max() >= self.tiles.n_features):
             raise ValueError("state['x'] holds a feature index outside the tile coder")
@@ -346,11 +360,12 @@ class ActorCritic(Learner):
         rng = self._require(state, "rng", (4,), np.uint64)
         cc = self._require(state, "clip_counts", (self.tiles.n_inputs,), np.int64)
         self.trace.set_state(state, "trace")
-        self.W[...] = W
+        self.W = self._fresh_weights(self.W, rows, wv, self.prefault)
         self._x[...] = x
         self._mu[...], self._sigma[...], self._a_raw[...] = vals["mu"], vals["sigma"], vals["a_raw"]
         self._istate[...] = ist
-        self._fstate[...] = v
+        self._fstate[:1] = v
+        self._fstate[1] = 0.0
         self._rng[...] = rng
         self.tiles.clip_counts[...] = cc
         self._bind()

@@ -11,7 +11,7 @@ import numpy as np
 from . import _kernels as K
 from ._memory import lazy_zeros
 
-__all__ = ["Learner", "LEARNERS", "check_fraction", "check_positive", "weight_matrix"]
+__all__ = ["Learner", "LEARNERS", "check_fraction", "check_positive", "weight_matrix", "touched_rows"]
 
 #: class name -> class, for rebuilding a learner from a checkpoint
 LEARNERS: dict[str, type[Learner]] = {}
@@ -22,7 +22,10 @@ class Learner:
 
     The state is a flat ``dict[str, ndarray]`` (documented on each class) that
     holds everything that changes while learning: weights, traces, step
-    counters and the random generator. ``params()`` holds everything fixed at
+    counters and the random generator. The weights are given as the rows
+    that were ever touched (``W_rows``, ``W_vals``: rows with any non-zero
+    bit, so a lazily allocated matrix is never copied whole), and
+    ``set_state`` writes them into a zero matrix. ``params()`` holds everything fixed at
     construction, as JSON-serialisable values, so that
     ``type(l).from_params(l.params())`` followed by ``set_state(l.get_state())``
     gives a learner that continues bit-identically.
@@ -60,6 +63,60 @@ class Learner:
         if finite and np.issubdtype(a.dtype, np.floating) and not np.isfinite(a).all():
             raise ValueError(f"state[{key!r}] holds non-finite values")
         return a
+
+    # the weights in a state: only the rows that were ever touched ----------------------------
+    @staticmethod
+    def _weights_state(W: np.ndarray) -> dict[str, np.ndarray]:
+        """``{"W_rows": rows, "W_vals": W[rows]}`` for the rows of ``W`` with any non-zero bit.
+
+        Reads ``W`` (untouched lazily allocated pages are read as the shared
+        zero page, which costs no memory) and copies only the kept rows.
+        """
+        rows = touched_rows(W)
+        return {"W_rows": rows, "W_vals": W[rows]}
+
+    @classmethod
+    def _weight_rows(cls, state: Mapping[str, np.ndarray], shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """Validated ``(rows, values)`` of a state's weights.
+
+        The state holds either ``W_rows`` (int, strictly increasing, in
+        ``[0, n_features)``) with ``W_vals`` (float64, ``(len(rows), K)``,
+        finite), or a dense ``W`` of ``shape`` (the version-1 checkpoints),
+        from which the non-zero rows are taken.
+        """
+        n, k = shape
+        if "W_rows" in state or "W_vals" in state:
+            if "W" in state:
+                raise ValueError("state has both a dense 'W' and 'W_rows'/'W_vals'")
+            if "W_rows" not in state or "W_vals" not in state:
+                raise ValueError("state needs both 'W_rows' and 'W_vals'")
+            rows = np.asarray(state["W_rows"])
+            if rows.ndim != 1 or (rows.size and not np.issubdtype(rows.dtype, np.integer)):
+                raise ValueError(f"state['W_rows'] must be a 1-D integer array, got {rows.dtype} {rows.shape}")
+            rows = rows.astype(np.int64, copy=False)
+            if rows.size and (rows[0] < 0 or rows[-1] >= n or (np.diff(rows) <= 0).any()):
+                raise ValueError(f"state['W_rows'] must be strictly increasing feature indices in [0, {n})")
+            vals = cls._require(state, "W_vals", (rows.size, k))
+            return rows, vals
+        W = np.ascontiguousarray(cls._require(state, "W", (n, k)))
+        rows = touched_rows(W)
+        return rows, W[rows]
+
+    @staticmethod
+    def _fresh_weights(old: np.ndarray, rows: np.ndarray, vals: np.ndarray, prefault: bool) -> np.ndarray:
+        """A zero weight matrix of ``old``'s shape with ``rows`` set to ``vals``.
+
+        Lazily allocated learners get a new matrix (the rows never touched
+        stay unallocated); a ``prefault`` learner's resident matrix is zeroed
+        and reused.
+        """
+        if prefault:
+            old.fill(0.0)
+            W = old
+        else:
+            W = weight_matrix(old.shape[0], old.shape[1])
+        W[rows] = vals
+        return W
 
 
 def status_error(status: int, *, where: str = "") -> Exception:
@@ -104,3 +161,34 @@ def weight_matrix(n_features: int, n_columns: int, prefault: bool = False) -> np
     full matrix in memory from the start.
     """
     return lazy_zeros((n_features, n_columns), np.float64, prefault)
+
+
+def touched_rows(W: np.ndarray) -> np.ndarray:
+    """Ascending indices (int64) of the rows of a 2-D float64 array with any non-zero bit.
+
+    A row holding ``-0.0`` counts as touched (its bits are not all zero).
+    The array is read in blocks of about 64k elements, so the temporaries
+    stay small and nothing is written: on a lazily allocated matrix the
+    pages never written are read as the kernel's shared zero page and cost
+    no memory (about 35 ms for the 2011 learner's 185 MB on its first scan).
+    """
+    if W.ndim != 2 or W.dtype.itemsize != 8:
+        raise ValueError(f"touched_rows needs a 2-D array of 8-byte values, got {W.dtype} {W.shape}")
+    n, k = W.shape
+    if k == 0:
+        return np.zeros(0, dtype=np.int64)
+    bits = np.ascontiguousarray(W).view(np.uint64)
+    step = max(1, (1 << 16) // max(k, 1))
+    found = []
+    for s in range(0, n, step):
+        block = bits[s:s + step]
+        if k <= 8:  # a few columns: one pass per column is fastest
+            nz = block[:, 0] != 0
+            for c in range(1, k):
+                nz |= block[:, c] != 0
+        else:  # unsigned: the largest value of a row is non-zero iff some value is
+            nz = block.max(axis=1) != 0
+        hit = np.flatnonzero(nz)
+        if hit.size:
+            found.append(hit + s)
+    return np.concatenate(found).astype(np.int64, copy=False) if found else np.zeros(0, dtype=np.int64)

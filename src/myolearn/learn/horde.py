@@ -87,13 +87,17 @@ class Horde(Learner):
 
     State (``get_state()``)
     -----------------------
-    ``W`` float64 (n_features, G): weights, column i is GVF i.
-    ``trace_idx`` int64 (n,), ``trace_val`` float64 (n, n_groups): live trace rows.
+    ``W_rows`` int64 (r,), ``W_vals`` float64 (r, G): the rows of the weights
+    ``W`` (n_features, G; column i is GVF i) with any non-zero bit, ascending,
+    and their values; every other row is zero. :meth:`set_state` also takes a
+    dense ``W`` instead.
+    ``trace_idx`` int64 (n,), ``trace_val`` float64 (n, n_groups), ``trace_scale``
+    float64 (n_groups,): live trace rows (``val * scale``).
     ``gamma_prev`` float64 (G,): discount at the current state.
     ``steps`` int64 (1,): updates made.
     """
 
-    STATE_KEYS = ("W", "trace_idx", "trace_val", "gamma_prev", "steps")
+    STATE_KEYS = ("W_rows", "W_vals", "trace_idx", "trace_val", "trace_scale", "gamma_prev", "steps")
 
     def __init__(self, n_features: int, gvfs: Sequence[GVF | Mapping[str, Any]], *,
                  trace_decay: str = "gamma_lambda", threshold: float = PRUNE_THRESHOLD,
@@ -235,16 +239,21 @@ class Horde(Learner):
                 "trace_decay": self.trace_decay, "threshold": self.trace.threshold, "prefault": self.prefault}
 
     def get_state(self) -> dict[str, np.ndarray]:
-        return {"W": self.W.copy(), **self.trace.get_state("trace"),
+        """The state (see the class docstring): only the touched weight rows are copied."""
+        return {**self._weights_state(self.W), **self.trace.get_state("trace"),
                 "gamma_prev": self.gamma_prev.copy(), "steps": self.steps.copy()}
 
     def set_state(self, state: Mapping[str, np.ndarray]) -> None:
-        W = self._require(state, "W", self.W.shape)
+        """Restore a state from :meth:`get_state` (validated first; on error nothing changes).
+
+        The weights become a fresh zero matrix with the saved rows written in.
+        """
+        rows, wv = self._weight_rows(state, self.W.shape)
         gp = self._require(state, "gamma_prev", self.gamma_prev.shape)
         steps = self._require(state, "steps", (1,), np.int64)
         self.trace.set_state(state, "trace")
         self._bind()  # set_state may have reallocated the trace
-        self.W[...] = W
+        self.W = self._fresh_weights(self.W, rows, wv, self.prefault)
         self.gamma_prev[...] = gp
         self.steps[...] = steps
 

@@ -123,11 +123,13 @@ class TrueOnlineTDLambda(Learner):
         w     = w + alpha (delta + v - v_old) z - alpha (v - v_old) x
         v_old = v'
 
-    State: ``W`` (n_features, 1), ``trace_idx``, ``trace_val`` (n, 1),
+    State: ``W_rows`` (r,) and ``W_vals`` (r, 1) (the non-zero rows of the
+    weights ``W`` (n_features, 1), as in :class:`~myolearn.learn.Horde`),
+    ``trace_idx``, ``trace_val`` (n, 1), ``trace_scale`` (1,),
     ``gamma_prev`` (1,), ``v_old`` (1,), ``steps`` (1,).
     """
 
-    STATE_KEYS = ("W", "trace_idx", "trace_val", "gamma_prev", "v_old", "steps")
+    STATE_KEYS = ("W_rows", "W_vals", "trace_idx", "trace_val", "trace_scale", "gamma_prev", "v_old", "steps")
 
     def __init__(self, n_features: int, *, alpha: float, gamma: float, lambda_: float,
                  threshold: float = PRUNE_THRESHOLD, prefault: bool = False) -> None:
@@ -179,16 +181,18 @@ class TrueOnlineTDLambda(Learner):
                 "lambda_": self.lambda_, "threshold": self.trace.threshold, "prefault": self.prefault}
 
     def get_state(self) -> dict[str, np.ndarray]:
-        return {"W": self.W.copy(), **self.trace.get_state("trace"), "gamma_prev": self.gamma_prev.copy(),
+        """The state (see the class docstring): only the touched weight rows are copied."""
+        return {**self._weights_state(self.W), **self.trace.get_state("trace"), "gamma_prev": self.gamma_prev.copy(),
                 "v_old": self._f[:1].copy(), "steps": self.steps.copy()}
 
     def set_state(self, state: Mapping[str, np.ndarray]) -> None:
-        W = self._require(state, "W", self.W.shape)
+        """Restore a state from :meth:`get_state` (validated first; on error nothing changes)."""
+        rows, wv = self._weight_rows(state, self.W.shape)
         gp = self._require(state, "gamma_prev", (1,))
         vo = self._require(state, "v_old", (1,))
         st = self._require(state, "steps", (1,), np.int64)
         self.trace.set_state(state, "trace")
-        self.W[...] = W
+        self.W = self._fresh_weights(self.W, rows, wv, self.prefault)
         self.gamma_prev[...] = gp
         self._f[0] = vo[0]
         self.steps[...] = st
