@@ -94,6 +94,7 @@ def test_non_finite_command_refused():
     assert np.allclose(arm.position, arm.servo.position)
 
 
+@pytest.mark.data
 def test_bento_counts_cover_the_real_logs(shared_data):
     rec = load_bento_log(shared_data / "bento_arm_logs" / "2023_09_14_124801_dynavalues.csv")
     lim = BentoArm.count_limits()
@@ -101,3 +102,99 @@ def test_bento_counts_cover_the_real_logs(shared_data):
     ang = BentoArm.from_counts(rec.data)
     assert np.array_equal(BentoArm.counts(ang), rec.data.astype(int))
     assert BentoArm.counts([0.0])[0] == 2048
+
+
+# ---------------------------------------------------------------------------- profiles and kinematics
+def test_profiles_agree_with_the_models():
+    from myolearn.arms import BENTO_ARM, SMART_ARM
+
+    per = np.radians(300 / 1024)  # an AX-12 count
+    sim = SmartArm().limits
+    prof = SMART_ARM.limits_rad()
+    assert (prof[:, 0] >= sim[:, 0] - 1e-12).all() and (prof[:, 1] <= sim[:, 1] + 1e-12).all()  # never wider
+    counts = np.array(SMART_ARM.count_limits)
+    near = np.abs(prof - sim) < per + 1e-9  # within a count of the model's limits ...
+    assert (near | (counts == 0) | (counts == 1023)).all()  # ... or at the end of the servo's range
+    assert SMART_ARM.count_limits[1] == (171, 853)  # +-100 degrees = +-341.3 counts about 512
+    assert np.allclose(BentoArm().limits, (np.array(BENTO_ARM.count_limits) - 2048) * 2 * np.pi / 4096)
+    assert SmartArm.native_unit == "ax12" and BentoArm.native_unit == "mx" and ThreeJointArm.native_unit == "rad/s"
+
+
+def test_kinematics_is_json_with_every_joint_once():
+    import json
+
+    for cls in (SmartArm, ThreeJointArm, BentoArm):
+        chain = cls().kinematics()
+        assert json.loads(json.dumps(chain)) == chain
+        driven = [e["joint"] for e in chain if e["type"] != "fixed"]
+        assert sorted(driven) == sorted(cls().names)
+        assert sum(e["type"] == "gripper" for e in chain) == 1 and chain[-1]["type"] == "fixed"
+        for e in chain:
+            if e["type"] == "revolute":
+                assert np.linalg.norm(e["axis"]) == pytest.approx(1.0)
+        chain[0]["translation"][0] = 99.0  # a copy: the arm's own chain is untouched
+        assert cls().kinematics()[0]["translation"][0] != 99.0
+
+
+angles = st.lists(st.floats(-3.2, 3.2), min_size=5, max_size=5)
+
+
+@given(angles)
+def test_smart_arm_chain_agrees_with_smart_arm_fk(q):
+    assert np.allclose(SmartArm().forward(q)[-1], smart_arm_fk(q), atol=1e-12)
+
+
+def _ikpy_bento_tip(q):
+    """brachIOplexus's ikpy chain (inverse_kinematics.py), cm: each link is translation, then its fixed
+    roll-pitch-yaw, then its joint's rotation, composed as ikpy does (4x4 frames)."""
+    def T(t=(0, 0, 0), roll=0.0, axis=None, a=0.0):
+        M = np.eye(4)
+        M[:3, 3] = t
+        c, s = np.cos(roll), np.sin(roll)
+        R = np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+        if axis is not None:
+            k = np.array(axis, float)
+            K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+            R = R @ (np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * K @ K)
+        M[:3, :3] = R
+        return M
+    links = [T((0, 0, 32)), T((12, 0, 0)), T((0, 0, -6.99), np.pi, (0, 0, 1), q[0]),
+             T((2.9, 0, 12.503), 0, (0, 1, 0), q[1]), T((15.123, 0, -0.225), 0, (1, 0, 0), q[2]),
+             T((4.38, 0, 0.065), 0, (0, 1, 0), q[3]), T((8.43, 0, 0.073), np.pi), T((10.52, -0.092, 0))]
+    M = np.eye(4)
+    for L in links:
+        M = M @ L
+    return M[:3, 3] / 100
+
+
+@given(angles)
+def test_bento_chain_is_brachioplexus_ikpy_chain(q):
+    assert np.allclose(BentoArm().forward(q)[-1], _ikpy_bento_tip(q), atol=1e-12)
+
+
+def test_forward_kinematics_by_hand():
+    tip = BentoArm().forward(np.zeros(5))[-1]  # the ikpy numbers summed by hand (cm)
+    assert np.allclose(tip, [(12 + 2.9 + 15.123 + 4.38 + 8.43 + 10.52) / 100, -0.00092,
+                             (32 - 6.99 - 12.503 + 0.225 - 0.065 - 0.073) / 100], atol=1e-12)
+    arm = ThreeJointArm()
+    straight = arm.forward([0.0, 0.0, 0.0])  # elbow straight: the forearm and hand hang below the shoulder
+    assert np.allclose(straight[1], [0, 0.098, 0.100]) and np.allclose(straight[-1], [0, 0.098, 0.100 - 0.105
+                                                                                         - 0.05595 - 0.05775])
+    bent = arm.forward([np.pi / 2, 0.0, 1.0])  # elbow at 90 degrees: forearm and hand forward along x
+    assert np.allclose(bent[-1], [0.05595 + 0.05775, 0.098, 0.100 - 0.105], atol=1e-12)
+
+
+def test_gripper_opening_maps_to_the_finger_tips():
+    arm = SmartArm()
+    for hand, width in ((0.0, 0.0), (0.5, 0.03), (1.0, 0.06), (2.0, 0.06), (-1.0, 0.0)):
+        pts = arm.forward([0, 0, 0, 0, hand], fingers=True)
+        assert np.linalg.norm(pts[-2] - pts[-1]) == pytest.approx(width, abs=1e-12)
+        assert np.allclose((pts[-2] + pts[-1]) / 2, pts[-3])  # the fingers end at the tip
+    b = BentoArm()  # brachIOplexus's hand_states: closed -0.15 rad, open 1.1428 rad
+    closed, open_ = (b.forward([0, 0, 0, 0, h], fingers=True) for h in (-0.15, 1.1428))
+    assert np.linalg.norm(closed[-2] - closed[-1]) == pytest.approx(0.0, abs=1e-12)
+    assert np.linalg.norm(open_[-2] - open_[-1]) == pytest.approx(0.08)
+    with pytest.raises(ValueError, match="one value per joint"):
+        b.forward([0.0, 0.0])
+    with pytest.raises(ValueError, match="not finite"):
+        b.forward([0.0, np.nan, 0, 0, 0])

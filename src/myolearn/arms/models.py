@@ -3,7 +3,10 @@ arm of the 2013 study (a Nao T14's elbow, hand and wrist), and the Bento Arm
 (Vasan and Pilarski).
 
 All take joint velocity commands and report joint angles (rad) and angular
-velocities (rad/s); each has its native command units too.
+velocities (rad/s); each has its native command unit too
+(:attr:`Arm.native_unit`, with :meth:`Arm.to_native`, :meth:`Arm.from_native`
+and :meth:`Arm.command`), and a kinematic chain (:meth:`Arm.kinematics`,
+:meth:`Arm.forward`) for drawing it.
 
 Numbers used (fidelity notes):
 
@@ -22,32 +25,51 @@ Numbers used (fidelity notes):
   (wrist) and 1 unit/s (hand, the paper notes the hand is the slowest joint);
   a one-step (1/30 s) transport delay and a 0.05 s lag give the paper's
   "minor but consistent delay" of reactive control (with 0.1 s its ACRL
-  learners barely learn in 21 min).
-* Bento Arm: Dynamixel MX positions 0-4095 (0.088 degrees per count, 2048 =
-  centre), speed unit 0.114 rpm; joint limits chosen to contain the Bento
-  Arm logs in ``shared/data/bento_arm_logs`` (a lab's own profile should
-  override them).
+  learners barely learn in 21 min). It is commanded in rad/s.
+* Bento Arm: Dynamixel MX positions 0-4095 (360/4096 degrees per count, 2048
+  = centre), speed unit 0.114 rpm (Protocol 1.0 joint mode, as brachIOplexus
+  drives it), commands cropped to +-300 units; joint limits chosen to
+  contain the Bento Arm logs in ``shared/data/bento_arm_logs`` (a lab's own
+  profile should override them).
+
+The servo units of the Smart Arm and the Bento Arm (rad <-> counts, rad/s <->
+speed units) are their :mod:`~myolearn.arms.profiles`' conversion
+(``SMART_ARM``, ``BENTO_ARM``), the one the Dynamixel bus uses too; the
+chains and their dimensions are in :mod:`~myolearn.arms.kinematics`.
 """
 
 from __future__ import annotations
 
+from typing import Any, ClassVar
+
 import numpy as np
 
+from .kinematics import SMART_ARM_LINKS, arm2013_chain, bento_chain, chain_points, copy_chain, smart_arm_chain
+from .profiles import (
+    AX12_RAD_PER_S_PER_UNIT,
+    BENTO_ARM,
+    MX_RAD_PER_COUNT,
+    MX_RAD_PER_S_PER_UNIT,
+    SMART_ARM,
+    DynamixelProfile,
+)
 from .servo import JointSpec, ServoModel
 
 __all__ = ["Arm", "SmartArm", "ThreeJointArm", "BentoArm", "AX12_RAD_PER_S_PER_UNIT", "MX_RAD_PER_COUNT",
-           "MX_RAD_PER_S_PER_UNIT", "smart_arm_fk"]
-
-AX12_RAD_PER_S_PER_UNIT = 0.111 * 2 * np.pi / 60  # rad/s per AX-12 speed unit
-MX_RAD_PER_COUNT = 2 * np.pi / 4096  # MX position count
-MX_RAD_PER_S_PER_UNIT = 0.114 * 2 * np.pi / 60  # MX speed unit
-SMART_ARM_LINKS = (0.163, 0.128, 0.095)  # upper arm, forearm, hand (m)
+           "MX_RAD_PER_S_PER_UNIT", "SMART_ARM_LINKS", "smart_arm_fk"]
 
 
 class Arm:
-    """A simulated arm: named joints driven by velocity commands (rad/s) at a fixed ``dt``."""
+    """A simulated arm: named joints driven by velocity commands (rad/s) at a fixed ``dt``.
 
-    joints: tuple[JointSpec, ...] = ()
+    ``native_unit`` is what :meth:`command` takes; the base arm is commanded
+    in rad/s. An arm with a Dynamixel :attr:`profile` converts through it.
+    """
+
+    joints: ClassVar[tuple[JointSpec, ...]] = ()
+    chain: ClassVar[tuple[dict[str, Any], ...]] = ()
+    profile: ClassVar[DynamixelProfile | None] = None
+    native_unit: ClassVar[str] = "rad/s"
 
     def __init__(self, dt: float) -> None:
         self.servo = ServoModel(self.joints, dt)
@@ -85,6 +107,48 @@ class Arm:
         """Command joint velocities (rad/s) for one ``dt``; returns the joint angles."""
         return self.servo.step(velocity).copy()
 
+    # ------------------------------------------------------------------ native units
+    def to_native(self, velocity) -> np.ndarray:
+        """rad/s -> native units (for a Dynamixel arm: rounded and cropped speed units, int64)."""
+        if self.profile is not None:
+            return self.profile.to_units(velocity)
+        return np.asarray(velocity, dtype=np.float64)
+
+    def from_native(self, units) -> np.ndarray:
+        """Native units -> rad/s."""
+        if self.profile is not None:
+            return self.profile.from_units(units)
+        return np.asarray(units, dtype=np.float64)
+
+    def crop_native(self, units) -> np.ndarray:
+        """What a native command becomes when sent: speed units rounded and cropped (NaN refused)."""
+        u = np.asarray(units, dtype=np.float64)
+        if u.shape != (len(self.names),):
+            raise ValueError(f"command must have {len(self.names)} values, got shape {u.shape}")
+        if not np.isfinite(u).all():
+            j = int(np.flatnonzero(~np.isfinite(u))[0])
+            raise ValueError(f"{self.native_unit} command for joint {self.names[j]!r} is not finite ({u[j]!r})")
+        if self.profile is None:
+            return u
+        m = self.profile.max_speed
+        return np.clip(np.round(u), -m, m).astype(np.int64)
+
+    def command(self, units) -> np.ndarray:
+        """Step one ``dt`` under a command in :attr:`native_unit` (cropped as sent); returns the angles."""
+        return self.step(self.from_native(self.crop_native(units)))
+
+    # ------------------------------------------------------------------ kinematics
+    def kinematics(self) -> list[dict[str, Any]]:
+        """The arm's kinematic chain as JSON (see :mod:`~myolearn.arms.kinematics`)."""
+        return copy_chain(self.chain)
+
+    def forward(self, q=None, fingers: bool = False) -> np.ndarray:
+        """Points (m) of the chain's entries for joint angles ``q`` (default: now), base at the origin, z up.
+
+        (n_entries, 3), the last row the tip; with ``fingers`` the gripper's two finger tips follow.
+        """
+        return chain_points(self.chain, self.names, self.servo.position if q is None else q, fingers=fingers)
+
 
 class SmartArm(Arm):
     """The CrustCrawler AX-12 Smart Arm of the 2011 paper (simulated).
@@ -94,6 +158,8 @@ class SmartArm(Arm):
     (values outside are cropped, non-integers rounded).
     """
 
+    profile = SMART_ARM
+    native_unit = SMART_ARM.native_unit
     joints = (
         JointSpec("shoulder_rotation", -2.618, 2.618, 1023 * AX12_RAD_PER_S_PER_UNIT, rest=0.0),
         JointSpec("elbow", -1.745, 1.745, 1023 * AX12_RAD_PER_S_PER_UNIT, rest=0.0),
@@ -101,6 +167,7 @@ class SmartArm(Arm):
         JointSpec("wrist_flexion", -1.745, 1.745, 1023 * AX12_RAD_PER_S_PER_UNIT, rest=0.0),
         JointSpec("hand", 0.0, 1.0, 1023 * AX12_RAD_PER_S_PER_UNIT, rest=0.5),
     )
+    chain = tuple(smart_arm_chain())
 
     def __init__(self, dt: float = 0.005) -> None:
         super().__init__(dt)
@@ -108,16 +175,7 @@ class SmartArm(Arm):
     @staticmethod
     def to_units(velocity) -> np.ndarray:
         """rad/s -> AX-12 speed units, rounded and cropped into [-1023, 1023]."""
-        v = np.asarray(velocity, dtype=np.float64)
-        return np.clip(np.round(v / AX12_RAD_PER_S_PER_UNIT), -1023, 1023).astype(np.int64)
-
-    def command(self, units) -> np.ndarray:
-        """Step with speed commands in AX-12 units (cropped into [-1023, 1023]); returns the angles."""
-        u = np.asarray(units, dtype=np.float64)
-        if not np.isfinite(u).all():
-            raise ValueError(f"AX-12 command is not finite: {u}")
-        u = np.clip(np.round(u), -1023, 1023)
-        return self.step(u * AX12_RAD_PER_S_PER_UNIT)
+        return SMART_ARM.to_units(velocity)
 
     def end_effector(self) -> np.ndarray:
         """Cartesian position (m) of the hand tip, base at the origin, z up."""
@@ -140,7 +198,8 @@ def smart_arm_fk(q, links=SMART_ARM_LINKS) -> np.ndarray:
     The shoulder rotates about the vertical z; the upper arm points up from
     the shoulder; the elbow and wrist flex about the rotated y axis; the wrist
     rotation turns about the forearm's axis. All zeros: the arm straight up,
-    tip at (0, 0, sum of the links).
+    tip at (0, 0, sum of the links). The closed form of the chain's tip
+    (:meth:`SmartArm.forward`; a test checks that the two agree).
     """
     q = np.asarray(q, dtype=np.float64)
     l1, l2, l3 = links
@@ -157,7 +216,7 @@ class ThreeJointArm(Arm):
     """The 2013 study's arm: elbow and hand (user-controlled) and wrist rotation (learned).
 
     A Nao T14 left arm's elbow, hand and wrist yaw, with a transport delay
-    and lag (see the module docstring for the numbers).
+    and lag (see the module docstring for the numbers); commanded in rad/s.
     """
 
     joints = (
@@ -165,6 +224,7 @@ class ThreeJointArm(Arm):
         JointSpec("hand", 0.0, 1.0, 1.0, tau=0.05, delay=1 / 30, rest=1.0),
         JointSpec("wrist", -1.824, 1.824, 3.0, tau=0.05, delay=1 / 30, rest=0.0),
     )
+    chain = tuple(arm2013_chain())
 
     def __init__(self, dt: float = 1 / 30) -> None:
         super().__init__(dt)
@@ -174,15 +234,19 @@ class BentoArm(Arm):
     """The Bento Arm (Dynamixel MX servos): shoulder rotation, elbow, wrist rotation, wrist flexion, hand.
 
     Angles are rad about the servo centre (count 2048); :meth:`counts` and
-    :meth:`from_counts` convert to and from Dynamixel position counts.
+    :meth:`from_counts` convert to and from Dynamixel position counts, and
+    :meth:`command` takes MX speed units (0.114 rpm), all through the
+    ``BENTO_ARM`` profile.
     """
 
-    _COUNT_LIMITS = ((1028, 3073), (1650, 2700), (1028, 3073), (790, 3328), (1900, 2800))
-    _NAMES = ("shoulder_rotation", "elbow", "wrist_rotation", "wrist_flexion", "hand")
-    joints = tuple(JointSpec(n, (lo - 2048) * MX_RAD_PER_COUNT, (hi - 2048) * MX_RAD_PER_COUNT,
-                             300 * MX_RAD_PER_S_PER_UNIT, tau=0.03, delay=0.01,
-                             rest=float(np.clip(0.0, (lo - 2048) * MX_RAD_PER_COUNT, (hi - 2048) * MX_RAD_PER_COUNT)))
-                   for n, (lo, hi) in zip(_NAMES, _COUNT_LIMITS, strict=True))
+    profile = BENTO_ARM
+    native_unit = BENTO_ARM.native_unit
+    _COUNT_LIMITS = BENTO_ARM.count_limits
+    _NAMES = BENTO_ARM.joints
+    joints = tuple(JointSpec(n, float(lo), float(hi), BENTO_ARM.max_speed * BENTO_ARM.rad_s_per_unit, tau=0.03,
+                             delay=0.01, rest=float(np.clip(0.0, lo, hi)))
+                   for n, (lo, hi) in zip(_NAMES, BENTO_ARM.limits_rad(), strict=True))
+    chain = tuple(bento_chain())
 
     def __init__(self, dt: float = 1 / 200) -> None:
         super().__init__(dt)
@@ -190,12 +254,12 @@ class BentoArm(Arm):
     @staticmethod
     def counts(angles) -> np.ndarray:
         """rad about the centre -> Dynamixel position counts (0..4095)."""
-        return np.clip(np.round(np.asarray(angles, float) / MX_RAD_PER_COUNT + 2048), 0, 4095).astype(np.int64)
+        return BENTO_ARM.to_counts(angles)
 
     @staticmethod
     def from_counts(counts) -> np.ndarray:
         """Dynamixel position counts -> rad about the centre."""
-        return (np.asarray(counts, dtype=np.float64) - 2048) * MX_RAD_PER_COUNT
+        return BENTO_ARM.from_counts(counts)
 
     @classmethod
     def count_limits(cls) -> np.ndarray:
