@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -31,3 +33,16 @@ def shared_data() -> Path:
             pytest.fail(f"MYOLEARN_REQUIRE_DATA=1 but the shared recordings are not at {d}")
         pytest.skip(f"shared recordings not found at {d} (set MYOLEARN_DATA)")
     return d
+
+
+@pytest.fixture(scope="session")
+def small_tmpfs(tmp_path_factory):
+    """A command prefix mounting a 2 MiB tmpfs in a private mount namespace (unshare), or a skip."""
+    prefix = ["unshare", "--map-root-user", "--mount", "sh", "-c"]
+    if shutil.which("unshare") is None:
+        pytest.skip("no unshare(1) here to mount a tmpfs in a private namespace")
+    p = subprocess.run([*prefix, f"mount -t tmpfs -o size=2m tmpfs {tmp_path_factory.mktemp('probe')}"],
+                       capture_output=True, text=True)
+    if p.returncode != 0:
+        pytest.skip(f"mounting a tmpfs is not permitted here: {p.stderr.strip()}")
+    return prefix

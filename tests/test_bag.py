@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import signal
@@ -14,15 +15,32 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from myolearn.io.bag import Playback, Recorder
+from myolearn.io.rosbag import Playback, PlaybackError, Recorder, RecorderError
 
 
-@pytest.mark.parametrize("background", [False, "thread", "process"])
-def test_round_trip(tmp_path, background):
+def _wait_until(cond, timeout: float = 60.0, what: str = "a condition") -> None:
+    """Wait for ``cond()`` (polled every 10 ms), failing after ``timeout`` s: an event, not a fixed sleep."""
+    deadline = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {timeout:g} s waiting for {what}")
+        time.sleep(0.01)
+
+
+def _ended(pid: int) -> bool:
+    """A process has exited (gone, or a zombie not yet reaped)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+    except (FileNotFoundError, ProcessLookupError):
+        return True
+
+
+@pytest.mark.parametrize("writer", ["inline", "thread", "process"])
+def test_round_trip(tmp_path, writer):
     s = tmp_path / "session"
     frame = np.random.default_rng(0).integers(0, 255, (48, 64, 3), dtype=np.uint8)
     with Recorder(s, metadata={"seed": 3, "config": {"rate": 200}}, segment_seconds=0.05,
-                  background=background) as rec:
+                  writer=writer) as rec:
         rec.add_stream("/arm/joint_states", "joint_state")
         rec.add_stream("/emg", "array", labels=["ch1", "ch2", "ch3", "ch4"])
         rec.add_stream("/camera", "image")
@@ -58,12 +76,12 @@ def test_round_trip(tmp_path, background):
         Recorder(s)
 
 
-@pytest.mark.parametrize("background", [False, "thread", "process"])
-def test_the_callers_buffers_may_be_reused(tmp_path, background):
+@pytest.mark.parametrize("writer", ["inline", "thread", "process"])
+def test_the_callers_buffers_may_be_reused(tmp_path, writer):
     """A message is the values at the call: refilling the caller's array afterwards changes nothing."""
     buf = np.zeros(3)
     frame = np.zeros((8, 8, 3), dtype=np.uint8)
-    with Recorder(tmp_path / "s", background=background) as rec:
+    with Recorder(tmp_path / "s", writer=writer) as rec:
         rec.add_stream("/v", "array")
         rec.add_stream("/cam", "image")
         for k in range(50):
@@ -78,7 +96,7 @@ def test_the_callers_buffers_may_be_reused(tmp_path, background):
 
 def test_process_writer_waits_when_its_buffer_is_full_and_drops_nothing(tmp_path):
     frames = np.random.default_rng(2).integers(0, 255, (12, 480, 640, 3), dtype=np.uint8)  # 0.92 MB each
-    with Recorder(tmp_path / "s", background="process", buffer_bytes=2**21) as rec:  # room for two frames
+    with Recorder(tmp_path / "s", writer="process", buffer_bytes=2**21) as rec:  # room for two frames
         rec.add_stream("/cam", "image")
         rec.add_stream("/ev", "event")
         for k, f in enumerate(frames):
@@ -94,18 +112,16 @@ def test_process_writer_waits_when_its_buffer_is_full_and_drops_nothing(tmp_path
 
 
 def test_a_dead_writer_process_is_an_error_not_lost_data(tmp_path):
-    rec = Recorder(tmp_path / "s", background="process", segment_seconds=0.1)
+    rec = Recorder(tmp_path / "s", writer="process", segment_seconds=0.1)
     rec.add_stream("/v", "array")
     for k in range(100):
         rec.array("/v", k * 0.01, [k])
     rec.flush()
     os.kill(rec.writer_pid, signal.SIGKILL)
-    time.sleep(0.2)
-    with pytest.raises(RuntimeError, match="writer process"):
-        for k in range(100, 200):
-            rec.array("/v", k * 0.01, [k])
-            time.sleep(0.001)
-    with pytest.raises(RuntimeError, match="writer process"):
+    _wait_until(lambda: _ended(rec.writer_pid), what="the killed writer to end")
+    with pytest.raises(RecorderError, match="writer process has ended"):
+        rec.array("/v", 1.0, [100])  # the very next call: the writer's pipe is broken
+    with pytest.raises(RecorderError, match="writer process"):
         rec.close()
     ks = [int(m.data[0]) for m in Playback(tmp_path / "s")]
     assert ks == list(range(len(ks))) and len(ks) >= 80  # the closed segments: all but the open one
@@ -114,23 +130,23 @@ def test_a_dead_writer_process_is_an_error_not_lost_data(tmp_path):
 @pytest.mark.skipif(not hasattr(os, "sched_getaffinity"), reason="no CPU affinity on this platform")
 def test_writer_process_runs_on_the_cpus_given_and_below_the_loop(tmp_path):
     cpu = min(os.sched_getaffinity(0))
-    with Recorder(tmp_path / "s", background="process", writer_cpus=[cpu]) as rec:
+    with Recorder(tmp_path / "s", writer="process", writer_cpus=[cpu]) as rec:
         assert os.sched_getaffinity(rec.writer_pid) == {cpu}
         assert os.sched_getscheduler(rec.writer_pid) == os.SCHED_IDLE
     with pytest.raises(ValueError, match="writer_cpus"):
-        Recorder(tmp_path / "s2", background="process", writer_cpus=[max(os.sched_getaffinity(0)) + 1000])
+        Recorder(tmp_path / "s2", writer="process", writer_cpus=[max(os.sched_getaffinity(0)) + 1000])
     with pytest.raises(ValueError, match="writer_priority"):
-        Recorder(tmp_path / "s3", background="process", writer_priority="low")
+        Recorder(tmp_path / "s3", writer="process", writer_priority="low")
 
 
 def _writer_faults(folder, frames, monkeypatch, settings):
-    import myolearn.io.bag as bag
+    import myolearn.io.rosbag.writer as bag
 
     for k in bag.WRITER_MALLOC:
         monkeypatch.delenv(k, raising=False)
     monkeypatch.setattr(bag, "WRITER_MALLOC", settings)
     frame = np.random.default_rng(1).integers(0, 255, (480, 640, 3), dtype=np.uint8)
-    with Recorder(folder, background="process") as rec:
+    with Recorder(folder, writer="process") as rec:
         rec.add_stream("/camera", "image")
         for k in range(5):  # warm: the writer's imports, the first segment
             rec.image("/camera", k / 30, frame)
@@ -152,7 +168,7 @@ def _writer_faults(folder, frames, monkeypatch, settings):
 def test_the_writer_reuses_its_frame_buffers_instead_of_faulting_in_new_pages(tmp_path, monkeypatch):
     """WRITER_MALLOC, measured: the writer's minor page faults per 640 x 480 frame (225 pages of 4 KiB)."""
     frames = 60
-    from myolearn.io.bag import WRITER_MALLOC
+    from myolearn.io.rosbag import WRITER_MALLOC
 
     tuned = _writer_faults(tmp_path / "tuned", frames, monkeypatch, dict(WRITER_MALLOC))
     default = _writer_faults(tmp_path / "default", frames, monkeypatch, {})  # glibc's own settings
@@ -160,12 +176,12 @@ def test_the_writer_reuses_its_frame_buffers_instead_of_faulting_in_new_pages(tm
     assert tuned < 20 * frames  # the same pages reused (about 8 faults a frame here)
 
 
-@pytest.mark.parametrize("background", [False, "process"])
-def test_compressed_image_streams(tmp_path, background):
+@pytest.mark.parametrize("writer", ["inline", "process"])
+def test_compressed_image_streams(tmp_path, writer):
     """JPEG and PNG frames as sensor_msgs/msg/CompressedImage: PNG exact, JPEG close, both far smaller."""
     yy, xx = np.mgrid[0:480, 0:640]
     frame = np.stack([xx * 255 // 639, yy * 255 // 479, (xx + yy) * 255 // 1118], axis=-1).astype(np.uint8)
-    with Recorder(tmp_path / "s", background=background, durable=True) as rec:
+    with Recorder(tmp_path / "s", writer=writer, durable=True) as rec:
         rec.add_stream("/cam/jpeg", "image", compression="jpeg")
         rec.add_stream("/cam/png", "image", compression="png")
         rec.add_stream("/cam/raw", "image")
@@ -197,53 +213,63 @@ def test_bad_input(tmp_path):
         rec.array("/nope", 0.0, [1.0])
     with pytest.raises(ValueError, match="declared as 'array'"):
         rec.event("/emg", 0.0, "x")
-    with pytest.raises(ValueError, match="background"):
-        Recorder(tmp_path / "s2", background="fork")
+    with pytest.raises(ValueError, match="writer"):
+        Recorder(tmp_path / "s2", writer="fork")
     with pytest.raises(ValueError, match="uint8"):
         rec.add_stream("/cam", "image")
         rec.image("/cam", 0.0, np.zeros((4, 4, 3)))
     with pytest.raises(ValueError, match="kind"):
         rec.add_stream("/x", "video")
+    rec.add_stream("/jpeg", "compressed_image")
+    png = _encoded(np.zeros((4, 4, 3), np.uint8), "png")
+    for topic, data, fmt, problem in (("/jpeg", png, "jpeg", r"'/jpeg' frame is not JPEG.*a PNG"),
+                                      ("/jpeg", png, "gif", "format must be one of"),
+                                      ("/jpeg", b"", "png", "is not PNG"), ("/jpeg", "text", "png", "must be bytes"),
+                                      ("/cam", png, "png", "'image' without a compression")):
+        with pytest.raises(ValueError, match=problem):
+            rec.compressed_image(topic, 0.0, data, fmt)
     rec.close()
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("background", [False, "process"])
-def test_kill_9_loses_at_most_the_last_second(tmp_path, background):
-    """``kill -9`` of the recording process: the closed segments read back (at most the open second lost);
+@pytest.mark.parametrize("writer", ["inline", "process"])
+def test_kill_9_loses_at_most_the_open_second(tmp_path, writer):
+    """``kill -9`` of the recording process: the closed segments read back and only the open one is lost;
     with a writer process nothing handed over is lost at all, as the writer finalises on its own."""
-    session = tmp_path / "crash"
+    session, log = tmp_path / "crash", tmp_path / "handed_over.txt"
     script = textwrap.dedent(f"""
         import time, sys
-        from myolearn.io.bag import Recorder
-        rec = Recorder({str(session)!r}, segment_seconds=1.0, background={background!r})
+        from myolearn.io.rosbag import Recorder
+        rec = Recorder({str(session)!r}, segment_seconds=1.0, writer={writer!r})
         rec.add_stream("/emg", "array", labels=["a", "b"])
-        print("ready", flush=True)
+        print(rec.writer_pid, flush=True)
         k = 0
-        while True:
-            rec.array("/emg", time.time(), [k, -k])
-            k += 1
-            time.sleep(0.005)
+        with open({str(log)!r}, "w") as log:
+            while True:
+                t = time.time()
+                rec.array("/emg", t, [k, -k])
+                log.write(f"{{k}} {{t!r}}\\n")  # after the call returned: handed over
+                log.flush()
+                k += 1
+                time.sleep(0.005)
     """)
     p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
-    assert p.stdout.readline().strip() == "ready"
-    time.sleep(3.3)
-    t_kill = time.time()
+    writer_pid = p.stdout.readline().strip()
+    _wait_until(lambda: (session / "segment_00003").exists(), what="three closed segments")
     os.kill(p.pid, signal.SIGKILL)
     p.wait()
-    deadline = time.monotonic() + 30  # the writer process (if any) finishes on its own
-    while background and time.monotonic() < deadline and not all(
-            (s / "metadata.yaml").exists() for s in session.glob("segment_*")):
-        time.sleep(0.1)
+    handed = [line.split() for line in log.read_text().split("\n")[:-1]]  # whole lines only: one may be cut
+    if writer == "process":  # the writer finishes on its own
+        _wait_until(lambda: _ended(int(writer_pid)), what="the writer to finalise the open segment and exit")
     pb = Playback(session)
-    msgs = list(pb)
-    if background:
-        assert not pb.skipped and t_kill - msgs[-1].t <= 0.1  # all handed over, the open segment finalised
+    ks = [int(m.data[0]) for m in pb]
+    assert ks == list(range(len(ks))) and len(ks) > 0  # nothing before the loss is missing or out of order
+    if writer == "process":
+        assert not pb.skipped and ks[-1] >= int(handed[-1][0])  # everything handed over
     else:
-        assert len(pb.skipped) <= 1  # only the segment open at the kill is lost
-        assert t_kill - msgs[-1].t <= 1.2  # at most the last second (plus a write's latency)
-    ks = [int(m.data[0]) for m in msgs]
-    assert ks == list(range(len(ks)))  # nothing before it is missing or out of order
+        assert len(pb.skipped) <= 1  # only the segment open at the kill (none if it fell between two)
+        lost = [float(t) for k, t in handed if int(k) > ks[-1]]
+        assert not lost or lost[-1] - lost[0] < 1.0  # the lost messages lie within one segment of < 1 s
 
 
 def test_ctrl_c_to_the_process_group_closes_the_recording_whole(tmp_path):
@@ -251,8 +277,8 @@ def test_ctrl_c_to_the_process_group_closes_the_recording_whole(tmp_path):
     session = tmp_path / "ctrl_c"
     script = textwrap.dedent(f"""
         import time
-        from myolearn.io.bag import Recorder
-        with Recorder({str(session)!r}, segment_seconds=0.2, background="process") as rec:
+        from myolearn.io.rosbag import Recorder
+        with Recorder({str(session)!r}, segment_seconds=0.2, writer="process") as rec:
             rec.add_stream("/emg", "array")
             print("ready", flush=True)
             k = 0
@@ -266,7 +292,7 @@ def test_ctrl_c_to_the_process_group_closes_the_recording_whole(tmp_path):
     """)
     p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, start_new_session=True)
     assert p.stdout.readline().strip() == "ready"
-    time.sleep(1.0)
+    _wait_until(lambda: (session / "segment_00002").exists(), what="two closed segments")
     os.killpg(p.pid, signal.SIGINT)
     n = int(p.stdout.readline())
     assert p.wait(timeout=30) == 0
@@ -329,11 +355,233 @@ def test_rerun_on_a_recording_equals_the_live_run(tmp_path):
     assert np.array_equal(live.w, replay.w)
 
 
-def test_paced_playback_keeps_time(tmp_path):
-    with Recorder(tmp_path / "p") as rec:
+# ---------------------------------------------------------------------------- joint states, encoded frames, tracks
+@pytest.mark.parametrize("writer", ["inline", "thread", "process"])
+def test_joint_states_keep_positions_velocities_and_efforts_apart(tmp_path, writer):
+    """Each of the three read back as written, in every writer: a writer that swaps two must fail here."""
+    names = ["shoulder", "elbow", "wrist"]
+    pos = np.arange(60.0).reshape(20, 3) * 0.01  # rad
+    vel = -1.0 - np.arange(60.0).reshape(20, 3)  # rad/s, every value distinct from every position and effort
+    eff = 100.0 + np.arange(60.0).reshape(20, 3)
+    with Recorder(tmp_path / "s", segment_seconds=0.05, writer=writer) as rec:
+        rec.add_stream("/arm/joint_states", "joint_state")
+        rec.add_stream("/hand/joint_states", "joint_state")
+        for k in range(20):
+            rec.joint_state("/arm/joint_states", k * 0.01, names, pos[k], vel[k], eff[k])
+            rec.joint_state("/hand/joint_states", k * 0.01, ["grip"], [k * 0.1])  # positions only
+    msgs = [m for m in Playback(tmp_path / "s") if m.topic == "/arm/joint_states"]
+    for field, want in (("position", pos), ("velocity", vel), ("effort", eff)):
+        assert np.array_equal(np.array([m.data[field] for m in msgs]), want), field
+    tracks = Playback(tmp_path / "s").load()
+    arm, hand = tracks["/arm/joint_states"], tracks["/hand/joint_states"]
+    assert arm.labels == tuple(names) and arm.kind == "joint_state"
+    assert np.array_equal(arm.values, pos) and np.array_equal(arm.velocity, vel) and np.array_equal(arm.effort, eff)
+    assert np.array_equal(arm.ns, np.arange(20) * 10_000_000)  # k * 0.01 s in ns
+    assert hand.velocity is None and hand.effort is None and np.allclose(hand.values[:, 0], np.arange(20) * 0.1)
+
+
+def _encoded(frame: np.ndarray, fmt: str) -> bytes:
+    """A frame encoded by OpenCV, as a camera process would (not by the recorder's own PIL path)."""
+    import cv2
+
+    ok, buf = cv2.imencode(f".{'jpg' if fmt == 'jpeg' else 'png'}", frame[:, :, ::-1])  # OpenCV is BGR
+    assert ok
+    return buf.tobytes()
+
+
+@pytest.mark.parametrize("writer", ["inline", "thread", "process"])
+def test_pre_encoded_frames_are_recorded_byte_for_byte(tmp_path, writer):
+    import cv2
+    from rosbags.highlevel import AnyReader
+
+    frames = [np.random.default_rng(k).integers(0, 255, (48, 64, 3), dtype=np.uint8) for k in range(4)]
+    encoded = [_encoded(f, "png" if k % 2 else "jpeg") for k, f in enumerate(frames)]
+    with Recorder(tmp_path / "s", writer=writer) as rec:
+        rec.add_stream("/camera", "compressed_image")
+        rec.add_stream("/camera/jpeg", "image", compression="jpeg")  # raw frames and encoded ones, one topic
+        for k, data in enumerate(encoded):
+            rec.compressed_image("/camera", k * 0.033, data, "png" if k % 2 else "jpeg")
+            rec.compressed_image("/camera/jpeg", k * 0.033, encoded[0], "jpeg")
+        rec.image("/camera/jpeg", 0.2, frames[1])
+    pb = Playback(tmp_path / "s")
+    with AnyReader(pb.paths) as r:  # as a ROS 2 tool sees them: the bytes handed over, the format given
+        got = [r.deserialize(raw, c.msgtype) for c, _, raw in r.messages() if c.topic == "/camera"]
+        assert {c.msgtype for c in r.connections} == {"sensor_msgs/msg/CompressedImage"}
+    assert [m.data.tobytes() for m in got] == encoded and [m.format for m in got] == ["jpeg", "png"] * 2
+    decoded = [m.data for m in pb if m.topic == "/camera"]  # playback decodes them to RGB
+    for k, d in enumerate(decoded):
+        assert np.array_equal(d, cv2.imdecode(np.frombuffer(encoded[k], np.uint8), cv2.IMREAD_COLOR)[:, :, ::-1])
+    assert np.array_equal(decoded[1], frames[1])  # PNG: lossless
+    track = pb.load(["/camera", "/camera/jpeg"])
+    assert list(track["/camera"].values) == encoded and track["/camera"].formats == ("jpeg", "png") * 2
+    assert track["/camera/jpeg"].formats == ("jpeg",) * 5 and track["/camera/jpeg"].frame(3).shape == (48, 64, 3)
+
+
+def test_load_gives_tracks_for_sample_and_hold(tmp_path):
+    streams = {"/emg": {"units": ["mV", "mV"]}}
+    with Recorder(tmp_path / "s", metadata={"streams": streams}, segment_seconds=0.1, writer="inline") as rec:
+        rec.add_stream("/emg", "array", labels=["flexor", "extensor"])
+        rec.add_stream("/cues", "event")
+        for k in range(50):  # 200 Hz from t = 10 s
+            rec.array("/emg", 10.0 + k * 0.005, [k, -2 * k])
+        for t, text in ((10.0, "rest"), (10.1, "flex"), (10.2, "extend")):
+            rec.event("/cues", t, text)
+    tracks = Playback(tmp_path / "s").load()
+    emg, cues = tracks["/emg"], tracks["/cues"]
+    assert emg.values.shape == (50, 2) and emg.labels == ("flexor", "extensor") and emg.units == ("mV", "mV")
+    assert np.array_equal(emg.values, np.stack([np.arange(50), -2 * np.arange(50)], axis=1))
+    assert emg.ns.dtype == np.int64 and list(emg.ns[:3]) == [10_000_000_000, 10_005_000_000, 10_010_000_000]
+    assert emg.at(10_000_000_000 - 1) is None  # before the first sample
+    assert list(emg.at(10_012_000_000)) == [2, -4]  # held from 10.010 s until 10.015 s
+    assert list(emg.at(10_015_000_000)) == [3, -6]  # a sample counts from its own stamp
+    assert list(emg.at(99 * 10**9)) == [49, -98]  # held after the last
+    assert cues.events() == [(10_000_000_000, "rest"), (10_100_000_000, "flex"), (10_200_000_000, "extend")]
+    assert list(cues.values[cues.between(10_000_000_000, 10_150_000_000)]) == ["flex"]  # (after, upto]
+    assert cues.at(10_150_000_000) == "flex" and emg.span_ns == 245_000_000
+    assert set(Playback(tmp_path / "s", topics=["/cues"]).load()) == {"/cues"}
+
+
+# ---------------------------------------------------------------------------- damaged recordings
+def _session(folder: Path, segments: int = 4) -> Path:
+    with Recorder(folder, segment_seconds=1.25, writer="inline") as rec:  # ten messages a segment, times exact
+        rec.add_stream("/v", "array")
+        for k in range(segments * 10):
+            rec.array("/v", k * 0.125, [k])
+    return folder
+
+
+def _flip(f: Path) -> None:  # one byte in the middle: a message's data, MCAP's structure stays valid
+    b = bytearray(f.read_bytes())
+    b[len(b) // 2] ^= 0x55
+    f.write_bytes(bytes(b))
+
+
+_DAMAGE = {"truncate": lambda f: os.truncate(f, f.stat().st_size // 2), "flip": _flip,
+           "garble": lambda f: f.write_text("rosbag2_bagfile_information: [version: 9\n  : :\n")}
+
+
+@pytest.mark.parametrize("damage, file, checksums, problem", [
+    ("truncate", "segment_00002.mcap", True, "truncated or overwritten"),
+    ("flip", "segment_00002.mcap", True, "damaged: CRC-32"),  # MCAP's structure intact: only the CRC sees it
+    ("garble", "metadata.yaml", True, "does not parse"),
+    ("truncate", "segment_00002.mcap", False, "cannot be read"),  # a session recorded without checksums
+    ("garble", "metadata.yaml", False, "Could not load YAML"),
+])
+def test_a_damaged_segment_is_named_or_skipped_and_counted(tmp_path, damage, file, checksums, problem):
+    s = _session(tmp_path / "s")
+    for f in [] if checksums else s.glob("segment_*/myolearn.crc32"):
+        f.unlink()
+    damaged = s / "segment_00002" / file
+    _DAMAGE[damage](damaged)
+    with pytest.raises(PlaybackError, match=problem) as e:
+        Playback(s).load()
+    assert e.value.path == damaged and str(damaged) in str(e.value)
+    with pytest.raises(PlaybackError, match=problem):
+        list(Playback(s))
+    pb = Playback(s, skip_corrupt=True)
+    ks = [int(v) for v in pb.load()["/v"].values[:, 0]]
+    assert ks == [k for k in range(40) if not 20 <= k < 30]  # that segment whole, nothing else
+    assert [e.path for e in pb.corrupt] == [damaged] and not pb.skipped
+    assert [int(m.data[0]) for m in Playback(s, skip_corrupt=True)] == ks
+
+
+def test_what_is_not_a_recording_is_named(tmp_path):
+    s = _session(tmp_path / "s", segments=1)
+    (s / "session.json").write_text("{not json")
+    with pytest.raises(PlaybackError, match="session.json: does not parse"):
+        Playback(s)
+    (tmp_path / "notes.txt").write_text("hello")
+    (tmp_path / "old.bag").write_bytes(b"#ROSBAG V1.2\nnot this")
+    (tmp_path / "empty").mkdir()
+    for path, problem in (("notes.txt", "not a recording"), ("empty", "not a recording"), ("old.bag", "not a ROS 1")):
+        with pytest.raises(PlaybackError, match=problem) as e:
+            Playback(tmp_path / path)
+        assert e.value.path == tmp_path / path
+    with pytest.raises(FileNotFoundError):
+        Playback(tmp_path / "missing")
+
+
+def test_paced_playback_keeps_the_recorded_time_divided_by_speed(tmp_path):
+    with Recorder(tmp_path / "p", segment_seconds=1.0, writer="inline") as rec:
         rec.add_stream("/x", "array")
-        for k in range(11):
-            rec.array("/x", 10.0 + 0.02 * k, [k])
+        for k in range(17):  # 1.6 s recorded, in two segments
+            rec.array("/x", 10.0 + 0.1 * k, [k])
     t0 = time.monotonic()
-    n = sum(1 for _ in Playback(tmp_path / "p").messages(paced=True))
-    assert n == 11 and time.monotonic() - t0 >= 0.19
+    assert len(list(Playback(tmp_path / "p").messages())) == 17
+    fast = time.monotonic() - t0  # this host's time to read it unpaced
+    for speed in (2.0, 4.0):
+        t0 = time.monotonic()
+        arrived = [(m.ns, time.monotonic() - t0) for m in Playback(tmp_path / "p").messages(paced=True, speed=speed)]
+        for ns, wall in arrived:  # never early
+            assert wall >= (ns - arrived[0][0]) / 1e9 / speed
+        assert arrived[-1][1] <= 1.6 / speed + 0.4 + 3 * fast  # not late either: at speed, not at 1
+    with pytest.raises(ValueError, match="speed"):
+        next(Playback(tmp_path / "p").messages(paced=True, speed=0))
+
+
+# ---------------------------------------------------------------------------- a full disk
+_FILL = textwrap.dedent("""
+    import json, resource, sys
+    import numpy as np
+    from myolearn.io.rosbag import Recorder, RecorderError
+    folder, writer, limit = sys.argv[1], sys.argv[2], int(sys.argv[3])
+    if limit:  # before the recorder starts: its writer process inherits the limit
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    rec = Recorder(folder, segment_seconds=1.25, writer=writer, buffer_bytes=2**20)
+    rec.add_stream("/v", "array")
+    rec.add_stream("/cam", "image")
+    err = None
+    try:
+        for k in range(200):  # ten messages a segment: three small ones, then 2.3 MB ones
+            rec.array("/v", k * 0.125, [k])
+            if k >= 30:
+                rec.image("/cam", k * 0.125, np.full((240, 320, 3), k % 251, np.uint8))
+        rec.flush()
+    except RecorderError as e:
+        err = e
+    again = []
+    for call in (lambda: rec.array("/v", 99.0, [0]), rec.flush, rec.close):
+        try:
+            again.append(call())
+        except RecorderError as e:
+            again.append(e is err)
+    print(json.dumps({"error": str(err), "path": str(err.path) if err else None, "again": again}))
+""")
+
+
+def _check_filled(session: Path, out: dict, problem: str) -> None:
+    """The error names segment 3's file and the problem; every call after raises it; segments 0-2 read whole."""
+    failed = session / "segment_00003"
+    assert out["path"] == str(failed / "segment_00003.mcap") and problem in out["error"], out
+    assert out["again"] == [True, True, True]  # the next call, flush and close all raise the same error
+    pb = Playback(session)
+    tracks = pb.load()  # checked against their checksums: intact
+    assert pb.skipped == [failed] and not pb.corrupt and len(pb.paths) == 3
+    assert list(tracks["/v"].values[:, 0]) == list(range(30)) and "/cam" not in tracks
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="RLIMIT_FSIZE and EFBIG as on Linux")
+@pytest.mark.parametrize("writer", ["inline", "thread", "process"])
+def test_a_file_size_limit_is_a_clear_error_and_the_closed_segments_stay_whole(tmp_path, writer):
+    """RLIMIT_FSIZE in a subprocess: the writer (a process of its own too) sees EFBIG, not SIGXFSZ's death."""
+    session = tmp_path / "s"
+    p = subprocess.run([sys.executable, "-c", _FILL, str(session), writer, str(3 << 19)], capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    _check_filled(session, json.loads(p.stdout), "file size limit")
+
+
+@pytest.mark.parametrize("writer", ["inline", "process"])
+def test_a_full_disk_is_a_clear_error_and_the_closed_segments_stay_whole(tmp_path, writer, small_tmpfs):
+    """A 2 MiB tmpfs, visible only inside the subprocess's namespace: the session is copied out after."""
+    mnt, out = tmp_path / "mnt", tmp_path / "out"
+    mnt.mkdir()
+    out.mkdir()
+    cmd = 'mount -t tmpfs -o size=2m tmpfs "$1" && "$2" -c "$3" "$1/s" "$4" 0 > "$5/result.json"; cp -a "$1/s" "$5"/'
+    p = subprocess.run([*small_tmpfs, cmd, "sh", str(mnt), sys.executable, _FILL, writer, str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    result = json.loads((out / "result.json").read_text())
+    assert result["path"].startswith(str(mnt / "s"))
+    result["path"] = result["path"].replace(str(mnt / "s"), str(out / "s"))
+    _check_filled(out / "s", result, "disk full")

@@ -86,9 +86,12 @@ def test_replicate_errors_are_clear(tmp_path, capsys):
     assert main(["replicate", "pilarski2013", "--data", str(tmp_path / "nope")]) == 2
     assert "no such folder" in capsys.readouterr().err
     bad = tmp_path / "c.json"
-    bad.write_text('{"experiment": "pilarski2013", "trails": 3}')
-    assert main(["replicate", "pilarski2013", "--config", str(bad)]) == 2
-    assert "unknown key(s) ['trails']" in capsys.readouterr().err
-    bad.write_text('{"experiment": "vasan2017"}')
-    assert main(["replicate", "pilarski2013", "--config", str(bad)]) == 2
-    assert "configures 'vasan2017'" in capsys.readouterr().err
+    for text, said in (('{"experiment": "pilarski2013", "trails": 3}', "config key 'trails': unknown key"),
+                       ('{"experiment": "vasan2017"}', "configures another experiment, not 'pilarski2013'"),
+                       ("[1, 2]", "must be a JSON object, not a JSON array"),
+                       ('{"trials": -1}', "config key 'trials': input should be greater than or equal to 1"),
+                       ('{"trials": "4"}', "config key 'trials': input should be a valid integer")):
+        bad.write_text(text)
+        assert main(["replicate", "pilarski2013", "--config", str(bad)]) == 2
+        err = capsys.readouterr().err
+        assert said in err and len(err.strip().splitlines()) == 1, err

@@ -1,173 +1,459 @@
-"""myolearn live: configuration errors name the key, safe stops, a Dynamixel arm, playback input."""
+"""Live sessions: every preset runs, replays are bit for bit, and a run stops safely whatever ends it."""
 
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
 import time
-import warnings
 
 import numpy as np
 import pytest
 
-from myolearn.experiments.live import ConfigError, load_config, run_live
-from myolearn.io.bag import Playback
-from myolearn.runtime import load_checkpoint
+from myolearn.config import ConfigError
+from myolearn.experiments.live import build_session, load_live_config, run_live
+from myolearn.experiments.presets import PRESETS
+from myolearn.io.rosbag import Playback
+from myolearn.runtime import load_learners
+from myolearn.runtime.live.base import Hook
+
+QUIET = {"console": {"enabled": False}, "loop": {"watchdog_periods": 1000}}  # timing is test_loop's business
+# the virtual bus's servos are a process of ours: a SCHED_FIFO loop busy-polling the SDK for their answer would
+# starve them on a loaded host (a real bus is answered by the kernel's serial driver), so its runs are not real-time
+ON_A_VIRTUAL_BUS = {"console": {"enabled": False}, "loop": {"watchdog_periods": 1000, "realtime": False}}
 
 
-@pytest.mark.parametrize("cfg,key", [
-    ({"rate": 5}, "'rate'"),
-    ({"input": {"kind": "camera"}}, "'input.kind'"),
-    ({"arm": {"kind": "dynamixel", "port": "/dev/null", "protocol": 3, "ids": [1, 2]}}, "'arm.protocol'"),
-    ({"arm": {"kind": "dynamixel", "protocol": 1, "ids": [1, 2]}}, "'arm.port' is missing"),
-    ({"learner": {"learn": "yes"}}, "'learner.learn' must be bool"),
-    ({"duration": True}, "'duration' must be int or float"),
-    ({"speed": 1}, "unknown config key"),
-    ({"realtime": 1}, "'realtime' must be bool"),
-    ({"cpu": 4096}, "'cpu' must be one of the CPUs"),
-    ({"spin": "yes"}, "'spin' must be bool or int or float"),
-    ({"spin": -0.001}, "'spin' must be true, false or seconds >= 0"),
-    ({"realtime": True, "spin": True}, "'realtime' and 'spin'"),
-    ({"input": {"kind": "lsl", "type": "EMG", "name": "x"}}, "exactly one of 'name' and 'type'"),
-])
-def test_config_errors_name_the_key(cfg, key):
-    with pytest.raises(ConfigError, match=key):
-        load_config(cfg)
+def live(cfg: dict, **kw):
+    return run_live({**QUIET, **cfg}, echo=lambda s: None, **kw)  # (a cfg's own "loop" replaces QUIET's)
 
 
-def test_simulated_run_records_and_saves(tmp_path):
-    # functional checks: a tolerant watchdog (its timing is tested on a simulated clock in test_loop)
-    import os
-
-    cfg = {"rate": 200, "duration": 1.0, "input": {"kind": "simulated", "seed": 2}, "watchdog_periods": 20,
-           "record": str(tmp_path / "rec"), "save": str(tmp_path / "ac.npz"), "realtime": True,
-           "cpu": max(os.sched_getaffinity(0))}  # the loop pinned, the writer on the other CPUs
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # SCHED_FIFO refused where unprivileged
-        out = run_live(cfg, echo=lambda s: None)
-    # a second at 200 Hz: every period is either stepped or, after a stall of the machine, skipped (missed)
-    assert out["stopped_by"] is None and 199 <= out["steps"] + out["missed"] <= 200 and out["steps"] >= 100
-    ac = load_checkpoint(tmp_path / "ac.npz")
-    assert ac.steps >= out["steps"] - 1
-    msgs = list(Playback(tmp_path / "rec"))
-    topics = {m.topic for m in msgs}
-    assert {"/emg", "/targets", "/arm/joint_states", "/command", "/reward", "/events"} <= topics
-    cmds = [m.data for m in msgs if m.topic == "/command"]
-    assert np.all(np.abs(np.array(cmds)) <= 1023) and np.array_equal(cmds[-1], [0.0, 0.0])
-    # the recording drives the same loop as input; this loop busy-waits for its deadlines on its own CPU
-    out2 = run_live({"rate": 200, "duration": 0.5, "input": {"kind": "playback", "path": str(tmp_path / "rec")},
-                     "watchdog_periods": 20, "spin": True, "cpu": max(os.sched_getaffinity(0))},
-                    echo=lambda s: None)
-    assert out2["steps"] > 80 and out2["cpu_fraction"] > 0.3 > out["cpu_fraction"]  # about 1.0 and 0.1
+def tracks(path):
+    return Playback(path).load()
 
 
-def _writer_pids() -> list[int]:
-    """This process's recorder writer processes (from /proc)."""
-    import os
-    from pathlib import Path
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(PRESETS))
+def test_each_preset_runs_on_its_simulated_subject(name, tmp_path):
+    p = PRESETS[name]
+    ctl = {"prelearning_s": 1.0} if p.family == "pilarski2013" else {}
+    r = live({"preset": name, "duration": 3.0, "input": {"kind": "simulated", "speed": 4.0}, "controller": ctl,
+              "record": {"path": str(tmp_path / "rec")}, "save": str(tmp_path / "ck.npz")})
+    assert r.ok and r.stopped_by is None
+    assert r.summary["steps"] == int(3.0 * p.rate)  # the duration is session time: steps, whatever is skipped
+    tr = tracks(tmp_path / "rec")
+    assert {"/arm/joint_states", "/arm/command", "/controller/command", "/task/targets"} <= set(tr)
+    assert len(tr["/controller/command"].ns) == r.summary["steps"]
+    sent = tr["/arm/command"].values
+    assert np.array_equal(sent[-1], np.zeros(sent.shape[1]))  # the stop's zero command is the last one recorded
+    pos = tr["/arm/joint_states"]
+    lim = np.array(json.loads((tmp_path / "rec" / "session.json").read_text())["parts"]["arm"]["limits"])
+    assert (pos.values >= lim[:, 0] - 1e-9).all() and (pos.values <= lim[:, 1] + 1e-9).all()
+    if p.family == "pilarski2011":
+        assert (np.abs(sent) <= 1023).all() and np.array_equal(sent, np.round(sent))  # AX-12 integer units
+    if p.family != "pilarski2011":
+        assert np.isfinite(tr["/controller/predictions"].values).all()
+    learned = load_learners(tmp_path / "ck.npz")
+    assert set(learned) == set(p.learners(load_live_config({"preset": name})))
+    events = [e for _, e in tr["/session/events"].events()]
+    assert events[0] == "started" and events[-1] == "stopped: duration reached"
 
-    pids = []
-    for d in Path("/proc").iterdir():
-        try:
-            if d.name.isdigit() and b"_writer_main" in (d / "cmdline").read_bytes():
-                if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == os.getpid():
-                    pids.append(int(d.name))
-        except OSError:
-            continue
-    return pids
+
+def _replication_2011(rec, seed=0):
+    """The 2011 learner the replication builds, run over the recorded observations and rewards (its compiled
+    whole-recording path, not the live step)."""
+    from myolearn.experiments.presets.pilarski2011 import AC2011Params, coder_2011, learner_2011
+
+    tr = tracks(rec)
+    js = tr["/arm/joint_states"]
+    names = list(js.labels)
+    O = np.column_stack([js.values[:, names.index("elbow")], js.values[:, names.index("wrist_flexion")],
+                         tr["/source/emg"].values])
+    R = np.zeros(len(O))
+    R[1:] = tr["/reward/reward"].values[1:, 0]
+    ac = learner_2011(AC2011Params(), coder_2011(), seed=seed)
+    acts = ac.run(O, R)
+    return ac, acts, tr
 
 
-def test_a_failed_recorder_stops_the_run_and_the_checkpoint_is_still_saved(tmp_path):
-    import os
-    import threading
+@pytest.mark.slow
+def test_2011_replay_and_replication_are_bit_for_bit(tmp_path):
+    """A live run recorded, replayed through the live runtime, and the replication's learner run over the same
+    recorded data: three learners, identical to the last bit."""
+    live({"preset": "pilarski2011/goal", "duration": 6.0, "input": {"kind": "simulated", "speed": 8.0, "seed": 3},
+          "record": {"path": str(tmp_path / "rec")}, "save": str(tmp_path / "a.npz")})
+    r = live({"preset": "pilarski2011/goal", "input": {"kind": "playback", "path": str(tmp_path / "rec"),
+                                                        "speed": 8.0}, "save": str(tmp_path / "b.npz")})
+    assert r.ok and r.stopped_by == "end of recording" and r.summary["steps"] == 6 * 200 + 1
+    a, b = (load_learners(tmp_path / f)["actor_critic"] for f in ("a.npz", "b.npz"))
+    ac, acts, tr = _replication_2011(tmp_path / "rec")
+    assert a.steps == b.steps == ac.steps == 1200
+    assert np.array_equal(a.W, b.W) and np.array_equal(a.W, ac.W)
+    assert np.array_equal(tr["/controller/command"].values, acts)  # every command the live learner sent
+    assert a.W[:, 0].any()  # it learned something: the comparison is not of zeros
 
-    def kill_writer():
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline:
-            pids = _writer_pids()
-            if pids and (tmp_path / "rec" / "segment_00001").exists():  # the loop has run for a second
-                for pid in pids:
-                    os.kill(pid, signal.SIGKILL)
-                return
-            time.sleep(0.05)
 
-    killer = threading.Thread(target=kill_writer, daemon=True)
-    killer.start()
-    cfg = {"rate": 200, "duration": 10.0, "input": {"kind": "simulated"}, "watchdog_periods": 20,
-           "record": str(tmp_path / "rec"), "save": str(tmp_path / "ac.npz")}
-    t0 = time.monotonic()
-    with pytest.raises(RuntimeError, match="writer process"):
-        run_live(cfg, echo=lambda s: None)
-    assert time.monotonic() - t0 < 9.0  # stopped at the failure, not at the end
-    killer.join()
-    assert load_checkpoint(tmp_path / "ac.npz").steps > 10
-    assert sum(1 for _ in Playback(tmp_path / "rec")) > 0  # the closed segments
+@pytest.mark.slow
+def test_vasan_predictions_equal_the_replications_learner_on_the_recording(tmp_path):
+    from myolearn.experiments.presets.vasan2017 import VasanParams, coder_vasan, horde_vasan
+
+    live({"preset": "vasan2017/lfd", "duration": 8.0, "input": {"kind": "simulated", "speed": 8.0},
+          "record": {"path": str(tmp_path / "rec")}})
+    tr = tracks(tmp_path / "rec")
+    js = tr["/arm/joint_states"]
+    e = list(js.labels).index("elbow")
+    X_in = np.column_stack([js.values[:, e], js.velocity[:, e], tr["/source/class"].values[:, 0],
+                            tr["/source/emg"].values[:, 0]])
+    coder = coder_vasan(VasanParams())  # the replication's coder: the elbow over [0, 1.6] rad
+    horde = horde_vasan(VasanParams(), coder)
+    C = tr["/task/targets"].values
+    P = horde.learn_batch(coder.indices_batch(X_in), C[1:]) * (1 - horde.gamma)
+    live_P = tr["/controller/predictions"].values
+    assert np.array_equal(P, live_P) and np.abs(live_P).max() > 0.05
+
+
+def test_playback_ends_the_run_and_a_corrupted_segment_is_named(tmp_path):
+    live({"preset": "pilarski2011/goal", "duration": 3.0, "input": {"kind": "simulated", "speed": 8.0},
+          "record": {"path": str(tmp_path / "rec")}})
+    seg = sorted((tmp_path / "rec").glob("segment_00001/*.mcap"))[0]
+    data = bytearray(seg.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    seg.write_bytes(bytes(data))
+    play = {"preset": "pilarski2011/goal", "input": {"kind": "playback", "path": str(tmp_path / "rec"), "speed": 8.0}}
+    with pytest.raises(ConfigError, match=f"config key 'input.path'.*{seg.name}"):
+        live(play)
+    r = live({**play, "input": {**play["input"], "skip_corrupt": True}, "record": {"path": str(tmp_path / "re")}})
+    # the damaged second is skipped and counted; its span is held (sample-and-hold), the run ends at the end
+    assert r.stopped_by == "end of recording" and r.summary["steps"] == 3 * 200 + 1
+    assert json.loads((tmp_path / "re" / "session.json").read_text())["parts"]["source"]["corrupt"] == 1
+    emg = tracks(tmp_path / "re")["/source/emg"].values
+    held = emg[200:400]  # the second whose segment was skipped: the last value before it, held
+    assert (held == emg[199]).all() and not (emg[400:600] == emg[199]).all()
+
+
+def test_a_checkpoint_of_another_kind_is_refused_before_anything_moves(tmp_path):
+    live({"preset": "vasan2017/lfd", "duration": 0.5, "input": {"kind": "simulated", "speed": 4.0},
+          "save": str(tmp_path / "v.npz")})
+    with pytest.raises(ConfigError) as e:
+        build_session(load_live_config({**QUIET, "preset": "pilarski2011/goal",
+                                        "controller": {"checkpoint": str(tmp_path / "v.npz")}}))
+    msg = str(e.value)
+    assert "controller.checkpoint" in msg and "v.npz" in msg and "Horde" in msg and "ActorCritic" in msg
+
+
+def _cli(*args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "myolearn.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
 
 
 @pytest.mark.slow
 def test_sigterm_stops_safely(tmp_path):
     cfg = tmp_path / "c.json"
-    cfg.write_text(json.dumps({"rate": 200, "input": {"kind": "simulated"}, "record": str(tmp_path / "rec"),
-                               "save": str(tmp_path / "ac.npz"), "watchdog_periods": 20}))
-    p = subprocess.Popen([sys.executable, "-m", "myolearn.cli", "live", "--config", str(cfg)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    # Stop it once the loop has run for a recorded second (the second segment opened), however long the start
-    # (imports, numba compilation) took on this machine: a fixed sleep raced the start on a slow CI host.
-    deadline = time.monotonic() + 60
-    while not (tmp_path / "rec" / "segment_00001").exists():
+    cfg.write_text(json.dumps({**QUIET, "preset": "pilarski2011/goal", "record": {"path": str(tmp_path / "rec")},
+                               "save": str(tmp_path / "ac.npz")}))
+    p = _cli("live", "--config", str(cfg))
+    deadline = time.monotonic() + 90
+    while not (tmp_path / "rec" / "segment_00001").exists():  # the loop has recorded a second
         assert p.poll() is None, p.communicate()[1]
-        assert time.monotonic() < deadline, "the live run did not record a second within 60 s"
+        assert time.monotonic() < deadline, "the live run did not record a second within 90 s"
         time.sleep(0.05)
     p.send_signal(signal.SIGTERM)
-    out, err = p.communicate(timeout=30)
+    out, err = p.communicate(timeout=60)
     assert p.returncode == 0, err
     assert json.loads(out)["stopped_by"] == "stop"
-    assert load_checkpoint(tmp_path / "ac.npz").steps > 100
+    assert load_learners(tmp_path / "ac.npz")["actor_critic"].steps > 100
     pb = Playback(tmp_path / "rec")
-    msgs = list(pb)
-    assert not pb.skipped  # the recording was closed
-    assert [m.data for m in msgs if m.kind == "event"][-1] == "stopped"
-    assert np.array_equal([m.data for m in msgs if m.topic == "/command"][-1], [0.0, 0.0])
+    tr = pb.load()
+    assert not pb.skipped  # every segment closed
+    assert [e for _, e in tr["/session/events"].events()][-1] == "stopped: stop"
+    assert np.array_equal(tr["/arm/command"].values[-1], [0, 0, 0, 0, 0])
 
 
-def test_dynamixel_arm_through_the_sdk(tmp_path):
-    pytest.importorskip("dynamixel_sdk")
-    from myolearn.arms.virtual_dynamixel import VirtualDynamixelBus
+class Coach(Hook):
+    """A test's hook: does nothing unless a subclass says so."""
 
-    with VirtualDynamixelBus(1, ids=[2, 4], positions=[512, 512], limits=[(200, 800), (200, 800)]) as vb:
-        cfg = {"rate": 50, "duration": 1.0, "input": {"kind": "simulated"},
-               "arm": {"kind": "dynamixel", "port": vb.port, "protocol": 1, "ids": [2, 4],
-                       "limits": [[300, 700], [300, 700]]}, "watchdog_periods": 20}
-        out = run_live(cfg, echo=lambda s: None)
-        assert out["steps"] >= 40
-        assert vb.packets > 4 * out["steps"]  # real SDK packets every step
-        assert vb.value(2, "torque") == 0 and vb.value(4, "torque") == 0  # torque off at the end
-        assert 300 <= vb.value(2, "present_position") <= 700
+    name = "coach"
 
 
-def test_commands_published_on_lsl():
-    pylsl = pytest.importorskip("pylsl")
+def _lsl_outlet(name, type_, channels, rate, fmt="float32"):
+    import pylsl
+
+    info = pylsl.StreamInfo(name, type_, channels, rate, fmt, f"{name}-src")
+    return pylsl.StreamOutlet(info)
+
+
+@pytest.mark.slow
+def test_an_lsl_source_gone_silent_stops_the_run_by_the_watchdog(tmp_path):
+    """The EMG stream stops: after the stall timeout the run stops (zero velocity, recorded), exit non-zero."""
     import threading
     import uuid
 
-    name = f"myolearn-{uuid.uuid4().hex[:8]}"
-    got: list = []
+    name = f"emg-{uuid.uuid4().hex[:8]}"
+    out = _lsl_outlet(name, "EMG", 4, 200.0)
+    stop = threading.Event()
 
-    def listen():
-        res = pylsl.resolve_byprop("name", name, timeout=10.0)
-        inlet = pylsl.StreamInlet(res[0])
-        t0 = time.time()
-        while time.time() - t0 < 6 and len(got) < 50:
-            chunk, _ = inlet.pull_chunk(timeout=0.2)
-            got.extend(chunk)
+    def push():
+        t_end = time.monotonic() + 2.0  # two seconds of EMG, then silence
+        while time.monotonic() < t_end and not stop.is_set():
+            out.push_chunk(np.random.default_rng().normal(size=(10, 4)).tolist())
+            time.sleep(0.05)
 
-    th = threading.Thread(target=listen)
+    th = threading.Thread(target=push, daemon=True)
     th.start()
-    run_live({"rate": 100, "duration": 3.0, "input": {"kind": "simulated"}, "publish": name, "watchdog_periods": 20},
-             echo=lambda s: None)
+    r = run_live({"preset": "pilarski2011/goal", "input": {"kind": "lsl", "name": name},
+                  "console": {"enabled": False}, "loop": {"watchdog_periods": 1000, "stall_timeout": 0.5},
+                  "record": {"path": str(tmp_path / "rec")}, "save": str(tmp_path / "ac.npz")}, echo=lambda s: None)
+    stop.set()
+    assert r.stopped_by == "stall" and not r.ok
+    tr = tracks(tmp_path / "rec")
+    events = [e for _, e in tr["/session/events"].events()]
+    assert any(e.startswith("watchdog: stall") for e in events) and events[-1] == "stopped: stall"
+    assert np.array_equal(tr["/arm/command"].values[-1], np.zeros(5))
+    assert load_learners(tmp_path / "ac.npz")["actor_critic"].steps > 50
+
+
+@pytest.mark.slow
+def test_key_presses_from_an_lsl_button_box_reach_the_learner(tmp_path):
+    """Markers "+" and "-" from a button box are presses of +0.5 and -0.5, through the paper's trace."""
+    import threading
+    import uuid
+
+    name = f"buttons-{uuid.uuid4().hex[:8]}"
+    out = _lsl_outlet(name, "Markers", 1, 0.0, "string")
+    sent: list[str] = []
+    ready = threading.Event()
+
+    class Ready(Coach):  # begun after the markers hook: its inlet is open
+        def begin(self, info):
+            ready.set()
+
+    def press():
+        assert ready.wait(60)
+        for k in range(20):
+            sent.append("+" if k % 4 else "-")
+            out.push_sample([sent[-1]])
+            time.sleep(0.05)
+
+    th = threading.Thread(target=press, daemon=True)
+    th.start()
+    r = live({"preset": "pilarski2011/human", "duration": 6.0,
+              "reward": {"kind": "human", "markers": {"name": name, "type": None}},
+              "record": {"path": str(tmp_path / "rec")}}, hooks=[Ready()])
     th.join()
-    a = np.array(got)
-    assert len(a) >= 50 and a.shape[1] == 3
-    assert np.all(np.abs(a[:, :2]) <= 1023) and set(np.unique(a[:, 2])) <= {0.0, 1.0, -0.5}
+    tr = tracks(tmp_path / "rec")
+    presses = [p for _, text in tr["/reward/presses"].events() for p in text.split("; ")]
+    assert presses == ["+0.5" if s == "+" else "-0.5" for s in sent]
+    assert r.summary["presses"] == 20
+    rew = tr["/reward/reward"].values[:, 0]
+    pr = np.zeros(len(rew))
+    for ns, text in tr["/reward/presses"].events():
+        pr[np.searchsorted(tr["/reward/reward"].ns, ns)] = sum(float(x) for x in text.split("; "))
+    trace, expect = 0.0, np.zeros(len(rew))
+    for k in range(1, len(rew)):  # r_{t+1} = 0.01 r_t + r_h, zero below 1e-3 (the paper's trace)
+        trace = 0.01 * trace + pr[k]
+        trace = 0.0 if abs(trace) < 1e-3 else trace
+        expect[k] = trace
+    assert np.array_equal(rew[1:], expect[1:])
+
+
+@pytest.mark.slow
+def test_calibration_then_reuse_by_name(tmp_path):
+    """Rest, then each channel contracting: the saved calibration maps rest to 0 and the contraction to 1."""
+    import threading
+    import uuid
+
+    name = f"emg-{uuid.uuid4().hex[:8]}"
+    out = _lsl_outlet(name, "EMG", 4, 200.0)
+    level = {"v": np.full(4, 0.05)}
+    stop = threading.Event()
+
+    def push():
+        rng = np.random.default_rng(1)
+        while not stop.is_set():
+            out.push_chunk((level["v"] * np.sign(rng.normal(size=(10, 4)))).tolist())  # |x| is the level
+            time.sleep(0.05)
+
+    th = threading.Thread(target=push, daemon=True)
+    th.start()
+
+    class Person(Coach):  # relaxes, then contracts each channel in turn, as the session cues
+        def event(self, t, text):
+            if text.startswith("calibration: contract channel"):
+                c = int(text.split("channel ")[1].split()[0]) - 1
+                level["v"] = np.full(4, 0.05)
+                level["v"][c] = 0.8 + 0.1 * c
+            elif text == "calibration: rest":
+                level["v"] = np.full(4, 0.05)
+
+    base = {"preset": "pilarski2011/goal", "input": {"kind": "lsl", "name": name, "emg": {"tau": 0.3}},
+            "loop": {"watchdog_periods": 1000, "stall_timeout": 5.0}, "console": {"enabled": False}}
+    folder = tmp_path / "cal"
+    r = run_live({**base, "duration": 12.0, "calibration": {"name": "alice", "rest_s": 2.0, "contraction_s": 2.0,
+                                                            "folder": str(folder)}},
+                 hooks=[Person()], echo=lambda s: None)
+    stop.set()
+    assert r.ok
+    doc = json.loads((folder / "alice.json").read_text())
+    assert np.allclose(doc["rest"], 0.05, atol=0.01)
+    assert np.allclose(doc["max"], [0.8, 0.9, 1.0, 1.1], atol=0.05)
+    cfg = load_live_config({**base, "calibration": {"use": "alice", "folder": str(folder)}})
+    assert cfg.calibration.use == "alice"
+    with pytest.raises(ConfigError, match="no saved calibration 'bob'"):
+        load_live_config({**base, "calibration": {"use": "bob", "folder": str(folder)}})
+
+
+def test_cli_live_runs_a_preset_and_exits_0(tmp_path):
+    p = _cli("live", "--preset", "pilarski2013/direct-w-reactive", "--duration", "2", "--speed", "4",
+             "--no-console", "--record", str(tmp_path / "rec"))
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err
+    s = json.loads(out)
+    assert s["stopped_by"] is None and s["steps"] == 60
+    assert os.path.isdir(tmp_path / "rec")
+
+
+@pytest.mark.slow
+def test_a_full_disk_stops_the_run_with_a_clear_error_and_the_closed_segments_stay_whole(tmp_path, small_tmpfs):
+    """Recording onto a 1 MiB tmpfs (a private mount namespace): the run stops safely with an error naming the
+    segment's file, exit 1; every segment closed before it reads back, and the checkpoint is saved."""
+    mnt, out = tmp_path / "mnt", tmp_path / "out"
+    mnt.mkdir()
+    out.mkdir()
+    cfg = out / "c.json"
+    cfg.write_text(json.dumps({**QUIET, "preset": "pilarski2011/goal", "duration": 120.0,
+                               "input": {"kind": "simulated", "speed": 5.0}, "record": {"path": str(mnt / "s")},
+                               "save": str(out / "ac.npz")}))
+    cmd = ('mount -t tmpfs -o size=1m tmpfs "$1" && "$2" -m myolearn.cli live --config "$3" > "$4/out.json" '
+           '2> "$4/err.txt"; echo $? > "$4/rc"; cp -a "$1/s" "$4"/')
+    p = subprocess.run([*small_tmpfs, cmd, "sh", str(mnt), sys.executable, str(cfg), str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    err = (out / "err.txt").read_text()
+    assert (out / "rc").read_text().strip() == "1", err
+    assert "disk full" in err and ".mcap" in err and "Traceback" not in err
+    pb = Playback(out / "s", skip_corrupt=False)
+    closed = [d for d in sorted((out / "s").glob("segment_*")) if (d / "metadata.yaml").exists()]
+    assert len(closed) >= 3 and pb.skipped  # the segment being written when the disk filled is left open
+    msgs = pb.load()["/source/emg"]
+    assert len(msgs.ns) == 200 * len(closed)  # every closed second whole: 200 steps each
+    assert load_learners(out / "ac.npz")["actor_critic"].steps >= len(msgs.ns)
+
+
+@pytest.mark.slow
+def test_vasan_live_with_a_camera_in_its_own_process_records_classes_and_frames(tmp_path):
+    """A video of the three objects (rendered, written by OpenCV): the camera process classifies its frames,
+    the loop reads the class (sample and hold), the frames are recorded as CompressedImage."""
+    import cv2
+
+    from myolearn.signals import SceneRenderer
+
+    fps, each = 20.0, 40  # 2 s per object
+    truth = np.repeat([1, 2, 3], each)
+    r = SceneRenderer(120, 160, seed=5)
+    video = tmp_path / "objects.avi"
+    w = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), fps, (160, 120))
+    for o in truth:
+        w.write(np.ascontiguousarray(r.render(int(o))[:, :, ::-1]))  # OpenCV writes BGR
+    w.release()
+    res = live({"preset": "vasan2017/lfd", "duration": 6.0, "input": {"kind": "simulated", "speed": 2.0},
+                "camera": {"path": str(video), "speed": 2.0, "loop": False},
+                "record": {"path": str(tmp_path / "rec")}})
+    tr = tracks(tmp_path / "rec")
+    frames = tr["/source/frame"]
+    assert res.ok and tr["/source/frame"].kind == "image" and 60 <= len(frames.ns) <= len(truth)
+    assert frames.frame(0).shape == (120, 160, 3)
+    cls = tr["/source/class"].values[:, 0]
+    t = tr["/source/class"].ns / 1e9  # session time; the video started with the loop (within its start-up)
+    seen = cls[cls > 0]
+    assert set(np.unique(seen)) == {1.0, 2.0, 3.0}
+    # the class follows the video's order: each object's steps come after the last one's
+    order = [int(c) for i, c in enumerate(seen) if i == 0 or c != seen[i - 1]]
+    assert order == [1, 2, 3], order
+    assert res.stopped_by in (None, "end of recording") and t[-1] > 5.0  # the video's 6 s (the source ends with it)
+
+
+def test_a_real_arm_on_a_dynamixel_bus_runs_the_2011_learner(tmp_path):
+    """The Smart Arm's elbow and wrist on a virtual bus through the real SDK: commands every step, within the
+    limits, torque off at the end."""
+    from myolearn.arms.virtual_dynamixel import VirtualDynamixelBus
+
+    with VirtualDynamixelBus(1, ids=[2, 4], positions=[512, 512], limits=[(0, 1023), (0, 1023)]) as vb:
+        r = live({**ON_A_VIRTUAL_BUS, "preset": "pilarski2011/goal", "rate": 50.0, "duration": 2.0,
+                  "arm": {"kind": "dynamixel", "profile": "smart_arm", "port": vb.port,
+                          "joints": {"elbow": 2, "wrist_flexion": 4},
+                          "limits": {"elbow": [300, 700], "wrist_flexion": [300, 700]}, "timeout_ms": 20.0}})
+        assert r.ok and r.summary["steps"] == 100
+        goals = [v for _, _, _, _, v in vb.writes(2, "goal_position")]
+        assert len(goals) >= 100 and all(300 <= g <= 700 for g in goals)  # the bus, not the servo, kept the limits
+        assert vb.value(2, "torque") == 0 and vb.value(4, "torque") == 0
+
+
+class _DropAt(Coach):
+    """Unplugs servo ``sid`` of a virtual bus at session step ``k``."""
+
+    def __init__(self, vb, sid: int, k: int) -> None:
+        self.vb, self.sid, self.k, self.n = vb, sid, k, 0
+
+    def step(self, t, values):
+        self.n += 1
+        if self.n == self.k:
+            self.vb.drop(self.sid)
+
+
+def test_a_servo_that_stops_answering_stops_the_run_safely(tmp_path):
+    """Within 3 periods: the other servo at zero velocity then torque off, the recording closed and readable,
+    the checkpoint saved, and the error names the servo."""
+    from myolearn.arms.dynamixel import DynamixelError
+    from myolearn.arms.virtual_dynamixel import VirtualDynamixelBus
+
+    with VirtualDynamixelBus(1, ids=[2, 4], positions=[512, 512], limits=[(0, 1023), (0, 1023)]) as vb:
+        with pytest.raises(DynamixelError) as e:
+            # 30 Hz, 20 ms per try, 3 tries: a dead servo is found within 60 ms, under 3 periods (100 ms), and a
+            # loaded host's late answer is not taken for a dead servo
+            live({**ON_A_VIRTUAL_BUS, "preset": "pilarski2011/goal", "rate": 30.0, "duration": 20.0,
+                  "arm": {"kind": "dynamixel", "profile": "smart_arm", "port": vb.port,
+                          "joints": {"elbow": 2, "wrist_flexion": 4}, "timeout_ms": 20.0},
+                  "record": {"path": str(tmp_path / "rec")}, "save": str(tmp_path / "ac.npz")},
+                 hooks=[_DropAt(vb, 4, 40)])
+        assert "servo 4" in str(e.value) and "wrist_flexion" in str(e.value) and vb.port in str(e.value)
+        w2 = vb.writes(2)
+        torque_off = [seq for seq, _, _, f, v in w2 if f == "torque" and v == 0]
+        assert torque_off, "the answering servo's torque was not switched off"
+        # its last goal before the torque went off holds its present position: zero velocity
+        last_goal = [v for seq, _, _, f, v in w2 if f == "goal_position" and seq < torque_off[-1]][-1]
+        assert abs(last_goal - vb.value(2, "present_position")) <= 1
+        assert vb.value(2, "torque") == 0
+    pb = Playback(tmp_path / "rec")
+    tr = pb.load()
+    assert not pb.skipped  # closed
+    assert len(tr["/controller/command"].ns) <= 40 + 3  # stopped within 3 periods of the servo going silent
+    events = [t for _, t in tr["/session/events"].events()]
+    assert events[-1].startswith("stopped: fault: servo 4 (wrist_flexion)")
+    assert load_learners(tmp_path / "ac.npz")["actor_critic"].steps >= 39
+
+
+@pytest.mark.slow
+def test_cli_a_servo_fault_exits_1_naming_the_servo(tmp_path):
+    from myolearn.arms.virtual_dynamixel import VirtualDynamixelBus
+
+    with VirtualDynamixelBus(1, ids=[2, 4], positions=[512, 512]) as vb:
+        p = _cli("live", "--preset", "pilarski2011/goal", "--no-console", "--record", str(tmp_path / "rec"),
+                 "--config", str(_write(tmp_path / "c.json", {
+                     "rate": 30.0, "loop": ON_A_VIRTUAL_BUS["loop"],
+                     "arm": {"kind": "dynamixel", "profile": "smart_arm", "port": vb.port,
+                             "joints": {"elbow": 2, "wrist_flexion": 4}, "timeout_ms": 20.0}})))
+        deadline = time.monotonic() + 90
+        while not (tmp_path / "rec" / "segment_00001").exists():
+            assert p.poll() is None, p.communicate()[1]
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        vb.drop(2)
+        out, err = p.communicate(timeout=60)
+    assert p.returncode == 1, err
+    assert "servo 2 (elbow)" in err and "Traceback" not in err
+
+
+def _write(path, cfg):
+    path.write_text(json.dumps(cfg))
+    return path

@@ -1,4 +1,5 @@
-"""The 2011 replication: the paper's configuration, and a short run that must beat a still arm."""
+"""The 2011 replication: the paper's configuration, a short run that must beat a still arm, and its
+checkpoints, which the live presets take."""
 
 from __future__ import annotations
 
@@ -7,16 +8,25 @@ import json
 import numpy as np
 import pytest
 
+from myolearn.config import ConfigError
+from myolearn.experiments.live import build_session, load_live_config, run_live
 from myolearn.experiments.pilarski2011 import (
     MYO_POSES,
     Config2011,
     Task2011,
     dymnz_session,
-    make_learner,
+    evaluate,
     myo_session,
     run_2011,
     simulated_session,
 )
+from myolearn.experiments.presets import PRESETS
+from myolearn.experiments.presets.pilarski2011 import AC2011Params, learner_2011
+from myolearn.learn import ActorCritic
+from myolearn.runtime import load_learners
+from myolearn.runtime.checkpoint import compatibility, read_checkpoint
+
+QUIET = {"console": {"enabled": False}, "loop": {"watchdog_periods": 1000}}
 
 
 def test_papers_configuration():
@@ -24,7 +34,7 @@ def test_papers_configuration():
     task = Task2011(simulated_session(10.0, 0))
     tiles = task.tiles()
     assert (tiles.n_features, tiles.n_active) == (4_636_426, 101)
-    ac = make_learner(cfg, tiles, 0)
+    ac = learner_2011(cfg, tiles, 0)  # the live preset's learner, with the replication's parameters
     assert ac.alpha_v == pytest.approx(0.1 / 101) and ac.alpha_mu == pytest.approx(0.01 / 101)
     assert ac.alpha_sigma == ac.alpha_mu and (ac.gamma, ac.lambda_v, ac.lambda_w) == (0.99, 0.3, 0.3)
     assert (ac.sigma_c, ac.sigma_min, ac.action_low[0], ac.action_high[0]) == (1023, 1, -1023, 1023)
@@ -76,3 +86,57 @@ def test_goal_policy_on_real_myo_emg(shared_data, tmp_path):
     # arm's wrist is on target whenever the pose keeps the wrist at 0 (rest, fist), so the elbow is the joint
     assert m["goal"]["test_both"] > still["both"] + 0.3
     assert m["goal"]["test_on_target"][0] > still["on_target"][0] + 0.3
+
+
+def _without_seed(params: dict) -> dict:
+    return {k: v for k, v in params.items() if k != "seed"}
+
+
+def test_checkpoints_are_the_live_presets_learners(tmp_path):
+    """Each trained learner is saved as the live preset's learner; ``myolearn live`` goes on with it."""
+    cfg = Config2011.quick(session_s=20.0, goal_steps=3000, human_steps=1000, stage_steps=500)
+    out = tmp_path / "run"
+    m = run_2011(cfg, out, progress=False, echo=lambda s: None)
+    files = {"goal.npz": "pilarski2011/goal", "human.npz": "pilarski2011/human",
+             "human-long-trace.npz": "pilarski2011/human"}
+    assert {f: d["preset"] for f, d in m["checkpoints"].items()} == files
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == sorted(files)
+    for file, name in files.items():
+        path = out / "checkpoints" / file
+        got = load_learners(path)
+        assert list(got) == ["actor_critic"] and isinstance(got["actor_critic"], ActorCritic)
+        # saved after training, before the evaluation: an action from start(), then one per training step
+        assert got["actor_critic"].steps == 1 + (3000 if file == "goal.npz" else 1000)
+        live = load_live_config({"preset": name, "controller": {"learner": cfg.part(AC2011Params).to_json()}})
+        fresh = PRESETS[name].learners(live)
+        assert list(fresh) == ["actor_critic"]
+        assert compatibility(fresh["actor_critic"], got["actor_critic"]) == []
+        # the same class, tile coder and parameters (the seed aside: the replication's is per trial)
+        assert _without_seed(got["actor_critic"].params()) == _without_seed(fresh["actor_critic"].params())
+        assert read_checkpoint(path)[0]["extra"]["config"] == cfg.to_json()
+    # exactly the trained learner: the replication's evaluation on its training session, run again from the
+    # checkpoint, gives the run's numbers (a fresh learner would not)
+    train = simulated_session(cfg.session_s, cfg.seed * 1000 + 1)
+    ac = load_learners(out / "checkpoints" / "goal.npz")["actor_critic"]
+    assert evaluate(Task2011(train), ac)["on_target"] == m["goal"]["train_on_target"]
+    assert evaluate(Task2011(train), learner_2011(cfg, Task2011(train).tiles(), 0))["on_target"] != \
+        m["goal"]["train_on_target"]
+
+
+def test_the_lab_goes_live_with_what_the_replication_learned(tmp_path):
+    cfg = Config2011.quick(session_s=20.0, goal_steps=2000, human_steps=500, stage_steps=300)
+    run_2011(cfg, tmp_path / "run", progress=False, echo=lambda s: None)
+    ck = tmp_path / "run" / "checkpoints" / "goal.npz"
+    r = run_live({**QUIET, "preset": "pilarski2011/goal", "duration": 0.5, "input": {"kind": "simulated",
+                  "speed": 4.0, "minutes": 0.5}, "controller": {"checkpoint": str(ck), "learn": False},
+                  "save": str(tmp_path / "after.npz")}, echo=lambda s: None)
+    assert r.ok and r.summary["steps"] == 100  # 0.5 s at 200 Hz
+    before = load_learners(ck)["actor_critic"].get_state()
+    after = load_learners(tmp_path / "after.npz")["actor_critic"]
+    assert after.steps > 2000  # it went on from the checkpoint's step count
+    for key in ("W_rows", "W_vals"):  # learning off: what was learned, unchanged
+        assert np.array_equal(after.get_state()[key], before[key])
+    # a 2011 checkpoint is refused by a preset of another kind, before anything moves
+    with pytest.raises(ConfigError, match="controller.checkpoint.*goal.npz"):
+        build_session(load_live_config({**QUIET, "preset": "pilarski2013/w-predictive-acrl",
+                                        "controller": {"checkpoint": str(ck)}}))

@@ -1,4 +1,5 @@
-"""The 2013 replication, short runs: what holds in a few minutes of learning, with margins."""
+"""The 2013 replication, short runs: what holds in a few minutes of learning, with margins; its checkpoints,
+which the live presets take."""
 
 from __future__ import annotations
 
@@ -7,7 +8,9 @@ import json
 import numpy as np
 import pytest
 
-from myolearn.cli import main
+from myolearn.config import ConfigError
+from myolearn.experiments import EXPERIMENTS
+from myolearn.experiments.live import build_session, load_live_config, run_live
 from myolearn.experiments.pilarski2013 import (
     ACRL,
     CONTROLLERS,
@@ -15,8 +18,17 @@ from myolearn.experiments.pilarski2013 import (
     acrl_coder,
     lead_times,
     prediction_coder,
+    predictions,
     run_2013,
+    user_stream,
 )
+from myolearn.experiments.presets import PRESETS
+from myolearn.experiments.presets.pilarski2013 import CONTROLLER_SLUGS, ACRL2013Params, Prediction2013Params
+from myolearn.learn import ActorCritic, Horde
+from myolearn.runtime import load_learners
+from myolearn.runtime.checkpoint import compatibility, read_checkpoint
+
+QUIET = {"console": {"enabled": False}, "loop": {"watchdog_periods": 1000}}
 
 
 def test_tile_codings_are_the_papers():
@@ -32,7 +44,7 @@ def test_protocol_numbers():
     cfg = Config2013()
     assert round(cfg.prelearning_min * 60 * cfg.rate) == 3060 and round(cfg.learning_min * 60 * cfg.rate) == 37800
     assert (cfg.alpha_v, cfg.alpha_mu, cfg.gamma, cfg.lambda_w, cfg.lambda_v) == (0.1, 0.005, 0.96, 0.3, 0.7)
-    assert (cfg.alpha_sigma_online, cfg.alpha_sigma_offline, cfg.sigma_min, cfg.hold_steps) == (0.5, 0.25, 0.01, 3)
+    assert (cfg.alpha_sigma, cfg.alpha_sigma_offline, cfg.sigma_min, cfg.hold_steps) == (0.5, 0.25, 0.01, 3)
     assert (cfg.lambda_p, cfg.gamma_p, cfg.alpha_p, cfg.trials, cfg.offline_passes) == (0.999, 0.97, 0.3, 4, 2.5)
 
 
@@ -64,14 +76,98 @@ def test_quick_run_holds_across_seeds(seed, tmp_path):
 
 @pytest.mark.slow
 def test_config_reruns_identically(tmp_path):
+    """``replicate pilarski2013 --quick --trials 1``, then ``--config`` its config.json (the command line's path:
+    EXPERIMENTS[name].configure, then run)."""
+    exp = EXPERIMENTS["pilarski2013"]
     first = tmp_path / "a"
-    assert main(["replicate", "pilarski2013", "--quick", "--trials", "1", "--out", str(first), "--no-progress"]) == 0
+    exp.run(exp.configure(quick=True, trials=1), first, progress=False, echo=lambda s: None)
     again = tmp_path / "b"
-    assert main(["replicate", "pilarski2013", "--config", str(first / "config.json"), "--out", str(again),
-                 "--no-progress"]) == 0
+    cfg = exp.configure(first / "config.json")
+    assert cfg == Config2013.quick(trials=1)
+    exp.run(cfg, again, progress=False, echo=lambda s: None)
     a = json.loads((first / "metrics.json").read_text())
     b = json.loads((again / "metrics.json").read_text())
     for n in CONTROLLERS:
         assert a["online"][n]["curve_mean"] == b["online"][n]["curve_mean"]
     html = (first / "report.html").read_text()
     assert "data:image/png;base64" in html and "Fidelity notes" in html and "claims" in html
+
+
+def _without_seed(params: dict) -> dict:
+    return {k: v for k, v in params.items() if k != "seed"}
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """1 min of learning (1800 steps at 30 Hz) after the 1.7 min (3060 steps) of pre-learning; 1.5 passes offline."""
+    cfg = Config2013.quick(trials=1, learning_min=1.0, offline_passes=1.5, last_steps=600)
+    out = tmp_path_factory.mktemp("run2013")
+    return cfg, out, run_2013(cfg, out, progress=False, echo=lambda s: None)
+
+
+def test_checkpoints_are_the_live_presets_learners(short_run):
+    cfg, out, m = short_run
+    slugs = list(CONTROLLER_SLUGS)
+    assert slugs == ["direct-w-reactive", "direct-w-predictive", "full-reactive-acrl", "eh-predictive-acrl",
+                     "w-predictive-acrl"]
+    files = {**{f"{s}.npz": f"pilarski2013/{s}" for s in slugs}, **{f"{s}-offline.npz": f"pilarski2013/{s}"
+                                                                   for s in slugs}}
+    assert {f: d["preset"] for f, d in m["checkpoints"].items()} == files
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == sorted(files)
+    live_options = {"predictions": cfg.part(Prediction2013Params).to_json(), "acrl": cfg.part(ACRL2013Params).to_json()}
+    for file, name in files.items():
+        path = out / "checkpoints" / file
+        got = load_learners(path)
+        controller = CONTROLLER_SLUGS[name.split("/")[1]]
+        assert set(got) == ({"predictions", "acrl"} if controller in ACRL else {"predictions"})
+        assert isinstance(got["predictions"], Horde) and all(isinstance(got[k], ActorCritic) for k in got.keys() - {
+            "predictions"})
+        # the prediction learners saw every step once online (3060 + 1800 steps: 4859 transitions), and
+        # pre-learning then 1.5 passes offline (3060 + 2700 steps)
+        assert got["predictions"].steps[0] == (4859 if "offline" not in file else 5759)
+        live = load_live_config({"preset": name, "controller": live_options})
+        fresh = PRESETS[name].learners(live)
+        assert set(fresh) == set(got)
+        for k in fresh:
+            assert compatibility(fresh[k], got[k]) == [], (file, k)
+        if "offline" not in file:  # the same parameters as live (the offline study's alpha_sigma is 0.25)
+            assert {k: _without_seed(v.params()) for k, v in got.items()} == \
+                {k: _without_seed(v.params()) for k, v in fresh.items()}
+        # the live controller tiles the predictions' inputs as the replication did (a Horde does not hold its coder)
+        ctl = PRESETS[name].live_parts(live, None, fresh)[3]
+        live_coder = json.loads(json.dumps(ctl.predictions.coder.config()))
+        assert read_checkpoint(path)[0]["extra"]["coders"]["predictions"] == live_coder
+
+
+def test_checkpoints_hold_the_learned_predictions(short_run):
+    """The online Horde is the one the run learned: learning the same session again gives its weights exactly."""
+    cfg, out, _ = short_run
+    T = 3060 + 1800
+    _, horde = predictions(cfg, user_stream(cfg, cfg.seed * 1000), np.arange(T))
+    saved = load_learners(out / "checkpoints" / "w-predictive-acrl.npz")["predictions"].get_state()
+    mine = horde.get_state()
+    assert set(saved) == set(mine) and len(mine["W_rows"]) > 100
+    for k in mine:
+        assert np.array_equal(saved[k], mine[k]), k
+    offline = load_learners(out / "checkpoints" / "w-predictive-acrl-offline.npz")["predictions"].get_state()
+    assert not np.array_equal(offline["W_vals"], mine["W_vals"])  # the offline study's learners are its own
+
+
+def test_the_lab_goes_live_with_what_the_replication_learned(short_run, tmp_path):
+    _, out, _ = short_run
+    ck = out / "checkpoints" / "w-predictive-acrl.npz"
+    r = run_live({**QUIET, "preset": "pilarski2013/w-predictive-acrl", "duration": 1.0,
+                  "input": {"kind": "simulated", "speed": 4.0},
+                  "controller": {"checkpoint": str(ck), "learn": False, "prelearning_s": 0.0},
+                  "save": str(tmp_path / "after.npz")}, echo=lambda s: None)
+    assert r.ok and r.summary["steps"] == 30  # 1 s at 30 Hz
+    before, after = load_learners(ck), load_learners(tmp_path / "after.npz")
+    for name in ("predictions", "acrl"):
+        for key in ("W_rows", "W_vals"):  # learning off: what was learned, unchanged
+            assert np.array_equal(after[name].get_state()[key], before[name].get_state()[key]), (name, key)
+    # another controller's checkpoint is refused before anything moves, naming the file and what differs
+    with pytest.raises(ConfigError) as e:
+        build_session(load_live_config({**QUIET, "preset": "pilarski2013/eh-predictive-acrl",
+                                        "controller": {"checkpoint": str(ck)}}))
+    assert "controller.checkpoint" in str(e.value) and "w-predictive-acrl.npz" in str(e.value)
+    assert "number of inputs: expected 3, got 2" in str(e.value)

@@ -1,4 +1,5 @@
-"""The Vasan and Pilarski replication, a short run: vision separates the synergies."""
+"""The Vasan and Pilarski replication, a short run: vision separates the synergies; its checkpoints, which the
+live preset takes."""
 
 from __future__ import annotations
 
@@ -7,15 +8,22 @@ import json
 import numpy as np
 import pytest
 
-from myolearn.experiments.vasan2017 import ConfigVasan, _coder, run_vasan, true_returns
+from myolearn.experiments.live import load_live_config
+from myolearn.experiments.presets import PRESETS
+from myolearn.experiments.presets.vasan2017 import VasanParams
+from myolearn.experiments.vasan2017 import ConfigVasan, coder_vasan, run_vasan, true_returns
+from myolearn.learn import Horde
+from myolearn.runtime import load_learners
+from myolearn.runtime.checkpoint import compatibility, read_checkpoint
 
 
 def test_papers_configuration():
     cfg = ConfigVasan()
-    c = _coder(cfg)
+    c = coder_vasan(cfg)
     assert c.n_active == 33 and c.n_features == 8193  # 32 tilings hashed into 8192, plus the bias
     assert (cfg.gamma, cfg.lambda_, cfg.alpha, cfg.passes) == (0.99, 0.7, 0.1, 2)
     assert 1 / (1 - cfg.gamma) / cfg.rate == pytest.approx(1.0)  # the paper's 1 s time scale
+    assert c.ranges[0] == (0.0, 1.6)  # the replication's elbow moves in [0, 1.6] rad
 
 
 def test_true_returns_by_hand():
@@ -38,3 +46,49 @@ def test_vision_separates_synergies(tmp_path):
     assert {c["claim"][:20] for c in saved["claims"]} and all("held" in c for c in saved["claims"])
     for name in ("predictions_wrist_rotation", "predictions_wrist_flexion", "predictions_hand"):
         assert (tmp_path / "run" / f"{name}.png").exists()
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """Half a minute per object to train (3 x 0.5 x 60 x 100 = 9000 steps, two passes), 0.2 min to test."""
+    cfg = ConfigVasan.quick(train_min=0.5, test_min=0.2)
+    out = tmp_path_factory.mktemp("vasan")
+    return cfg, out, run_vasan(cfg, out, progress=False, echo=lambda s: None)
+
+
+def _live(cfg: ConfigVasan, vision: bool):
+    return load_live_config({"preset": "vasan2017/lfd", "input": {"kind": "simulated", "minutes": 0.1},
+                             "controller": {"learner": cfg.part(VasanParams).to_json(), "vision": vision}})
+
+
+def test_checkpoints_are_the_live_presets_learners(short_run):
+    cfg, out, m = short_run
+    files = {"vision.npz": True, "no-vision.npz": False}
+    assert {f: (d["preset"], d["vision"]) for f, d in m["checkpoints"].items()} == \
+        {f: ("vasan2017/lfd", v) for f, v in files.items()}
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == sorted(files)
+    states = {}
+    for file, vision in files.items():
+        path = out / "checkpoints" / file
+        got = load_learners(path)
+        assert list(got) == ["predictions"] and isinstance(got["predictions"], Horde)
+        # saved after the two training passes (2 x 8999 transitions), before the test pass
+        assert got["predictions"].steps[0] == 2 * (9000 - 1)
+        fresh = PRESETS["vasan2017/lfd"].learners(_live(cfg, vision))
+        assert list(fresh) == ["predictions"]
+        assert compatibility(fresh["predictions"], got["predictions"]) == []
+        assert got["predictions"].params() == fresh["predictions"].params()
+        extra = read_checkpoint(path)[0]["extra"]
+        assert extra["coders"]["predictions"] == json.loads(json.dumps(coder_vasan(cfg).config()))
+        assert extra["vision"] is vision and extra["config"] == cfg.to_json()
+        states[file] = got["predictions"].get_state()
+    assert not np.array_equal(states["vision.npz"]["W_vals"], states["no-vision.npz"]["W_vals"])
+
+
+def test_the_live_preset_tiles_the_elbow_as_the_replication(short_run):
+    cfg, out, _ = short_run
+    live = _live(cfg, True)
+    p = PRESETS["vasan2017/lfd"]
+    ctl = p.live_parts(live, None, p.learners(live))[3]
+    saved = read_checkpoint(out / "checkpoints" / "vision.npz")[0]["extra"]["coders"]["predictions"]
+    assert json.loads(json.dumps(ctl.predictions.coder.config())) == saved

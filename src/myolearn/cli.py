@@ -24,69 +24,16 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-EXPERIMENTS = ("pilarski2011", "pilarski2013", "vasan2017")
-
-
-def _experiment(name: str):
-    """(config class, run function) of an experiment, imported on demand."""
-    if name == "pilarski2013":
-        from .experiments.pilarski2013 import Config2013, run_2013
-
-        return Config2013, run_2013
-    if name == "pilarski2011":
-        from .experiments.pilarski2011 import Config2011, run_2011
-
-        return Config2011, run_2011
-    if name == "vasan2017":
-        from .experiments.vasan2017 import ConfigVasan, run_vasan
-
-        return ConfigVasan, run_vasan
-    raise ValueError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS)}")
-
-
-def _config(args: argparse.Namespace, cls):
-    import dataclasses
-
-    if args.config:
-        path = Path(args.config)
-        if not path.exists():
-            raise FileNotFoundError(f"{path}: no such configuration file")
-        try:
-            raw = json.loads(path.read_text())
-        except json.JSONDecodeError as e:
-            raise ValueError(f"{path}: not valid JSON ({e})") from e
-        exp = raw.pop("experiment", args.name)
-        if exp != args.name:
-            raise ValueError(f"{path} configures {exp!r}, not {args.name!r}")
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(raw) - known)
-        if unknown:
-            raise ValueError(f"{path}: unknown key(s) {unknown} for {args.name}; known: {sorted(known)}")
-        cfg = cls(**raw)
-    else:
-        cfg = cls.quick() if args.quick else cls()
-    updates = {}
-    if args.seed is not None:
-        updates["seed"] = args.seed
-    if args.trials is not None:
-        if args.trials < 1:
-            raise ValueError("--trials must be at least 1")
-        updates["trials"] = args.trials
-    if args.data is not None:
-        if not Path(args.data).is_dir():
-            raise FileNotFoundError(f"--data {args.data}: no such folder")
-        updates["data"] = str(args.data)
-    return dataclasses.replace(cfg, **updates)
-
-
 def _cmd_replicate(args: argparse.Namespace) -> int:
     import time
 
-    cls, run = _experiment(args.name)
-    cfg = _config(args, cls)
+    from .experiments import experiment
+
+    exp = experiment(args.name)
+    cfg = exp.configure(args.config, quick=args.quick, seed=args.seed, trials=args.trials, data=args.data)
     out = Path(args.out) if args.out else Path("runs") / f"{args.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     t0 = time.time()
-    run(cfg, out, progress=not args.no_progress)
+    exp.run(cfg, out, progress=not args.no_progress)
     print(f"report: {out / 'report.html'}  ({time.time() - t0:.0f} s)")
     return 0
 
@@ -98,14 +45,78 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return _cmd_replicate(args)
 
 
-def _cmd_live(args: argparse.Namespace) -> int:
-    from .experiments.live import run_live
+def _input_override(spec: str) -> dict:
+    """``--input``: "simulated", "lsl" (an EMG stream by type), "lsl:type=T" / "lsl:name=N", or a recording's path
+    (a session folder or bag: playback; a ``.xdf`` file: XDF)."""
+    if spec == "simulated":
+        return {"kind": "simulated"}
+    if spec == "lsl" or spec.startswith("lsl:"):
+        key, _, value = spec[4:].partition("=") if spec.startswith("lsl:") else ("type", "", "EMG")
+        if key not in ("type", "name") or not value:
+            raise ValueError(f"--input {spec!r}: write lsl, lsl:type=TYPE or lsl:name=NAME")
+        return {"kind": "lsl", key: value}
+    path = Path(spec)
+    if not path.exists():
+        raise ValueError(f"--input {spec!r}: not 'simulated', 'lsl[:type=T|:name=N]' or an existing recording")
+    return {"kind": "xdf" if path.suffix.lower() == ".xdf" else "playback", "path": str(path)}
 
-    run_live(args.config)
+
+def _cmd_live(args: argparse.Namespace) -> int:
+    from .experiments.presets import PRESETS
+
+    if args.list_presets:
+        for name in PRESETS:
+            print(name)
+        return 0
+    from .experiments.live import build_session, load_live_config
+
+    overrides: dict = {}
+    if args.preset is not None:
+        overrides["preset"] = args.preset
+    if args.input is not None:
+        overrides["input"] = _input_override(args.input)
+    for key, value in (("duration", args.duration), ("input.speed", args.speed), ("input.seed", args.seed),
+                       ("save", args.save)):
+        if value is not None:
+            overrides[key] = value
+    if args.record is not None:
+        overrides["record"] = {"path": args.record}
+    if args.no_console:
+        overrides["console.enabled"] = False
+    for key, value in (("console.host", args.host), ("console.port", args.port), ("console.token", args.token)):
+        if value is not None:
+            overrides[key] = value
+    cfg = load_live_config(args.config or {}, overrides)
+    hooks = []
+    if cfg.console.enabled:
+        import os
+
+        from .web.hook import ConsoleHook
+
+        cpu = cfg.loop.cpu
+        others = None if cpu is None else sorted(os.sched_getaffinity(0) - {cpu}) or None
+        hooks.append(ConsoleHook(cfg.console.host, cfg.console.port, cfg.console.token, cpus=others))
+    session = build_session(cfg, hooks=hooks)
+    result = session.run()
+    print(json.dumps(result.summary, indent=2, default=str))
+    if not result.ok:
+        print(f"myolearn live: stopped by {result.stopped_by}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    from .experiments import EXPERIMENTS
+    from .experiments.live import LiveConfig
+
+    models = {"live": LiveConfig, **{name: e.config for name, e in EXPERIMENTS.items()}}
+    print(json.dumps(models[args.name].model_json_schema(), indent=2))
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .experiments import EXPERIMENTS
+
     p = argparse.ArgumentParser(
         prog="myolearn",
         description="Real-time prediction and control learning for myoelectric prostheses.",
@@ -124,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("replicate", help="run a paper's protocol and write a report",
                        description="Run one of the papers' experiments and write report.html, the figures, "
                                    "metrics.json and config.json into the run folder.")
-    r.add_argument("name", choices=EXPERIMENTS, metavar="NAME", help=f"one of {', '.join(EXPERIMENTS)}")
+    r.add_argument("name", choices=list(EXPERIMENTS), metavar="NAME", help=f"one of {', '.join(EXPERIMENTS)}")
     r.add_argument("--quick", action="store_true", help="shorter phases and fewer trials")
     r.add_argument("--data", metavar="DIR", help="the shared recordings folder (real EMG instead of simulated)")
     r.add_argument("--out", metavar="DIR", help="run folder (default runs/NAME-TIME)")
@@ -134,12 +145,33 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_replicate)
 
-    lv = sub.add_parser("live", help="run a learner on EMG and an arm at a fixed rate (see experiments/live.py)",
-                        description="Compose an input (LSL, playback, simulated subject), an arm (simulated or "
-                                    "Dynamixel), the 2011 learner, rewards and recording from a JSON config, and "
-                                    "run them at a fixed rate; Ctrl-C or SIGTERM stops safely.")
-    lv.add_argument("--config", required=True, metavar="FILE", help="the JSON configuration")
+    lv = sub.add_parser("live", help="run one of the papers' systems live (a preset) on a person or a recording",
+                        description="Run a preset (one of the papers' systems) at its rate on a source (the simulated "
+                                    "subject, a recording, LSL), an arm (simulated or Dynamixel), with recording, "
+                                    "LSL publishing and the trainer's console. --config FILE overrides any part "
+                                    "(myolearn schema live prints every key). Ctrl-C or SIGTERM stops safely.")
+    lv.add_argument("--list-presets", action="store_true", help="print the presets' names, one a line")
+    lv.add_argument("--preset", metavar="NAME", help="the preset (default pilarski2011/goal; see --list-presets)")
+    lv.add_argument("--config", metavar="FILE", help="a JSON configuration (flags override it)")
+    lv.add_argument("--input", metavar="SPEC", help="simulated (default), lsl, lsl:type=T, lsl:name=N, or a "
+                                                    "recording to play back (a session folder, a bag, an .xdf file)")
+    lv.add_argument("--duration", type=float, metavar="S", help="seconds of session time (default: until stopped)")
+    lv.add_argument("--speed", type=float, metavar="X", help="run X times faster than real time (simulated and "
+                                                            "recorded inputs)")
+    lv.add_argument("--seed", type=int, help="the simulated subject's seed")
+    lv.add_argument("--record", metavar="DIR", help="record every stream into this session folder")
+    lv.add_argument("--save", metavar="FILE", help="write the learners' checkpoint here when the run ends")
+    lv.add_argument("--no-console", action="store_true", help="do not serve the trainer's console")
+    lv.add_argument("--host", metavar="ADDR", help="the console's address (default 127.0.0.1)")
+    lv.add_argument("--port", type=int, metavar="N", help="the console's port (default: a free one)")
+    lv.add_argument("--token", metavar="T", help="the console's access token (needed on any address but loopback)")
     lv.set_defaults(func=_cmd_live)
+
+    sc = sub.add_parser("schema", help="print the JSON Schema of a configuration (for editors)",
+                        description="Print the JSON Schema of a configuration file.")
+    sc.add_argument("name", choices=("live", *EXPERIMENTS), help="which configuration: live, or a replication's "
+                                                                    "config.json")
+    sc.set_defaults(func=_cmd_schema)
 
     d = sub.add_parser("demo", help="the 2013 comparison on the embedded simulated subject (no data needed)",
                        description="Pilarski, Dick and Sutton 2013: five wrist controllers, online and offline.")
@@ -166,6 +198,11 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, FileExistsError, TimeoutError) as e:
         print(f"myolearn {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except Exception as e:  # noqa: BLE001 - a fault after the safe stop (an arm, a recorder): said, non-zero
+        if args.command != "live":
+            raise
+        print(f"myolearn live: fault: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -47,6 +47,7 @@ from scipy import signal
 
 from ..io import Recording, load_myo_readings
 from ..signals import ProportionalControl, Smoother, differential, emg_prefilter
+from .cues import CueSchedule
 from .targets import ACTIVITIES_2011, ELBOW_ENDPOINTS, HAND_ENDPOINTS
 
 __all__ = ["MAV_SCALE", "SyntheticEMG", "SplicedEMG", "Subject2013", "SubjectStep", "session_2011"]
@@ -223,6 +224,10 @@ def session_2011(duration: float = 300.0, dt: float = 0.005, emg_rate: float = 2
                  emg=None, interval: float = 10.0, tau: float = 0.05, mains: float = 60.0) -> Recording:
     """A 2011-style session: reach/relax/retract every ``interval`` s with 4-channel EMG.
 
+    The activities follow a :class:`~myolearn.control.cues.CueSchedule`
+    (relax first, then never the same twice in a row) drawn from the
+    session's generator.
+
     Returns a recording at the learner's rate (1/dt) with channels ``s1``
     (BI - TRI) and ``s2`` (WF - WE), the smoothed MAV of each muscle, and the
     target angles ``elbow_target`` and ``wrist_target`` (rad); labels are the
@@ -232,12 +237,11 @@ def session_2011(duration: float = 300.0, dt: float = 0.005, emg_rate: float = 2
     emg = emg if emg is not None else SyntheticEMG(4, emg_rate, seed=seed + 1)
     names = list(ACTIVITIES_2011)
     n_raw = int(round(duration * emg.rate))
-    per = int(round(interval * emg.rate))
+    starts, index = CueSchedule(names, interval, seed=rng, first="relax").sequence(n_raw / emg.rate)
     acts = np.empty(n_raw, dtype=np.int64)
-    current = 1  # relax first
-    for start in range(0, n_raw, per):
-        acts[start:start + per] = current
-        current = int(rng.choice([k for k in range(3) if k != current]))
+    bounds = [int(round(s * emg.rate)) for s in starts] + [n_raw]
+    for k, i in enumerate(index):
+        acts[bounds[k]:bounds[k + 1]] = i
     raw = np.empty((n_raw, 4))
     block = max(1, int(emg.rate * 0.05))
     for s in range(0, n_raw, block):

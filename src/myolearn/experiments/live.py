@@ -1,386 +1,362 @@
-"""``myolearn live``: a learner on a person (or a recording) and an arm, at a fixed rate.
+"""``myolearn live``: one of the papers' systems on a person (or a recording) and an arm, at a fixed rate.
 
-A JSON configuration composes the parts::
+A configuration (:class:`LiveConfig`; ``myolearn schema live`` prints its
+JSON Schema) names a preset and overrides any part of it::
 
-    {
-      "rate": 200,                        # Hz (30-1000)
-      "duration": 60,                     # s; omit to run until Ctrl-C / SIGTERM
-      "input": {"kind": "simulated", "seed": 0}
-             | {"kind": "playback", "path": "runs/session", "topic": "/emg"}
-             | {"kind": "lsl", "type": "EMG", "pairs": [[0, 1], [2, 3]], "tau": 0.05},
-      "arm": {"kind": "simulated"}
-           | {"kind": "dynamixel", "port": "/dev/ttyUSB0", "protocol": 1, "ids": [2, 4],
-              "limits": [[300, 700], [200, 800]]},
-      "learner": {"checkpoint": "ac.npz", "learn": true},   # the 2011 actor-critic; checkpoint optional
-      "record": "runs/live-session",      # optional: rosbag2/MCAP recording of every stream
-      "save": "ac.npz",                   # optional: checkpoint written when the run ends
-      "publish": "myolearn",              # optional: an LSL stream of the commands and reward each step
-      "watchdog_periods": 3, "stall_timeout": 0.5,
-      "realtime": false,                  # true: the loop under SCHED_FIFO where permitted (else a warning)
-      "cpu": 1,                           # optional: pin the loop to this CPU, the recorder's writer to the others
-      "spin": true                        # optional: busy-wait for deadlines (true: never sleep; a number: the
-                                          # last seconds before each); for virtual machines, with "cpu"
-    }
+    {"preset": "pilarski2011/human",
+     "input": {"kind": "lsl", "type": "EMG", "emg": {"pairs": [[0, 1], [2, 3]]}},
+     "arm": {"kind": "dynamixel", "profile": "smart_arm", "port": "/dev/ttyUSB0",
+             "joints": {"elbow": 2, "wrist_flexion": 4}},
+     "reward": {"kind": "human", "markers": {"type": "Markers"}},
+     "record": {"path": "runs/alice-1"}, "save": "runs/alice-1.npz"}
 
-The 2011 actor-critic moves two joints (elbow and wrist flexion) from
-``(joint a, joint b, s1, s2)``: ``s1, s2`` are the input's two differential
-EMG signals. The simulated input (a 2011 session) and recordings that carry
-``/targets`` give the goal reward and learning; an LSL input has no targets,
-so the learner acts with what it learned (``learn`` is ignored).
-
-Every key is checked before anything moves; a wrong one raises
-:class:`ConfigError` naming it. Ctrl-C, SIGTERM or the watchdog stop the run
-safely: zero velocity, torque off, the checkpoint saved, the recording closed.
-A recorder that fails (its writer gone, the disk full) stops the run the
-same way, with its error: a session is not continued unrecorded.
+Every key at every depth is checked before anything moves (an unknown key,
+a wrong type or an out-of-range value is one :class:`~myolearn.config.ConfigError`
+naming the key's path), and so is a checkpoint against the preset. The
+parts are built here and run by :class:`myolearn.runtime.live.Session`.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
-import signal
-import time
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
-import numpy as np
+from pydantic import Field, ValidationInfo, field_validator
 
-__all__ = ["ConfigError", "load_config", "run_live"]
+from ..config import ConfigError, ConfigModel, load_config
+from ..runtime.live.config import (
+    ArmConfig,
+    CalibrationConfig,
+    CameraConfig,
+    ConsoleConfig,
+    CueConfig,
+    InputConfig,
+    LoopConfig,
+    PublishConfig,
+    RecordConfig,
+    RewardConfig,
+    SimulatedArmConfig,
+    SimulatedInput,
+)
+from .presets import PRESETS, Preset, preset
+from .presets.pilarski2011 import Controller2011Options
+from .presets.pilarski2013 import Controller2013Options
+from .presets.vasan2017 import ControllerVasanOptions
 
-_KEYS = {"rate", "duration", "input", "arm", "learner", "record", "save", "publish", "watchdog_periods",
-         "stall_timeout", "realtime", "cpu", "spin"}
+__all__ = ["LiveConfig", "load_live_config", "build_session", "run_live", "PRESET_NAMES"]
 
-
-class ConfigError(ValueError):
-    """A live configuration that cannot run: names the key."""
-
-
-def _need(cfg: dict, key: str, where: str, types, default=None, required=False):
-    """``cfg[key]``, checked to be of ``types`` (a bool is never taken for a number)."""
-    full = f"{where}.{key}" if where else key
-    if key not in cfg:
-        if required:
-            raise ConfigError(f"config key {full!r} is missing")
-        return default
-    v = cfg[key]
-    types = types if isinstance(types, tuple) else (types,)
-    if not isinstance(v, types) or (isinstance(v, bool) and bool not in types):
-        names = " or ".join(t.__name__ for t in types)
-        raise ConfigError(f"config key {full!r} must be {names}, got {v!r}")
-    return v
-
-
-def _spin_seconds(v: bool | int | float) -> float:
-    """The loop's ``spin`` from the config key: true never sleeps, false sleeps, a number is seconds."""
-    return float("inf") if v is True else 0.0 if v is False else float(v)
-
-
-def load_config(source: str | Path | dict) -> dict[str, Any]:
-    """Read and validate a configuration (a file or a dict); returns it with defaults filled in."""
-    if isinstance(source, dict):
-        cfg = dict(source)
-    else:
-        p = Path(source)
-        if not p.exists():
-            raise ConfigError(f"{p}: no such configuration file")
-        try:
-            cfg = json.loads(p.read_text())
-        except json.JSONDecodeError as e:
-            raise ConfigError(f"{p}: not valid JSON ({e})") from e
-    if not isinstance(cfg, dict):
-        raise ConfigError("the configuration must be a JSON object")
-    unknown = sorted(set(cfg) - _KEYS)
-    if unknown:
-        raise ConfigError(f"unknown config key(s) {unknown}; known: {sorted(_KEYS)}")
-    rate = _need(cfg, "rate", "", (int, float), 200)
-    if not 30 <= rate <= 1000:
-        raise ConfigError(f"config key 'rate' must be between 30 and 1000 Hz, got {rate}")
-    realtime = _need(cfg, "realtime", "", bool, False)
-    spin = _spin_seconds(_need(cfg, "spin", "", (bool, int, float), False))
-    if not spin >= 0:
-        raise ConfigError(f"config key 'spin' must be true, false or seconds >= 0, got {cfg['spin']!r}")
-    if realtime and spin >= 1.0 / rate:
-        raise ConfigError("config keys 'realtime' and 'spin': the kernel stops a SCHED_FIFO loop that never sleeps "
-                          "for 50 ms of every second; spin with \"realtime\": false, or for part of the period")
-    cpu = _need(cfg, "cpu", "", int, None)
-    if cpu is not None:
-        avail = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-        if cpu not in avail:
-            raise ConfigError(f"config key 'cpu' must be one of the CPUs available here {avail}, got {cpu}")
-    dur = _need(cfg, "duration", "", (int, float), None)
-    if dur is not None and dur <= 0:
-        raise ConfigError(f"config key 'duration' must be > 0 s, got {dur}")
-    inp = _need(cfg, "input", "", dict, {"kind": "simulated"})
-    kind = _need(inp, "kind", "input", str, required=True)
-    if kind == "simulated":
-        _need(inp, "seed", "input", int, 0)
-    elif kind == "playback":
-        path = Path(_need(inp, "path", "input", str, required=True))
-        if not path.exists():
-            raise ConfigError(f"config key 'input.path': no recording at {path}")
-        _need(inp, "topic", "input", str, "/emg")
-    elif kind == "lsl":
-        if ("name" in inp) == ("type" in inp):
-            raise ConfigError("config key 'input': give exactly one of 'name' and 'type' for an LSL stream")
-        pairs = _need(inp, "pairs", "input", list, [[0, 1], [2, 3]])
-        if len(pairs) != 2 or not all(isinstance(q, list) and len(q) == 2 for q in pairs):
-            raise ConfigError(f"config key 'input.pairs' must be two [agonist, antagonist] channel pairs, got {pairs}")
-        tau = _need(inp, "tau", "input", (int, float), 0.05)
-        if not 0 < tau <= 1:
-            raise ConfigError(f"config key 'input.tau' must be in (0, 1], got {tau}")
-    else:
-        raise ConfigError(f"config key 'input.kind' must be 'simulated', 'playback' or 'lsl', got {kind!r}")
-    arm = _need(cfg, "arm", "", dict, {"kind": "simulated"})
-    akind = _need(arm, "kind", "arm", str, required=True)
-    if akind == "dynamixel":
-        _need(arm, "port", "arm", str, required=True)
-        proto = _need(arm, "protocol", "arm", (int, float), required=True)
-        if proto not in (1, 2):
-            raise ConfigError(f"config key 'arm.protocol' must be 1 or 2, got {proto}")
-        ids = _need(arm, "ids", "arm", list, required=True)
-        if len(ids) != 2 or not all(isinstance(i, int) for i in ids):
-            raise ConfigError(f"config key 'arm.ids' must list the two servo ids (elbow, wrist), got {ids}")
-        lim = _need(arm, "limits", "arm", list, None)
-        if lim is not None and (len(lim) != 2 or not all(isinstance(q, list) and len(q) == 2 for q in lim)):
-            raise ConfigError(f"config key 'arm.limits' must be two [low, high] pairs in counts, got {lim}")
-    elif akind != "simulated":
-        raise ConfigError(f"config key 'arm.kind' must be 'simulated' or 'dynamixel', got {akind!r}")
-    lrn = _need(cfg, "learner", "", dict, {})
-    ck = _need(lrn, "checkpoint", "learner", str, None)
-    if ck is not None and not Path(ck).exists():
-        raise ConfigError(f"config key 'learner.checkpoint': no file {ck}")
-    _need(lrn, "learn", "learner", bool, True)
-    _need(cfg, "record", "", str, None)
-    _need(cfg, "save", "", str, None)
-    _need(cfg, "publish", "", str, None)
-    wd = _need(cfg, "watchdog_periods", "", (int, float), 3)
-    if wd <= 0:
-        raise ConfigError(f"config key 'watchdog_periods' must be > 0, got {wd}")
-    st = _need(cfg, "stall_timeout", "", (int, float), 0.5)
-    if st <= 0:
-        raise ConfigError(f"config key 'stall_timeout' must be > 0 s, got {st}")
-    return cfg
+PRESET_NAMES = tuple(PRESETS)
+PresetName = Literal[PRESET_NAMES]  # type: ignore[valid-type]
+ControllerOptions = Annotated[Controller2011Options | Controller2013Options | ControllerVasanOptions,
+                              Field(discriminator="kind")]
+_REWARDS = {"pilarski2011": ("goal", "human"), "pilarski2013": ("error",), "vasan2017": ("none",)}
 
 
-# ---------------------------------------------------------------------------- inputs
-class _SimulatedInput:
-    """A 2011 session, one row per step (s1, s2 and the targets)."""
+class LiveConfig(ConfigModel):
+    """A live session: a preset and what to change in it (see the module docstring).
 
-    def __init__(self, rate: float, seed: int) -> None:
-        from ..control import session_2011
+    ``duration`` is in seconds of session time (with a ``speed`` of 10, a
+    60 s session takes 6 s). ``rate`` None runs at the preset's rate.
+    """
 
-        s = session_2011(120.0, dt=1.0 / rate, seed=seed)
-        self.s = s.data[:, [s.index("s1"), s.index("s2")]]
-        self.targets = s.data[:, [s.index("elbow_target"), s.index("wrist_target")]]
-        self.k = -1
+    preset: PresetName = "pilarski2011/goal"
+    duration: float | None = Field(None, gt=0, description="s of session time; None: until stopped")
+    rate: float | None = Field(None, ge=30, le=1000, description="Hz; None: the preset's (2011: 200, 2013: 30, "
+                                                                 "Vasan: 100)")
+    input: InputConfig = SimulatedInput()
+    camera: CameraConfig | None = None
+    arm: ArmConfig = SimulatedArmConfig()
+    reward: RewardConfig | None = Field(None, description="None: the preset's reward")
+    task: CueConfig = CueConfig()
+    controller: ControllerOptions = Field(default_factory=Controller2011Options)
+    calibration: CalibrationConfig | None = None
+    record: RecordConfig | None = None
+    save: Path | None = Field(None, description="checkpoint written when the run ends and on the console's save")
+    publish: PublishConfig | None = None
+    console: ConsoleConfig = ConsoleConfig()
+    loop: LoopConfig = LoopConfig()
 
-    def next(self):
-        self.k = (self.k + 1) % len(self.s)
-        return self.s[self.k], self.targets[self.k]
+    @classmethod
+    def prepare(cls, data: dict[str, Any]) -> dict[str, Any]:
+        """The controller's kind and the reward follow the preset unless given; an input without a kind is the
+        simulated subject (so ``--speed`` alone works)."""
+        data = dict(data)
+        inp = data.get("input")
+        if isinstance(inp, dict) and "kind" not in inp:
+            data["input"] = {**inp, "kind": "simulated"}
+        p = PRESETS.get(data.get("preset", "pilarski2011/goal"))
+        if p is None:
+            return data  # the preset field reports it
+        ctl = data.get("controller", {})
+        if isinstance(ctl, dict) and "kind" not in ctl:
+            data["controller"] = {**ctl, "kind": p.family}
+        rew = data.get("reward")
+        if rew is None:
+            data["reward"] = {"kind": p.reward}
+        elif isinstance(rew, dict) and "kind" not in rew:
+            data["reward"] = {**rew, "kind": p.reward}
+        return data
+
+    @field_validator("controller")
+    @classmethod
+    def _controller_family(cls, v, info: ValidationInfo):
+        p = PRESETS.get(info.data.get("preset", ""))
+        if p is not None and v.kind != p.family:
+            raise ValueError(f"the preset {p.name} takes a {p.family!r} controller, not {v.kind!r}")
+        if v.checkpoint is not None and not Path(v.checkpoint).is_file():
+            raise ValueError(f"no checkpoint file {v.checkpoint}")
+        return v
+
+    @field_validator("reward")
+    @classmethod
+    def _reward_family(cls, v, info: ValidationInfo):
+        p = PRESETS.get(info.data.get("preset", ""))
+        if p is not None and v is not None and v.kind not in _REWARDS[p.family]:
+            raise ValueError(f"the preset {p.name} takes a {' or '.join(map(repr, _REWARDS[p.family]))} reward, "
+                             f"not {v.kind!r}")
+        return v
+
+    @field_validator("arm")
+    @classmethod
+    def _real_time_arm(cls, v, info: ValidationInfo):
+        inp = info.data.get("input")
+        speed = getattr(inp, "speed", 1.0)
+        if v.kind == "dynamixel" and speed != 1.0:
+            raise ValueError(f"a real arm runs in real time: the input's speed must be 1, not {speed}")
+        return v
+
+    @field_validator("calibration")
+    @classmethod
+    def _calibration_input(cls, v, info: ValidationInfo):
+        inp = info.data.get("input")
+        if v is not None and inp is not None and not (inp.kind in ("lsl", "xdf") or getattr(inp, "emg", None)):
+            raise ValueError("calibration needs raw EMG: an 'lsl' or 'xdf' input, or a playback with 'emg'")
+        return v
+
+    @field_validator("loop")
+    @classmethod
+    def _loop_rate(cls, v, info: ValidationInfo):
+        p = PRESETS.get(info.data.get("preset", ""))
+        rate = info.data.get("rate") or (p.rate if p else 200.0)
+        speed = getattr(info.data.get("input"), "speed", 1.0)
+        if rate * speed > 10_000:
+            raise ValueError(f"rate x speed = {rate * speed:g} steps/s is more than the loop's 10,000")
+        if v.realtime is True and v.spin_seconds >= 1.0 / (rate * speed):
+            raise ValueError("'realtime' and 'spin': the kernel stops a SCHED_FIFO loop that never sleeps for 50 ms "
+                             "of every second; spin with \"realtime\": false, or for part of the period")
+        return v
+
+    @property
+    def the_preset(self) -> Preset:
+        return preset(self.preset)
+
+    @property
+    def speed(self) -> float:
+        return float(getattr(self.input, "speed", 1.0))
 
 
-class _PlaybackInput:
-    def __init__(self, path: str, topic: str) -> None:
-        from ..io.bag import Playback
-
-        rows = {"/targets": [], topic: []}
-        for m in Playback(path, topics=[topic, "/targets"]):
-            rows[m.topic].append(m.data)
-        if not rows[topic]:
-            raise ConfigError(f"config key 'input.topic': the recording has no {topic!r} messages")
-        self.s = np.array(rows[topic])[:, :2]
-        self.targets = np.array(rows["/targets"]) if len(rows["/targets"]) == len(self.s) else None
-        self.k = -1
-
-    def next(self):
-        self.k = (self.k + 1) % len(self.s)
-        return self.s[self.k], None if self.targets is None else self.targets[self.k]
+def load_live_config(source, overrides: dict[str, Any] | None = None) -> LiveConfig:
+    """Read and check a live configuration (a file, a mapping or a LiveConfig): :func:`myolearn.config.load_config`."""
+    return load_config(LiveConfig, source, overrides=overrides)
 
 
-class _LSLInput:
-    def __init__(self, inp: dict, loop) -> None:
-        from ..io.lsl import LSLInput
-        from ..signals import Smoother
+# ---------------------------------------------------------------------------- parts
+def _checkpoint_learners(cfg: LiveConfig, p: Preset) -> dict[str, Any]:
+    """The preset's learners: fresh, or the checkpoint's once it is checked against the preset (same kinds,
+    inputs and their ranges, actions; a mismatch names the file and what differs, before anything moves)."""
+    fresh = p.learners(cfg)
+    path = cfg.controller.checkpoint
+    if path is None:
+        return fresh
+    from ..runtime.checkpoint import CheckpointError, load_compatible, read_checkpoint
 
-        self.lsl = LSLInput(name=inp.get("name"), type=inp.get("type"), timeout=5.0)
-        self.pairs = inp.get("pairs", [[0, 1], [2, 3]])
-        self.smooth = Smoother(self.lsl.n_channels, tau=inp.get("tau", 0.05))
-        self.loop = loop
-        self.s = np.zeros(2)
-
-    def next(self):
-        x, _ = self.lsl.pull(timeout=0.0)
-        if len(x):
-            sm = self.smooth(x)[-1]
-            self.s = np.array([sm[a] - sm[b] for a, b in self.pairs])
-            self.loop.feed()
-        return self.s, None
-
-
-# ---------------------------------------------------------------------------- arms
-class _SimArm:
-    def __init__(self, rate: float) -> None:
-        from ..arms import SmartArm
-
-        self.arm = SmartArm(dt=1.0 / rate)
-        self.j = [self.arm.index("elbow"), self.arm.index("wrist_flexion")]
-
-    def angles(self) -> np.ndarray:
-        return self.arm.servo.position[self.j]
-
-    def command(self, units) -> None:
-        u = np.zeros(5)
-        u[self.j[0]], u[self.j[1]] = units
-        self.arm.command(u)
-
-    def close(self) -> None:
-        self.command([0.0, 0.0])
-
-
-class _DxlArm:
-    """AX-12 units (the 2011 actions) straight to the servos; positions read back as rad."""
-
-    def __init__(self, cfg: dict) -> None:
-        from ..arms.dynamixel import DynamixelBus
-
-        self.bus = DynamixelBus(cfg["port"], float(cfg["protocol"]), cfg["ids"], limits=cfg.get("limits")).open()
-        self.scale = (300 / 1024 if cfg["protocol"] == 1 else 360 / 4096) * np.pi / 180
-        self.centre = 512 if cfg["protocol"] == 1 else 2048
-
-    def angles(self) -> np.ndarray:
-        return (self.bus.read_positions() - self.centre) * self.scale
-
-    def command(self, units) -> None:
-        self.bus.write_velocities(units)
-
-    def close(self) -> None:
-        try:
-            self.bus.write_velocities([0, 0])
-        finally:
-            self.bus.close()
-
-
-# ---------------------------------------------------------------------------- the run
-def run_live(config: str | Path | dict, echo=print) -> dict[str, Any]:
-    """Run a live session (see the module docstring); returns the loop statistics and what was saved."""
-    from ..control import GoalReward
-    from ..features import TileCoder, Tiling
-    from ..io.bag import Recorder
-    from ..runtime import FixedRateLoop, load_checkpoint, save_checkpoint
-    from .pilarski2011 import Config2011, Task2011, make_learner, simulated_session
-
-    cfg = load_config(config)  # everything checked before anything moves
-    rate = float(cfg.get("rate", 200))
-    inp_cfg = cfg.get("input", {"kind": "simulated"})
-    lrn_cfg = cfg.get("learner", {})
-    if lrn_cfg.get("checkpoint"):
-        ac = load_checkpoint(lrn_cfg["checkpoint"])
-    else:
-        limits = Task2011(simulated_session(1.0, 0)).ranges
-        tiles = TileCoder(limits, [Tiling((0, 1, 2, 3), n, 25) for n in (5, 8, 12, 20)])
-        ac = make_learner(Config2011(), tiles, seed=int(inp_cfg.get("seed", 0)))
-    loop = FixedRateLoop(rate, lambda k: None, watchdog_periods=float(cfg.get("watchdog_periods", 3)),
-                         stall_timeout=float(cfg.get("stall_timeout", 0.5)) if inp_cfg["kind"] == "lsl" else None,
-                         realtime=bool(cfg.get("realtime", False)), cpu=cfg.get("cpu"),
-                         spin=_spin_seconds(cfg.get("spin", False)))
-    if inp_cfg["kind"] == "simulated":
-        source = _SimulatedInput(rate, int(inp_cfg.get("seed", 0)))
-    elif inp_cfg["kind"] == "playback":
-        source = _PlaybackInput(inp_cfg["path"], inp_cfg.get("topic", "/emg"))
-    else:
-        source = _LSLInput(inp_cfg, loop)
-    arm = _DxlArm(cfg["arm"]) if cfg.get("arm", {}).get("kind") == "dynamixel" else _SimArm(rate)
-    rec = None
-    if cfg.get("record"):
-        others = None if cfg.get("cpu") is None else sorted(os.sched_getaffinity(0) - {cfg["cpu"]}) or None
-        rec = Recorder(cfg["record"], metadata={"config": cfg, "learner": ac.params(), "rate_hz": rate},
-                       background="process", writer_cpus=others)
-        rec.add_stream("/emg", "array", labels=["s1", "s2"])
-        rec.add_stream("/targets", "array", labels=["elbow", "wrist_flexion"])
-        rec.add_stream("/arm/joint_states", "joint_state")
-        rec.add_stream("/command", "array", labels=["elbow", "wrist_flexion"])
-        rec.add_stream("/reward", "array", labels=["reward"])
-        rec.add_stream("/events", "event")
-    out = None
-    if cfg.get("publish"):
-        from ..io.lsl import LSLOutput
-
-        out = LSLOutput(cfg["publish"], "Control", ["command_elbow", "command_wrist", "reward"], rate=rate)
-    goal = GoalReward()
-    state: dict[str, Any] = {"a": None, "reward_sum": 0.0}
-    clock0 = time.monotonic()  # reset once warm
-
-    def obs(s):
-        q = arm.angles()
-        return np.array([q[0], q[1], s[0], s[1]])
-
-    def step(k: int):
-        s, tg = source.next()
-        o = obs(s)
-        if state["a"] is None:
-            ac.learning = bool(lrn_cfg.get("learn", True)) and tg is not None
-            state["a"] = ac.start(o)
-            r = 0.0
-        else:
-            r = goal(o[:2], tg) if tg is not None else 0.0
-            state["reward_sum"] += r
-            state["a"] = ac.step(r, o)
-            if rec:
-                rec.array("/reward", time.monotonic() - clock0, [r])
-        arm.command(state["a"])
-        if out is not None:
-            out.push([state["a"][0], state["a"][1], r if k else 0.0])
-        if rec:
-            t = time.monotonic() - clock0
-            rec.array("/emg", t, s)
-            if tg is not None:
-                rec.array("/targets", t, tg)
-            rec.joint_state("/arm/joint_states", t, ["elbow", "wrist_flexion"], o[:2])
-            rec.array("/command", t, state["a"])
-
-    def stop_motion(reason: str) -> None:
-        arm.command([0.0, 0.0])
-        if rec:
-            rec.event("/events", time.monotonic() - clock0, f"watchdog: {reason}")
-
-    # warm up before the clock starts: compiled kernels (shared by every learner of these types), the
-    # recorder's type store and first segment, the arm's first read
-    from ..learn import ActorCritic
-
-    warm = ActorCritic(TileCoder([(0.0, 1.0)] * 4, [Tiling((0, 1, 2, 3), 2, 1)]), 2, alpha_v=0.1, alpha_mu=0.1,
-                       gamma=0.9, lambda_v=0.5, lambda_w=0.5)
-    warm.start(np.zeros(4))
-    warm.step(0.0, np.zeros(4))
-    if rec:
-        rec.event("/events", 0.0, "started")
-        rec.flush()  # the writer has opened its first segment
-    arm.angles()
-    clock0 = time.monotonic()
-    loop.step, loop.on_stop = step, stop_motion
-    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    for s in previous:
-        signal.signal(s, lambda *_: loop.stop())
-    saved = None
     try:
-        stats = loop.run(duration=cfg.get("duration"))
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
+        if len(fresh) == 1:  # a file of one learner fits whatever it was named
+            (name, learner), = fresh.items()
+            got = {name: load_compatible(path, learner)}
+        else:
+            got = load_compatible(path, fresh)
+        saved = read_checkpoint(path)[0].get("extra", {}).get("coders") or {}
+    except CheckpointError as e:
+        raise ConfigError(f"config key 'controller.checkpoint': {e}", "controller.checkpoint") from None
+    mine = json.loads(json.dumps(p.coders(cfg)))
+    for name, coder in saved.items():  # a Horde does not hold its coder: the checkpoint says which it learned on
+        if name in mine and coder != mine[name]:
+            diff = sorted(k for k in set(coder) | set(mine[name]) if coder.get(k) != mine[name].get(k))
+            raise ConfigError(f"config key 'controller.checkpoint': checkpoint {path}: the {name} learned over "
+                              f"another tile coding than the preset {p.name}'s (differing: {', '.join(diff)})",
+                              "controller.checkpoint")
+    return got
+
+
+def _emg_options(emg, p: Preset, rate: float | None) -> dict[str, Any]:
+    """The EMG pipeline's settings: the preset's pairs unless given; the smoothing per sample, or from a time
+    constant at ``rate`` (None: the source's own rate, known once it is connected)."""
+    pairs = emg.pairs if emg.pairs is not None else p.pairs
+    if len(pairs) != len(p.emg):
+        raise ConfigError(f"config key 'input.emg.pairs': the preset {p.name} reads {len(p.emg)} EMG feature(s) "
+                          f"({', '.join(p.emg)}), not {len(pairs)}", "input.emg.pairs")
+    out: dict[str, Any] = {"pairs": pairs, "tau": emg.tau, "scale": emg.scale, "prefilter": emg.prefilter,
+                           "mains": emg.mains}
+    if emg.time_constant:
+        if rate is None:
+            out["time_constant"] = emg.time_constant
+        else:
+            out["tau"] = 1.0 - math.exp(-1.0 / (rate * emg.time_constant))
+    return out
+
+
+def build_input(cfg: LiveConfig, p: Preset):
+    """The source of a non-simulated input (None for the preset's simulated subject)."""
+    inp = cfg.input
+    if inp.kind == "simulated":
+        return None
+    if inp.kind == "lsl":
+        from ..runtime.live.sources import LSLSource
+
+        return LSLSource(inp.name, inp.type, timeout=inp.timeout, labels=p.emg, **_emg_options(inp.emg, p, None))
+    if inp.kind == "playback":
+        from ..io.rosbag import Playback, PlaybackError
+        from ..runtime.live.sources import PlaybackSource
+
         try:
-            arm.close()  # zero velocity, torque off
-        finally:
-            try:
-                if rec:
-                    try:
-                        rec.array("/command", time.monotonic() - clock0, [0.0, 0.0])
-                        rec.event("/events", time.monotonic() - clock0, "stopped")
-                    finally:
-                        rec.close()  # a failed recorder (disk full) stops the run but not the saving
-            finally:
-                if cfg.get("save"):
-                    saved = str(save_checkpoint(cfg["save"], ac, extra={"config": cfg}))
-    summary = stats.summary()
-    summary.update({"saved": saved, "record": cfg.get("record"), "reward_sum": state["reward_sum"]})
-    echo(json.dumps(summary, indent=2, default=str))
-    return summary
+            pb = Playback(inp.path, skip_corrupt=inp.skip_corrupt)
+        except (PlaybackError, FileNotFoundError) as e:
+            raise ConfigError(f"config key 'input.path': {e}", "input.path") from None
+        specs = {}
+        for topic_, d in pb.metadata.get("streams", {}).items():
+            if topic_.startswith("/source/"):
+                from ..runtime.live.base import StreamSpec
+
+                specs[topic_[len("/source/"):]] = StreamSpec(d["name"], tuple(d["labels"]), tuple(d["units"]),
+                                                             d["kind"], d.get("description", ""))
+        wanted = dict(inp.topics) or {name: f"/source/{name}" for name in specs}
+        if not wanted and inp.emg is None:
+            raise ConfigError("config key 'input.topics': the recording is not a myolearn session; name the topics "
+                              "to play ({\"emg\": \"/my/topic\"})", "input.topics")
+        topics = list(wanted.values()) + ([inp.emg_topic] if inp.emg_topic else [])
+        try:
+            tracks = pb.load(topics)
+        except PlaybackError as e:
+            raise ConfigError(f"config key 'input.path': {e}", "input.path") from None
+        missing = [t for t in topics if t not in tracks]
+        if missing:
+            raise ConfigError(f"config key 'input.topics': the recording {inp.path} has no {missing} "
+                              f"(it has {sorted(pb.load())})", "input.topics")
+        mine = {name: tracks[t] for name, t in wanted.items()}
+        raw = pipeline = None
+        if inp.emg is not None:
+            from ..signals.pipeline import EMGPipeline
+
+            if not inp.emg_topic:
+                raise ConfigError("config key 'input.emg_topic': needed with 'input.emg'", "input.emg_topic")
+            tr = tracks[inp.emg_topic]
+            rate = (len(tr.ns) - 1) / max((tr.ns[-1] - tr.ns[0]) / 1e9, 1e-9)
+            raw = tr
+            pipeline = EMGPipeline(tr.values.shape[1], rate, **_emg_options(inp.emg, p, rate))
+        return PlaybackSource(mine, specs, loop=inp.loop, raw_emg=raw, pipeline=pipeline, emg_labels=p.emg,
+                              info={"recording": str(inp.path), "skipped": len(pb.skipped),
+                                    "corrupt": len(getattr(pb, "corrupt", []))})
+    if inp.kind == "xdf":
+        from ..io import RecordingError
+        from ..io.rosbag import Track
+        from ..io.xdf import load_xdf
+        from ..runtime.live.sources import PlaybackSource
+        from ..signals.pipeline import EMGPipeline
+
+        try:
+            recs = load_xdf(inp.path)
+        except RecordingError as e:
+            raise ConfigError(f"config key 'input.path': {e}", "input.path") from None
+        emg = [n for n, r in recs.items() if str(r.metadata.get("type", "")).upper() == "EMG"]
+        name = inp.stream or (emg[0] if emg else None)
+        if name not in recs or recs[name].data.shape[1] == 0:
+            raise ConfigError(f"config key 'input.stream': no EMG stream {name or ''!r} in {inp.path} (its streams: "
+                              f"{sorted(recs)})", "input.stream")
+        rec = recs[name]
+        tr = Track.from_recording(name, rec, int(round(rec.metadata["time_origin_s"] * 1e9)))
+        rate = rec.rate or (len(tr.ns) - 1) / max((tr.ns[-1] - tr.ns[0]) / 1e9, 1e-9)
+        pipeline = EMGPipeline(tr.values.shape[1], rate, **_emg_options(inp.emg, p, rate))
+        return PlaybackSource({}, loop=inp.loop, raw_emg=tr, pipeline=pipeline, emg_labels=p.emg,
+                              info={"xdf": str(inp.path), "stream": name})
+    raise AssertionError(inp.kind)  # pragma: no cover - the config's union has no other kinds
+
+
+def build_arm(cfg: LiveConfig, p: Preset, rate: float):
+    from ..runtime.live.arms import DynamixelArm, SimulatedArm
+
+    a = cfg.arm
+    if a.kind == "simulated":
+        return SimulatedArm(a.model or p.arm, dt=1.0 / rate)
+    try:
+        return DynamixelArm(a.profile, a.port, joints=a.joints, limits=a.limits, baudrate=a.baudrate,
+                            timeout_ms=a.timeout_ms, retries=a.retries)
+    except (ValueError, KeyError) as e:  # a joint the profile lacks, limits outside its range
+        raise ConfigError(f"config key 'arm': {e}", "arm") from None
+
+
+def build_session(cfg: LiveConfig, *, hooks: list | None = None, echo=print):
+    """The session a configuration describes (nothing moves until :meth:`Session.run`)."""
+    from ..runtime.live.hooks import MarkersHook, PublishHook, RecordHook
+    from ..runtime.live.session import Session
+
+    p = cfg.the_preset
+    rate = cfg.rate or p.rate
+    learned = _checkpoint_learners(cfg, p)
+    source = build_input(cfg, p)
+    source, task, reward, controller = p.live_parts(cfg, source, learned)
+    if cfg.camera is not None:
+        from ..runtime.live.sources import CameraSource, MergedSource
+
+        c = cfg.camera
+        is_recording = c.path is not None and (c.path.is_dir() or c.path.suffix == ".bag")
+        camera = CameraSource(source=c.device if c.device is not None else c.path,
+                              topic=c.topic if is_recording else None, speed=c.speed, loop=c.loop,
+                              classifier=c.calibration, record_frames=c.record, lazy=True)
+        source = MergedSource([source, camera])
+    arm = build_arm(cfg, p, rate)
+    calibration = None
+    if cfg.calibration is not None:
+        calibration = _calibration(cfg, source)
+    meta = {"config": cfg.to_json(), "preset": p.name}
+    all_hooks = []
+    if cfg.record is not None:
+        cpu = cfg.loop.cpu
+        others = None if cpu is None else sorted(os.sched_getaffinity(0) - {cpu}) or None
+        all_hooks.append(RecordHook(cfg.record.path, metadata=meta, cpus=others, durable=cfg.record.durable,
+                                    segment_seconds=cfg.record.segment_seconds))
+    if cfg.publish is not None:
+        all_hooks.append(PublishHook(cfg.publish.name, cfg.publish.type, cfg.publish.topics))
+    markers = getattr(cfg.reward, "markers", None)
+    if markers is not None:
+        all_hooks.append(MarkersHook(markers.name, markers.type, markers.timeout))
+    all_hooks += list(hooks or [])
+    loop = cfg.loop
+    return Session(source, arm, controller, reward, task, all_hooks, rate=rate, speed=cfg.speed,
+                   duration=cfg.duration, save=cfg.save, metadata=meta, calibration=calibration, echo=echo,
+                   loop={"realtime": loop.realtime, "cpu": loop.cpu, "spin": loop.spin_seconds,
+                         "watchdog_periods": loop.watchdog_periods, "stall_timeout": loop.stall_timeout})
+
+
+def _calibration(cfg: LiveConfig, source):
+    from ..runtime.live.calibration import CalibrationPhase, load_calibration
+
+    c = cfg.calibration
+    pipeline = getattr(source, "pipeline", None)
+    if pipeline is None:
+        raise ConfigError("config key 'calibration': the input has no raw EMG to calibrate", "calibration")
+    labels = [f"channel {i + 1}" for i in range(pipeline.n_channels)]
+    if c.use is not None:
+        pipeline.calibration = load_calibration(c.folder / f"{c.use}.json", pipeline.n_channels)
+        return None
+    save = None if c.name is None else c.folder / f"{c.name}.json"
+    return CalibrationPhase(pipeline, labels, c.rest_s, c.contraction_s, save=save)
+
+
+def run_live(config, *, hooks: list | None = None, echo=print, overrides: dict[str, Any] | None = None):
+    """Check a configuration, build its session and run it; returns the :class:`SessionResult`."""
+    cfg = load_live_config(config, overrides)
+    return build_session(cfg, hooks=hooks, echo=echo).run()

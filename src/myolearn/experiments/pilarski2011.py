@@ -27,25 +27,38 @@ the test policy is the learned stochastic policy (the paper does not say it
 acts greedily; the greedy policy's numbers are reported too); the paper's
 trace decay of 0.01 is the default and a longer trace (0.995 per 5 ms step,
 a time constant of 1 s) is run beside it.
+
+The tile coder and the actor-critic are the live presets' own
+(:mod:`myolearn.experiments.presets.pilarski2011`). Each trained learner is
+saved, after training and before the evaluation, in the run folder's
+``checkpoints/`` (:data:`CHECKPOINTS_2011`: ``goal.npz``, ``human.npz``,
+``human-long-trace.npz``; later trials ``goal-trial2.npz``, ...), as the
+learner ``actor_critic`` of the preset ``pilarski2011/goal`` or ``/human``:
+``myolearn live --preset pilarski2011/goal`` with ``"controller":
+{"checkpoint": "<run>/checkpoints/goal.npz"}`` goes on with it. A dymnz
+run's learners move other joints (wrist rotation and flexion): no preset
+takes them.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
+from pydantic import Field
 
 from ..arms import SmartArm
 from ..control import GoalReward, HumanRewardTrace, session_2011
 from ..control.trainer import SimulatedTrainer
-from ..features import TileCoder, Tiling
+from ..features import TileCoder
 from ..io import Recording, load_dymnz, load_myo_readings
 from ..learn import ActorCritic
 from ..signals import Smoother, differential, emg_prefilter
+from . import CHECKPOINT_HEADING, ReplicationConfig, checkpoint_name, checkpoint_rows, save_learners
+from .presets.pilarski2011 import JOINTS_2011, AC2011Params, coder_2011, follow_2011, joint_ranges_2011, learner_2011
 
-__all__ = ["Config2011", "run_2011", "dymnz_session", "myo_session", "MYO_POSES"]
+__all__ = ["Config2011", "run_2011", "dymnz_session", "myo_session", "MYO_POSES", "CHECKPOINTS_2011"]
 
 #: myo_readings gesture -> (elbow, wrist flexion) target in rad: rest relaxes, flexion and extension bend the
 #: wrist, a fist bends the elbow (a grasp-and-retract); the EMG pairs are electrodes 5 - 2 and 7 - 4
@@ -53,33 +66,39 @@ MYO_POSES = {0: (0.9, 0.0), 1: (0.9, 0.8), 2: (0.9, -0.8), 7: (1.5, 0.0)}
 MYO_PAIRS = [(4, 1), (6, 3)]
 
 
-@dataclass
-class Config2011:
-    """Everything a 2011 run depends on (written to ``config.json``)."""
+class Config2011(AC2011Params, ReplicationConfig):
+    """Everything a 2011 run depends on (written to ``config.json``; ``load_config(Config2011, path)`` reads it).
 
-    seed: int = 0
-    trials: int = 1
-    session_s: float = 300.0  # each simulated recording, "approximately 5 minutes"
-    goal_steps: int = 750_000
-    human_steps: int = 300_000
-    stage_steps: int = 100_000  # each joint alone
-    trace_decay: float = 0.01
-    long_trace_decay: float = 0.995
-    alpha_v: float = 0.1  # / m
-    alpha_w: float = 0.01  # / m
-    gamma: float = 0.99
-    lambda_: float = 0.3
-    sigma_c: float = 1023.0
-    sigma_min: float = 1.0
-    dataset: str = "myo_readings"  # with data: "myo_readings" or "dymnz"
-    movement: str = "FLXEXTPROSUP"  # the dymnz recordings used with dataset="dymnz"
-    data: str | None = None
+    The learner's parameters (``alpha_v``, ``alpha_w``, ``gamma``,
+    ``lambda_``, ``sigma_c``, ``sigma_min``) are the live preset's
+    :class:`~myolearn.experiments.presets.pilarski2011.AC2011Params`.
+    """
+
+    experiment: Literal["pilarski2011"] = "pilarski2011"
+    seed: int = Field(0, ge=0)
+    trials: int = Field(1, ge=1, description="independent repetitions (learner seeds)")
+    session_s: float = Field(300.0, ge=10.0, description="s, each simulated recording (\"approximately 5 minutes\"; "
+                                                         "at least one 10 s cued activity)")
+    goal_steps: int = Field(750_000, ge=1, description="steps of goal-reward training (5 ms each)")
+    human_steps: int = Field(300_000, ge=1, description="steps of human-reward training, each trace")
+    stage_steps: int = Field(100_000, ge=0, description="steps each joint learns alone, the other following its "
+                                                        "target; 0: both learn from the start")
+    trace_decay: float = Field(0.01, ge=0, lt=1, description="the human reward's trace r <- decay r + r_h, per step")
+    long_trace_decay: float = Field(0.995, ge=0, lt=1, description="the longer trace run beside it, per step")
+    dataset: Literal["myo_readings", "dymnz"] = Field("myo_readings", description="the recordings used with data")
+    movement: str = Field("FLXEXTPROSUP", pattern=r"^[A-Z]+$", description="the dymnz recordings (file names "
+                                                                            "raw_S2WA_10_<movement>_<1-3>.txt)")
+    data: str | None = Field(None, min_length=1, description="the shared recordings folder; None: simulated subject")
 
     @classmethod
-    def quick(cls, **kw) -> Config2011:
-        base = dict(session_s=120.0, goal_steps=200_000, human_steps=150_000, stage_steps=30_000)
-        base.update(kw)
-        return cls(**base)
+    def quick(cls, **kw: Any) -> Config2011:
+        """A shorter run: 2 min recordings, 200k goal and 150k human steps, 30k per stage (validated)."""
+        return cls.load({**dict(session_s=120.0, goal_steps=200_000, human_steps=150_000, stage_steps=30_000), **kw})
+
+
+#: checkpoint file (in the run folder's ``checkpoints/``) -> (run, the live preset it is for)
+CHECKPOINTS_2011 = {"goal.npz": ("goal", "pilarski2011/goal"), "human.npz": ("human", "pilarski2011/human"),
+                    "human-long-trace.npz": ("human_long_trace", "pilarski2011/human")}
 
 
 # ---------------------------------------------------------------------------- data
@@ -150,11 +169,12 @@ class Task2011:
         self.joints = [self.arm.index(n) for n in session.metadata["joints"]]
         self.s = session.data[:, :2]
         self.targets = session.data[:, 2:4]
-        lim = self.arm.limits[self.joints]
-        self.ranges = [tuple(lim[0]), tuple(lim[1]), (-s_range, s_range), (-s_range, s_range)]
+        self.s_range = s_range
 
     def tiles(self) -> TileCoder:
-        return TileCoder(self.ranges, [Tiling((0, 1, 2, 3), n, 25) for n in (5, 8, 12, 20)])
+        """The paper's tile coder (:func:`~myolearn.experiments.presets.pilarski2011.coder_2011`) over this
+        session's two joints (their Smart Arm limits) and s1, s2."""
+        return coder_2011(joint_ranges_2011(self.session.metadata["joints"]), self.s_range)
 
     def obs(self, k: int) -> np.ndarray:
         p = self.arm.servo.position
@@ -167,21 +187,6 @@ class Task2011:
         u = np.zeros(5)
         u[self.joints[0]], u[self.joints[1]] = units_a, units_b
         self.arm.command(u)
-
-
-def _follow(angle: float, target: float, dt: float) -> float:
-    """A scripted joint that follows its target ("actuated through the range of desired motions")."""
-    from ..arms import AX12_RAD_PER_S_PER_UNIT
-
-    return float(np.clip(20.0 * (target - angle) / AX12_RAD_PER_S_PER_UNIT, -1023, 1023))
-
-
-def make_learner(cfg: Config2011, tiles: TileCoder, seed: int) -> ActorCritic:
-    m = tiles.n_active
-    return ActorCritic(tiles, 2, alpha_v=cfg.alpha_v / m, alpha_mu=cfg.alpha_w / m, gamma=cfg.gamma,
-                       lambda_v=cfg.lambda_, lambda_w=cfg.lambda_, critic_trace="accumulating", mean_update="paper",
-                       sigma_update="pilarski2011", sigma_c=cfg.sigma_c, sigma_min=cfg.sigma_min, action_low=-1023.0,
-                       action_high=1023.0, seed=seed)
 
 
 def train(cfg: Config2011, task: Task2011, ac: ActorCritic, steps: int, reward: str, seed: int,
@@ -204,8 +209,8 @@ def train(cfg: Config2011, task: Task2011, ac: ActorCritic, steps: int, reward: 
         row = k % T
         tg = task.targets[row]
         ang = task.angles()
-        ua = a[0] if stage != 1 else _follow(ang[0], tg[0], task.arm.dt)
-        ub = a[1] if stage != 0 else _follow(ang[1], tg[1], task.arm.dt)
+        ua = a[0] if stage != 1 else follow_2011(ang[0], tg[0])
+        ub = a[1] if stage != 0 else follow_2011(ang[1], tg[1])
         task.move(ua, ub)
         nrow = (row + 1) % T
         ang = task.angles()
@@ -264,6 +269,8 @@ def run_2011(cfg: Config2011, out: str | Path, progress: bool = True, echo=print
         from tqdm import tqdm
     except ImportError:  # pragma: no cover
         tqdm = None
+    if cfg.data and not Path(cfg.data).is_dir():
+        raise FileNotFoundError(f"data {cfg.data}: no such folder")
     if cfg.data and cfg.dataset == "dymnz":
         folder = Path(cfg.data) / "dymnz_wrist"
         train_rec = dymnz_session([folder / f"raw_S2WA_10_{cfg.movement}_{i}.txt" for i in (1, 2)])
@@ -272,8 +279,6 @@ def run_2011(cfg: Config2011, out: str | Path, progress: bool = True, echo=print
         root = Path(cfg.data) / "myo_readings" / "_readings_right_hand"
         train_rec = myo_session([root / "12345-1", root / "12345-2"])
         test_rec = myo_session([root / "12345-3"], calib=train_rec)
-    elif cfg.data:
-        raise ValueError(f"dataset must be 'myo_readings' or 'dymnz', got {cfg.dataset!r}")
     else:
         train_rec = simulated_session(cfg.session_s, cfg.seed * 1000 + 1)
         test_rec = simulated_session(cfg.session_s, cfg.seed * 1000 + 2)
@@ -282,12 +287,23 @@ def run_2011(cfg: Config2011, out: str | Path, progress: bool = True, echo=print
     total = cfg.trials * sum(v[1] for v in runs.values())
     bar = tqdm(total=total, desc="2011 training", unit="step", disable=not progress, mininterval=1.0) if tqdm else None
     results: dict[str, list] = {k: [] for k in runs}
+    joints = train_rec.metadata["joints"]
+    files = {v[0]: (k, v[1]) for k, v in CHECKPOINTS_2011.items()}
+    saved: dict[str, Any] = {}
     for trial in range(cfg.trials):
         for key, (reward, steps, decay) in runs.items():
             task = Task2011(train_rec)
-            ac = make_learner(cfg, task.tiles(), seed=cfg.seed * 1000 + trial)
+            ac = learner_2011(cfg, task.tiles(), seed=cfg.seed * 1000 + trial)
             tr = train(cfg, task, ac, steps, reward, seed=cfg.seed * 1000 + trial + 17, trace_decay=decay,
                        progress=bar.update if bar else None)
+            file, preset = files[key]
+            # the live preset's learner when the joints are its own (elbow, wrist flexion); dymnz's are not
+            preset = preset if tuple(joints) == JOINTS_2011 else None
+            name = save_learners(out, checkpoint_name(file, trial), {"actor_critic": ac}, {
+                "experiment": "pilarski2011", "preset": preset, "run": key, "trial": trial + 1, "reward": reward,
+                "steps": steps, "trace_decay": decay, "joints": list(joints), "data": train_rec.metadata["source"],
+                "config": cfg.to_json()})
+            saved[name] = {"preset": preset, "run": key, "trial": trial + 1, "learners": ["actor_critic"]}
             test_task = Task2011(test_rec)
             test_task.s = test_rec.data[:, :2]
             results[key].append({"train": tr, "train_eval": evaluate(task, ac), "test": evaluate(test_task, ac),
@@ -295,7 +311,6 @@ def run_2011(cfg: Config2011, out: str | Path, progress: bool = True, echo=print
     if bar:
         bar.close()
     base = still_arm(Task2011(test_rec))
-    joints = train_rec.metadata["joints"]
     metrics: dict[str, Any] = {"joints": list(joints), "still_arm_test": base, "data": train_rec.metadata["source"]}
     for key, rs in results.items():
         metrics[key] = {
@@ -376,7 +391,9 @@ def run_2011(cfg: Config2011, out: str | Path, progress: bool = True, echo=print
         "The paper's trace decay 0.01 vanishes within two 5 ms steps, far short of a human's reaction time: the run "
         "with 0.995 (a 1 s time constant) shows what a longer trace changes.",
     ]
-    rep.write(metrics, {"experiment": "pilarski2011", **asdict(cfg)}, notes)
+    metrics["checkpoints"] = saved
+    rep.table(CHECKPOINT_HEADING, checkpoint_rows(saved))
+    rep.write(metrics, cfg.to_json(), notes)
     echo("\n".join([f"{'run':18s} " + " ".join(f"{j:>15s}" for j in joints) + f" {'both':>6s}"] +
                    [f"{k:18s} " + " ".join(f"{v:15.2f}" for v in metrics[k]["test_on_target"]) +
                     f" {metrics[k]['test_both']:6.2f}" for k in runs] +

@@ -25,86 +25,134 @@ Readings (fidelity notes, also in the report):
   traces decaying by gamma_p lambda_p (see :mod:`myolearn.learn.horde`).
 * Controller inputs use the normalised predictions P (1 - gamma_p), on the
   signals' own scale; Direct W-Predictive steers towards P_w* (1 - gamma_p).
+
+The tile coders and learners are the live presets' own
+(:mod:`myolearn.experiments.presets.pilarski2013`). Each controller's trained
+learners are saved in the run folder's ``checkpoints/`` under its live
+preset's name: ``w-predictive-acrl.npz`` (``predictions``, the Horde, and
+``acrl``, the actor-critic), ``direct-w-predictive.npz`` (``predictions``),
+..., the offline study's as ``w-predictive-acrl-offline.npz``, later trials
+as ``w-predictive-acrl-trial2.npz``; ``myolearn live --preset
+pilarski2013/w-predictive-acrl`` with ``"controller": {"checkpoint": ...}``
+goes on with them.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
+from pydantic import Field, ValidationInfo, field_validator, model_validator
+from pydantic_core import PydanticCustomError
 
 from ..control import WristTarget
 from ..control.envs import WristEnv
 from ..control.subject import SplicedEMG
 from ..control.wrist import WristActuator, run_wrist
-from ..features import TileCoder, Tiling
-from ..learn import GVF, ActorCritic, Horde
+from ..learn import Horde
+from . import CHECKPOINT_HEADING, ReplicationConfig, checkpoint_name, checkpoint_rows, save_learners
+from .presets.pilarski2013 import (
+    ACRL,
+    CONTROLLER_SLUGS,
+    CONTROLLERS,
+    PRED_INPUTS,
+    RANGES,
+    STATE,
+    ACRL2013Params,
+    Prediction2013Params,
+    acrl_coder,
+    acrl_learner,
+    prediction_coder,
+    prediction_horde,
+)
 
-__all__ = ["Config2013", "CONTROLLERS", "run_2013", "user_stream"]
-
-CONTROLLERS = ("Direct W-Reactive", "Direct W-Predictive", "Full-Reactive ACRL", "EH-Predictive ACRL",
-               "W-Predictive ACRL")
-ACRL = CONTROLLERS[2:]
-# signal ranges (the 2013 arm and the device): elbow, hand, wrist, elbow velocity, hand velocity, channel pairs
-RANGES = {"elbow": (0.035, 1.545), "hand": (0.0, 1.0), "wrist": (-1.824, 1.824), "d_elbow": (-2.0, 2.0),
-          "d_hand": (-1.0, 1.0), "ch12": (-1.0, 1.0), "ch34": (-1.0, 1.0)}
-PRED_INPUTS = ("elbow", "hand", "d_elbow", "d_hand", "ch12", "ch34")
-STATE = {"Full-Reactive ACRL": ("elbow", "hand", "wrist", "d_elbow", "d_hand", "ch12", "ch34"),
-         "EH-Predictive ACRL": ("P_elbow", "P_hand", "wrist"),
-         "W-Predictive ACRL": ("P_wrist", "wrist")}
+__all__ = ["Config2013", "CONTROLLERS", "ACRL", "run_2013", "user_stream", "acrl_coder", "prediction_coder"]
 
 
-@dataclass
-class Config2013:
-    """Everything a 2013 run depends on (written to ``config.json``; ``--config`` reads it back)."""
+class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
+    """Everything a 2013 run depends on (written to ``config.json``; ``load_config(Config2013, path)`` reads it).
 
-    trials: int = 4
-    seed: int = 0
-    rate: float = 30.0
-    prelearning_min: float = 1.7
-    learning_min: float = 21.0
-    offline_passes: float = 2.5
-    emg: str = "synthetic"  # or "spliced": real myo_readings segments (needs --data)
-    data: str | None = None
-    alpha_v: float = 0.1  # / m
-    alpha_mu: float = 0.005  # / m
-    alpha_sigma_online: float = 0.5  # x alpha_mu
-    alpha_sigma_offline: float = 0.25  # x alpha_mu
-    gamma: float = 0.96
-    lambda_w: float = 0.3
-    lambda_v: float = 0.7
-    sigma_min: float = 0.01
-    hold_steps: int = 3
-    lambda_p: float = 0.999
-    gamma_p: float = 0.97
-    alpha_p: float = 0.3  # / m
-    direct_gain: float = 10.0
-    wrist_delay: float = 1 / 30  # s, the simulated wrist actuator's transport delay (one step)
-    bin_steps: int = 100
-    last_steps: int = 3000
-    extra: dict[str, Any] = field(default_factory=dict)
+    The learners' parameters are the live presets' models:
+    :class:`~myolearn.experiments.presets.pilarski2013.Prediction2013Params`
+    (``lambda_p``, ``gamma_p``, ``alpha_p``) and
+    :class:`~myolearn.experiments.presets.pilarski2013.ACRL2013Params`
+    (``alpha_v``, ``alpha_mu``, ``alpha_sigma`` -- the online fraction --,
+    ``gamma``, ``lambda_w``, ``lambda_v``, ``sigma_min``, ``hold_steps``,
+    ``direct_gain``, ``v_max``). A ``config.json`` of an earlier version
+    (``alpha_sigma_online``, an empty ``extra``) still loads.
+    """
+
+    experiment: Literal["pilarski2013"] = "pilarski2013"
+    trials: int = Field(4, ge=1, description="online trials (the paper: 4), each a new simulated session")
+    seed: int = Field(0, ge=0)
+    rate: float = Field(30.0, ge=1.0, le=1000.0, description="Hz, the protocol's step rate (the paper: 30)")
+    prelearning_min: float = Field(1.7, gt=0, description="min under Direct W-Reactive first (the paper: 1.7)")
+    learning_min: float = Field(21.0, ge=1.0, description="min of learning (the paper: 21)")
+    offline_passes: float = Field(2.5, gt=0, description="passes through each learning phase offline (the paper: "
+                                                         "2.5)")
+    emg: Literal["synthetic", "spliced"] = Field("synthetic", description="spliced: real myo_readings segments "
+                                                                          "(needs data)")
+    data: str | None = Field(None, min_length=1, description="the shared recordings folder (for emg 'spliced')")
+    alpha_sigma_offline: float = Field(0.25, ge=0, description="x alpha_mu, the offline study's (the paper: 0.25)")
+    wrist_delay: float = Field(1 / 30, ge=0, le=1.0, description="s, the simulated wrist actuator's transport "
+                                                                 "delay (one step)")
+    bin_steps: int = Field(100, ge=1, description="steps per bin of the learning curves")
+    last_steps: int = Field(3000, ge=1, description="the final period compared (the paper: the last 3000 steps)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _legacy(cls, data: Any) -> Any:
+        """Read a config.json of an earlier version: ``alpha_sigma_online`` is ``alpha_sigma``; an empty
+        ``extra`` (never used) is dropped."""
+        if not isinstance(data, dict):
+            return data
+        data = dict(data)
+        if "alpha_sigma_online" in data and "alpha_sigma" not in data:
+            data["alpha_sigma"] = data.pop("alpha_sigma_online")
+        if data.get("extra") == {}:
+            del data["extra"]
+        return data
+
+    @field_validator("data")
+    @classmethod
+    def _spliced_needs_data(cls, v: str | None, info: ValidationInfo) -> str | None:
+        if v is None and info.data.get("emg") == "spliced":
+            raise PydanticCustomError("needs_data", "emg 'spliced' needs the shared recordings folder")
+        return v
+
+    @field_validator("last_steps")
+    @classmethod
+    def _enough_steps(cls, v: int, info: ValidationInfo) -> int:
+        d = info.data
+        if not {"rate", "prelearning_min", "learning_min", "offline_passes", "bin_steps"} <= set(d):
+            return v  # an earlier field is wrong: that error is reported
+        n_pre = round(d["prelearning_min"] * 60 * d["rate"])
+        n_learn = round(d["learning_min"] * 60 * d["rate"])
+        n_off = round(d["offline_passes"] * n_learn)
+        if n_pre < 1:
+            raise PydanticCustomError("steps", "pre-learning (prelearning_min x 60 x rate) gives no step")
+        if v > n_learn or d["bin_steps"] > n_learn:
+            raise PydanticCustomError("steps", f"last_steps and bin_steps ({d['bin_steps']}) must fit in the "
+                                               f"{n_learn} steps of learning (learning_min x 60 x rate)")
+        if v > n_off:
+            raise PydanticCustomError("steps", f"must fit in the {n_off} steps of the offline study (offline_passes "
+                                               "x the learning steps)")
+        return v
 
     @classmethod
-    def quick(cls, **kw) -> Config2013:
-        """A short run for tests and CI: 2 trials of 8 min, 1.5 offline passes."""
-        base = dict(trials=2, learning_min=8.0, offline_passes=1.5)
-        base.update(kw)
-        return cls(**base)
+    def quick(cls, **kw: Any) -> Config2013:
+        """A short run for tests and CI: 2 trials of 8 min, 1.5 offline passes (validated)."""
+        return cls.load({**dict(trials=2, learning_min=8.0, offline_passes=1.5), **kw})
 
 
 # ---------------------------------------------------------------------------- the user's stream
 def user_stream(cfg: Config2013, seed: int, progress=None) -> dict[str, np.ndarray]:
     """Simulate the closed-loop user for pre-learning + learning; returns per-step signals."""
     emg = None
-    if cfg.emg == "spliced":
-        if not cfg.data:
-            raise ValueError("emg='spliced' needs the shared recordings (--data)")
+    if cfg.emg == "spliced":  # the model makes sure data is given
         folder = Path(cfg.data) / "myo_readings" / "_readings_right_hand" / "12345-1"
         emg = SplicedEMG.from_myo_session(folder, seed=seed)
-    elif cfg.emg != "synthetic":
-        raise ValueError(f"emg must be 'synthetic' or 'spliced', got {cfg.emg!r}")
     env = WristEnv(dt=1.0 / cfg.rate, emg=emg)
     env.reset(seed=seed)
     target = WristTarget()
@@ -125,54 +173,30 @@ def user_stream(cfg: Config2013, seed: int, progress=None) -> dict[str, np.ndarr
     return out
 
 
-def _coder(names, resolutions, tilings) -> TileCoder:
-    d = len(names)
-    return TileCoder([RANGES[n.replace("P_", "") if n != "P_wrist" else "wrist"] for n in names],
-                     [Tiling(tuple(range(d)), r, tilings) for r in resolutions])
-
-
-def prediction_coder() -> TileCoder:
-    return _coder(PRED_INPUTS, (4, 9), 8)
-
-
-def acrl_coder(name: str) -> TileCoder:
-    return _coder(STATE[name], (3, 5), 5)
-
-
-def predictions(cfg: Config2013, s: dict[str, np.ndarray], order: np.ndarray) -> np.ndarray:
-    """Online normalised predictions P (1 - gamma_p) of elbow, hand and wrist target along ``order``.
+def predictions(cfg: Config2013, s: dict[str, np.ndarray], order: np.ndarray) -> tuple[np.ndarray, Horde]:
+    """Online normalised predictions P (1 - gamma_p) of elbow, hand and wrist target along ``order``, and the
+    prediction learners (:func:`~myolearn.experiments.presets.pilarski2013.prediction_horde`) that made them.
 
     ``order`` lists the stream's steps in the order they are experienced
     (one pass online; pre-learning then several passes offline). The
     prediction learners start at the first step (in pre-learning).
     """
     coder = prediction_coder()
-    m = coder.n_active
     X = coder.indices_batch(np.stack([s[k][order] for k in PRED_INPUTS], axis=1))
     sig = np.stack([s["elbow"][order], s["hand"][order], s["target"][order]], axis=1)
-    h = Horde(coder.n_features, [GVF(n, cfg.gamma_p, cfg.lambda_p, cfg.alpha_p / m)
-                                 for n in ("P_elbow", "P_hand", "P_wrist")])
+    h = prediction_horde(cfg, coder)
     P = h.learn_batch(X, sig[1:])  # cumulant of step t -> t+1 is the signal at t+1
-    return P * (1.0 - cfg.gamma_p)
-
-
-def _acrl(cfg: Config2013, name: str, sigma_frac: float, seed: int) -> ActorCritic:
-    coder = acrl_coder(name)
-    m = coder.n_active
-    return ActorCritic(coder, 1, alpha_v=cfg.alpha_v / m, alpha_mu=cfg.alpha_mu / m,
-                       alpha_sigma=sigma_frac * cfg.alpha_mu / m, gamma=cfg.gamma, lambda_v=cfg.lambda_v,
-                       lambda_w=cfg.lambda_w, critic_trace="replacing", mean_update="paper",
-                       sigma_update="pilarski2013", sigma_c=1.0, sigma_min=cfg.sigma_min, action_low=-3.0,
-                       action_high=3.0, hold_steps=cfg.hold_steps, seed=seed)
+    return P * (1.0 - cfg.gamma_p), h
 
 
 def run_controllers(cfg: Config2013, s: dict[str, np.ndarray], order: np.ndarray, n_pre: int, P: np.ndarray,
                     sigma_frac: float, seed: int) -> dict[str, dict[str, np.ndarray]]:
-    """Every controller through the steps ``order`` (the first ``n_pre`` under Direct W-Reactive)."""
+    """Every controller through the steps ``order`` (the first ``n_pre`` under Direct W-Reactive); an ACRL
+    controller's result holds its trained learner as ``"learner"``."""
     target = s["target"][order]
     cols = {k: s[k][order] for k in RANGES if k != "wrist"}
     cols.update({"P_elbow": P[:, 0], "P_hand": P[:, 1], "P_wrist": P[:, 2], "wrist": np.zeros(len(order))})
-    act = WristActuator(dt=1.0 / cfg.rate, gain=cfg.direct_gain, delay=cfg.wrist_delay)
+    act = WristActuator(dt=1.0 / cfg.rate, gain=cfg.direct_gain, delay=cfg.wrist_delay, v_max=cfg.v_max)
     T = len(order)
     res = {}
     for i, name in enumerate(CONTROLLERS):
@@ -188,12 +212,13 @@ def run_controllers(cfg: Config2013, s: dict[str, np.ndarray], order: np.ndarray
             names = STATE[name]
             O = np.stack([cols[k] for k in names], axis=1)
             w_col = names.index("wrist")
-            learner = _acrl(cfg, name, sigma_frac, seed * 100 + i)
+            learner = acrl_learner(cfg, name, seed * 100 + i, sigma_frac)
         r = run_wrist(O, target, mode, goal=goal, learner=learner, w_col=w_col, actuator=act)
         r["target"] = target
         r["prediction"] = P[:, 2]
         if learner is not None:
             r["sigma_end"] = learner.sigma.copy()
+            r["learner"] = learner
         res[name] = r
     return res
 
@@ -331,7 +356,7 @@ def figures(cfg: Config2013, report, online, offline, metrics, n_pre) -> None:
         for col, name in enumerate(("Direct W-Predictive", "Full-Reactive ACRL", "W-Predictive ACRL",
                                     "EH-Predictive ACRL")):
             r = runs[0][name]
-            t = np.arange(span) / cfg.rate
+            t = np.arange(min(span, len(r["target"]))) / cfg.rate  # 40 s, or the whole run when shorter
             axes[row, col].plot(t, r["target"][-span:], color="0.6", lw=2)
             axes[row, col].plot(t, r["theta"][-span:], color="#d62728", lw=1)
             axes[row, col].set_title(f"{name}\n({'online' if row == 0 else 'offline'})", fontsize=9)
@@ -347,15 +372,18 @@ def figures(cfg: Config2013, report, online, offline, metrics, n_pre) -> None:
         tg = r["target"]
         ch = np.flatnonzero(np.abs(np.diff(tg)) > 0.1) + 1
         ch = ch[ch > n_pre + 60] if where == 0 else ch[ch < len(tg) - 60]
+        ax.set_title(f"{name}\n{'start' if where == 0 else 'end'} of {'online' if runs is online else 'offline'}",
+                     fontsize=9)
+        if len(ch) == 0:  # a run too short for a target change there
+            ax.text(0.5, 0.5, "no target change", transform=ax.transAxes, ha="center")
+            continue
         c = ch[0] if where == 0 else ch[-1]
-        sl = slice(c - int(2 * cfg.rate), c + int(2 * cfg.rate))
-        t = np.arange(sl.stop - sl.start) / cfg.rate - 2
+        sl = slice(max(c - int(2 * cfg.rate), 0), c + int(2 * cfg.rate))
+        t = (np.arange(sl.start, min(sl.stop, len(tg))) - c) / cfg.rate
         ax.plot(t, tg[sl], color="0.6", lw=2, label="target")
         ax.plot(t, r["theta"][sl], color="#d62728", lw=1.2, label="achieved")
         ax.plot(t, r["prediction"][sl], "--", color="#1f77b4", lw=1, label="predicted")
         ax.axvline(0, color="k", lw=0.5)
-        ax.set_title(f"{name}\n{'start' if where == 0 else 'end'} of {'online' if runs is online else 'offline'}",
-                     fontsize=9)
         ax.set_xlabel("time from target change (s)")
     axes[0].legend(fontsize=7)
     report.figure(fig, "anticipation", "Like Fig. 6: 4 s around a target change: target (grey), achieved (red) and "
@@ -384,8 +412,31 @@ NOTES = [
 ]
 
 
+def _save(cfg: Config2013, out: str | Path, trial: int, phase: str, horde: Horde, res: dict[str, dict[str, Any]],
+          steps: int) -> dict[str, Any]:
+    """Save each controller's trained learners as its live preset's (``predictions``, and ``acrl`` for an ACRL
+    controller): ``checkpoints/<preset slug>.npz`` online, ``<slug>-offline.npz`` offline; returns what was saved.
+    The result's learners are dropped once saved."""
+    slugs = {name: slug for slug, name in CONTROLLER_SLUGS.items()}
+    coder = prediction_coder().config()
+    saved = {}
+    for name in CONTROLLERS:
+        learners: dict[str, Any] = {"predictions": horde}
+        ac = res[name].pop("learner", None)
+        if ac is not None:
+            learners["acrl"] = ac
+        slug = slugs[name]
+        file = checkpoint_name(f"{slug}.npz" if phase == "online" else f"{slug}-offline.npz", trial)
+        preset = f"pilarski2013/{slug}"
+        save_learners(out, file, learners, {
+            "experiment": "pilarski2013", "preset": preset, "controller": name, "trial": trial + 1, "phase": phase,
+            "steps": steps, "coders": {"predictions": coder}, "config": cfg.to_json()})
+        saved[file] = {"preset": preset, "phase": phase, "trial": trial + 1, "learners": list(learners)}
+    return saved
+
+
 def run_2013(cfg: Config2013, out: str | Path, progress: bool = True, echo=print) -> dict[str, Any]:
-    """Run the 2013 protocol and write the report; returns the metrics."""
+    """Run the 2013 protocol and write the report and the trained learners' checkpoints; returns the metrics."""
     from ..report import Report
 
     try:
@@ -396,18 +447,22 @@ def run_2013(cfg: Config2013, out: str | Path, progress: bool = True, echo=print
     n_learn = int(round(cfg.learning_min * 60 * cfg.rate))
     T = n_pre + n_learn
     online, offline = [], []
+    saved: dict[str, Any] = {}
     bar = tqdm(total=cfg.trials * T, desc="2013 user sessions", unit="step", disable=not progress,
                mininterval=1.0) if tqdm else None
     for trial in range(cfg.trials):
         seed = cfg.seed * 1000 + trial
         s = user_stream(cfg, seed, progress=bar.update if bar else None)
         order = np.arange(T)
-        P = predictions(cfg, s, order)
-        online.append(run_controllers(cfg, s, order, n_pre, P, cfg.alpha_sigma_online, seed))
+        P, horde = predictions(cfg, s, order)
+        online.append(run_controllers(cfg, s, order, n_pre, P, cfg.alpha_sigma, seed))
+        saved.update(_save(cfg, out, trial, "online", horde, online[-1], T))
         n_off = int(round(cfg.offline_passes * n_learn))
         off_order = np.concatenate([np.arange(n_pre), n_pre + (np.arange(n_off) % n_learn)])
-        P_off = predictions(cfg, s, off_order)
+        P_off, horde = predictions(cfg, s, off_order)
         offline.append(run_controllers(cfg, s, off_order, n_pre, P_off, cfg.alpha_sigma_offline, seed + 500))
+        saved.update(_save(cfg, out, trial, "offline", horde, offline[-1], len(off_order)))
+        del horde
     if bar:
         bar.close()
     metrics = analyse(cfg, online, offline, n_pre)
@@ -423,7 +478,9 @@ def run_2013(cfg: Config2013, out: str | Path, progress: bool = True, echo=print
     rep.table("Summary (reward per step = -|wrist error| in rad)", rows)
     rep.claims(metrics["claims"])
     figures(cfg, rep, online, offline, metrics, n_pre)
-    rep.write(metrics, {"experiment": "pilarski2013", **asdict(cfg)}, NOTES)
+    metrics["checkpoints"] = saved
+    rep.table(CHECKPOINT_HEADING, checkpoint_rows(saved))
+    rep.write(metrics, cfg.to_json(), NOTES)
     echo(_summary(metrics))
     return metrics
 

@@ -30,124 +30,119 @@ Readings (fidelity notes, also in the report):
 * "Without vision" is the same learner with the object-class input held at
   0 (same coder, same features per other input).
 * GVF traces accumulate, ``e <- gamma lambda e + x`` (the paper's equation).
+
+The tile coder and the GVFs are the live preset's own
+(:mod:`myolearn.experiments.presets.vasan2017`). The GVFs trained on the
+demonstrations (after the training passes, before the test) are saved in
+the run folder's ``checkpoints/`` as ``vision.npz`` and ``no-vision.npz``
+(the learner ``predictions`` of the preset ``vasan2017/lfd``; later trials
+``vision-trial2.npz``, ...). Their tile coder spans the replication's elbow
+range, [0, 1.6] rad (recorded in the checkpoint's metadata).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
+from pydantic import Field, ValidationInfo, field_validator
+from pydantic_core import PydanticCustomError
 
-from ..control.subject import MAV_SCALE, SyntheticEMG
-from ..features import TileCoder, Tiling
-from ..learn import GVF, Horde
-from ..signals import ColourClassifier, ProportionalControl, SceneRenderer
+from ..control.demonstration import DEMO_JOINTS, OBJECT_NAMES, OBJECT_POSES, Demonstrator
+from ..learn import Horde
+from ..signals import ColourClassifier, SceneRenderer
+from . import CHECKPOINT_HEADING, ReplicationConfig, checkpoint_name, checkpoint_rows, save_learners
+from .presets.vasan2017 import ELBOW_RANGE, VasanParams, camera_classes, coder_vasan, horde_vasan
 
-__all__ = ["ConfigVasan", "run_vasan", "demonstrations", "true_returns", "OBJECT_POSES"]
+__all__ = ["ConfigVasan", "run_vasan", "demonstrations", "true_returns", "OBJECT_POSES", "coder_vasan",
+           "CHECKPOINTS_VASAN"]
 
-JOINTS = ("wrist_rotation", "wrist_flexion", "hand")
-#: object -> (wrist rotation at full lift, wrist flexion at full lift, hand grip) in rad / open fraction
-OBJECT_POSES = {1: (0.9, -0.3, 0.6), 2: (0.0, 0.6, 0.25), 3: (-0.8, 0.25, 0.05)}
-NAMES = {1: "blue ball", 2: "red sponge", 3: "yellow ball"}
-ELBOW_REST, ELBOW_UP = 0.2, 1.3
+JOINTS = DEMO_JOINTS
+NAMES = OBJECT_NAMES
+#: checkpoint file (in the run folder's ``checkpoints/``) -> the GVFs it holds
+CHECKPOINTS_VASAN = {"vision.npz": "with the camera's object class", "no-vision.npz": "the object class held at 0"}
 
 
-@dataclass
-class ConfigVasan:
-    """Everything a Vasan and Pilarski run depends on (written to ``config.json``)."""
+class ConfigVasan(VasanParams, ReplicationConfig):
+    """Everything a Vasan and Pilarski run depends on (written to ``config.json``; ``load_config(ConfigVasan,
+    path)`` reads it).
 
-    seed: int = 0
-    trials: int = 1  # independent repetitions of the whole study (seeds)
-    rate: float = 100.0
-    train_min: float = 15.0  # per object
-    test_min: float = 5.0  # per object
-    passes: int = 2
-    gamma: float = 0.99
-    lambda_: float = 0.7
-    alpha: float = 0.1  # / m
-    tilings: int = 32
-    resolution: int = 10
-    memory: int = 8192
-    camera_fps: float = 5.0
-    frame_height: int = 60
-    frame_width: int = 80
-    data: str | None = None
+    The GVFs' parameters (``gamma``, ``lambda_``, ``alpha``, ``tilings``,
+    ``resolution``, ``memory``) are the live preset's
+    :class:`~myolearn.experiments.presets.vasan2017.VasanParams`.
+    """
+
+    experiment: Literal["vasan2017"] = "vasan2017"
+    seed: int = Field(0, ge=0)
+    trials: int = Field(1, ge=1, description="independent repetitions of the whole study (seeds)")
+    rate: float = Field(100.0, ge=10.0, le=1000.0, description="Hz (100: gamma 0.99 is the paper's 1 s; at least "
+                                                                "10, a step per 0.1 s of the demonstrations' phases)")
+    train_min: float = Field(15.0, ge=0.5, description="min of demonstration per object, to train (the paper: 15)")
+    test_min: float = Field(5.0, gt=0, description="min of demonstration per object, to test (the paper: 5)")
+    passes: int = Field(2, ge=1, description="passes through the training demonstrations")
+    camera_fps: float = Field(5.0, gt=0, description="frames per second classified (held between frames)")
+    frame_height: int = Field(60, ge=20, le=2160, description="pixels of each rendered frame")
+    frame_width: int = Field(80, ge=20, le=3840, description="pixels of each rendered frame")
+    data: None = Field(None, description="no recordings: the demonstrations and frames are simulated")
+
+    @field_validator("data", mode="before")
+    @classmethod
+    def _no_recordings(cls, v: Any) -> Any:
+        if v is not None:
+            raise PydanticCustomError("no_data", "takes no recordings: the demonstrations and camera frames are "
+                                                 "simulated")
+        return v
+
+    @field_validator("test_min")
+    @classmethod
+    def _longer_than_the_horizon(cls, v: float, info: ValidationInfo) -> float:
+        d = info.data
+        if {"rate", "gamma"} <= set(d):
+            steps, need = 3 * v * 60 * d["rate"], 5 / (1 - d["gamma"])
+            if steps <= need:
+                raise PydanticCustomError("horizon", f"the test's {steps:.0f} steps must outlast 5 time scales of "
+                                                     f"the predictions (5 / (1 - gamma) = {need:.0f} steps)")
+        return v
+
+    @field_validator("camera_fps")
+    @classmethod
+    def _at_most_the_rate(cls, v: float, info: ValidationInfo) -> float:
+        rate = info.data.get("rate")
+        if rate is not None and v > rate:
+            raise PydanticCustomError("fps", f"at most one frame a step (the rate, {rate:g} Hz)")
+        return v
 
     @classmethod
-    def quick(cls, **kw) -> ConfigVasan:
-        base = dict(train_min=3.0, test_min=1.0)
-        base.update(kw)
-        return cls(**base)
-
-
-def _smooth(x0, x1, n):
-    s = 0.5 - 0.5 * np.cos(np.linspace(0, np.pi, max(n, 1)))
-    return x0 + (x1 - x0) * s
+    def quick(cls, **kw: Any) -> ConfigVasan:
+        """A shorter run: 3 min per object to train, 1 to test (validated)."""
+        return cls.load({**dict(train_min=3.0, test_min=1.0), **kw})
 
 
 def demonstrations(cfg: ConfigVasan, minutes: float, seed: int, classifier: ColourClassifier) -> dict[str, np.ndarray]:
-    """Simulated demonstrations of each object in turn: inputs, class, EMG difference and targets."""
-    rng = np.random.default_rng(seed)
-    dt = 1.0 / cfg.rate
-    per_object = int(minutes * 60 * cfg.rate)
-    parts = []
-    for obj in (1, 2, 3):
-        rot, flx, grip = OBJECT_POSES[obj]
-        qe, grips = [], []
-        while len(qe) < per_object:
-            amp = rng.uniform(0.9, 1.1)
-            top = ELBOW_REST + (ELBOW_UP - ELBOW_REST) * amp
-            g = float(np.clip(grip * rng.uniform(0.85, 1.15), 0, 1))
-            for dur, e0, e1 in ((rng.uniform(0.8, 1.6), ELBOW_REST, ELBOW_REST),  # reach, rest
-                                (rng.uniform(1.6, 2.4), ELBOW_REST, top),  # grasp and lift
-                                (rng.uniform(0.7, 1.3), top, top),  # examine
-                                (rng.uniform(1.6, 2.4), top, ELBOW_REST)):  # extend, drop
-                n = int(dur * cfg.rate)
-                qe.append(_smooth(e0, e1, n))
-                grips.append(np.full(n, g))
-        qe = np.concatenate(qe)[:per_object]
-        g = np.concatenate(grips)[:per_object]
-        lift = (qe - ELBOW_REST) / (ELBOW_UP - ELBOW_REST)
-        # every target is a function of the elbow position (the paper: "there exists a policy that could map any
-        # given elbow position uniquely" into them): the hand closes on the object over the first 15 % of the
-        # lift and opens again at the end of the extension
-        hand = 1.0 - (1.0 - g) * np.clip(lift / 0.15, 0.0, 1.0)
-        noise = 0.02 * rng.standard_normal((2, per_object))
-        parts.append({"intent": qe, "hand": hand, "wrist_rotation": rot * lift + noise[0],
-                      "wrist_flexion": flx * lift + noise[1], "object": np.full(per_object, obj)})
-    d = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-    T = len(d["intent"])
-    # the elbow under proportional myoelectric control, driven by synthetic biceps/triceps EMG
-    pc = ProportionalControl(threshold=0.1, gain=2.0, max_velocity=1.5)
-    emg_rate = 200.0
-    per = int(round(emg_rate * dt)) or 1
-    src = SyntheticEMG(2, emg_rate, seed=seed + 7)
-    intent_v = np.gradient(d["intent"], dt)
+    """Simulated demonstrations of each object in turn (:class:`~myolearn.control.demonstration.Demonstrator`):
+    the elbow, the class seen by the camera, the EMG difference and the targets.
+
+    The demonstrator closes its loop on a simple elbow: the proportional
+    control's velocity integrated and clipped to [0, 1.6] rad.
+    """
+    dem = Demonstrator(cfg.rate, minutes, seed)
+    dt = dem.dt
+    T = dem.T
+    d = {"intent": dem.intent, "wrist_rotation": dem.targets[:, 0], "wrist_flexion": dem.targets[:, 1],
+         "hand": dem.targets[:, 2], "object": dem.object}
     elbow = np.empty(T)
     d_elbow = np.empty(T)
     diff = np.empty(T)
-    theta, mav = ELBOW_REST, np.zeros(2)
+    theta = dem.rest
     for t in range(T):
-        v_star = intent_v[t] + 4.0 * (d["intent"][t] - theta)
-        dd = 0.0 if abs(v_star) < 0.03 else np.sign(v_star) * (pc.threshold
-                                                               + min(abs(v_star), pc.max_velocity) / pc.gain)
-        act = np.array([max(dd, 0.0), max(-dd, 0.0)]) + 0.03
-        x = src.samples(act, per)
-        mav = 0.9 * mav + 0.1 * np.abs(x).mean(axis=0) / MAV_SCALE  # ~100 ms smoothing, as MAV windows
-        diff[t] = mav[0] - mav[1]
-        v = pc(diff[t])
+        diff[t] = dem.step(theta)
+        v = dem.control(diff[t])
         theta = float(np.clip(theta + v * dt, 0.0, 1.6))
         elbow[t], d_elbow[t] = theta, v
     # the camera: a rendered frame every 1/camera_fps s, classified by colour, held between frames
     cam = SceneRenderer(cfg.frame_height, cfg.frame_width, seed=seed + 11)
-    every = max(1, int(round(cfg.rate / cfg.camera_fps)))
-    cls = np.empty(T, dtype=np.int64)
-    conf = np.empty(T)
-    for t in range(0, T, every):
-        det = classifier(cam.render(int(d["object"][t])))
-        cls[t:t + every], conf[t:t + every] = det.label, det.confidence
+    cls, conf = camera_classes(d["object"], cfg.rate, cfg.camera_fps, classifier, cam)
     d.update({"elbow": elbow, "d_elbow": d_elbow, "emg_diff": diff, "class": cls, "class_confidence": conf})
     return d
 
@@ -163,26 +158,24 @@ def true_returns(c: np.ndarray, gamma: float) -> np.ndarray:
     return G
 
 
-def _coder(cfg: ConfigVasan) -> TileCoder:
-    return TileCoder([(0.0, 1.6), (-1.5, 1.5), (0, 0), (-1.0, 1.0)],
-                     [Tiling((0, 1, 2, 3), cfg.resolution, cfg.tilings)], integer_inputs={2: 4},
-                     memory_size=cfg.memory)
-
-
 def _inputs(d, vision: bool) -> np.ndarray:
     cls = d["class"] if vision else np.zeros_like(d["class"])
     return np.stack([d["elbow"], np.clip(d["d_elbow"], -1.5, 1.5), cls, np.clip(d["emg_diff"], -1, 1)], axis=1)
 
 
-def _learn(cfg, train, test, vision):
-    coder = _coder(cfg)
+def _learn(cfg: ConfigVasan, train, test, vision: bool, save=None) -> dict[str, Any]:
+    """The GVFs (:func:`~myolearn.experiments.presets.vasan2017.horde_vasan`) trained on ``train`` then run on
+    ``test``; ``save(horde)`` is called with the trained GVFs before the test."""
+    coder = coder_vasan(cfg)
     m = coder.n_active
-    h = Horde(coder.n_features, [GVF(j, cfg.gamma, cfg.lambda_, cfg.alpha / m, "accumulating") for j in JOINTS])
+    h = horde_vasan(cfg, coder)
     Xtr = coder.indices_batch(_inputs(train, vision))
     C = np.stack([train[j] for j in JOINTS], axis=1)
     online = []
     for _ in range(cfg.passes):
         online.append(h.learn_batch(Xtr, C[1:]) * (1 - cfg.gamma))
+    if save is not None:
+        save(h)
     Xte = coder.indices_batch(_inputs(test, vision))
     frozen = np.zeros((len(Xte), len(JOINTS)))
     for t in range(len(Xte)):  # the trained weights, not learning: exposes interference between blocks
@@ -193,7 +186,7 @@ def _learn(cfg, train, test, vision):
 
 
 def run_vasan(cfg: ConfigVasan, out: str | Path, progress: bool = True, echo=print) -> dict[str, Any]:
-    """Run the study and write the report; returns the metrics."""
+    """Run the study and write the report and the trained GVFs' checkpoints; returns the metrics."""
     import matplotlib.pyplot as plt
 
     from ..report import Report
@@ -203,6 +196,7 @@ def run_vasan(cfg: ConfigVasan, out: str | Path, progress: bool = True, echo=pri
     except ImportError:  # pragma: no cover
         tqdm = None
     results = []
+    saved: dict[str, Any] = {}
     bar = tqdm(total=cfg.trials * 4, desc="vasan2017", unit="phase", disable=not progress) if tqdm else None
     for trial in range(cfg.trials):
         seed = cfg.seed * 1000 + trial
@@ -215,7 +209,18 @@ def run_vasan(cfg: ConfigVasan, out: str | Path, progress: bool = True, echo=pri
         bar and bar.update()
         res = {"train": train, "test": test, "class_accuracy": float(np.mean(test["class"] == test["object"]))}
         for vision in (True, False):
-            res["vision" if vision else "no_vision"] = _learn(cfg, train, test, vision)
+            key = "vision" if vision else "no_vision"
+            file = checkpoint_name("vision.npz" if vision else "no-vision.npz", trial)
+
+            def save(h: Horde, file: str = file, vision: bool = vision) -> None:
+                save_learners(out, file, {"predictions": h}, {
+                    "experiment": "vasan2017", "preset": "vasan2017/lfd", "vision": vision, "trial": trial + 1,
+                    "steps": cfg.passes * len(train["elbow"]), "elbow_range": list(ELBOW_RANGE),
+                    "coders": {"predictions": coder_vasan(cfg).config()}, "config": cfg.to_json()})
+                saved[file] = {"preset": "vasan2017/lfd", "vision": vision, "trial": trial + 1,
+                               "learners": ["predictions"]}
+
+            res[key] = _learn(cfg, train, test, vision, save)
             bar and bar.update()
         results.append(res)
     if bar:
@@ -280,7 +285,8 @@ def run_vasan(cfg: ConfigVasan, out: str | Path, progress: bool = True, echo=pri
             if phase == "train":  # the end of the second pass, last object
                 tgt, pv, pn = data[name][-span:], r0["vision"]["train"][-span:, j], r0["no_vision"]["train"][-span:, j]
             else:  # the start of each object's test block
-                idx = np.concatenate([np.arange(int(k * n / 3), int(k * n / 3) + span // 3) for k in range(3)])
+                each = min(span // 3, n // 3)  # 40 s in all, or each block whole when the test is shorter
+                idx = np.concatenate([np.arange(int(k * n / 3), int(k * n / 3) + each) for k in range(3)])
                 tgt, pv, pn = data[name][idx], r0["vision"]["test"][idx, j], r0["no_vision"]["test"][idx, j]
             t = np.arange(len(tgt)) / cfg.rate
             ax.plot(t, tgt, color="0.6", lw=2, label="target")
@@ -305,7 +311,9 @@ def run_vasan(cfg: ConfigVasan, out: str | Path, progress: bool = True, echo=pri
         "Error against the true discounted return excludes the last 5 time scales of each test recording, where "
         "the recorded future is too short.",
     ]
-    rep.write(metrics, {"experiment": "vasan2017", **asdict(cfg)}, notes)
+    metrics["checkpoints"] = saved
+    rep.table(CHECKPOINT_HEADING, checkpoint_rows(saved))
+    rep.write(metrics, cfg.to_json(), notes)
     echo("\n".join([f"{'joint':16s} {'with vision':>12s} {'without':>9s} {'ratio':>6s}"] +
                    [f"{n:16s} {metrics['joints'][n]['vision']['rmse_vs_return']:12.3f} "
                     f"{metrics['joints'][n]['no_vision']['rmse_vs_return']:9.3f} {metrics['joints'][n]['ratio']:6.2f}"

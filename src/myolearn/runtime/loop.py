@@ -14,20 +14,20 @@ than its rate; ``overrun="catch_up"`` runs every missed step back to back.
 Threads: while it runs the loop lowers the interpreter's thread switch
 interval (see :meth:`FixedRateLoop.run`).
 
-Scheduling: with ``realtime=True`` the thread running the loop asks Linux
+Scheduling: with ``realtime=True`` (or ``"auto"``) the thread running the loop asks Linux
 for the SCHED_FIFO real-time policy (priority ``rt_priority``) for the
 run, as real-time control loops are usually run, so that no ordinary
 process (a recorder's writer, a browser, a compiler) can delay a step.
 It needs root, CAP_SYS_NICE or an ``rtprio`` limit (``ulimit -r``); where it
-is not permitted the loop warns and runs with the ordinary policy
-(:attr:`LoopStats.realtime` says which). A SCHED_FIFO thread that never
+is not permitted the loop warns (``"auto"``: says nothing) and runs with the
+ordinary policy (:attr:`LoopStats.realtime` says which). A SCHED_FIFO thread that never
 sleeps would starve its core; the loop sleeps to each deadline (with
 ``spin``, for part of each period) and the kernel keeps 5 % of each core
 for others (``sched_rt_runtime_us``).
 
 CPU: ``cpu=N`` pins the loop's thread to CPU N for the run (Linux), so that
 work placed elsewhere (a recorder's writer given the other CPUs, see
-:class:`myolearn.io.bag.Recorder`) never shares its CPU. On this project's
+:class:`myolearn.io.rosbag.Recorder`) never shares its CPU. On this project's
 2-CPU virtual machine, recording a camera, that cut the p99 lateness from
 1.5-2.1 ms to 0.2-1.0 ms (0.2-0.4 ms with ``realtime=True``).
 
@@ -147,18 +147,23 @@ class FixedRateLoop:
     overrun : ``"skip"`` or ``"catch_up"``.
     watchdog_periods : an overrun by more than this many periods stops the loop.
     stall_timeout : seconds without :meth:`feed` before the loop stops (None: off).
-    realtime : run under SCHED_FIFO at ``rt_priority`` (1-99) if permitted (see the module docstring).
+    realtime : run under SCHED_FIFO at ``rt_priority`` (1-99) if permitted (see the module docstring);
+        ``"auto"``: the same, without a warning where it is refused, and not when ``spin`` never sleeps.
     cpu : pin the loop's thread to this CPU while it runs (None: wherever the kernel puts it).
     spin : seconds before each deadline to busy-wait instead of sleeping (0: sleep; at least the
         period, or ``math.inf``: never sleep). See the module docstring.
     clock, sleep : the time source and sleeper (monotonic; injectable for tests).
+
+    Attributes
+    ----------
+    stats : the running (then last) run's :class:`LoopStats`, readable from inside ``step``.
     """
 
     def __init__(self, rate: float, step: Callable[[int], bool | None], *,
                  on_stop: Callable[[str], None] | None = None, overrun: str = "skip",
                  watchdog_periods: float = 3.0, stall_timeout: float | None = None,
                  clock: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep,
-                 keep: int = 1_000_000, realtime: bool = False, rt_priority: int = 50,
+                 keep: int = 1_000_000, realtime: bool | str = False, rt_priority: int = 50,
                  cpu: int | None = None, spin: float = 0.0) -> None:
         if not 0 < rate <= 10_000:
             raise ValueError(f"rate must be in (0, 10000] Hz, got {rate}")
@@ -168,7 +173,8 @@ class FixedRateLoop:
             raise ValueError(f"watchdog_periods must be > 0, got {watchdog_periods}")
         if not 1 <= int(rt_priority) <= 99:
             raise ValueError(f"rt_priority must be in 1-99, got {rt_priority}")
-        self.realtime, self.rt_priority = bool(realtime), int(rt_priority)
+        if realtime not in (True, False, "auto"):
+            raise ValueError(f"realtime must be True, False or 'auto', got {realtime!r}")
         if cpu is not None:
             if not hasattr(os, "sched_setaffinity"):
                 raise ValueError("cpu: this platform cannot pin a thread to a CPU")
@@ -179,6 +185,9 @@ class FixedRateLoop:
         spin = float(spin)
         if not spin >= 0:  # also NaN
             raise ValueError(f"spin must be >= 0 s, got {spin}")
+        self.quiet = realtime == "auto"  # "auto": SCHED_FIFO where permitted, quietly the ordinary policy elsewhere
+        self.rt_priority = int(rt_priority)
+        self.realtime = realtime is True or (self.quiet and spin < 1.0 / float(rate))
         if self.realtime and spin >= 1.0 / float(rate):
             raise ValueError(f"spin={spin} s never sleeps at {rate} Hz, and the kernel stops a SCHED_FIFO thread "
                              "that never sleeps for 50 ms of every second: use realtime=False to spin, or a spin "
@@ -190,6 +199,7 @@ class FixedRateLoop:
         self.clock, self.sleep, self.keep = clock, sleep, int(keep)
         self._last_feed: float | None = None
         self._stop = False
+        self.stats: LoopStats | None = None
 
     def feed(self) -> None:
         """An input arrived (resets the stall timer)."""
@@ -240,6 +250,8 @@ class FixedRateLoop:
             before = (os.sched_getscheduler(0), os.sched_getparam(0))
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
         except (AttributeError, OSError) as e:
+            if self.quiet:
+                return None
             warnings.warn(f"realtime=True: SCHED_FIFO was refused ({e}); running with the ordinary policy "
                           "(needs root, CAP_SYS_NICE or an rtprio limit: ulimit -r)", RuntimeWarning, stacklevel=3)
             return None
@@ -266,7 +278,7 @@ class FixedRateLoop:
         return now, late
 
     def _run(self, steps: int | None, duration: float | None, realtime: bool = False) -> LoopStats:
-        stats = LoopStats(self.rate, realtime=realtime)
+        stats = self.stats = LoopStats(self.rate, realtime=realtime)
         cpu0, wall0 = time.thread_time(), time.monotonic()
         try:
             return self._steps(stats, steps, duration)

@@ -260,6 +260,11 @@ class Controller(Part):
     def learners(self) -> dict[str, Any]:
         return {}
 
+    @property
+    def coders(self) -> dict[str, Any]:
+        """The tile coders' configs of learners that do not hold their own (a Horde), saved with a checkpoint."""
+        return {}
+
     def start(self, t: float, values: Mapping[str, Any], arm: ArmState) -> np.ndarray:  # pragma: no cover
         """The first command, from the first observation (no reward yet)."""
         raise NotImplementedError

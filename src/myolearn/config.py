@@ -1,0 +1,219 @@
+"""Configurations: pydantic v2 models, validated in one place.
+
+Every configuration of the package (a replication's ``config.json``, a live
+session's ``--config`` file) is a :class:`ConfigModel`: unknown keys, wrong
+types (no silent coercion: ``"yes"`` is not a bool, ``true`` is not a
+number, ``"200"`` is not a rate) and out-of-range values are rejected, and
+the defaults live in the model. :func:`load_config` reads a file, a mapping
+or a model into a model and turns pydantic's errors into one
+:class:`ConfigError` whose message names the key's full path::
+
+    config key 'learner.lern': unknown key (known: checkpoint, learn)
+    config key 'input.kind': unknown kind 'camra'; expected one of 'simulated', 'playback', 'lsl'
+
+Values are validated as JSON would give them (strict JSON mode: a list may
+fill a tuple, a string a path). This module imports nothing else of the
+package, so every layer can use it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import types
+import typing
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+__all__ = ["ConfigModel", "ConfigError", "load_config", "config_error"]
+
+M = TypeVar("M", bound="ConfigModel")
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used; the message names the key's full path (:attr:`key`)."""
+
+    def __init__(self, message: str, key: str | None = None) -> None:
+        self.key = key
+        super().__init__(message)
+
+
+class ConfigModel(BaseModel):
+    """Base of every configuration model: unknown keys forbidden, strict types, finite numbers, immutable."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, validate_default=True, allow_inf_nan=False)
+
+    def to_json(self) -> dict[str, Any]:
+        """The configuration as JSON values, every default filled in."""
+        return self.model_dump(mode="json")
+
+    @classmethod
+    def prepare(cls, data: dict[str, Any]) -> dict[str, Any]:
+        """Fill in what depends on other keys before validation (:func:`load_config` calls it on the JSON
+        data; a ``mode="before"`` validator would see Python values, not JSON's)."""
+        return data
+
+
+def load_config(model: type[M], source: str | os.PathLike | Mapping[str, Any] | BaseModel, *,
+                overrides: Mapping[str, Any] | None = None) -> M:
+    """Read ``source`` (a JSON file, a mapping or a model) into ``model``, or raise :class:`ConfigError`.
+
+    ``overrides`` are set on top by dotted key (``{"input.kind": "lsl"}``)
+    before validation: the command line's flags.
+    """
+    where = ""
+    if isinstance(source, BaseModel):
+        data: Any = source.model_dump(mode="json")
+    elif isinstance(source, Mapping):
+        data = json.loads(json.dumps(source, default=str))  # a deep copy, with JSON's types
+    else:
+        p = Path(source)
+        where = str(p)
+        if not p.is_file():
+            raise ConfigError(f"{p}: no such configuration file")
+        try:
+            data = json.loads(p.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise ConfigError(f"{p}: not valid JSON ({e})") from e
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where + ': ' if where else ''}the configuration must be a JSON object, "
+                          f"not a JSON {_json_kind(data)}")
+    for key, value in (overrides or {}).items():
+        node = data
+        *head, last = key.split(".")
+        for k in head:
+            if not isinstance(node.get(k), dict):
+                node[k] = {}
+            node = node[k]
+        node[last] = value
+    try:
+        return model.model_validate_json(json.dumps(model.prepare(data)))
+    except ValidationError as e:
+        raise config_error(model, e, where) from None
+
+
+def config_error(model: type[BaseModel], err: ValidationError, where: str = "") -> ConfigError:
+    """One line from pydantic's errors: the first key's full path and what is wrong with it.
+
+    Where a key may take several types (``true`` or seconds), pydantic reports
+    one error per alternative; a broken constraint (``>= 0``) says more than
+    a type the value was never meant to have, so it is the one reported.
+    """
+    errors = err.errors(include_url=False)
+    walked = [(_walk(model, tuple(e.get("loc", ()))), e) for e in errors]
+    first = walked[0][0][0]
+    same = [w for w in walked if w[0][0] == first]
+    constraint = [w for w in same if not _type_like(w[1]["type"])]
+    (path, parent), e = constraint[0] if constraint else same[0]
+    if not constraint and len(same) > 1:  # a value of none of a key's types: name them all
+        wants = list(dict.fromkeys(w[1]["msg"].split("should be ", 1)[-1] for w in same))
+        e = {**e, "msg": "Input should be " + " or ".join(wants), "type": "union_type"}
+    kind, value, ctx = e["type"], e.get("input"), e.get("ctx") or {}
+    if kind == "extra_forbidden":
+        msg = "unknown key"
+        if parent is not None:
+            msg += f" (known: {', '.join(sorted(parent.model_fields))})"
+    elif kind == "missing":
+        msg = "is missing"
+    elif kind == "union_tag_invalid":
+        key = str(ctx.get("discriminator", "kind")).strip("'")
+        path = f"{path}.{key}" if path else key
+        msg = f"unknown {key} {ctx.get('tag')!r}; expected one of {ctx.get('expected_tags')}"
+    elif kind == "union_tag_not_found":
+        key = str(ctx.get("discriminator", "kind")).strip("'")
+        path = f"{path}.{key}" if path else key
+        msg = "is missing"
+    elif kind in ("model_type", "model_attributes_type", "dict_type"):
+        msg = f"must be a JSON object, not a JSON {_json_kind(value)}"
+    else:
+        msg = e["msg"][0].lower() + e["msg"][1:]
+        if isinstance(value, (str, int, float, bool, type(None), list)) and (not isinstance(value, list)
+                                                                              or kind.endswith("_type")):
+            msg += f", got {json.dumps(value)[:80]}"
+    prefix = f"{where}: " if where else ""
+    if not path:
+        return ConfigError(f"{prefix}the configuration: {msg}")
+    return ConfigError(f"{prefix}config key {path!r}: {msg}", path)
+
+
+def _type_like(kind: str) -> bool:
+    """An error that says which type or value was expected (not a broken constraint of the right type)."""
+    return kind.endswith("_type") or kind in ("literal_error", "enum")
+
+
+def _json_kind(v: Any) -> str:
+    return {dict: "object", list: "array", str: "string", bool: "boolean", int: "number", float: "number",
+            type(None): "null"}.get(type(v), type(v).__name__)
+
+
+def _walk(model: type[BaseModel], loc: tuple[Any, ...]) -> tuple[str, type[BaseModel] | None]:
+    """The user's key path of a pydantic error location, and the model that holds its last key.
+
+    A discriminated union puts the chosen branch's tag into the location
+    (``('input', 'playback', 'path')``) and a plain union the alternative's
+    name (``('loop', 'spin', 'bool')``): both are dropped, as is any
+    validator's own step (``function-after[...]``).
+    """
+    out = ""
+    node: Any = model
+    parent: type[BaseModel] | None = None
+    skip_label = False
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+            node = _item(node)
+            continue
+        if not isinstance(part, str) or part.startswith(("function-", "json-or-python", "lax-or-strict")):
+            continue
+        if skip_label:  # the alternative of a plain union that this error is about
+            skip_label = False
+            continue
+        branches = _branches(node)
+        if branches is not None:  # a tagged union: this part is the tag that chose the branch
+            node = branches.get(part)
+            continue
+        node = _strip(node)
+        parent = node if isinstance(node, type) and issubclass(node, BaseModel) else None
+        out += ("." if out else "") + part
+        field = parent.model_fields.get(part) if parent is not None else None
+        node = None if field is None else field.annotation
+        stripped = _strip(node)
+        skip_label = typing.get_origin(stripped) in (typing.Union, types.UnionType) and _branches(node) is None
+    return out, parent
+
+
+def _branches(node: Any) -> dict[str, type[BaseModel]] | None:
+    """A discriminated union of models -> {tag: model}; anything else -> None."""
+    node = _strip(node)
+    args = typing.get_args(node)
+    if typing.get_origin(node) not in (typing.Union, types.UnionType):
+        return None
+    out = {}
+    for a in args:
+        a = _strip(a)
+        if isinstance(a, type) and issubclass(a, BaseModel) and "kind" in a.model_fields:
+            for tag in typing.get_args(a.model_fields["kind"].annotation):
+                out[tag] = a
+    return out or None
+
+
+def _strip(node: Any) -> Any:
+    """Annotated[X, ...] -> X; Optional[X] (X | None) -> X when X alone remains."""
+    while typing.get_origin(node) is typing.Annotated:
+        node = typing.get_args(node)[0]
+    if typing.get_origin(node) in (typing.Union, types.UnionType):
+        rest = [a for a in typing.get_args(node) if a is not type(None)]
+        if len(rest) == 1:
+            return _strip(rest[0])
+        return typing.Union[tuple(rest)]  # noqa: UP007 - a runtime union of the remaining members
+    return node
+
+
+def _item(node: Any) -> Any:
+    """The element type of list[X] / tuple[X, ...] / dict[str, X]."""
+    node = _strip(node)
+    args = typing.get_args(node)
+    return args[-1] if args else None

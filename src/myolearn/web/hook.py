@@ -1,0 +1,397 @@
+"""The trainer's console, loop side: :class:`ConsoleHook` feeds the server process through shared memory.
+
+The loop's process gains no thread and makes no system call per step:
+:meth:`ConsoleHook.step` copies the step's values into a row of a
+shared-memory ring (a few microseconds), :meth:`~ConsoleHook.event`,
+:meth:`~ConsoleHook.status` and :meth:`~ConsoleHook.end` put a JSON record
+into a second ring, and :meth:`~ConsoleHook.poll` reads the pages' requests
+from a third (one shared-memory read when there are none). The server
+process (:mod:`myolearn.web.server`, Starlette on uvicorn) reads the rings
+on its own schedule; when it falls behind by a whole ring the newest
+records are dropped and counted, so nothing the browsers do can make the
+loop wait. The server runs in a session of its own at a lower priority
+(``priority``), on ``cpus`` if given (those the loop is not pinned to), and
+exits when the hook closes or the loop's process dies.
+
+Security (issue 11): the server binds ``host`` (127.0.0.1 by default). On
+a loopback address a random token is generated unless one is given; any
+other address needs a ``token`` (at least 8 URL-safe characters) or the
+hook refuses to start (:class:`ConsoleError`) and the run does not begin.
+The token is part of :attr:`ConsoleHook.url`; it is checked on every
+HTTP request and every WebSocket, and a WebSocket's Origin must be the
+page's own (or one of ``origins``).
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import json
+import math
+import os
+import re
+import secrets
+import select
+import socket
+import subprocess
+import sys
+import time
+import warnings
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ..runtime.live.base import Command, Hook, SessionInfo
+from .protocol import MSG_END, MSG_EVENT, MSG_STATUS, dumps, row_layout
+from .ring import Layout, SharedRegion
+
+__all__ = ["ConsoleHook", "ConsoleError", "is_loopback"]
+
+_TOKEN = re.compile(r"[A-Za-z0-9_.~-]{8,256}")
+
+
+class ConsoleError(RuntimeError):
+    """The console cannot start (a missing token for a non-loopback address, a port in use, a server failure)."""
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` is a loopback address (127.0.0.0/8, ::1) or ``localhost``."""
+    if host.strip().lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+class ConsoleHook(Hook):
+    """Serve the trainer's console for a live session (see the module docstring).
+
+    Parameters
+    ----------
+    host, port : the address to bind (port 0: a free one, known after :meth:`start`).
+    token : the access token (generated on loopback when None; required elsewhere).
+    origins : extra WebSocket Origins to accept (for example an HTTPS reverse proxy's).
+    stream_hz : rows per second of session time sent to the pages (thinned, see :mod:`.protocol`).
+    frame_hz : data frames per second sent to each page.
+    window_s : seconds of history the page plots (10-30).
+    history_s : seconds of thinned rows kept for a page that connects later.
+    client_window_s : a page that has not acknowledged frames for this long has the newer ones dropped.
+    client_queue : messages queued for one page at most (more are dropped and counted).
+    message_rate, message_burst : messages a page may send per second on average, and at once.
+    max_bad : refused messages after which a page's connection is closed.
+    priority : the server's nice increment (0-19) or ``"idle"`` (SCHED_IDLE).
+    cpus : the CPUs the server process may run on (None: any).
+    layout : sizes of the shared memory regions (:class:`~myolearn.web.ring.Layout`).
+    start_timeout : seconds to wait for the server to start, and to take a session.
+    end_timeout : seconds :meth:`end` waits for the server to take the end (so the pages show it).
+    """
+
+    name = "console"
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 0, token: str | None = None, *,
+                 origins: Sequence[str] = (), stream_hz: float = 50.0, frame_hz: float = 25.0,
+                 window_s: float = 20.0, history_s: float = 30.0, client_window_s: float = 2.0,
+                 client_queue: int = 64, message_rate: float = 60.0, message_burst: int = 120, max_bad: int = 1000,
+                 priority: str | int = 10, cpus: Sequence[int] | None = None, layout: Layout | None = None,
+                 start_timeout: float = 30.0, end_timeout: float = 2.0) -> None:
+        if not isinstance(port, int) or not 0 <= port <= 65535:
+            raise ConsoleError(f"console port must be an integer in 0-65535, got {port!r}")
+        self.loopback = is_loopback(host)
+        if token is None:
+            if not self.loopback:
+                raise ConsoleError(f"the console binds {host!r}, which is not a loopback address: it needs a token "
+                                   "(--token T, at least 8 URL-safe characters) and refuses to start without one")
+            token = secrets.token_urlsafe(18)
+        elif not isinstance(token, str) or not _TOKEN.fullmatch(token):
+            raise ConsoleError("console token must be 8-256 URL-safe characters (letters, digits, '-', '_', '.', "
+                               "'~')")
+        for name, v, lo, hi in (("stream_hz", stream_hz, 1, 1000), ("frame_hz", frame_hz, 1, 120),
+                                ("window_s", window_s, 1, 600), ("history_s", history_s, 1, 600),
+                                ("client_window_s", client_window_s, 0.05, 600), ("message_rate", message_rate, 1, 1e4),
+                                ("message_burst", message_burst, 1, 1e5), ("client_queue", client_queue, 2, 1e5),
+                                ("max_bad", max_bad, 1, 1e9)):
+            if isinstance(v, bool) or not isinstance(v, int | float) or not lo <= v <= hi:
+                raise ConsoleError(f"console {name} must be a number in [{lo:g}, {hi:g}], got {v!r}")
+        if priority != "idle" and not (isinstance(priority, int) and 0 <= priority <= 19):
+            raise ConsoleError(f"console priority must be 'idle' or a nice increment 0-19, got {priority!r}")
+        self.host, self.port, self.token = host.strip(), port, token
+        self.layout = layout or Layout()
+        self.start_timeout, self.end_timeout = float(start_timeout), float(end_timeout)
+        self._cfg = {"host": self.host.strip("[]"), "port": port, "token": token, "origins": list(origins),
+                     "loopback": self.loopback, "stream_hz": float(stream_hz), "frame_hz": float(frame_hz),
+                     "window_s": float(window_s), "history_s": float(history_s),
+                     "client_window_s": float(client_window_s), "client_queue": int(client_queue),
+                     "message_rate": float(message_rate), "message_burst": float(message_burst),
+                     "max_bad": int(max_bad), "priority": priority, "cpus": None if cpus is None else list(cpus),
+                     "poll_s": 0.01, "ack_every": 5}
+        self.url: str | None = None
+        self._proc: subprocess.Popen | None = None
+        self._region: SharedRegion | None = None
+        self._back: int | None = None
+        self._inbox = bytearray()
+        self._closed = False
+        self._dead_warned = False
+        self._final: dict[str, Any] | None = None
+        self._event_t: float | None = None
+        self._event_texts: list[str] = []
+        self._rows: np.ndarray | None = None
+        self._plan: list[tuple[str, int, int, int, bool]] = []
+        self._events: tuple[str, ...] = ()
+        self._cap = 0
+        self._w = self._r_cache = self._cmd_r = 0
+        self.n = {"rows": 0, "rows_dropped": 0, "bad_values": 0, "messages": 0, "messages_dropped": 0,
+                  "commands": 0, "bad_commands": 0}
+
+    # -- the server process ---------------------------------------------------------------------------------
+    @property
+    def pid(self) -> int | None:
+        """The server process's id (None before :meth:`start`)."""
+        return None if self._proc is None else self._proc.pid
+
+    @property
+    def alive(self) -> bool:
+        return self._proc is not None and self._proc.poll() is None
+
+    def start(self) -> str:
+        """Start the server process (idempotent); :attr:`url`, the address to print, once it listens."""
+        if self._closed:
+            raise ConsoleError("the console hook is closed")
+        if self._proc is not None:
+            return self.url
+        self._region = SharedRegion(self.layout, create=True)
+        back_rx, back_tx = os.pipe()
+        self._back = back_rx
+        try:
+            os.set_blocking(back_rx, False)
+            cfg = dict(self._cfg, shm=str(self._region.path), layout=self.layout.to_json(), back=back_tx)
+            code = "from myolearn.web.server import main; main()"
+            self._proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, pass_fds=(back_tx,),
+                                          start_new_session=True)
+            self._send(cfg)
+            got = self._wait("ready")
+        except BaseException:
+            self.close()
+            raise
+        finally:
+            os.close(back_tx)
+            if self._region is not None:
+                self._region.unlink()  # both ends have it mapped (or the server failed): nothing left behind
+        self.port = int(got["port"])
+        shown = socket.gethostname() if self.host in ("0.0.0.0", "::", "") else self.host
+        if ":" in shown and not shown.startswith("["):
+            shown = f"[{shown}]"
+        self.url = f"http://{shown}:{self.port}/?token={self.token}"
+        return self.url
+
+    def _send(self, msg: dict[str, Any]) -> None:
+        try:
+            self._proc.stdin.write((json.dumps(msg) + "\n").encode())
+            self._proc.stdin.flush()
+        except OSError as e:
+            raise ConsoleError(f"the console's server process has ended (exit code {self._proc.poll()})") from e
+
+    def _wait(self, kind: str) -> dict[str, Any]:
+        deadline = time.monotonic() + self.start_timeout
+        while True:
+            while b"\n" in self._inbox:
+                line, _, rest = bytes(self._inbox).partition(b"\n")
+                self._inbox[:] = rest
+                msg = json.loads(line)
+                if msg.get("type") == "error":
+                    raise ConsoleError(f"the console's server failed: {msg.get('message')}")
+                if msg.get("type") == kind:
+                    return msg
+            try:
+                chunk = os.read(self._back, 1 << 16)
+                if not chunk:
+                    raise ConsoleError(f"the console's server process ended (exit code {self._proc.wait()}) "
+                                       f"before it was {kind}")
+                self._inbox += chunk
+                continue
+            except BlockingIOError:
+                pass
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise ConsoleError(f"the console's server was not {kind} within {self.start_timeout:g} s")
+            select.select([self._back], [], [], min(left, 0.5))
+
+    # -- the session ----------------------------------------------------------------------------------------
+    def begin(self, info: SessionInfo) -> None:
+        """Start the server if needed and hand it the session's description (streams, rate, parts)."""
+        self.start()
+        groups = row_layout(info.streams)
+        n_cols = 1 + sum(g.size for g in groups)
+        ring = self._region.rows(n_cols)
+        session = {"rate": float(info.rate), "speed": float(info.speed), "stages": list(info.stages),
+                   "streams": {k: s.describe() for k, s in info.streams.items()}, "parts": info.parts,
+                   "metadata": info.metadata}
+        msg = {"type": "begin", "info": json.loads(dumps(session)), "layout": [g.describe() for g in groups],
+               "n_cols": n_cols}
+        self._rows = None
+        self._send(msg)
+        self._wait("begun")
+        self._cap = ring.capacity
+        self._w = self._r_cache = ring.written
+        self._plan = [(g.topic, g.col, g.col + g.size // 2, g.col + g.size, g.kind == "joint_state") for g in groups]
+        self._fast = tuple((g.topic, g.kind == "joint_state") for g in groups)
+        self._sizes = tuple(n for g in groups for n in ((g.size // 2,) * 2 if g.kind == "joint_state" else (g.size,)))
+        self._events = tuple(k for k, s in info.streams.items() if s.kind == "event")
+        self._cells, self._iw, self._ir = self._region.cells, self._region.index["rows_w"], self._region.index["rows_r"]
+        self._icw = self._region.index["cmd_w"]
+        self._cmd_r = int(self._cells[self._region.index["cmd_r"]])
+        self._rows = ring.rows
+
+    def step(self, t: float, values: Mapping[str, Any]) -> None:
+        """Copy the step's values into the shared ring (a few microseconds; never waits).
+
+        A missing value is NaN; one that cannot be read (a wrong size, not
+        numbers) is NaN and counted (``stats()["bad_values"]``). When the
+        server is a whole ring behind, the row is dropped and counted.
+        Event streams' texts become events; image streams are not shown.
+        """
+        rows = self._rows
+        if rows is None:
+            return
+        w = self._w
+        if w - self._r_cache >= self._cap:
+            self._r_cache = int(self._cells[self._ir])
+            if w - self._r_cache >= self._cap:
+                self.n["rows_dropped"] += 1
+                return
+        row = rows[w % self._cap]
+        row[0] = t
+        try:  # every value present and well formed: one copy
+            parts = []
+            for topic, joint in self._fast:
+                v = values[topic]
+                if joint:
+                    parts.append(v.position)
+                    parts.append(v.velocity)
+                else:
+                    parts.append(v)
+            if tuple(map(len, parts)) != self._sizes:
+                raise ValueError("sizes")
+            np.concatenate(parts, out=row[1:])
+        except (KeyError, AttributeError, TypeError, ValueError):
+            self._fill(row, values)
+        self._w = w + 1
+        self._cells[self._iw] = w + 1  # publish
+        self.n["rows"] += 1
+        for topic in self._events:
+            text = values.get(topic)
+            if text is not None and not (t == self._event_t and any(e.endswith(str(text)) for e in self._event_texts)):
+                self._put(MSG_EVENT, {"t": t, "text": str(text), "topic": topic})  # not already told by event()
+
+    def _fill(self, row: np.ndarray, values: Mapping[str, Any]) -> None:
+        """The row topic by topic: a missing value NaN, a bad one NaN and counted."""
+        for topic, a, m, b, joint in self._plan:
+            v = values.get(topic)
+            if v is None:
+                row[a:b] = math.nan
+                continue
+            try:
+                if joint:
+                    row[a:m] = v.position
+                    row[m:b] = v.velocity
+                else:
+                    row[a:b] = v
+            except (AttributeError, TypeError, ValueError):
+                row[a:b] = math.nan
+                self.n["bad_values"] += 1
+
+    def _put(self, kind: int, msg: Mapping[str, Any]) -> None:
+        if self._region is None or self._closed:
+            return
+        try:
+            payload = dumps(msg)
+        except (TypeError, ValueError):
+            payload = dumps({k: str(v) for k, v in msg.items()})
+        if self._region.msg.put(kind, payload):
+            self.n["messages"] += 1
+        else:
+            self.n["messages_dropped"] += 1
+
+    def event(self, t: float, text: str) -> None:
+        """An event ("cue: reach", "press +0.5", "stage: wrist", "mark: ..."): listed on the pages."""
+        text = str(text)[:500]
+        if t != self._event_t:
+            self._event_t, self._event_texts = t, []
+        self._event_texts.append(text)
+        self._put(MSG_EVENT, {"t": t, "text": text})
+
+    def status(self, t: float, status: Mapping[str, Any]) -> None:
+        """The session's state (about twice a second; JSON values, numpy values converted)."""
+        self._put(MSG_STATUS, {"t": t, "status": status})
+        if self._proc is not None and not self._dead_warned and self._proc.poll() is not None:
+            self._dead_warned = True
+            warnings.warn(f"the console's server process has ended (exit code {self._proc.poll()}): the run goes "
+                          "on without the console", RuntimeWarning, stacklevel=2)
+
+    def poll(self) -> list[Command]:
+        """The pages' requests since the last poll (one shared-memory read when there are none)."""
+        if self._rows is None or int(self._cells[self._icw]) == self._cmd_r:
+            return []
+        out = []
+        for _, raw in self._region.cmd.take():
+            try:
+                c = json.loads(raw)
+                out.append(Command(c["kind"], c.get("value"), c.get("sent"), c.get("origin", "console")))
+            except (ValueError, KeyError, TypeError):
+                self.n["bad_commands"] += 1
+        self._cmd_r = int(self._cells[self._region.index["cmd_r"]])
+        self.n["commands"] += len(out)
+        return out
+
+    def end(self, t: float, reason: str | None, summary: Mapping[str, Any]) -> None:
+        """The run stopped (``reason`` None: the duration was reached): the pages show a banner.
+
+        Waits up to ``end_timeout`` for the server to take it.
+        """
+        self._put(MSG_END, {"t": t, "reason": reason, "summary": summary})
+        deadline = time.monotonic() + self.end_timeout
+        while self.alive and self._region.msg.pending() and time.monotonic() < deadline:
+            time.sleep(0.002)
+
+    def report(self) -> Mapping[str, Any]:
+        """What the console adds to the session's status: its URL, the pages open, frames dropped, messages
+        refused (three shared-memory reads)."""
+        out: dict[str, Any] = {"url": self.url, "alive": self.alive}
+        if self._region is not None:
+            out.update(self._region.counts())
+        return {"console": out}
+
+    def stats(self) -> dict[str, Any]:
+        """Counts: rows written and dropped, bad values, messages, commands; ``server``: the server's own
+        (pages, frames sent and dropped per page, refused messages by reason, refused connections)."""
+        out: dict[str, Any] = dict(self.n)
+        out["alive"] = self.alive
+        out["url"] = self.url
+        out["server"] = self._region.read_stats() if self._region is not None else self._final
+        return out
+
+    def close(self) -> None:
+        """Stop the server and release everything (idempotent; also after the server died)."""
+        if self._closed:
+            return
+        self._closed = True
+        self._rows = None
+        proc = self._proc
+        if proc is not None:
+            try:
+                proc.stdin.close()  # the end of the server's session
+            except OSError:  # already gone: its pipe is broken
+                pass
+            try:
+                proc.wait(5.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        region, self._region = self._region, None
+        if region is not None:
+            self._final = region.read_stats()
+            region.unlink()
+            region.close()
+        if self._back is not None:
+            os.close(self._back)
+            self._back = None

@@ -1,0 +1,119 @@
+/* Live plots over the last `window` seconds of session time (uPlot), one per array stream.
+ *
+ * Series come from the streams' specs: one per channel label, named "label (unit)". A joint-state
+ * stream plots its positions with the targets of the same joints dashed over them; a "predictions"
+ * stream gets its part's "cumulants" dashed over it (2013, Vasan). Missing values are gaps.
+ */
+(function () {
+  "use strict";
+
+  const PALETTE = ["#2b5d9b", "#e8892c", "#1f8a4c", "#c0392b", "#7b4fb0", "#17a2b8", "#8d6e63", "#d63384",
+                   "#6c757d", "#b7950b", "#20c997", "#343a40"];
+
+  class Plot {
+    /* series: [{label, unit, col, color, dash}]; col: the value's column in a data frame */
+    constructor(parent, title, subtitle, series, windowS) {
+      this.series = series;
+      this.windowS = windowS;
+      this.xs = [];
+      this.ys = series.map(() => []);
+      this.x1 = 0;
+      this.el = document.createElement("div");
+      this.el.className = "plot";
+      const h = document.createElement("h3");
+      h.textContent = title + " ";
+      const small = document.createElement("small");
+      small.textContent = subtitle;
+      h.appendChild(small);
+      this.el.appendChild(h);
+      const box = document.createElement("div");
+      this.el.appendChild(box);
+      parent.appendChild(this.el);
+      const width = Math.max(280, box.clientWidth || parent.clientWidth || 400);
+      const self = this;
+      this.u = new uPlot({
+        width, height: 170,
+        scales: { x: { time: false, range: () => [self.x1 - self.windowS, self.x1] } },
+        axes: [{ size: 30, values: (u, ticks) => ticks.map((v) => v.toFixed(0) + " s") }, { size: 56 }],
+        legend: { live: false },
+        cursor: { drag: { x: false, y: false } },
+        series: [{ label: "t" }].concat(series.map((s) => ({
+          label: s.unit ? `${s.label} (${s.unit})` : s.label, stroke: s.color, width: s.dash ? 1.5 : 1.25,
+          dash: s.dash || undefined, spanGaps: false, points: { show: false },
+        }))),
+      }, [[], ...series.map(() => [])], box);
+      this.ro = new ResizeObserver(() => {
+        const w = Math.max(280, box.clientWidth);
+        if (Math.abs(w - this.u.width) > 2) this.u.setSize({ width: w, height: 170 });
+      });
+      this.ro.observe(box);
+      this.renders = 0;
+    }
+
+    /* Append rows: times t (Float64Array n), values (Float32Array n * nCols). */
+    push(t, values, nCols) {
+      for (let i = 0; i < t.length; i++) {
+        if (this.xs.length && t[i] <= this.xs[this.xs.length - 1]) continue; // history overlapping live rows
+        this.xs.push(t[i]);
+        for (let k = 0; k < this.series.length; k++) {
+          const v = values[i * nCols + this.series[k].col];
+          this.ys[k].push(Number.isFinite(v) ? v : null);
+        }
+      }
+    }
+
+    render(tNow) {
+      this.x1 = tNow;
+      const cut = tNow - this.windowS - 1;
+      let n = 0;
+      while (n < this.xs.length && this.xs[n] < cut) n++;
+      if (n > 0) {
+        this.xs.splice(0, n);
+        for (const y of this.ys) y.splice(0, n);
+      }
+      this.u.setData([this.xs, ...this.ys], true);
+      this.renders++;
+    }
+
+    lastX() { return this.xs.length ? this.xs[this.xs.length - 1] : null; }
+
+    destroy() { this.ro.disconnect(); this.u.destroy(); this.el.remove(); }
+  }
+
+  /* The plots for a session's layout: [{topic, kind, labels, units, col, size}]. */
+  function buildPlots(parent, layout, windowS) {
+    const plots = [];
+    const byTopic = Object.fromEntries(layout.map((g) => [g.topic, g]));
+    const targets = layout.find((g) => g.kind === "array" && /\/targets$/.test(g.topic));
+    for (const g of layout) {
+      const series = [];
+      const labels = g.labels;
+      if (g.kind === "joint_state") {
+        labels.forEach((l, i) => series.push({ label: l, unit: g.units[i], col: g.col + i, color: PALETTE[i % 12] }));
+        if (targets) {
+          targets.labels.forEach((l, i) => {
+            const j = labels.indexOf(l);
+            if (j >= 0) series.push({ label: "target " + l, unit: targets.units[i], col: targets.col + i,
+                                      color: PALETTE[j % 12], dash: [6, 4] });
+          });
+        }
+      } else {
+        labels.forEach((l, i) => series.push({ label: l, unit: g.units[i], col: g.col + i, color: PALETTE[i % 12] }));
+        const m = g.topic.match(/^(.*)\/predictions$/);
+        const cum = m && byTopic[m[1] + "/cumulants"];
+        if (cum) {
+          cum.labels.forEach((l, i) => {
+            const j = labels.indexOf(l);
+            series.push({ label: "cumulant " + l, unit: cum.units[i], col: cum.col + i,
+                          color: PALETTE[(j >= 0 ? j : i) % 12], dash: [6, 4] });
+          });
+        }
+      }
+      const what = g.kind === "joint_state" ? "positions" + (targets ? " and targets" : "") : g.labels.length + " ch";
+      plots.push(new Plot(parent, g.topic, what, series, windowS));
+    }
+    return plots;
+  }
+
+  window.MyoPlots = { Plot, buildPlots, PALETTE };
+})();

@@ -1,0 +1,325 @@
+"""The replications' configurations: every key checked, with its path, before anything runs.
+
+Each field of Config2011, Config2013 and ConfigVasan has a wrong-type and an
+out-of-range case below, each with the message it must give (stated here,
+not derived from the models); a test checks that the table covers every
+field, so a new field without its cases fails.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from myolearn.config import ConfigError, load_config
+from myolearn.experiments import EXPERIMENTS, ReplicationConfig, checkpoint_name, experiment
+from myolearn.experiments.pilarski2011 import Config2011
+from myolearn.experiments.pilarski2013 import Config2013
+from myolearn.experiments.presets.pilarski2011 import AC2011Params
+from myolearn.experiments.presets.pilarski2013 import ACRL2013Params, Prediction2013Params
+from myolearn.experiments.presets.vasan2017 import VasanParams
+from myolearn.experiments.vasan2017 import ConfigVasan
+
+NUM = "input should be a valid number"
+INT = "input should be a valid integer"
+STR = "input should be a valid string"
+GT0 = "input should be greater than 0"
+GE0 = "input should be greater than or equal to 0"
+GE1 = "input should be greater than or equal to 1"
+LE1 = "input should be less than or equal to 1"
+LT1 = "input should be less than 1"
+NO_DATA = "takes no recordings: the demonstrations and camera frames are simulated"
+
+
+def other(name: str) -> str:
+    return f"configures another experiment, not {name!r}"
+
+
+#: model -> key -> ((wrong type, its message), (out of range, its message)); a message ends with ', got <value>'
+CASES: dict[type[ReplicationConfig], dict[str, tuple[tuple, tuple]]] = {
+    Config2011: {
+        "experiment": ((3, other("pilarski2011")), ("pilarski2013", other("pilarski2011"))),
+        "alpha_v": (("0.1", NUM), (0, GT0)),
+        "alpha_w": ((True, NUM), (-0.01, GT0)),
+        "gamma": ((None, NUM), (1.5, LE1)),
+        "lambda_": (([0.3], NUM), (-0.1, GE0)),
+        "sigma_c": (("1023", NUM), (0.0, GT0)),
+        "sigma_min": (([1.0], NUM), (-1, GE0)),
+        "seed": ((1.5, INT), (-1, GE0)),
+        "trials": ((True, INT), (0, GE1)),
+        "session_s": (("300", NUM), (5, "input should be greater than or equal to 10")),
+        "goal_steps": ((100000.0, INT), (0, GE1)),
+        "human_steps": (("300000", INT), (-5, GE1)),
+        "stage_steps": ((2.5, INT), (-1, GE0)),
+        "trace_decay": (("0.01", NUM), (1.0, LT1)),
+        "long_trace_decay": ((False, NUM), (-0.5, GE0)),
+        "dataset": ((1, "input should be 'myo_readings' or 'dymnz'"),
+                    ("ninapro", "input should be 'myo_readings' or 'dymnz'")),
+        "movement": ((5, STR), ("flx ext", "string should match pattern '^[A-Z]+$'")),
+        "data": ((5, STR), ("", "string should have at least 1 character")),
+    },
+    Config2013: {
+        "experiment": ((None, other("pilarski2013")), ("vasan2017", other("pilarski2013"))),
+        "alpha_v": (("0.1", NUM), (0, GT0)),
+        "alpha_mu": ((True, NUM), (-0.005, GT0)),
+        "alpha_sigma": ((None, NUM), (-0.5, GE0)),
+        "gamma": (("0.96", NUM), (1.01, LE1)),
+        "lambda_w": (([0.3], NUM), (-0.3, GE0)),
+        "lambda_v": ((False, NUM), (2, LE1)),
+        "sigma_min": (("0.01", NUM), (-0.01, GE0)),
+        "hold_steps": ((3.0, INT), (0, GE1)),
+        "direct_gain": (("10", NUM), (0, GT0)),
+        "v_max": ((None, NUM), (-3.0, GT0)),
+        "lambda_p": (("0.999", NUM), (1.001, LE1)),
+        "gamma_p": ((True, NUM), (1.0, LT1)),
+        "alpha_p": (("0.3", NUM), (0.0, GT0)),
+        "trials": (("4", INT), (0, GE1)),
+        "seed": ((0.5, INT), (-3, GE0)),
+        "rate": (("30", NUM), (0.5, GE1)),
+        "prelearning_min": ((None, NUM), (0, GT0)),
+        "learning_min": (("21", NUM), (0.5, GE1)),
+        "offline_passes": ((True, NUM), (-1, GT0)),
+        "emg": ((0, "input should be 'synthetic' or 'spliced'"), ("real", "input should be 'synthetic' or 'spliced'")),
+        "data": (([], STR), ("", "string should have at least 1 character")),
+        "alpha_sigma_offline": (("0.25", NUM), (-0.25, GE0)),
+        "wrist_delay": ((None, NUM), (-0.1, GE0)),
+        "bin_steps": ((100.5, INT), (0, GE1)),
+        "last_steps": (("3000", INT), (0, GE1)),
+    },
+    ConfigVasan: {
+        "experiment": ((2017, other("vasan2017")), ("pilarski2011", other("vasan2017"))),
+        "gamma": (("0.99", NUM), (1.0, LT1)),
+        "lambda_": ((None, NUM), (1.5, LE1)),
+        "alpha": ((True, NUM), (0, GT0)),
+        "tilings": ((32.0, INT), (0, GE1)),
+        "resolution": (("10", INT), (0, GE1)),
+        "memory": ((8192.5, INT), (0, GE1)),
+        "seed": (("0", INT), (-1, GE0)),
+        "trials": ((False, INT), (0, GE1)),
+        "rate": (("100", NUM), (5.0, "input should be greater than or equal to 10")),
+        "train_min": ((None, NUM), (0.1, "input should be greater than or equal to 0.5")),
+        "test_min": (("5", NUM), (0, GT0)),
+        "passes": ((2.0, INT), (0, GE1)),
+        "camera_fps": (([5], NUM), (0, GT0)),
+        "frame_height": (("60", INT), (10, "input should be greater than or equal to 20")),
+        "frame_width": ((80.5, INT), (5000, "input should be less than or equal to 3840")),
+        "data": ((5, NO_DATA), ("../shared/data", NO_DATA)),
+    },
+}
+ROWS = [(model, key, kind, value, msg) for model, fields in CASES.items() for key, cases in fields.items()
+        for kind, (value, msg) in zip(("wrong type", "out of range"), cases, strict=True)]
+
+
+@pytest.mark.parametrize("model", list(CASES), ids=lambda m: m.__name__)
+def test_the_table_covers_every_field(model):
+    assert set(CASES[model]) == set(model.model_fields)
+
+
+@pytest.mark.parametrize(("model", "key", "kind", "value", "msg"), ROWS,
+                         ids=[f"{m.__name__}.{k}-{kind.replace(' ', '_')}" for m, k, kind, _, _ in ROWS])
+def test_each_key_refuses_a_wrong_type_and_an_out_of_range_value(model, key, kind, value, msg, tmp_path):
+    with pytest.raises(ConfigError) as e:
+        load_config(model, {key: value})
+    assert str(e.value) == f"config key {key!r}: {msg}, got {json.dumps(value)}"
+    assert e.value.key == key
+    path = tmp_path / "config.json"  # the same from a file, which the message names first
+    path.write_text(json.dumps({key: value}))
+    with pytest.raises(ConfigError) as e:
+        load_config(model, path)
+    assert str(e.value) == f"{path}: config key {key!r}: {msg}, got {json.dumps(value)}"
+
+
+@pytest.mark.parametrize("model", list(CASES), ids=lambda m: m.__name__)
+def test_defaults_are_valid_and_match_the_papers_presets(model):
+    cfg = model()
+    assert cfg.experiment == {Config2011: "pilarski2011", Config2013: "pilarski2013",
+                              ConfigVasan: "vasan2017"}[model]
+    assert load_config(model, {}) == cfg  # defaults live in the model
+    # the learners' parameters are the live presets' models, with the papers' values
+    if model is Config2011:
+        assert cfg.part(AC2011Params) == AC2011Params(alpha_v=0.1, alpha_w=0.01, gamma=0.99, lambda_=0.3,
+                                                      sigma_c=1023.0, sigma_min=1.0)
+    elif model is Config2013:
+        assert cfg.part(Prediction2013Params) == Prediction2013Params(lambda_p=0.999, gamma_p=0.97, alpha_p=0.3)
+        assert cfg.part(ACRL2013Params) == ACRL2013Params(alpha_v=0.1, alpha_mu=0.005, alpha_sigma=0.5, gamma=0.96,
+                                                          lambda_w=0.3, lambda_v=0.7, sigma_min=0.01, hold_steps=3,
+                                                          direct_gain=10.0, v_max=3.0)
+    else:
+        assert cfg.part(VasanParams) == VasanParams(gamma=0.99, lambda_=0.7, alpha=0.1, tilings=32, resolution=10,
+                                                    memory=8192)
+
+
+@pytest.mark.parametrize("model", list(CASES), ids=lambda m: m.__name__)
+def test_a_json_list_an_unknown_key_and_bad_json_are_refused(model, tmp_path):
+    path = tmp_path / "config.json"
+    path.write_text("[1, 2]")
+    with pytest.raises(ConfigError) as e:
+        load_config(model, path)
+    assert str(e.value) == f"{path}: the configuration must be a JSON object, not a JSON array"
+    path.write_text('{"trials": 2, "lern": false}')
+    with pytest.raises(ConfigError) as e:
+        load_config(model, path)
+    assert str(e.value).startswith(f"{path}: config key 'lern': unknown key (known: ")
+    assert "trials" in str(e.value) and "seed" in str(e.value)
+    path.write_text('{"trials": 2,')
+    with pytest.raises(ConfigError, match=r"config\.json: not valid JSON"):
+        load_config(model, path)
+
+
+@pytest.mark.parametrize(("mine", "theirs"), [(a, b) for a in EXPERIMENTS for b in EXPERIMENTS if a != b])
+def test_a_config_of_another_experiment_is_refused_naming_it(mine, theirs, tmp_path):
+    path = tmp_path / "config.json"
+    path.write_text(json.dumps(EXPERIMENTS[theirs].config().to_json()))
+    with pytest.raises(ConfigError) as e:
+        EXPERIMENTS[mine].configure(path)
+    # the message names the key, this experiment and the other one
+    assert str(e.value).startswith(f"{path}: config key 'experiment': configures another experiment, not "
+                                   f"{mine!r}, got \"{theirs}\"")
+
+
+def test_cross_field_ranges_name_their_key():
+    cases = [
+        (Config2013, {"emg": "spliced"}, "config key 'data': emg 'spliced' needs the shared recordings folder, "
+                                         "got null"),
+        # 1 min at 30 Hz is 1800 steps: the last 3000 do not fit
+        (Config2013, {"learning_min": 1.0}, "config key 'last_steps': last_steps and bin_steps (100) must fit in "
+                                            "the 1800 steps of learning (learning_min x 60 x rate), got 3000"),
+        (Config2013, {"learning_min": 1.0, "last_steps": 500, "bin_steps": 2000},
+         "config key 'last_steps': last_steps and bin_steps (2000) must fit in the 1800 steps of learning "
+         "(learning_min x 60 x rate), got 500"),
+        # 0.05 passes of 37800 learning steps: 1890 offline steps
+        (Config2013, {"offline_passes": 0.05}, "config key 'last_steps': must fit in the 1890 steps of the offline "
+                                               "study (offline_passes x the learning steps), got 3000"),
+        # 0.0002 min at 30 Hz: 0.36 of a step
+        (Config2013, {"prelearning_min": 0.0002}, "config key 'last_steps': pre-learning (prelearning_min x 60 x "
+                                                  "rate) gives no step, got 3000"),
+        # 3 objects x 0.02 min x 60 s x 100 Hz = 360 steps, less than 5 / (1 - 0.99) = 500
+        (ConfigVasan, {"test_min": 0.02}, "config key 'test_min': the test's 360 steps must outlast 5 time scales "
+                                          "of the predictions (5 / (1 - gamma) = 500 steps), got 0.02"),
+        (ConfigVasan, {"camera_fps": 200.0}, "config key 'camera_fps': at most one frame a step (the rate, 100 Hz), "
+                                             "got 200.0"),
+    ]
+    for model, data, msg in cases:
+        with pytest.raises(ConfigError) as e:
+            load_config(model, data)
+        assert str(e.value) == msg
+    # and the neighbours that fit are accepted
+    assert load_config(Config2013, {"emg": "spliced", "data": "/somewhere"}).emg == "spliced"
+    assert load_config(Config2013, {"learning_min": 1.0, "last_steps": 1800, "bin_steps": 1800}).last_steps == 1800
+    assert load_config(ConfigVasan, {"test_min": 0.03}).test_min == 0.03  # 540 steps
+    assert load_config(ConfigVasan, {"camera_fps": 100.0}).camera_fps == 100.0
+
+
+def test_updates_are_validated():
+    cfg = Config2013.quick(trials=1)
+    assert (cfg.trials, cfg.learning_min, cfg.offline_passes) == (1, 8.0, 1.5)
+    new = cfg.with_updates(seed=4, alpha_sigma=0.3)
+    assert (new.seed, new.alpha_sigma, new.trials) == (4, 0.3, 1) and cfg.seed == 0  # a copy
+    for changes, key in (({"trials": 0}, "trials"), ({"seed": "4"}, "seed"), ({"gamma": 2.0}, "gamma"),
+                         ({"trails": 3}, "trails")):
+        with pytest.raises(ConfigError) as e:
+            cfg.with_updates(**changes)
+        assert e.value.key == key and str(e.value).startswith(f"config key {key!r}: ")
+    with pytest.raises(ConfigError, match="config key 'goal_steps': input should be greater than or equal to 1"):
+        Config2011.quick(goal_steps=0)
+    with pytest.raises(Exception, match="frozen"):
+        cfg.trials = 3  # immutable: updates go through with_updates
+
+
+def test_configure_is_the_command_lines_configuration(tmp_path):
+    exp = experiment("pilarski2013")
+    assert exp.configure() == Config2013() and exp.configure(quick=True) == Config2013.quick()
+    assert exp.configure(quick=True, seed=3, trials=1) == Config2013.quick(seed=3, trials=1)
+    assert exp.configure(data=tmp_path).data == str(tmp_path)
+    with pytest.raises(ConfigError) as e:
+        exp.configure(trials=0)
+    assert str(e.value) == "--trials: config key 'trials': input should be greater than or equal to 1, got 0"
+    with pytest.raises(FileNotFoundError, match="--data .*nope: no such folder"):
+        exp.configure(data=tmp_path / "nope")
+    path = tmp_path / "config.json"
+    path.write_text(json.dumps(Config2013.quick(seed=7).to_json()))
+    assert exp.configure(path, trials=2) == Config2013.quick(seed=7, trials=2)  # the file, then the flags
+    with pytest.raises(ConfigError, match="no such configuration file"):
+        exp.configure(tmp_path / "missing.json")
+    with pytest.raises(ValueError, match="unknown experiment 'pilarski2012'; choose one of pilarski2011, "
+                                         "pilarski2013, vasan2017"):
+        experiment("pilarski2012")
+
+
+def test_the_table_of_experiments():
+    assert list(EXPERIMENTS) == ["pilarski2011", "pilarski2013", "vasan2017"]
+    assert [e.config for e in EXPERIMENTS.values()] == [Config2011, Config2013, ConfigVasan]
+    assert "2013" in EXPERIMENTS["pilarski2013"].title and "Vasan" in EXPERIMENTS["vasan2017"].title
+    with pytest.raises(TypeError, match="pilarski2011 runs a Config2011, not a Config2013"):
+        EXPERIMENTS["pilarski2011"].run(Config2013(), "unused")
+    assert checkpoint_name("goal.npz", 0) == "goal.npz" and checkpoint_name("goal.npz", 1) == "goal-trial2.npz"
+    # the JSON Schema an editor reads: every field, with its range
+    schema = EXPERIMENTS["pilarski2011"].config.model_json_schema()
+    assert schema["additionalProperties"] is False and schema["properties"]["trials"]["minimum"] == 1
+
+
+def test_a_config_json_of_the_earlier_version_still_loads(tmp_path):
+    """The dataclass of the earlier version wrote ``alpha_sigma_online`` and an empty ``extra``."""
+    old = {"experiment": "pilarski2013", "trials": 2, "seed": 0, "rate": 30.0, "prelearning_min": 1.7,
+           "learning_min": 8.0, "offline_passes": 1.5, "emg": "synthetic", "data": None, "alpha_v": 0.1,
+           "alpha_mu": 0.005, "alpha_sigma_online": 0.4, "alpha_sigma_offline": 0.25, "gamma": 0.96,
+           "lambda_w": 0.3, "lambda_v": 0.7, "sigma_min": 0.01, "hold_steps": 3, "lambda_p": 0.999, "gamma_p": 0.97,
+           "alpha_p": 0.3, "direct_gain": 10.0, "wrist_delay": 1 / 30, "bin_steps": 100, "last_steps": 3000,
+           "extra": {}}
+    path = tmp_path / "config.json"
+    path.write_text(json.dumps(old, indent=2))
+    assert load_config(Config2013, path) == Config2013.quick(alpha_sigma=0.4)
+    path.write_text(json.dumps({**old, "extra": {"note": 1}}))  # extra never did anything: refused if not empty
+    with pytest.raises(ConfigError, match="config key 'extra': unknown key"):
+        load_config(Config2013, path)
+
+
+finite = st.floats(allow_nan=False, allow_infinity=False)
+
+
+@given(alpha_v=finite.filter(lambda x: x > 0), gamma=st.floats(0, 1), seed=st.integers(0, 2**63 - 1),
+       trace=st.floats(0, 1, exclude_max=True), steps=st.integers(1, 10**12))
+def test_a_written_config_json_round_trips_2011(tmp_path_factory, alpha_v, gamma, seed, trace, steps):
+    cfg = Config2011(alpha_v=alpha_v, gamma=gamma, seed=seed, trace_decay=trace, goal_steps=steps)
+    path = tmp_path_factory.mktemp("c") / "config.json"
+    path.write_text(json.dumps(cfg.to_json(), indent=2, default=float) + "\n")  # as the report writes it
+    back = load_config(Config2011, path)
+    assert back == cfg and back.alpha_v == alpha_v and back.seed == seed  # exactly, not approximately
+
+
+@given(rate=st.floats(10, 1000), alpha_sigma=st.floats(0, 1e6), wrist_delay=st.floats(0, 1))
+def test_a_written_config_json_round_trips_2013_and_vasan(tmp_path_factory, rate, alpha_sigma, wrist_delay):
+    cfg = Config2013(rate=rate, alpha_sigma=alpha_sigma, wrist_delay=wrist_delay, last_steps=1, bin_steps=1)
+    v = ConfigVasan(gamma=1 - 1 / rate, rate=rate, camera_fps=min(5.0, rate), test_min=30.0)
+    for c in (cfg, v):
+        path = tmp_path_factory.mktemp("c") / "config.json"
+        path.write_text(json.dumps(c.to_json(), indent=2, default=float) + "\n")
+        back = load_config(type(c), path)
+        assert back == c and all(math.isclose(getattr(back, k), getattr(c, k), rel_tol=0, abs_tol=0)
+                                 for k in ("rate",))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "smallest"), [
+    ("pilarski2011", {"session_s": 10.0, "goal_steps": 1, "human_steps": 1, "stage_steps": 0}),
+    ("pilarski2013", {"trials": 1, "prelearning_min": 0.0003, "learning_min": 1.0, "offline_passes": 0.0006,
+                      "last_steps": 1, "bin_steps": 1}),
+    ("pilarski2013", {"trials": 1, "rate": 1.0, "prelearning_min": 1.0, "learning_min": 1.0, "last_steps": 10,
+                      "bin_steps": 10}),
+    ("vasan2017", {"rate": 10.0, "gamma": 0.5, "train_min": 0.5, "test_min": 0.01, "passes": 1, "camera_fps": 0.01,
+                   "frame_height": 20, "frame_width": 20}),
+], ids=["2011", "2013-one-step-pre-and-offline", "2013-1Hz", "vasan-10Hz"])
+def test_the_smallest_valid_configurations_run(name, smallest, tmp_path):
+    """What the ranges accept runs through to its report, without a warning (no mean of nothing)."""
+    exp = EXPERIMENTS[name]
+    cfg = exp.config.load(smallest)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = exp.run(cfg, tmp_path / "run", progress=False, echo=lambda s: None)
+    assert (tmp_path / "run" / "report.html").is_file() and m["checkpoints"]
+    assert load_config(exp.config, tmp_path / "run" / "config.json") == cfg
