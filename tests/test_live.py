@@ -95,6 +95,32 @@ def test_2011_replay_and_replication_are_bit_for_bit(tmp_path):
 
 
 @pytest.mark.slow
+def test_2013_live_equals_the_replications_controllers_on_the_recorded_stream(tmp_path):
+    """W-Predictive ACRL live, then the replication's prediction learners (Horde.learn_batch) and its compiled
+    wrist loop (run_controllers) over the recorded stream: the same predictions, wrist and learners, to the bit."""
+    from myolearn.experiments.pilarski2013 import Config2013, predictions, run_controllers
+
+    live({"preset": "pilarski2013/w-predictive-acrl", "duration": 40.0, "input": {"kind": "simulated", "speed": 8.0},
+          "controller": {"prelearning_s": 5.0}, "record": {"path": str(tmp_path / "rec")},
+          "save": str(tmp_path / "ck.npz")})
+    tr = tracks(tmp_path / "rec")
+    js = tr["/arm/joint_states"]
+    e, h, w = (list(js.labels).index(j) for j in ("elbow", "hand", "wrist"))
+    emg = tr["/source/emg"].values
+    s = {"elbow": js.values[:, e], "hand": js.values[:, h], "d_elbow": js.velocity[:, e], "d_hand": js.velocity[:, h],
+         "ch12": emg[:, 0], "ch34": emg[:, 1], "target": tr["/task/targets"].values[:, 0]}
+    order = np.arange(len(s["elbow"]))
+    cfg = Config2013()
+    P, horde = predictions(cfg, s, order)
+    assert np.array_equal(P, tr["/controller/predictions"].values)
+    res = run_controllers(cfg, s, order, 5 * 30, P, cfg.alpha_sigma, seed=0)["W-Predictive ACRL"]
+    assert np.array_equal(res["theta"][:-1], js.values[1:, w])  # the wrist after each step: read at the next
+    ck = load_learners(tmp_path / "ck.npz")
+    assert np.array_equal(ck["acrl"].W, res["learner"].W) and np.array_equal(ck["predictions"].W, horde.W)
+    assert ck["acrl"].W[:, 1].any() and np.ptp(res["theta"]) > 1.0  # it learned, and the wrist moved
+
+
+@pytest.mark.slow
 def test_vasan_predictions_equal_the_replications_learner_on_the_recording(tmp_path):
     from myolearn.experiments.presets.vasan2017 import VasanParams, coder_vasan, horde_vasan
 
@@ -457,3 +483,82 @@ def test_cli_a_servo_fault_exits_1_naming_the_servo(tmp_path):
 def _write(path, cfg):
     path.write_text(json.dumps(cfg))
     return path
+
+
+def test_an_xdf_recording_drives_a_live_session(tmp_path):
+    """LabRecorder's XDF: 4 channels of EMG at 200 Hz (a rest, then the biceps - triceps pair active), read
+    through pyxdf, every raw sample fed through the EMG pipeline between two steps; the run ends with the file."""
+    from test_xdf import _chunk, _footer, _header, _samples
+
+    rate, n = 200.0, 800
+    t = 100.0 + np.arange(n) / rate
+    emg = np.full((n, 4), 0.01)
+    emg[400:, 0] = 0.8  # the second half: channel 0 (biceps) active
+    emg *= np.where(np.arange(n) % 2, 1.0, -1.0)[:, None]  # a signal whose rectified level is the value
+    data = b"".join([b"XDF:", _chunk(1, b'<?xml version="1.0"?><info><version>1.0</version></info>'),
+                     _header(1, "Myo", "EMG", 4, rate, "float32", [(f"e{i}", "a.u.", "EMG") for i in range(4)]),
+                     _samples(1, "float32", emg[:400], t[:400]), _samples(1, "float32", emg[400:], t[400:]),
+                     _footer(1, t[0], t[-1], n)])
+    path = tmp_path / "s.xdf"
+    path.write_bytes(data)
+    r = live({"preset": "pilarski2011/goal", "input": {"kind": "xdf", "path": str(path), "speed": 4.0,
+                                                      "emg": {"tau": 0.2}},
+              "record": {"path": str(tmp_path / "rec")}})
+    assert r.ok and r.stopped_by == "end of recording" and r.summary["steps"] == n + 1
+    s1 = tracks(tmp_path / "rec")["/source/emg"].values[:, 0]
+    assert abs(s1[390]) < 0.02 and s1[-1] == pytest.approx(0.8 - 0.01, abs=0.01)  # s1 = BI - TRI, rest then active
+
+
+def test_cli_playback_ends_with_exit_0_and_a_folder_that_is_no_recording_exits_2(tmp_path):
+    live({"preset": "pilarski2011/goal", "duration": 1.0, "input": {"kind": "simulated", "speed": 4.0},
+          "record": {"path": str(tmp_path / "rec")}})
+    p = _cli("live", "--input", str(tmp_path / "rec"), "--speed", "4", "--no-console")
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err
+    assert json.loads(out)["stopped_by"] == "end of recording"
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "notes.txt").write_text("not a bag")
+    p = _cli("live", "--input", str(tmp_path / "junk"), "--no-console")
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 2 and "config key 'input.path'" in err and "Traceback" not in err, err
+
+
+class _Ask(Coach):
+    """Sends the session a command at step ``k`` (as the console or a button box would)."""
+
+    def __init__(self, k: int, *commands) -> None:
+        self.k, self.commands, self.n = k, commands, 0
+
+    def step(self, t, values):
+        self.n += 1
+
+    def poll(self):
+        from myolearn.runtime.live.base import Command
+
+        return [Command(kind, value) for kind, value in self.commands] if self.n == self.k else []
+
+
+def test_the_consoles_requests_pause_save_mark_and_stage_reach_the_session(tmp_path):
+    """Pause stops learning (the weights stay), save writes a checkpoint while the loop runs on (a forked
+    writer), mark and the stage switch are recorded; a request the reward cannot take is refused, counted."""
+    hooks = [_Ask(100, ("stage", "elbow"), ("mark", "first"), ("save", None)), _Ask(200, ("pause", None)),
+             _Ask(300, ("press", 1.0)), _Ask(350, ("stage", "shoulder"))]
+    r = live({"preset": "pilarski2011/goal", "duration": 2.0, "input": {"kind": "simulated", "speed": 4.0},
+              "record": {"path": str(tmp_path / "rec")}, "save": str(tmp_path / "ac.npz")}, hooks=hooks)
+    assert r.ok and r.summary["steps"] == 400
+    events = [e for _, e in tracks(tmp_path / "rec")["/session/events"].events()]
+    assert "stage: elbow" in events and "mark: first" in events and "learning paused" in events
+    assert any(e.startswith("checkpoint saved:") for e in events)  # the forked writer finished
+    assert any(e.startswith("refused press") for e in events)  # a goal reward takes no key presses
+    assert any(e.startswith("refused stage") for e in events) and r.summary["commands"]["refused"] == 2
+    tr = tracks(tmp_path / "rec")
+    td = tr["/controller/td_error"].values[:, 0]
+    assert np.all(td[200:] == 0) and np.any(td[101:200] != 0)  # paused at step 200: no TD error, no learning
+    from myolearn.experiments.presets.pilarski2011 import follow_2011
+
+    js, tg, cmd = tr["/arm/joint_states"], tr["/task/targets"].values, tr["/controller/command"].values
+    w = list(js.labels).index("wrist_flexion")
+    follow = [follow_2011(js.values[k, w], tg[k, 1]) for k in range(100, 400)]
+    assert np.array_equal(cmd[100:, 1], follow)  # from step 100 the wrist follows its target: the elbow stage
+    assert not np.array_equal(cmd[:100, 1], [follow_2011(js.values[k, w], tg[k, 1]) for k in range(100)])
+    assert load_learners(tmp_path / "ac.npz")["actor_critic"].steps == 400

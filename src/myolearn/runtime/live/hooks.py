@@ -43,6 +43,7 @@ class RecordHook(Hook):
         self.rec = None
         self._plan: list[tuple[str, str, tuple[str, ...]]] = []
         self.bytes = 0
+        self._t = 0.0
 
     def begin(self, info: SessionInfo) -> None:
         from ...io.rosbag import Recorder
@@ -64,6 +65,7 @@ class RecordHook(Hook):
 
     def step(self, t: float, values: Mapping[str, Any]) -> None:
         rec = self.rec
+        self._t = t
         for topic, kind, labels in self._plan:
             v = values.get(topic)
             if v is None:
@@ -86,8 +88,11 @@ class RecordHook(Hook):
             self.rec.event(EVENTS, t, text)
 
     def report(self) -> Mapping[str, Any]:
+        """The recording's size: the bytes of values handed to the writer, the messages, and the segments
+        (one per ``segment_seconds`` of session time)."""
         return {"recording": {"path": str(self.path), "bytes": self.bytes,
-                              "messages": 0 if self.rec is None else self.rec.messages}}
+                              "messages": 0 if self.rec is None else self.rec.messages,
+                              "segments": int(self._t // self.segment_seconds) + 1}}
 
     def end(self, t: float, reason: str | None, summary: Mapping[str, Any]) -> None:
         if self.rec is not None:

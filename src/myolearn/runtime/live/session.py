@@ -74,7 +74,8 @@ class Session:
     duration : seconds of session time, or None (until stopped).
     save : checkpoint written when the run ends (and on the console's "save"), or None.
     loop : keyword arguments of :class:`~myolearn.runtime.FixedRateLoop` (realtime, cpu, spin,
-        watchdog_periods, stall_timeout: the stall watchdog only watches a live source).
+        watchdog_periods: periods of ``rate``, whatever the speed; stall_timeout: the stall watchdog
+        only watches a live source).
     metadata : JSON facts recorded with the session (its configuration).
     calibration : a :class:`~myolearn.runtime.live.calibration.CalibrationPhase` run as the first phase
         (the source must give its smoothed raw ``channels``), or None.
@@ -160,6 +161,8 @@ class Session:
             warm()  # compiled kernels loaded before the clock starts
         opts = dict(self.loop_options)
         stall = opts.pop("stall_timeout", 0.5)
+        # the watchdog counts periods of the session's rate: the same wall time whatever the speed
+        opts["watchdog_periods"] = opts.get("watchdog_periods", 3.0) * self.speed
         self._loop = loop = FixedRateLoop(self.rate * self.speed, self._step, on_stop=self._watchdog,
                                           stall_timeout=stall if self.source.live else None, **opts)
         self._stats = None
