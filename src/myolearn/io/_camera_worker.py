@@ -33,6 +33,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..config import ConfigModel, load_config
+from .processes import lower_priority
 
 __all__ = ["CameraError", "ColourCalibration", "calibration_of", "classifier_from", "save_calibration",
            "load_calibration", "fit_rendered"]
@@ -243,24 +244,11 @@ class _Bag:
         return (np.ascontiguousarray(img) if code is None else cv2.cvtColor(img, code)), None
 
 
-def _lower_priority(priority: str | int) -> None:
-    """``"idle"``: SCHED_IDLE (nice 19 where there is none); an int: that nice increment."""
-    if priority == "idle":
-        try:
-            return os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-        except (AttributeError, OSError):
-            priority = 19
-    try:
-        os.nice(int(priority))
-    except OSError:
-        pass
-
-
 def _camera_main(spec: str) -> None:
     """The camera process (``spec``: JSON from :class:`CameraProcess`); reports R(eady), E(rror), D(one)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
     cfg = json.loads(spec)
-    _lower_priority(cfg["priority"])
+    lower_priority(cfg["priority"])
     if cfg["cpus"] is not None:
         os.sched_setaffinity(0, cfg["cpus"])
     code = 0

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ..processes import lower_priority
 from .segments import RecorderError, SegmentWriter, disk_problem
 
 __all__ = ["Ring", "writer_main", "WRITER_MALLOC", "CODES"]
@@ -83,21 +84,6 @@ def _pad8(n: int) -> int:
     return (n + 7) & ~7
 
 
-def _lower_priority(priority: str | int) -> None:
-    """Run below the real-time loop: ``"idle"`` (SCHED_IDLE: only when a core is otherwise idle, never
-    preempting the loop; nice 19 where there is no SCHED_IDLE) or a nice increment."""
-    if priority == "idle":
-        try:
-            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-            return
-        except (AttributeError, OSError):
-            priority = 19
-    try:
-        os.nice(int(priority))
-    except OSError:
-        pass
-
-
 def _writer_env() -> dict[str, str]:
     env = dict(os.environ)
     for k, v in WRITER_MALLOC.items():
@@ -132,7 +118,7 @@ def writer_main(spec: str) -> None:
             signal.signal(sig, signal.SIG_IGN)
     cfg = json.loads(spec)
     rx, back, capacity = cfg["rx"], cfg["back"], cfg["capacity"]
-    _lower_priority(cfg["priority"])
+    lower_priority(cfg["priority"])
     if cfg["cpus"] is not None:
         os.sched_setaffinity(0, cfg["cpus"])
     segs = SegmentWriter(Path(cfg["folder"]), cfg["segment_seconds"], cfg["durable"])
