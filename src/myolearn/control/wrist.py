@@ -26,8 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..learn import ActorCritic
-from ..learn import _kernels as LK
+from ..learn import ActorCritic, ac_step
 
 __all__ = ["WristActuator", "run_wrist"]
 
@@ -58,7 +57,7 @@ def _wrist_loop(O, w_col, target, goal, mode, learn, p, start, k, v_max, low, hi
                 obs[j] = O[t, j]
             if w_col >= 0:
                 obs[w_col] = theta
-            s = LK.ac_step(obs, r, learn, False, p)
+            s = ac_step(obs, r, learn, False, p)
             if s != 0:
                 state[0], state[1], state[2], state[3] = theta, vel, r, head
                 return t, s
@@ -131,13 +130,13 @@ def run_wrist(O: np.ndarray, target: np.ndarray, mode: np.ndarray, *, goal: np.n
     queue = np.zeros(a.delay_steps + 1)
     start = 0
     while True:
-        p = learner._packed if learner is not None else _dummy_args()
+        p = learner.kernel_args if learner is not None else _dummy_args()
         t, s = _wrist_loop(O, int(w_col), np.ascontiguousarray(target, float), goal, mode, bool(learn), p, start,
                            a.k, a.v_max, a.low, a.high, a.dt, float(a.gain), state, queue,
                            out["theta"], out["reward"], out["command"])
         if s == 0:
             return out
-        learner._handle(s, O[t], f"at step {t}", row=t)  # grows the trace, or raises naming the step
+        learner.handle_status(s, O[t], f"at step {t}", row=t)  # grows the trace, or raises naming the step
         start = t
 
 _DUMMY = None
@@ -151,4 +150,4 @@ def _dummy_args():
 
         _DUMMY = ActorCritic(TileCoder([(0, 1)], [Tiling((0,), 2, 1)]), 1, alpha_v=0.0, alpha_mu=0.0,
                              gamma=0.0, lambda_v=0.0, lambda_w=0.0)
-    return _DUMMY._packed
+    return _DUMMY.kernel_args

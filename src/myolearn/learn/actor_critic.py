@@ -47,7 +47,13 @@ from .horde import TRACE_DECAYS
 from .rng import seed_state
 from .traces import ACCUMULATING, PRUNE_THRESHOLD, REPLACING, TRACE_KINDS, SparseTrace
 
-__all__ = ["ActorCritic", "MEAN_UPDATES", "SIGMA_UPDATES"]
+__all__ = ["ActorCritic", "MEAN_UPDATES", "SIGMA_UPDATES", "ac_step"]
+
+#: The compiled step, for compiled loops elsewhere that drive an actor-critic (the 2013 wrist loop):
+#: ``status = ac_step(obs, reward, learn, greedy, learner.kernel_args)`` learns from the last transition
+#: and writes the next action into ``learner.kernel_args.a_out``; a status other than 0 goes to
+#: :meth:`ActorCritic.handle_status`, which grows the trace (then repeat the step) or raises.
+ac_step = K.ac_step
 
 MEAN_UPDATES = {"paper": K.MEAN_PAPER, "score": K.MEAN_SCORE}
 SIGMA_UPDATES = {"pilarski2011": K.SIGMA_2011, "pilarski2013": K.SIGMA_2013}
@@ -264,6 +270,16 @@ class ActorCritic(Learner):
             self._handle(s, O[start + t], f"at row {start + t}", row=start + t)
             start += t
         return out
+
+    @property
+    def kernel_args(self):
+        """The compiled step's arguments (:data:`ac_step`): rebuilt when the trace grows, so read it per call."""
+        return self._packed
+
+    def handle_status(self, s: int, obs: np.ndarray, where: str, row: int | None = None) -> None:
+        """Act on a status of :data:`ac_step`: grow the trace (the step can then be repeated) or raise the
+        error it stands for, naming ``where`` (and the tile coder's input for a bad observation)."""
+        self._handle(s, obs, where, row)
 
     def _handle(self, s: int, obs: np.ndarray, where: str, row: int | None = None) -> None:
         if s == K.BAD_SHAPE or obs.ndim != 1:
