@@ -331,7 +331,8 @@ def test_cli_errors_exit_2_with_one_line_and_no_traceback(tmp_path):
     bad = tmp_path / "c.json"
     bad.write_text(json.dumps({"learner": {"lern": False}}))
     for args in (("live", "--config", str(bad)), ("live", "--preset", "nope"), ("live", "--input", "/no/such"),
-                 ("live", "--config", str(tmp_path / "missing.json"))):
+                 ("live", "--config", str(tmp_path / "missing.json")),
+                 ("live", "--host", "0.0.0.0", "--duration", "1")):  # the console off loopback needs a token
         r = _cli(*args)
         assert r.returncode == 2, (args, r.stderr)
         assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr

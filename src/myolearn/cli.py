@@ -91,11 +91,15 @@ def _cmd_live(args: argparse.Namespace) -> int:
     if cfg.console.enabled:
         import os
 
-        from .web.hook import ConsoleHook
+        from .web.hook import ConsoleError, ConsoleHook
 
         cpu = cfg.loop.cpu
         others = None if cpu is None else sorted(os.sched_getaffinity(0) - {cpu}) or None
-        hooks.append(ConsoleHook(cfg.console.host, cfg.console.port, cfg.console.token, cpus=others))
+        try:
+            hooks.append(ConsoleHook(cfg.console.host, cfg.console.port, cfg.console.token, cpus=others))
+        except ConsoleError as e:  # no token off loopback: the run does not begin
+            print(f"myolearn live: error: {e}", file=sys.stderr)
+            return 2
     session = build_session(cfg, hooks=hooks)
     result = session.run()
     print(json.dumps(result.summary, indent=2, default=str))
