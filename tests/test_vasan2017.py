@@ -7,12 +7,14 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from myolearn.experiments.live import load_live_config
 from myolearn.experiments.presets import PRESETS
 from myolearn.experiments.presets.vasan2017 import VasanParams
-from myolearn.experiments.vasan2017 import ConfigVasan, coder_vasan, run_vasan, true_returns
-from myolearn.learn import Horde
+from myolearn.experiments.vasan2017 import ConfigVasan, coder_vasan, run_vasan
+from myolearn.learn import Horde, discounted_returns
 from myolearn.runtime import load_learners
 from myolearn.runtime.checkpoint import compatibility, read_checkpoint
 
@@ -26,9 +28,17 @@ def test_papers_configuration():
     assert c.ranges[0] == (0.0, 1.6)  # the replication's elbow moves in [0, 1.6] rad
 
 
-def test_true_returns_by_hand():
+@given(st.lists(st.floats(-10, 10), min_size=0, max_size=40), st.floats(0, 1))
+def test_discounted_returns_equal_their_definition(c, gamma):
+    G = discounted_returns(np.array(c), gamma)
+    for t in range(len(c)):  # G_t = sum_k gamma^k c_{t+1+k}, to the recording's end
+        assert G[t] == pytest.approx(sum(gamma**k * x for k, x in enumerate(c[t + 1:])), rel=1e-9, abs=1e-9)
+
+
+def test_discounted_returns_by_hand():
     c = np.array([0.0, 1.0, 2.0, 3.0])
-    G = true_returns(c, 0.5)
+    G = discounted_returns(c, 0.5)
+    assert G[3] == 0.0  # the recording's end is the horizon
     assert G[2] == pytest.approx(3.0) and G[1] == pytest.approx(2 + 0.5 * 3) and G[0] == pytest.approx(1 + 0.5 * 3.5)
 
 

@@ -50,12 +50,12 @@ from pydantic import Field, ValidationInfo, field_validator
 from pydantic_core import PydanticCustomError
 
 from ..control.demonstration import DEMO_JOINTS, OBJECT_NAMES, OBJECT_POSES, Demonstrator
-from ..learn import Horde
+from ..learn import Horde, discounted_returns
 from ..signals import ColourClassifier, SceneRenderer
 from . import CHECKPOINT_HEADING, ReplicationConfig, checkpoint_name, checkpoint_rows, save_learners
 from .presets.vasan2017 import ELBOW_RANGE, VasanParams, camera_classes, coder_vasan, horde_vasan
 
-__all__ = ["ConfigVasan", "run_vasan", "demonstrations", "true_returns", "OBJECT_POSES", "coder_vasan",
+__all__ = ["ConfigVasan", "run_vasan", "demonstrations", "OBJECT_POSES", "coder_vasan",
            "CHECKPOINTS_VASAN"]
 
 JOINTS = DEMO_JOINTS
@@ -147,17 +147,6 @@ def demonstrations(cfg: ConfigVasan, minutes: float, seed: int, classifier: Colo
     return d
 
 
-def true_returns(c: np.ndarray, gamma: float) -> np.ndarray:
-    """Discounted return of the cumulant from each step, computed backwards from the recorded future:
-    ``G_t = c_{t+1} + gamma G_{t+1}`` (the recording's end treated as the horizon)."""
-    G = np.zeros(len(c))
-    acc = 0.0
-    for t in range(len(c) - 2, -1, -1):
-        acc = c[t + 1] + gamma * acc
-        G[t] = acc
-    return G
-
-
 def _inputs(d, vision: bool) -> np.ndarray:
     cls = d["class"] if vision else np.zeros_like(d["class"])
     return np.stack([d["elbow"], np.clip(d["d_elbow"], -1.5, 1.5), cls, np.clip(d["emg_diff"], -1, 1)], axis=1)
@@ -231,7 +220,7 @@ def run_vasan(cfg: ConfigVasan, out: str | Path, progress: bool = True, echo=pri
         for key in ("vision", "no_vision"):
             rr, rt, rf = [], [], []
             for r in results:
-                G = true_returns(r["test"][name], cfg.gamma) * (1 - cfg.gamma)
+                G = discounted_returns(r["test"][name], cfg.gamma) * (1 - cfg.gamma)
                 keep = slice(0, len(G) - int(5 / (1 - cfg.gamma)))  # drop the last 5 time scales: G is truncated there
                 P = r[key]["test"][:, j]
                 rr.append(np.sqrt(np.mean((P[keep] - G[keep]) ** 2)))
@@ -245,7 +234,7 @@ def run_vasan(cfg: ConfigVasan, out: str | Path, progress: bool = True, echo=pri
     # true return first within 1.5x its value in the pass's last minute
     r0 = results[0]
     n_tr = len(r0["train"]["hand"])
-    G_tr = np.stack([true_returns(r0["train"][n], cfg.gamma) * (1 - cfg.gamma) for n in JOINTS], axis=1)
+    G_tr = np.stack([discounted_returns(r0["train"][n], cfg.gamma) * (1 - cfg.gamma) for n in JOINTS], axis=1)
     err = np.sqrt(((r0["vision"]["train"][:n_tr] - G_tr[:n_tr]) ** 2).mean(axis=1))
     win = int(60 * cfg.rate)
     roll = np.array([err[i:i + win].mean() for i in range(0, n_tr - win, win)])

@@ -43,9 +43,8 @@ import numpy as np
 from ..features import TileCoder
 from . import _kernels as K
 from .base import Learner, check_fraction, check_positive, status_error, weight_matrix
-from .horde import TRACE_DECAYS
 from .rng import seed_state
-from .traces import ACCUMULATING, PRUNE_THRESHOLD, REPLACING, TRACE_KINDS, SparseTrace
+from .traces import ACCUMULATING, PRUNE_THRESHOLD, REPLACING, TRACE_DECAYS, TRACE_KINDS, SparseTrace
 
 __all__ = ["ActorCritic", "MEAN_UPDATES", "SIGMA_UPDATES", "ac_step"]
 

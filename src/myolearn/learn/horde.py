@@ -32,11 +32,9 @@ import numpy as np
 
 from . import _kernels as K
 from .base import Learner, check_fraction, check_positive, status_error, weight_matrix
-from .traces import PRUNE_THRESHOLD, TRACE_KINDS, SparseTrace
+from .traces import PRUNE_THRESHOLD, TRACE_DECAYS, TRACE_KINDS, SparseTrace
 
-__all__ = ["GVF", "Horde", "TRACE_DECAYS"]
-
-TRACE_DECAYS = ("gamma_lambda", "lambda")
+__all__ = ["GVF", "Horde"]
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,8 @@ __all__ = [
     "ACCUMULATING",
     "REPLACING",
     "PRUNE_THRESHOLD",
+    "TRACE_KINDS",
+    "TRACE_DECAYS",
     "SparseTrace",
     "decay",
     "add",
@@ -49,6 +51,9 @@ ACCUMULATING = 0
 REPLACING = 1
 PRUNE_THRESHOLD = 1e-8
 TRACE_KINDS = {"accumulating": ACCUMULATING, "replacing": REPLACING}
+#: how a trace decays each step: by gamma * lambda (standard TD(lambda), the default) or by lambda alone (the
+#: 2011 and 2013 papers' printed pseudocode; see :mod:`myolearn.learn.horde`)
+TRACE_DECAYS = ("gamma_lambda", "lambda")
 
 
 @njit(cache=True)
