@@ -1,4 +1,5 @@
-"""Control: rewards, targets, simulated subjects and trainer, and the papers' environments."""
+"""Control: rewards, cue schedules and targets, simulated subjects, demonstrator and trainer, the 2013 compiled
+wrist loop (:mod:`.wrist`) and the papers' Gymnasium environments (:mod:`.envs`)."""
 
 from .rewards import ErrorReward, GoalReward, HumanRewardTrace
 from .subject import MAV_SCALE, SplicedEMG, Subject2013, SubjectStep, SyntheticEMG, session_2011

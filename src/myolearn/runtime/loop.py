@@ -14,48 +14,29 @@ than its rate; ``overrun="catch_up"`` runs every missed step back to back.
 Threads: while it runs the loop lowers the interpreter's thread switch
 interval (see :meth:`FixedRateLoop.run`).
 
-Scheduling: with ``realtime=True`` (or ``"auto"``) the thread running the loop asks Linux
-for the SCHED_FIFO real-time policy (priority ``rt_priority``) for the
-run, as real-time control loops are usually run, so that no ordinary
-process (a recorder's writer, a browser, a compiler) can delay a step.
-It needs root, CAP_SYS_NICE or an ``rtprio`` limit (``ulimit -r``); where it
-is not permitted the loop warns (``"auto"``: says nothing) and runs with the
-ordinary policy (:attr:`LoopStats.realtime` says which). A SCHED_FIFO thread that never
-sleeps would starve its core; the loop sleeps to each deadline (with
-``spin``, for part of each period) and the kernel keeps 5 % of each core
-for others (``sched_rt_runtime_us``).
+Scheduling: with ``realtime=True`` (or ``"auto"``) the thread running the
+loop asks Linux for the SCHED_FIFO real-time policy (priority
+``rt_priority``) for the run, so that no ordinary process (a recorder's
+writer, a browser, a compiler) can delay a step. It needs root,
+CAP_SYS_NICE or an ``rtprio`` limit (``ulimit -r``); where it is not
+permitted the loop warns (``"auto"``: says nothing) and runs with the
+ordinary policy (:attr:`LoopStats.realtime` says which). The kernel stops a
+SCHED_FIFO thread that never sleeps for 50 ms of every second
+(``sched_rt_runtime_us``), so ``realtime=True`` refuses a ``spin`` of a whole
+period.
 
 CPU: ``cpu=N`` pins the loop's thread to CPU N for the run (Linux), so that
-work placed elsewhere (a recorder's writer given the other CPUs, see
-:class:`myolearn.io.rosbag.Recorder`) never shares its CPU. On this project's
-2-CPU virtual machine, recording a camera, that cut the p99 lateness from
-1.5-2.1 ms to 0.2-1.0 ms (0.2-0.4 ms with ``realtime=True``).
+work placed elsewhere (a recorder's writer or the console's server given
+the other CPUs) never shares its CPU.
 
 Waiting: by default the loop sleeps until each deadline. With ``spin=S``
 it sleeps until ``S`` seconds before the deadline and busy-waits on the
-clock for the rest; with ``spin`` at least the period it never sleeps. A
+clock for the rest (with ``spin`` at least the period it never sleeps): a
 sleeping CPU is woken by its timer interrupt, and in a virtual machine a
-halted virtual CPU is woken by its host, which can be late. On this
-project's 2-CPU Firecracker virtual machine (guest halt polling off), a
-kernel trace (ftrace) of one overrun showed the loop's CPU halted and its
-timer interrupt delivered 4.2 ms after it was due; in other 20 s traces,
-up to 2.6 ms. With ``spin=0.0035`` at 200 Hz a wake-up can be that late
-and the step still start on time. Measured there, recording a camera (ten
-interleaved pairs of 20 s runs, pinned, SCHED_FIFO): 0 overruns in nine of
-ten runs and 1 in all with the spin, against 27 in all sleeping; the p99
-lateness fell from 0.2-1.05 ms to 0.01-0.09 ms. A spin cannot help when
-the host stops a running CPU (late timer ticks while the loop runs: up to
-5.8 ms in one trace), and those overruns follow the host's load: over seven
-bench runs (35 recording runs of 20 s each way) the spinning loop overran
-174 times and the sleeping one 192, most of them in two noisy hours, and
-the spinning loop without recording overran in 17 of its 35 runs. The
-price is the CPU: with a 3.5 ms spin the loop uses about 75 % of its core
-(:attr:`LoopStats.cpu_fraction`), never sleeping 100 %, so pin it
-(``cpu``) to a core of its own. A SCHED_FIFO thread that never sleeps is
-stopped by the kernel for 50 ms of every second (``sched_rt_runtime_us``),
-so ``realtime=True`` refuses a ``spin`` of a whole period; keep its CPU
-share (step plus spin over the period) under 95 %, or spin with the
-ordinary policy.
+halted virtual CPU is woken by its host, which can be late, so a spin
+absorbs a late wake-up at the price of the CPU time it spins
+(:attr:`LoopStats.cpu_fraction`). What was measured on this project's
+virtual machine is in ``docs/loop-and-recording.md``.
 
 Watchdog: if a step overruns its deadline by more than ``watchdog_periods``
 periods, or an input has not been fed for longer than ``stall_timeout``

@@ -1,5 +1,5 @@
-"""Signals: causal EMG filters, conditioning, windowed features, proportional
-control, and the vision context."""
+"""Signals: causal EMG filters, conditioning, the live EMG pipeline and calibration (:mod:`.pipeline`),
+windowed features, proportional control, and the vision context."""
 
 from .emg import Calibration, Smoother, StreamingMAV, differential, windowed_mav
 from .features import FEATURES, extract, windows
