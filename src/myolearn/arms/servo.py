@@ -13,6 +13,10 @@ Each joint follows its velocity command through, in order:
 
 So a joint never leaves its limits and never moves faster than its limit,
 whatever the command stream (a hypothesis test checks both).
+
+The physics is one compiled function, :func:`servo_update` (one joint, one
+``dt``), used by :class:`ServoModel` and by the 2013 wrist loop
+(:mod:`myolearn.control.wrist`) alike.
 """
 
 from __future__ import annotations
@@ -21,8 +25,47 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-__all__ = ["JointSpec", "ServoModel"]
+__all__ = ["JointSpec", "ServoModel", "servo_update", "servo_step"]
+
+
+@njit(cache=True)
+def servo_update(position: float, velocity: float, delayed: float, k: float, vmax: float, low: float, high: float,
+                 dt: float) -> tuple[float, float]:
+    """One joint over one ``dt``: its velocity lags towards the (delayed) command by ``k = 1 - exp(-dt/tau)``,
+    is limited to ``+-vmax``, moves the position, which stays in ``[low, high]`` (a velocity pushing out is
+    zeroed there). Returns (position, velocity) in rad and rad/s."""
+    v = velocity + (delayed - velocity) * k
+    if v > vmax:
+        v = vmax
+    elif v < -vmax:
+        v = -vmax
+    p = position + v * dt
+    if p <= low:
+        p = low
+        if v < 0:
+            v = 0.0
+    elif p >= high:
+        p = high
+        if v > 0:
+            v = 0.0
+    return p, v
+
+
+@njit(cache=True)
+def servo_step(queue, head, lag_steps, command, position, velocity, k, vmax, low, high, dt) -> int:
+    """Every joint over one ``dt`` (:func:`servo_update`), in place: ``command`` enters the delay line
+    ``queue`` (rows of commands, one column per joint) at ``head``, each joint takes the command given
+    ``lag_steps[j]`` steps ago. Returns the delay line's next head."""
+    L = queue.shape[0]
+    n = command.shape[0]
+    for j in range(n):
+        queue[head, j] = command[j]
+    for j in range(n):
+        position[j], velocity[j] = servo_update(position[j], velocity[j], queue[(head - lag_steps[j]) % L, j], k[j],
+                                                vmax[j], low[j], high[j], dt)
+    return (head + 1) % L
 
 
 @dataclass(frozen=True)
@@ -68,7 +111,7 @@ class ServoModel:
         self.vmax = np.array([j.max_velocity for j in self.joints])
         tau = np.array([j.tau for j in self.joints])
         self.k = np.where(tau > 0, 1.0 - np.exp(-self.dt / np.where(tau > 0, tau, 1.0)), 1.0)
-        self.lag_steps = np.array([int(round(j.delay / self.dt)) for j in self.joints])
+        self.lag_steps = np.array([int(round(j.delay / self.dt)) for j in self.joints], dtype=np.int64)
         self._queue = np.zeros((int(self.lag_steps.max()) + 1, len(self.joints)))
         self._head = 0
         self.reset()
@@ -98,16 +141,8 @@ class ServoModel:
         if not np.isfinite(c).all():
             j = int(np.flatnonzero(~np.isfinite(c))[0])
             raise ValueError(f"command for joint {self.joints[j].name!r} is not finite ({c[j]!r})")
-        L = self._queue.shape[0]
-        self._queue[self._head] = c
-        idx = (self._head - self.lag_steps) % L  # the command given lag_steps steps ago, per joint
-        delayed = self._queue[idx, np.arange(self.n_joints)]
-        self._head = (self._head + 1) % L
-        v = self.velocity + (delayed - self.velocity) * self.k
-        v = np.clip(v, -self.vmax, self.vmax)
-        p = self.position + v * self.dt
-        at_low, at_high = p <= self.low, p >= self.high
-        p = np.clip(p, self.low, self.high)
-        v = np.where((at_low & (v < 0)) | (at_high & (v > 0)), 0.0, v)
+        p, v = self.position.copy(), self.velocity.copy()  # new arrays each step, as callers may hold the last
+        self._head = servo_step(self._queue, self._head, self.lag_steps, c, p, v, self.k, self.vmax, self.low,
+                                self.high, self.dt)
         self.position, self.velocity = p, v
         return p

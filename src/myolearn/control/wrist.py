@@ -2,7 +2,8 @@
 
 The wrist is the joint the user cannot move. Each step (1/30 s) a
 controller chooses the wrist velocity; a simulated wrist actuator (the
-2013 arm's wrist: one-step transport delay, 0.05 s lag, 3 rad/s, +-1.824 rad)
+2013 arm's wrist: one-step transport delay, 0.05 s lag, 3 rad/s, +-1.824 rad,
+moved by the arms' own compiled servo step, :func:`~myolearn.arms.servo.servo_update`)
 moves; the reward is ``-|target - wrist|`` at the new step.
 
 Controllers (Sec. II-C):
@@ -26,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..arms.servo import servo_update
 from ..learn import ActorCritic, ac_step
 
 __all__ = ["WristActuator", "run_wrist"]
@@ -71,20 +73,7 @@ def _wrist_loop(O, w_col, target, goal, mode, learn, p, start, k, v_max, low, hi
         queue[head] = cmd
         delayed = queue[(head - delay_steps) % L]
         head = (head + 1) % L
-        vel = vel + (delayed - vel) * k
-        if vel > v_max:
-            vel = v_max
-        elif vel < -v_max:
-            vel = -v_max
-        theta = theta + vel * dt
-        if theta <= low:
-            theta = low
-            if vel < 0:
-                vel = 0.0
-        elif theta >= high:
-            theta = high
-            if vel > 0:
-                vel = 0.0
+        theta, vel = servo_update(theta, vel, delayed, k, v_max, low, high, dt)  # the 2013 arm's wrist
         nt = target[t + 1] if t + 1 < T else target[t]
         r = -abs(nt - theta)
         out_theta[t] = theta
