@@ -137,6 +137,13 @@ class Arm:
         """Step one ``dt`` under a command in :attr:`native_unit` (cropped as sent); returns the angles."""
         return self.step(self.from_native(self.crop_native(units)))
 
+    def command_joints(self, joints, units) -> np.ndarray:
+        """Step one ``dt`` commanding the joints at indices ``joints`` (native units), the others zero;
+        returns the angles (the 2011 learner moves two of the Smart Arm's five joints)."""
+        u = np.zeros(self.servo.n_joints)
+        u[list(joints)] = units
+        return self.command(u)
+
     # ------------------------------------------------------------------ kinematics
     def kinematics(self) -> list[dict[str, Any]]:
         """The arm's kinematic chain as JSON (see :mod:`~myolearn.arms.kinematics`)."""

@@ -71,9 +71,7 @@ class SmartArmEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (2,) or not np.isfinite(a).all():
             raise ValueError(f"action must be 2 finite numbers (elbow, wrist), got {action!r}")
-        units = np.zeros(5)
-        units[self.i_elbow], units[self.i_wrist] = a[0], a[1]
-        self.arm.command(units)
+        self.arm.command_joints((self.i_elbow, self.i_wrist), a)
         self._k = (self._k + 1) % len(self._s)
         self._t += 1
         p = self.arm.servo.position

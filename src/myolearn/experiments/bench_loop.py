@@ -23,6 +23,8 @@ from .bench import Figure, pilarski2011_learner, pilarski2011_tiles, smooth_stre
 
 __all__ = ["bench_loop", "bench_recording"]
 
+JOINTS = (1, 3)  # the Smart Arm's elbow and wrist flexion: the 2011 learner's two actions
+
 
 def bench_loop(seconds: float, busy: bool) -> Figure:
     """The 2011 learner and the simulated Smart Arm in the fixed-rate loop at 200 Hz, real clock.
@@ -43,9 +45,7 @@ def bench_loop(seconds: float, busy: bool) -> Figure:
 
     def step(k: int) -> None:
         nonlocal a
-        u = np.zeros(5)
-        u[1], u[3] = a[0], a[1]
-        arm.command(u)
+        arm.command_joints(JOINTS, a)
         a = ac.step(-0.5, O[k + 1])
 
     spinner = None
@@ -102,9 +102,7 @@ def _recording_run(setup: tuple, folder: Path | None, seconds: float, realtime: 
 
     def step(k: int) -> None:
         nonlocal a, frames
-        u = np.zeros(5)
-        u[1], u[3] = a[0], a[1]
-        arm.command(u)
+        arm.command_joints(JOINTS, a)
         a = ac.step(-0.5, O[k + 1])
         if rec is None:
             return

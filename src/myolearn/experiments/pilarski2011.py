@@ -184,9 +184,7 @@ class Task2011:
         return self.arm.servo.position[self.joints]
 
     def move(self, units_a: float, units_b: float) -> None:
-        u = np.zeros(5)
-        u[self.joints[0]], u[self.joints[1]] = units_a, units_b
-        self.arm.command(u)
+        self.arm.command_joints(self.joints, (units_a, units_b))
 
 
 def train(cfg: Config2011, task: Task2011, ac: ActorCritic, steps: int, reward: str, seed: int,
