@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench clean clean-cache
+.PHONY: demo test bench docs clean clean-cache
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,8 +21,17 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(VENV)/bin/myolearn bench --json bench.json
 
+# the documentation site from the docstrings (mkdocs-material, mkdocstrings), strict: a warning fails it
+DOCS_STAMP := $(VENV)/.docs-installed
+$(DOCS_STAMP): pyproject.toml $(STAMP)
+	$(PY) -m pip install -q -e '.[docs]'
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
+
 clean:
-	rm -rf $(VENV) build *.egg-info src/*.egg-info .pytest_cache bench.json runs
+	rm -rf $(VENV) build *.egg-info src/*.egg-info .pytest_cache bench.json runs site
 
 # numba's cache notices edits only to a kernel's own file, not to the kernels it
 # inlines from other files: clear it after editing any *_kernels.py or traces.py

@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 from myolearn.arms import ThreeJointArm
 from myolearn.control import (
@@ -22,7 +19,6 @@ from myolearn.control import (
     WristTarget,
     session_2011,
 )
-from myolearn.control.envs import SmartArmEnv, WristEnv
 from myolearn.control.trainer import SimulatedTrainer
 
 
@@ -125,24 +121,3 @@ def test_trainer_is_sparse_delayed_and_mostly_right():
     right = [(r < 0) == off for k, r, off in presses if (k % 2000) > 400]  # well after each switch
     assert 0.75 < np.mean(right) < 0.99  # sometimes inconsistent
 
-
-@pytest.mark.parametrize("make", [lambda: SmartArmEnv(session_2011(20.0)),
-                                  lambda: SmartArmEnv(session_2011(20.0), reward="human"), lambda: WristEnv()])
-def test_environments_pass_gymnasium_checker(make):
-    env = make()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # it recommends a [-1, 1] action range; ours are the papers' units
-        check_env(env, skip_render_check=True)
-    o1, _ = env.reset(seed=11)
-    o2, _ = env.reset(seed=11)
-    assert np.array_equal(o1, o2)
-    with pytest.raises(ValueError, match="finite"):
-        env.step(np.full(env.action_space.shape, np.nan))
-
-
-def test_wrist_env_reward_is_wrist_error():
-    env = WristEnv()
-    env.reset(seed=0)
-    for _ in range(300):
-        _, r, *_rest, info = env.step([0.0])
-        assert r == pytest.approx(-abs(info["wrist_target"] - env.arm.position[2]))

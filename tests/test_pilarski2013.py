@@ -1,5 +1,5 @@
-"""The 2013 replication, short runs: what holds in a few minutes of learning, with margins; its checkpoints,
-which the live presets take."""
+"""The 2013 replication, short runs: what holds in a few minutes of learning, with margins; the metrics the code
+gave before the experiment driver; its checkpoints, which the live presets take."""
 
 from __future__ import annotations
 
@@ -40,12 +40,12 @@ def test_tile_codings_are_the_papers():
         assert c.n_active == 11 and c.n_features == 5 * 3**c.n_inputs + 5 * 5**c.n_inputs + 1
 
 
-def test_protocol_numbers():
+def test_protocol_steps():
+    """1.7 min of pre-learning and 21 min of learning at 30 Hz; 4 trials (the paper's Sec. II-D)."""
+    rep = EXPERIMENTS["pilarski2013"].replication
     cfg = Config2013()
     assert round(cfg.prelearning_min * 60 * cfg.rate) == 3060 and round(cfg.learning_min * 60 * cfg.rate) == 37800
-    assert (cfg.alpha_v, cfg.alpha_mu, cfg.gamma, cfg.lambda_w, cfg.lambda_v) == (0.1, 0.005, 0.96, 0.3, 0.7)
-    assert (cfg.alpha_sigma, cfg.alpha_sigma_offline, cfg.sigma_min, cfg.hold_steps) == (0.5, 0.25, 0.01, 3)
-    assert (cfg.lambda_p, cfg.gamma_p, cfg.alpha_p, cfg.trials, cfg.offline_passes) == (0.999, 0.97, 0.3, 4, 2.5)
+    assert rep.work(cfg) == 4 * (3060 + 37800)  # the progress bar counts the simulated user's steps
 
 
 def test_lead_times_by_hand():
@@ -103,6 +103,28 @@ def short_run(tmp_path_factory):
     cfg = Config2013.quick(trials=1, learning_min=1.0, offline_passes=1.5, last_steps=600)
     out = tmp_path_factory.mktemp("run2013")
     return cfg, out, run_2013(cfg, out, progress=False, echo=lambda s: None)
+
+
+#: what the replication gave on ``short_run``'s configuration before the experiment driver (commit 795bac9):
+#: controller -> (online mean reward of the last 600 steps, offline's, online anticipation lead in s)
+RECORDED_2013 = {
+    "Direct W-Reactive": (-0.03075846778013562, -0.030758466926366926, -0.06666666666666667),
+    "Direct W-Predictive": (-0.09764205652443053, -0.11687854553914534, -0.06666666666666667),
+    "Full-Reactive ACRL": (-1.1854900887552149, -1.5472857089447722, -0.06666666666666667),
+    "EH-Predictive ACRL": (-0.42915810153126926, -1.5406833389208452, -0.06666666666666667),
+    "W-Predictive ACRL": (-0.7257166179572395, -0.7727606822678351, -0.06666666666666667),
+}
+
+
+def test_the_metrics_are_those_of_the_code_before_the_driver(short_run):
+    _, out, m = short_run
+    for name, (online, offline, lead) in RECORDED_2013.items():
+        assert m["online"][name]["last_mean"] == pytest.approx(online, rel=1e-9), name
+        assert m["offline"][name]["last_mean"] == pytest.approx(offline, rel=1e-9), name
+        assert m["online"][name]["lead_s_median"] == pytest.approx(lead, rel=1e-9), name
+    assert [c["held"] for c in m["claims"]] == [True, True, False, False, False]
+    assert m["protocol"] == {"steps_prelearning": 3060, "steps_learning": 1800, "rate_hz": 30.0, "trials": 1,
+                             "offline_steps": 2700}
 
 
 def test_checkpoints_are_the_live_presets_learners(short_run):

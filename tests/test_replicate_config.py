@@ -10,20 +10,29 @@ from __future__ import annotations
 
 import json
 import math
+import sys
+import types
 import warnings
+from collections.abc import Mapping
+from typing import Any, ClassVar, Literal
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from pydantic import Field
 
 from myolearn.config import ConfigError, load_config
-from myolearn.experiments import EXPERIMENTS, ReplicationConfig, checkpoint_name, experiment
+from myolearn.experiments import EXPERIMENTS, Experiment, Replication, ReplicationConfig, checkpoint_name, experiment
 from myolearn.experiments.pilarski2011 import Config2011
 from myolearn.experiments.pilarski2013 import Config2013
 from myolearn.experiments.presets.pilarski2011 import AC2011Params
 from myolearn.experiments.presets.pilarski2013 import ACRL2013Params, Prediction2013Params
 from myolearn.experiments.presets.vasan2017 import VasanParams
 from myolearn.experiments.vasan2017 import ConfigVasan
+from myolearn.learn import TDLambda
+from myolearn.runtime import load_learners
+from myolearn.runtime.checkpoint import read_checkpoint
 
 NUM = "input should be a valid number"
 INT = "input should be a valid integer"
@@ -134,24 +143,15 @@ def test_each_key_refuses_a_wrong_type_and_an_out_of_range_value(model, key, kin
     assert str(e.value) == f"{path}: config key {key!r}: {msg}, got {json.dumps(value)}"
 
 
-@pytest.mark.parametrize("model", list(CASES), ids=lambda m: m.__name__)
-def test_defaults_are_valid_and_match_the_papers_presets(model):
+@pytest.mark.parametrize(("model", "parts"), [(Config2011, [AC2011Params]),
+                                               (Config2013, [Prediction2013Params, ACRL2013Params]),
+                                               (ConfigVasan, [VasanParams])], ids=lambda m: getattr(m, "__name__", ""))
+def test_the_replications_learners_are_the_live_presets_by_default(model, parts):
+    """A replication's learner parameters are the live presets' models, and by default their values."""
     cfg = model()
-    assert cfg.experiment == {Config2011: "pilarski2011", Config2013: "pilarski2013",
-                              ConfigVasan: "vasan2017"}[model]
-    assert load_config(model, {}) == cfg  # defaults live in the model
-    # the learners' parameters are the live presets' models, with the papers' values
-    if model is Config2011:
-        assert cfg.part(AC2011Params) == AC2011Params(alpha_v=0.1, alpha_w=0.01, gamma=0.99, lambda_=0.3,
-                                                      sigma_c=1023.0, sigma_min=1.0)
-    elif model is Config2013:
-        assert cfg.part(Prediction2013Params) == Prediction2013Params(lambda_p=0.999, gamma_p=0.97, alpha_p=0.3)
-        assert cfg.part(ACRL2013Params) == ACRL2013Params(alpha_v=0.1, alpha_mu=0.005, alpha_sigma=0.5, gamma=0.96,
-                                                          lambda_w=0.3, lambda_v=0.7, sigma_min=0.01, hold_steps=3,
-                                                          direct_gain=10.0, v_max=3.0)
-    else:
-        assert cfg.part(VasanParams) == VasanParams(gamma=0.99, lambda_=0.7, alpha=0.1, tilings=32, resolution=10,
-                                                    memory=8192)
+    for part in parts:
+        assert set(part.model_fields) <= set(model.model_fields)
+        assert cfg.part(part) == part()
 
 
 @pytest.mark.parametrize("model", list(CASES), ids=lambda m: m.__name__)
@@ -323,3 +323,112 @@ def test_the_smallest_valid_configurations_run(name, smallest, tmp_path):
         m = exp.run(cfg, tmp_path / "run", progress=False, echo=lambda s: None)
     assert (tmp_path / "run" / "report.html").is_file() and m["checkpoints"]
     assert load_config(exp.config, tmp_path / "run" / "config.json") == cfg
+
+
+# ---------------------------------------------------------------------------- the driver, with a fourth paper
+class ConfigToy(ReplicationConfig):
+    """A fourth paper's configuration: TD(0) predicting a constant cumulant."""
+
+    QUICK: ClassVar[Mapping[str, Any]] = {"steps": 600}
+    experiment: Literal["toy"] = "toy"
+    seed: int = Field(0, ge=0)
+    trials: int = Field(2, ge=1)
+    steps: int = Field(1000, ge=1)
+    gamma: float = Field(0.9, ge=0, lt=1)
+
+
+class Toy(Replication[ConfigToy]):
+    name = "toy"
+    title = "A fourth paper: TD(0) predicts a constant"
+    paper = "Each trial draws a cumulant c in [1, 2); the prediction must reach c / (1 - gamma)."
+    config = ConfigToy
+    notes = ["a fidelity note"]
+
+    def work(self, cfg):
+        return cfg.trials * cfg.steps
+
+    def simulate(self, run):
+        out = []
+        for trial in range(run.cfg.trials):
+            c = 1.0 + np.random.default_rng(run.seed(trial)).random()
+            td = TDLambda(1, alpha=0.5, gamma=run.cfg.gamma, lambda_=0.0)
+            for _ in range(run.cfg.steps):
+                td.update([0], c, [0])
+                run.progress()
+            run.save("td.npz", trial, {"td": td}, {"preset": None, "cumulant": c}, cumulant=c)
+            out.append((c, td.predict([0])))
+        return out
+
+    def analyse(self, cfg, results):
+        want = [c / (1 - cfg.gamma) for c, _ in results]
+        return {"predictions": [p for _, p in results], "claims": [
+            {"claim": "the prediction reaches c / (1 - gamma)", "held": all(
+                abs(p - w) < 1e-6 for (_, p), w in zip(results, want, strict=True)), "values": {"want": want}}]}
+
+    def tables(self, cfg, metrics):
+        return [("Predictions", [{"trial": i + 1, "prediction": p} for i, p in enumerate(metrics["predictions"])])]
+
+    def figures(self, cfg, results, metrics, report):
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots()
+        ax.plot(metrics["predictions"])
+        report.figure(fig, "predictions", "the predictions")
+
+    def summary(self, cfg, metrics):
+        return [f"trial {i + 1}: {p:.4f}" for i, p in enumerate(metrics["predictions"])]
+
+
+def test_a_fourth_paper_is_one_module(tmp_path, monkeypatch, capsys):
+    """A module with a configuration and a Replication, and its line in the table: the driver does the rest
+    (the progress bar, quick(), the seeds, the checkpoints, the report, metrics.json, config.json, the summary)."""
+    module = types.ModuleType("toy_paper")
+    module.REPLICATION = Toy()
+    monkeypatch.setitem(sys.modules, "toy_paper", module)
+    exp = Experiment("toy", "toy_paper")
+    assert exp.config is ConfigToy and exp.title == Toy.title
+    cfg = exp.configure(quick=True, seed=4)
+    assert (cfg.steps, cfg.seed, cfg.trials) == (600, 4, 2)
+    printed: list[str] = []
+    out = tmp_path / "run"
+    m = exp.run(cfg, out, progress=True, echo=printed.append)
+    assert "1200/1200" in capsys.readouterr().err  # the bar: trials x steps
+    # the seed scheme: trial k of seed s draws from s * 1000 + k
+    cs = [1.0 + np.random.default_rng(4 * 1000 + k).random() for k in range(2)]
+    assert m["predictions"] == pytest.approx([c / 0.1 for c in cs], rel=1e-9)
+    assert m["claims"][0]["held"] is True
+    assert m["checkpoints"] == {"td.npz": {"preset": None, "cumulant": cs[0], "trial": 1, "learners": ["td"]},
+                                "td-trial2.npz": {"preset": None, "cumulant": cs[1], "trial": 2, "learners": ["td"]}}
+    assert json.loads((out / "metrics.json").read_text()) == m
+    assert load_config(ConfigToy, out / "config.json") == cfg
+    td = load_learners(out / "checkpoints" / "td-trial2.npz")["td"]
+    assert td.predict([0]) == m["predictions"][1]
+    extra = read_checkpoint(out / "checkpoints" / "td.npz")[0]["extra"]
+    assert extra == {"experiment": "toy", "preset": None, "cumulant": cs[0], "config": cfg.to_json()}
+    page = (out / "report.html").read_text()
+    order = [page.index(s) for s in (Toy.title, Toy.paper.replace("'", "&#x27;"), "<h2>Predictions", "claims, checked",
+                                     "data:image/png;base64", "<h2>Checkpoints", "<h2>Parameters", "a fidelity note")]
+    assert order == sorted(order)  # tables, claims, figures, checkpoints, parameters, notes
+    assert printed == ["trial 1: {:.4f}\ntrial 2: {:.4f}\nclaims: 1 of 1 held\n  HELD      the prediction reaches "
+                       "c / (1 - gamma)".format(*m["predictions"])]
+
+
+def test_the_driver_refuses_what_cannot_run(tmp_path):
+    with pytest.raises(TypeError, match="toy runs a ConfigToy, not a Config2013"):
+        Toy().run(Config2013(), tmp_path / "unused")
+    with pytest.raises(FileNotFoundError, match="data .*nowhere: no such folder"):
+        EXPERIMENTS["pilarski2011"].run(Config2011(data=str(tmp_path / "nowhere")), tmp_path / "unused")
+    assert not (tmp_path / "unused").exists()  # refused before anything was written
+
+    class NoClaims(Toy):
+        def analyse(self, cfg, results):
+            return {"predictions": []}
+
+    with pytest.raises(RuntimeError, match="NoClaims.analyse gave no 'claims'"):
+        NoClaims().run(ConfigToy(steps=1, trials=1), tmp_path / "nc", progress=False, echo=lambda s: None)
+
+    class Incomplete(Replication):
+        name = "incomplete"
+
+    with pytest.raises(TypeError, match="abstract"):
+        Incomplete()

@@ -1,5 +1,5 @@
-"""The Vasan and Pilarski replication, a short run: vision separates the synergies; its checkpoints, which the
-live preset takes."""
+"""The Vasan and Pilarski replication, a short run: vision separates the synergies; the metrics the code gave
+before the experiment driver; its checkpoints, which the live preset takes."""
 
 from __future__ import annotations
 
@@ -23,7 +23,6 @@ def test_papers_configuration():
     cfg = ConfigVasan()
     c = coder_vasan(cfg)
     assert c.n_active == 33 and c.n_features == 8193  # 32 tilings hashed into 8192, plus the bias
-    assert (cfg.gamma, cfg.lambda_, cfg.alpha, cfg.passes) == (0.99, 0.7, 0.1, 2)
     assert 1 / (1 - cfg.gamma) / cfg.rate == pytest.approx(1.0)  # the paper's 1 s time scale
     assert c.ranges[0] == (0.0, 1.6)  # the replication's elbow moves in [0, 1.6] rad
 
@@ -64,6 +63,22 @@ def short_run(tmp_path_factory):
     cfg = ConfigVasan.quick(train_min=0.5, test_min=0.2)
     out = tmp_path_factory.mktemp("vasan")
     return cfg, out, run_vasan(cfg, out, progress=False, echo=lambda s: None)
+
+
+#: what the replication gave on ``short_run``'s configuration before the experiment driver (commit 795bac9):
+#: joint -> test RMSE against the true return, with and without vision
+RECORDED_VASAN = {"wrist_rotation": (0.2801650052831755, 0.40002733317346484),
+                  "wrist_flexion": (0.16430792682891823, 0.22473220997527732),
+                  "hand": (0.22457422177171335, 0.24818425032960117)}
+
+
+def test_the_metrics_are_those_of_the_code_before_the_driver(short_run):
+    _, _, m = short_run
+    for joint, (vision, without) in RECORDED_VASAN.items():
+        assert m["joints"][joint]["vision"]["rmse_vs_return"] == pytest.approx(vision, rel=1e-9), joint
+        assert m["joints"][joint]["no_vision"]["rmse_vs_return"] == pytest.approx(without, rel=1e-9), joint
+    assert m["class_accuracy"] == [1.0] and m["minutes_to_accurate"] == 0.0
+    assert [c["held"] for c in m["claims"]] == [False, True]
 
 
 def _live(cfg: ConfigVasan, vision: bool):

@@ -1,49 +1,30 @@
 """Pilarski et al. 2011: an actor-critic learns two joint velocities of the Smart Arm from EMG.
 
-State ``(joint a, joint b, s1, s2)`` normalised to [0, 1] and tile-coded into
-4,636,426 features (101 active); two Gaussian actors give AX-12 velocity
-commands in [-1023, 1023]; alpha_v = 0.1/m, alpha_w = 0.01/m, gamma 0.99,
-lambda 0.3, sigma_c = 1023, sigma >= 1; one step per 5 ms of recorded data,
-cycling through the training recording. Staged training: each joint alone
-for 100k steps while the other follows its target, then both. Goal reward
-(+1 when both joints are within 0.1 rad of their targets, else -0.5) for
-750k steps; sparse human reward (simulated trainer, +/-0.5 presses carried
-by the trace ``r <- 0.01 r + r_h``) for 300k steps. Then learning is frozen
-and the policy runs on an independent test recording.
+The learner (the live preset's, :mod:`myolearn.experiments.presets.pilarski2011`)
+sees ``(joint a, joint b, s1, s2)`` through the paper's tile coder (4,636,426
+features, 101 active) and commands two AX-12 velocities in [-1023, 1023],
+one step per 5 ms of a recording, cycled (:class:`Task2011`, :func:`train`,
+:func:`evaluate`). Per trial, three runs from fresh learners: the goal reward
+(750k steps, staged: each joint alone, then both), the simulated trainer's
+presses through the paper's trace 0.01 (300k) and through a 1 s trace; then
+learning is frozen and the policy runs on an independent test recording.
 
-Data: by default two sessions of the simulated 2011 subject (different
-seeds, "recorded on different days"). With ``data``, real recordings:
-``dataset="myo_readings"`` (the default) trains on sessions 1 and 2 and
-tests on session 3, each gesture mapped to a target pose (:data:`MYO_POSES`;
-rest and the gesture alternate every 5 s, like the paper's cued
-activities); ``dataset="dymnz"`` trains on the dymnz wrist recordings
-``_1`` and ``_2`` and tests on ``_3``: their two wrist angles are the
-targets of the Smart Arm's wrist rotation and flexion, and the four
-channels form the pairs ch1 - ch2 (pronator teres - supinator) and ch3 -
-ch4 (flexor carpi radialis - extensor carpi ulnaris).
-
-Readings (fidelity notes): traces decay by gamma lambda (see the README);
-the test policy is the learned stochastic policy (the paper does not say it
-acts greedily; the greedy policy's numbers are reported too); the paper's
-trace decay of 0.01 is the default and a longer trace (0.995 per 5 ms step,
-a time constant of 1 s) is run beside it.
-
-The tile coder and the actor-critic are the live presets' own
-(:mod:`myolearn.experiments.presets.pilarski2011`). Each trained learner is
-saved, after training and before the evaluation, in the run folder's
-``checkpoints/`` (:data:`CHECKPOINTS_2011`: ``goal.npz``, ``human.npz``,
-``human-long-trace.npz``; later trials ``goal-trial2.npz``, ...), as the
-learner ``actor_critic`` of the preset ``pilarski2011/goal`` or ``/human``:
-``myolearn live --preset pilarski2011/goal`` with ``"controller":
-{"checkpoint": "<run>/checkpoints/goal.npz"}`` goes on with it. A dymnz
-run's learners move other joints (wrist rotation and flexion): no preset
-takes them.
+Data: two simulated sessions (:func:`simulated_session`), or with ``data``
+the myo_readings sessions (:func:`myo_session`) or the dymnz wrist
+recordings (:func:`dymnz_session`, ``dataset="dymnz"``). Each trained learner
+is saved after training as the preset's checkpoint (:data:`CHECKPOINTS_2011`:
+``goal.npz``, ``human.npz``, ``human-long-trace.npz``; later trials
+``goal-trial2.npz``, ...). The readings of the paper are the report's notes
+(:attr:`Pilarski2011.notes`); the protocol, the data and the checkpoints are
+documented in ``docs/replications/pilarski2011.md``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
@@ -55,10 +36,11 @@ from ..features import TileCoder
 from ..io import Recording, load_dymnz, load_myo_readings
 from ..learn import ActorCritic
 from ..signals import Smoother, differential, emg_prefilter
-from . import CHECKPOINT_HEADING, ReplicationConfig, checkpoint_name, checkpoint_rows, save_learners
+from .driver import Replication, ReplicationConfig, Run
 from .presets.pilarski2011 import JOINTS_2011, AC2011Params, coder_2011, follow_2011, joint_ranges_2011, learner_2011
 
-__all__ = ["Config2011", "run_2011", "dymnz_session", "myo_session", "MYO_POSES", "CHECKPOINTS_2011"]
+__all__ = ["Config2011", "Pilarski2011", "REPLICATION", "run_2011", "dymnz_session", "myo_session", "MYO_POSES",
+           "CHECKPOINTS_2011"]
 
 #: myo_readings gesture -> (elbow, wrist flexion) target in rad: rest relaxes, flexion and extension bend the
 #: wrist, a fist bends the elbow (a grasp-and-retract); the EMG pairs are electrodes 5 - 2 and 7 - 4
@@ -90,10 +72,9 @@ class Config2011(AC2011Params, ReplicationConfig):
                                                                             "raw_S2WA_10_<movement>_<1-3>.txt)")
     data: str | None = Field(None, min_length=1, description="the shared recordings folder; None: simulated subject")
 
-    @classmethod
-    def quick(cls, **kw: Any) -> Config2011:
-        """A shorter run: 2 min recordings, 200k goal and 150k human steps, 30k per stage (validated)."""
-        return cls.load({**dict(session_s=120.0, goal_steps=200_000, human_steps=150_000, stage_steps=30_000), **kw})
+    #: the quick run: 2 min recordings, 200k goal and 150k human steps, 30k per stage
+    QUICK: ClassVar[Mapping[str, Any]] = {"session_s": 120.0, "goal_steps": 200_000, "human_steps": 150_000,
+                                          "stage_steps": 30_000}
 
 
 #: checkpoint file (in the run folder's ``checkpoints/``) -> (run, the live preset it is for)
@@ -257,128 +238,44 @@ def still_arm(task: Task2011) -> dict[str, Any]:
     return {"on_target": on.mean(axis=0).tolist(), "both": float(on.all(axis=1).mean())}
 
 
-# ---------------------------------------------------------------------------- driver
-def run_2011(cfg: Config2011, out: str | Path, progress: bool = True, echo=print) -> dict[str, Any]:
-    import matplotlib.pyplot as plt
+# ---------------------------------------------------------------------------- the replication's steps
+#: run -> (reward, steps, the human reward's trace decay)
+def _runs(cfg: Config2011) -> dict[str, tuple[str, int, float]]:
+    return {"goal": ("goal", cfg.goal_steps, cfg.trace_decay), "human": ("human", cfg.human_steps, cfg.trace_decay),
+            "human_long_trace": ("human", cfg.human_steps, cfg.long_trace_decay)}
 
-    from ..report import Report
 
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover
-        tqdm = None
-    if cfg.data and not Path(cfg.data).is_dir():
-        raise FileNotFoundError(f"data {cfg.data}: no such folder")
+@dataclass
+class Results2011:
+    """What :meth:`Pilarski2011.simulate` gives: the two sessions and, per run, each trial's training
+    (rewards, mu/sigma, presses) and evaluations (training data, test data, test data greedily)."""
+
+    train: Recording
+    test: Recording
+    runs: dict[str, list[dict[str, Any]]]
+
+
+def sessions(cfg: Config2011, seed: Callable[[int, int], int]) -> tuple[Recording, Recording]:
+    """The training and the test session: the real recordings of ``cfg.data`` (``cfg.dataset``), else two
+    simulated sessions seeded ``seed(0, 1)`` and ``seed(0, 2)`` (the run's, shared by its trials)."""
     if cfg.data and cfg.dataset == "dymnz":
         folder = Path(cfg.data) / "dymnz_wrist"
         train_rec = dymnz_session([folder / f"raw_S2WA_10_{cfg.movement}_{i}.txt" for i in (1, 2)])
-        test_rec = dymnz_session([folder / f"raw_S2WA_10_{cfg.movement}_3.txt"], calib=train_rec)
-    elif cfg.data and cfg.dataset == "myo_readings":
+        return train_rec, dymnz_session([folder / f"raw_S2WA_10_{cfg.movement}_3.txt"], calib=train_rec)
+    if cfg.data and cfg.dataset == "myo_readings":
         root = Path(cfg.data) / "myo_readings" / "_readings_right_hand"
         train_rec = myo_session([root / "12345-1", root / "12345-2"])
-        test_rec = myo_session([root / "12345-3"], calib=train_rec)
-    else:
-        train_rec = simulated_session(cfg.session_s, cfg.seed * 1000 + 1)
-        test_rec = simulated_session(cfg.session_s, cfg.seed * 1000 + 2)
-    runs = {"goal": ("goal", cfg.goal_steps, cfg.trace_decay), "human": ("human", cfg.human_steps, cfg.trace_decay),
-            "human_long_trace": ("human", cfg.human_steps, cfg.long_trace_decay)}
-    total = cfg.trials * sum(v[1] for v in runs.values())
-    bar = tqdm(total=total, desc="2011 training", unit="step", disable=not progress, mininterval=1.0) if tqdm else None
-    results: dict[str, list] = {k: [] for k in runs}
-    joints = train_rec.metadata["joints"]
-    files = {v[0]: (k, v[1]) for k, v in CHECKPOINTS_2011.items()}
-    saved: dict[str, Any] = {}
-    for trial in range(cfg.trials):
-        for key, (reward, steps, decay) in runs.items():
-            task = Task2011(train_rec)
-            ac = learner_2011(cfg, task.tiles(), seed=cfg.seed * 1000 + trial)
-            tr = train(cfg, task, ac, steps, reward, seed=cfg.seed * 1000 + trial + 17, trace_decay=decay,
-                       progress=bar.update if bar else None)
-            file, preset = files[key]
-            # the live preset's learner when the joints are its own (elbow, wrist flexion); dymnz's are not
-            preset = preset if tuple(joints) == JOINTS_2011 else None
-            name = save_learners(out, checkpoint_name(file, trial), {"actor_critic": ac}, {
-                "experiment": "pilarski2011", "preset": preset, "run": key, "trial": trial + 1, "reward": reward,
-                "steps": steps, "trace_decay": decay, "joints": list(joints), "data": train_rec.metadata["source"],
-                "config": cfg.to_json()})
-            saved[name] = {"preset": preset, "run": key, "trial": trial + 1, "learners": ["actor_critic"]}
-            test_task = Task2011(test_rec)
-            test_task.s = test_rec.data[:, :2]
-            results[key].append({"train": tr, "train_eval": evaluate(task, ac), "test": evaluate(test_task, ac),
-                                 "test_greedy": evaluate(test_task, ac, greedy=True)})
-    if bar:
-        bar.close()
-    base = still_arm(Task2011(test_rec))
-    metrics: dict[str, Any] = {"joints": list(joints), "still_arm_test": base, "data": train_rec.metadata["source"]}
-    for key, rs in results.items():
-        metrics[key] = {
-            "test_on_target": np.mean([r["test"]["on_target"] for r in rs], axis=0).tolist(),
-            "test_both": float(np.mean([r["test"]["both"] for r in rs])),
-            "test_greedy_on_target": np.mean([r["test_greedy"]["on_target"] for r in rs], axis=0).tolist(),
-            "train_on_target": np.mean([r["train_eval"]["on_target"] for r in rs], axis=0).tolist(),
-            "final_reward_mean": float(np.mean([r["train"]["rewards"][-20000:].mean() for r in rs])),
-            "presses": [r["train"]["presses"] for r in rs],
-            "sigma_start": np.mean([r["train"]["mu_sigma"]["start"][:, 2:].mean(axis=0) for r in rs], axis=0).tolist(),
-            "sigma_end": np.mean([r["train"]["mu_sigma"]["end"][:, 2:].mean(axis=0) for r in rs], axis=0).tolist(),
-        }
-    g, h, hl = metrics["goal"], metrics["human"], metrics["human_long_trace"]
-    claims = [
-        {"claim": "goal reward: on the test data the joints stay within their target regions for the majority of "
-                  "the evaluation period",
-         "held": all(v > 0.5 for v in g["test_on_target"]),
-         "values": {"on_target": g["test_on_target"], "still_arm": base["on_target"]}},
-        {"claim": "human reward: the learned policy tracks the targets for the majority of the evaluation period",
-         "held": all(v > 0.5 for v in h["test_on_target"]),
-         "values": {"on_target": h["test_on_target"], "still_arm": base["on_target"]}},
-        {"claim": "sigma decreases over the course of learning (from sigma_c = 1023)",
-         "held": all(e < s for e, s in zip(g["sigma_end"], g["sigma_start"], strict=True)),
-         "values": {"start": g["sigma_start"], "end": g["sigma_end"]}},
-        {"claim": "a longer human-reward trace (0.995 per step) than the paper's 0.01 changes the result (reported, "
-                  "not a paper claim): held means it tracks better",
-         "held": hl["test_both"] > h["test_both"],
-         "values": {"trace_0.01_both": h["test_both"], "trace_0.995_both": hl["test_both"]}},
-    ]
-    metrics["claims"] = claims
-    rep = Report("Pilarski et al. 2011: actor-critic control of a simulated Smart Arm from EMG", out,
-                 paper="Online human training of a myoelectric prosthesis controller via actor-critic reinforcement "
-                       f"learning (ICORR 2011); data: {train_rec.metadata['source']}.")
-    rep.table("Fraction of test time within 0.1 rad of the target",
-              [{"run": k, **{f"{j}": v for j, v in zip(joints, metrics[k]["test_on_target"], strict=True)},
-                "both": metrics[k]["test_both"], "greedy": metrics[k]["test_greedy_on_target"]} for k in runs]
-              + [{"run": "arm that never moves", **dict(zip(joints, base["on_target"], strict=True)),
-                  "both": base["both"], "greedy": ""}])
-    rep.claims(claims)
-    for key, fig_no in (("goal", 5), ("human", 6)):
-        r = results[key][0]
-        fig, axes = plt.subplots(2, 2, figsize=(12, 5), sharex=True)
-        for row, (name, ev) in enumerate((("training", r["train_eval"]), ("testing", r["test"]))):
-            span = min(int(60 * train_rec.rate), len(ev["targets"]))  # a minute, or the whole recording
-            for col in range(2):
-                ax = axes[row, col]
-                t = np.arange(span) / train_rec.rate
-                tg = ev["targets"][:span, col]
-                ax.fill_between(t, tg - 0.1, tg + 0.1, color="0.85")
-                ax.plot(t, tg, color="0.35", lw=1)
-                ax.plot(t, ev["angles"][:span, col], color="#d62728" if col == 0 else "#1f77b4", lw=1)
-                ax.set_title(f"{joints[col]} ({name})", fontsize=9)
-        axes[1, 0].set_xlabel("time (s)")
-        axes[0, 0].set_ylabel("angle (rad)")
-        rep.figure(fig, f"tracking_{key}", f"Like Fig. {fig_no}: joint angles (colour), mean target (dark grey) and "
-                   f"target region (light grey) after {key} reward training, on training and testing data.")
-    r = results["human"][0]["train"]["mu_sigma"]
-    fig, axes = plt.subplots(2, 2, figsize=(12, 5))
-    t = np.arange(len(r["start"])) * 0.005
-    for col, phase in enumerate(("start", "end")):
-        axes[0, col].plot(t, r[phase][:, 0], color="#1f77b4", lw=0.8, label=f"mu {joints[0]}")
-        axes[0, col].plot(t, r[phase][:, 1], color="#17becf", lw=0.8, label=f"mu {joints[1]}")
-        axes[1, col].plot(t, r[phase][:, 2], color="#d62728", lw=0.8, label=f"sigma {joints[0]}")
-        axes[1, col].plot(t, r[phase][:, 3], color="#ff9896", lw=0.8, label=f"sigma {joints[1]}")
-        axes[0, col].set_title(f"{phase} of learning", fontsize=9)
-        axes[1, col].set_xlabel("time (s)")
-    axes[0, 0].legend(fontsize=7)
-    axes[1, 0].legend(fontsize=7)
-    rep.figure(fig, "mu_sigma", "Like Fig. 7: mu (top) and sigma (bottom) at the start and the end of human-reward "
-               "training.")
+        return train_rec, myo_session([root / "12345-3"], calib=train_rec)
+    return simulated_session(cfg.session_s, seed(0, 1)), simulated_session(cfg.session_s, seed(0, 2))
+
+
+class Pilarski2011(Replication[Config2011]):
+    """The 2011 protocol (see the module docstring). Seeds: trial k's learner ``seed(k)``, its simulated
+    trainer ``seed(k, 17)``; the simulated sessions ``seed(0, 1)`` (training) and ``seed(0, 2)`` (test)."""
+
+    name = "pilarski2011"
+    title = "Pilarski et al. 2011: actor-critic control of a simulated Smart Arm from EMG"
+    config = Config2011
     notes = [
         "Traces decay by gamma lambda (0.297 per step); the paper prints lambda alone (0.3): no practical difference.",
         "The test runs the learned stochastic policy (the paper does not say it acts greedily); the greedy policy's "
@@ -389,14 +286,134 @@ def run_2011(cfg: Config2011, out: str | Path, progress: bool = True, echo=print
         "The paper's trace decay 0.01 vanishes within two 5 ms steps, far short of a human's reaction time: the run "
         "with 0.995 (a 1 s time constant) shows what a longer trace changes.",
     ]
-    metrics["checkpoints"] = saved
-    rep.table(CHECKPOINT_HEADING, checkpoint_rows(saved))
-    rep.write(metrics, cfg.to_json(), notes)
-    echo("\n".join([f"{'run':18s} " + " ".join(f"{j:>15s}" for j in joints) + f" {'both':>6s}"] +
-                   [f"{k:18s} " + " ".join(f"{v:15.2f}" for v in metrics[k]["test_on_target"]) +
-                    f" {metrics[k]['test_both']:6.2f}" for k in runs] +
-                   [f"{'arm never moves':18s} " + " ".join(f"{v:15.2f}" for v in base["on_target"]) +
-                    f" {base['both']:6.2f}",
-                    "claims: " + "; ".join(f"{'HELD' if c['held'] else 'not held'}: {c['claim'][:60]}"
-                                           for c in claims)]))
-    return metrics
+
+    def work(self, cfg: Config2011) -> int:
+        """Training steps, over every run and trial."""
+        return cfg.trials * sum(v[1] for v in _runs(cfg).values())
+
+    def simulate(self, run: Run[Config2011]) -> Results2011:
+        """Each trial trains the goal, human and long-trace runs from fresh learners, saves each (after
+        training, before the evaluation) and evaluates it on the training and the test session."""
+        cfg = run.cfg
+        train_rec, test_rec = sessions(cfg, run.seed)
+        runs = _runs(cfg)
+        results: dict[str, list] = {k: [] for k in runs}
+        joints = train_rec.metadata["joints"]
+        files = {v[0]: (k, v[1]) for k, v in CHECKPOINTS_2011.items()}
+        for trial in range(cfg.trials):
+            for key, (reward, steps, decay) in runs.items():
+                task = Task2011(train_rec)
+                ac = learner_2011(cfg, task.tiles(), seed=run.seed(trial))
+                tr = train(cfg, task, ac, steps, reward, seed=run.seed(trial, 17), trace_decay=decay,
+                           progress=run.progress)
+                file, preset = files[key]
+                # the live preset's learner when the joints are its own (elbow, wrist flexion); dymnz's are not
+                preset = preset if tuple(joints) == JOINTS_2011 else None
+                run.save(file, trial, {"actor_critic": ac}, {
+                    "preset": preset, "run": key, "trial": trial + 1, "reward": reward, "steps": steps,
+                    "trace_decay": decay, "joints": list(joints), "data": train_rec.metadata["source"]}, run=key)
+                test_task = Task2011(test_rec)
+                test_task.s = test_rec.data[:, :2]
+                results[key].append({"train": tr, "train_eval": evaluate(task, ac), "test": evaluate(test_task, ac),
+                                     "test_greedy": evaluate(test_task, ac, greedy=True)})
+        return Results2011(train_rec, test_rec, results)
+
+    def describe(self, cfg: Config2011, results: Results2011) -> str:
+        return ("Online human training of a myoelectric prosthesis controller via actor-critic reinforcement "
+                f"learning (ICORR 2011); data: {results.train.metadata['source']}.")
+
+    def analyse(self, cfg: Config2011, results: Results2011) -> dict[str, Any]:
+        """Per run, the mean over trials of the test's and the training's on-target fractions, the final
+        reward, the presses and sigma at the start and the end; the still arm's; the claims."""
+        base = still_arm(Task2011(results.test))
+        metrics: dict[str, Any] = {"joints": list(results.train.metadata["joints"]), "still_arm_test": base,
+                                   "data": results.train.metadata["source"]}
+        for key, rs in results.runs.items():
+            metrics[key] = {
+                "test_on_target": np.mean([r["test"]["on_target"] for r in rs], axis=0).tolist(),
+                "test_both": float(np.mean([r["test"]["both"] for r in rs])),
+                "test_greedy_on_target": np.mean([r["test_greedy"]["on_target"] for r in rs], axis=0).tolist(),
+                "train_on_target": np.mean([r["train_eval"]["on_target"] for r in rs], axis=0).tolist(),
+                "final_reward_mean": float(np.mean([r["train"]["rewards"][-20000:].mean() for r in rs])),
+                "presses": [r["train"]["presses"] for r in rs],
+                "sigma_start": np.mean([r["train"]["mu_sigma"]["start"][:, 2:].mean(axis=0) for r in rs],
+                                       axis=0).tolist(),
+                "sigma_end": np.mean([r["train"]["mu_sigma"]["end"][:, 2:].mean(axis=0) for r in rs],
+                                     axis=0).tolist(),
+            }
+        g, h, hl = metrics["goal"], metrics["human"], metrics["human_long_trace"]
+        metrics["claims"] = [
+            {"claim": "goal reward: on the test data the joints stay within their target regions for the majority "
+                      "of the evaluation period",
+             "held": all(v > 0.5 for v in g["test_on_target"]),
+             "values": {"on_target": g["test_on_target"], "still_arm": base["on_target"]}},
+            {"claim": "human reward: the learned policy tracks the targets for the majority of the evaluation period",
+             "held": all(v > 0.5 for v in h["test_on_target"]),
+             "values": {"on_target": h["test_on_target"], "still_arm": base["on_target"]}},
+            {"claim": "sigma decreases over the course of learning (from sigma_c = 1023)",
+             "held": all(e < s for e, s in zip(g["sigma_end"], g["sigma_start"], strict=True)),
+             "values": {"start": g["sigma_start"], "end": g["sigma_end"]}},
+            {"claim": "a longer human-reward trace (0.995 per step) than the paper's 0.01 changes the result "
+                      "(reported, not a paper claim): held means it tracks better",
+             "held": hl["test_both"] > h["test_both"],
+             "values": {"trace_0.01_both": h["test_both"], "trace_0.995_both": hl["test_both"]}},
+        ]
+        return metrics
+
+    def tables(self, cfg: Config2011, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
+        joints, base = metrics["joints"], metrics["still_arm_test"]
+        return [("Fraction of test time within 0.1 rad of the target",
+                 [{"run": k, **{f"{j}": v for j, v in zip(joints, metrics[k]["test_on_target"], strict=True)},
+                   "both": metrics[k]["test_both"], "greedy": metrics[k]["test_greedy_on_target"]} for k in _runs(cfg)]
+                 + [{"run": "arm that never moves", **dict(zip(joints, base["on_target"], strict=True)),
+                     "both": base["both"], "greedy": ""}])]
+
+    def figures(self, cfg: Config2011, results: Results2011, metrics: dict[str, Any], report: Any) -> None:
+        import matplotlib.pyplot as plt
+
+        joints, rate = metrics["joints"], results.train.rate
+        for key, fig_no in (("goal", 5), ("human", 6)):
+            r = results.runs[key][0]
+            fig, axes = plt.subplots(2, 2, figsize=(12, 5), sharex=True)
+            for row, (name, ev) in enumerate((("training", r["train_eval"]), ("testing", r["test"]))):
+                span = min(int(60 * rate), len(ev["targets"]))  # a minute, or the whole recording
+                for col in range(2):
+                    ax = axes[row, col]
+                    t = np.arange(span) / rate
+                    tg = ev["targets"][:span, col]
+                    ax.fill_between(t, tg - 0.1, tg + 0.1, color="0.85")
+                    ax.plot(t, tg, color="0.35", lw=1)
+                    ax.plot(t, ev["angles"][:span, col], color="#d62728" if col == 0 else "#1f77b4", lw=1)
+                    ax.set_title(f"{joints[col]} ({name})", fontsize=9)
+            axes[1, 0].set_xlabel("time (s)")
+            axes[0, 0].set_ylabel("angle (rad)")
+            report.figure(fig, f"tracking_{key}", f"Like Fig. {fig_no}: joint angles (colour), mean target (dark "
+                          f"grey) and target region (light grey) after {key} reward training, on training and "
+                          "testing data.")
+        r = results.runs["human"][0]["train"]["mu_sigma"]
+        fig, axes = plt.subplots(2, 2, figsize=(12, 5))
+        t = np.arange(len(r["start"])) * 0.005
+        for col, phase in enumerate(("start", "end")):
+            axes[0, col].plot(t, r[phase][:, 0], color="#1f77b4", lw=0.8, label=f"mu {joints[0]}")
+            axes[0, col].plot(t, r[phase][:, 1], color="#17becf", lw=0.8, label=f"mu {joints[1]}")
+            axes[1, col].plot(t, r[phase][:, 2], color="#d62728", lw=0.8, label=f"sigma {joints[0]}")
+            axes[1, col].plot(t, r[phase][:, 3], color="#ff9896", lw=0.8, label=f"sigma {joints[1]}")
+            axes[0, col].set_title(f"{phase} of learning", fontsize=9)
+            axes[1, col].set_xlabel("time (s)")
+        axes[0, 0].legend(fontsize=7)
+        axes[1, 0].legend(fontsize=7)
+        report.figure(fig, "mu_sigma", "Like Fig. 7: mu (top) and sigma (bottom) at the start and the end of "
+                      "human-reward training.")
+
+    def summary(self, cfg: Config2011, metrics: dict[str, Any]) -> list[str]:
+        joints, base = metrics["joints"], metrics["still_arm_test"]
+        return ([f"{'run':18s} " + " ".join(f"{j:>15s}" for j in joints) + f" {'both':>6s}"]
+                + [f"{k:18s} " + " ".join(f"{v:15.2f}" for v in metrics[k]["test_on_target"])
+                   + f" {metrics[k]['test_both']:6.2f}" for k in _runs(cfg)]
+                + [f"{'arm never moves':18s} " + " ".join(f"{v:15.2f}" for v in base["on_target"])
+                   + f" {base['both']:6.2f}"])
+
+
+REPLICATION = Pilarski2011()
+#: ``run_2011(cfg, out, progress=True, echo=print)``: :meth:`Pilarski2011.run` (the driver's template)
+run_2011 = REPLICATION.run

@@ -1,46 +1,26 @@
 """Pilarski, Dick and Sutton 2013: real-time prediction learning feeding five wrist controllers.
 
-Protocol (Sec. II-D), at 30 Hz: 1.7 min of pre-learning with the wrist under
-Direct W-Reactive control (the prediction learners already learn), then 21
-min of learning; the user is cued to a new elbow/hand pose every 5-15 s;
-the reward is ``-|theta_w* - theta_w|``. Online trials (the paper had 4),
-then the offline study: 2.5 passes through each logged learning phase with a
-simulated wrist actuator.
+At 30 Hz, 1.7 min of pre-learning under Direct W-Reactive, then 21 min of
+learning, per trial (the paper: 4), then the offline study (2.5 passes
+through each learning phase). Each trial simulates the closed-loop user once
+(:func:`user_stream`), learns the three predictions over it
+(:func:`predictions`) and runs the five controllers through it
+(:func:`run_controllers`, the compiled wrist loop): a paired comparison.
+:func:`analyse` gives the metrics and the claims. The tile coders and
+learners are the live presets' (:mod:`myolearn.experiments.presets.pilarski2013`);
+each controller's learners are saved as its preset's checkpoint
+(``checkpoints/w-predictive-acrl.npz``, ``...-offline.npz``, ``...-trial2.npz``).
 
-Readings (fidelity notes, also in the report):
-
-* The user's elbow and hand, and so the wrist target, do not depend on the
-  wrist. Each trial simulates the closed-loop user once (its own seed: a new
-  session) and runs the five controllers through that stream, each learning
-  online in one pass: a paired comparison.
-* "Two levels of discretization on each signal axis (3 and 5 for ACRL
-  learners and 4 and 9 for prediction learners, with 5 and 8 overlapping
-  tilings respectively) and a single bias unit": each learner tiles all its
-  inputs jointly at two resolutions (ACRL: N = 3 and 5, 5 tilings each, m =
-  11; predictions: N = 4 and 9, 8 tilings each, m = 17), as the 2011
-  learner does ("as per Pilarski et al. [26]").
-* ACRL: sigma = exp(w_sigma . x) (sigma_c = 1), the 2013 sigma update
-  [(a-mu)^2 - sigma^2] x and mean update (a-mu) x, replacing critic trace,
-  actions (wrist velocity, rad/s) held 3 steps. Predictions: replacing
-  traces decaying by gamma_p lambda_p (see :mod:`myolearn.learn.horde`).
-* Controller inputs use the normalised predictions P (1 - gamma_p), on the
-  signals' own scale; Direct W-Predictive steers towards P_w* (1 - gamma_p).
-
-The tile coders and learners are the live presets' own
-(:mod:`myolearn.experiments.presets.pilarski2013`). Each controller's trained
-learners are saved in the run folder's ``checkpoints/`` under its live
-preset's name: ``w-predictive-acrl.npz`` (``predictions``, the Horde, and
-``acrl``, the actor-critic), ``direct-w-predictive.npz`` (``predictions``),
-..., the offline study's as ``w-predictive-acrl-offline.npz``, later trials
-as ``w-predictive-acrl-trial2.npz``; ``myolearn live --preset
-pilarski2013/w-predictive-acrl`` with ``"controller": {"checkpoint": ...}``
-goes on with them.
+The protocol, the readings of the paper and the checkpoints are documented
+in ``docs/replications/pilarski2013.md``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator, model_validator
@@ -51,7 +31,7 @@ from ..control.envs import WristEnv
 from ..control.subject import SplicedEMG
 from ..control.wrist import WristActuator, run_wrist
 from ..learn import Horde
-from . import CHECKPOINT_HEADING, ReplicationConfig, checkpoint_name, checkpoint_rows, save_learners
+from .driver import Replication, ReplicationConfig, Run
 from .presets.pilarski2013 import (
     ACRL,
     CONTROLLER_SLUGS,
@@ -67,7 +47,8 @@ from .presets.pilarski2013 import (
     prediction_horde,
 )
 
-__all__ = ["Config2013", "CONTROLLERS", "ACRL", "run_2013", "user_stream", "acrl_coder", "prediction_coder"]
+__all__ = ["Config2013", "Pilarski2013", "REPLICATION", "CONTROLLERS", "ACRL", "run_2013", "user_stream",
+           "predictions", "run_controllers", "analyse", "lead_times", "acrl_coder", "prediction_coder"]
 
 
 class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
@@ -140,10 +121,8 @@ class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
                                                "x the learning steps)")
         return v
 
-    @classmethod
-    def quick(cls, **kw: Any) -> Config2013:
-        """A short run for tests and CI: 2 trials of 8 min, 1.5 offline passes (validated)."""
-        return cls.load({**dict(trials=2, learning_min=8.0, offline_passes=1.5), **kw})
+    #: the quick run (tests, CI): 2 trials of 8 min, 1.5 offline passes
+    QUICK: ClassVar[Mapping[str, Any]] = {"trials": 2, "learning_min": 8.0, "offline_passes": 1.5}
 
 
 # ---------------------------------------------------------------------------- the user's stream
@@ -165,7 +144,7 @@ def user_stream(cfg: Config2013, seed: int, progress=None) -> dict[str, np.ndarr
         p, v = arm.servo.position, arm.servo.velocity
         out["elbow"][t], out["hand"][t] = p[0], p[1]
         out["d_elbow"][t], out["d_hand"][t] = v[0], v[1]
-        out["ch12"][t], out["ch34"][t] = env._d
+        out["ch12"][t], out["ch34"][t] = env.emg_diff
         out["target"][t] = target(p[0], p[1])
         if progress is not None and t % 1000 == 0:
             progress(1000)
@@ -265,7 +244,7 @@ def lead_times(theta: np.ndarray, target: np.ndarray, rate: float, window_s: flo
 
 
 def analyse(cfg: Config2013, online: list[dict], offline: list[dict], n_pre: int) -> dict[str, Any]:
-    """Learning curves, final-period statistics, anticipation and the paper's claims."""
+    """Learning curves, final-period statistics, anticipation, the paper's claims and the protocol's steps."""
     k, last = cfg.bin_steps, cfg.last_steps
     m: dict[str, Any] = {"online": {}, "offline": {}}
     for phase, runs in (("online", online), ("offline", offline)):
@@ -315,6 +294,9 @@ def analyse(cfg: Config2013, online: list[dict], offline: list[dict], n_pre: int
          "values": {n: on[n]["lead_s_median"] for n in CONTROLLERS}},
     ]
     m["claims"] = claims
+    n_learn = int(round(cfg.learning_min * 60 * cfg.rate))
+    m["protocol"] = {"steps_prelearning": n_pre, "steps_learning": n_learn, "rate_hz": cfg.rate, "trials": cfg.trials,
+                     "offline_steps": int(round(cfg.offline_passes * n_learn))}
     return m
 
 
@@ -390,7 +372,7 @@ def figures(cfg: Config2013, report, online, offline, metrics, n_pre) -> None:
                   "predicted (dashed blue) wrist angle.")
 
 
-# ---------------------------------------------------------------------------- driver
+# ---------------------------------------------------------------------------- the report's notes
 NOTES = [
     "Each trial simulates the closed-loop user once (new seed = new session) and runs all five controllers "
     "through the same stream; the user's elbow and hand (and so the wrist target) do not depend on the wrist, so "
@@ -412,84 +394,97 @@ NOTES = [
 ]
 
 
-def _save(cfg: Config2013, out: str | Path, trial: int, phase: str, horde: Horde, res: dict[str, dict[str, Any]],
-          steps: int) -> dict[str, Any]:
-    """Save each controller's trained learners as its live preset's (``predictions``, and ``acrl`` for an ACRL
-    controller): ``checkpoints/<preset slug>.npz`` online, ``<slug>-offline.npz`` offline; returns what was saved.
-    The result's learners are dropped once saved."""
-    slugs = {name: slug for slug, name in CONTROLLER_SLUGS.items()}
-    coder = prediction_coder().config()
-    saved = {}
-    for name in CONTROLLERS:
-        learners: dict[str, Any] = {"predictions": horde}
-        ac = res[name].pop("learner", None)
-        if ac is not None:
-            learners["acrl"] = ac
-        slug = slugs[name]
-        file = checkpoint_name(f"{slug}.npz" if phase == "online" else f"{slug}-offline.npz", trial)
-        preset = f"pilarski2013/{slug}"
-        save_learners(out, file, learners, {
-            "experiment": "pilarski2013", "preset": preset, "controller": name, "trial": trial + 1, "phase": phase,
-            "steps": steps, "coders": {"predictions": coder}, "config": cfg.to_json()})
-        saved[file] = {"preset": preset, "phase": phase, "trial": trial + 1, "learners": list(learners)}
-    return saved
+# ---------------------------------------------------------------------------- the replication's steps
+@dataclass
+class Results2013:
+    """What :meth:`Pilarski2013.simulate` gives: per trial, each controller's online and offline results
+    (:func:`run_controllers`), and the number of pre-learning steps."""
+
+    online: list[dict[str, dict[str, Any]]]
+    offline: list[dict[str, dict[str, Any]]]
+    n_pre: int
 
 
-def run_2013(cfg: Config2013, out: str | Path, progress: bool = True, echo=print) -> dict[str, Any]:
-    """Run the 2013 protocol and write the report and the trained learners' checkpoints; returns the metrics."""
-    from ..report import Report
+class Pilarski2013(Replication[Config2013]):
+    """The 2013 protocol (see the module docstring). Seeds: trial k's user ``seed(k)``, its ACRL learners
+    ``100 seed(k) + i`` (i: the controller's place in :data:`CONTROLLERS`) online, ``100 (seed(k) + 500) + i``
+    offline."""
 
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover
-        tqdm = None
-    n_pre = int(round(cfg.prelearning_min * 60 * cfg.rate))
-    n_learn = int(round(cfg.learning_min * 60 * cfg.rate))
-    T = n_pre + n_learn
-    online, offline = [], []
-    saved: dict[str, Any] = {}
-    bar = tqdm(total=cfg.trials * T, desc="2013 user sessions", unit="step", disable=not progress,
-               mininterval=1.0) if tqdm else None
-    for trial in range(cfg.trials):
-        seed = cfg.seed * 1000 + trial
-        s = user_stream(cfg, seed, progress=bar.update if bar else None)
-        order = np.arange(T)
-        P, horde = predictions(cfg, s, order)
-        online.append(run_controllers(cfg, s, order, n_pre, P, cfg.alpha_sigma, seed))
-        saved.update(_save(cfg, out, trial, "online", horde, online[-1], T))
-        n_off = int(round(cfg.offline_passes * n_learn))
-        off_order = np.concatenate([np.arange(n_pre), n_pre + (np.arange(n_off) % n_learn)])
-        P_off, horde = predictions(cfg, s, off_order)
-        offline.append(run_controllers(cfg, s, off_order, n_pre, P_off, cfg.alpha_sigma_offline, seed + 500))
-        saved.update(_save(cfg, out, trial, "offline", horde, offline[-1], len(off_order)))
-        del horde
-    if bar:
-        bar.close()
-    metrics = analyse(cfg, online, offline, n_pre)
-    metrics["protocol"] = {"steps_prelearning": n_pre, "steps_learning": n_learn, "rate_hz": cfg.rate,
-                           "trials": cfg.trials, "offline_steps": int(round(cfg.offline_passes * n_learn))}
-    rep = Report("Pilarski, Dick and Sutton 2013: prediction learning for multi-joint control", out,
-                 paper="Real-time prediction learning for the simultaneous actuation of multiple prosthetic joints "
-                       "(ICORR 2013), replicated with a simulated user and arm.")
-    rows = [{"controller": n, "online last-3000 median": metrics["online"][n]["last_median"],
-             "95% CI": metrics["online"][n]["last_ci95"], "offline last-3000 median": metrics["offline"][n][
-                 "last_median"], "anticipation lead (s)": metrics["online"][n]["lead_s_median"]}
-            for n in CONTROLLERS]
-    rep.table("Summary (reward per step = -|wrist error| in rad)", rows)
-    rep.claims(metrics["claims"])
-    figures(cfg, rep, online, offline, metrics, n_pre)
-    metrics["checkpoints"] = saved
-    rep.table(CHECKPOINT_HEADING, checkpoint_rows(saved))
-    rep.write(metrics, cfg.to_json(), NOTES)
-    echo(_summary(metrics))
-    return metrics
+    name = "pilarski2013"
+    title = "Pilarski, Dick and Sutton 2013: prediction learning for multi-joint control"
+    paper = ("Real-time prediction learning for the simultaneous actuation of multiple prosthetic joints (ICORR "
+             "2013), replicated with a simulated user and arm.")
+    config = Config2013
+    notes = NOTES
+
+    def work(self, cfg: Config2013) -> int:
+        """Steps of the simulated user, over every trial."""
+        return cfg.trials * int(round((cfg.prelearning_min + cfg.learning_min) * 60 * cfg.rate))
+
+    def simulate(self, run: Run[Config2013]) -> Results2013:
+        """Per trial: the user's stream, then the five controllers through it online and offline, each
+        phase's learners saved once it ends."""
+        cfg = run.cfg
+        n_pre = int(round(cfg.prelearning_min * 60 * cfg.rate))
+        n_learn = int(round(cfg.learning_min * 60 * cfg.rate))
+        T = n_pre + n_learn
+        online, offline = [], []
+        for trial in range(cfg.trials):
+            seed = run.seed(trial)
+            s = user_stream(cfg, seed, progress=run.progress)
+            order = np.arange(T)
+            P, horde = predictions(cfg, s, order)
+            online.append(run_controllers(cfg, s, order, n_pre, P, cfg.alpha_sigma, seed))
+            self._save(run, trial, "online", horde, online[-1], T)
+            n_off = int(round(cfg.offline_passes * n_learn))
+            off_order = np.concatenate([np.arange(n_pre), n_pre + (np.arange(n_off) % n_learn)])
+            P_off, horde = predictions(cfg, s, off_order)
+            offline.append(run_controllers(cfg, s, off_order, n_pre, P_off, cfg.alpha_sigma_offline, seed + 500))
+            self._save(run, trial, "offline", horde, offline[-1], len(off_order))
+            del horde
+        return Results2013(online, offline, n_pre)
+
+    @staticmethod
+    def _save(run: Run[Config2013], trial: int, phase: str, horde: Horde, res: dict[str, dict[str, Any]],
+              steps: int) -> None:
+        """Save each controller's trained learners as its live preset's (``predictions``, and ``acrl`` for an
+        ACRL controller): ``checkpoints/<preset slug>.npz`` online, ``<slug>-offline.npz`` offline. The
+        result's learners are dropped once saved."""
+        slugs = {name: slug for slug, name in CONTROLLER_SLUGS.items()}
+        coder = prediction_coder().config()
+        for name in CONTROLLERS:
+            learners: dict[str, Any] = {"predictions": horde}
+            ac = res[name].pop("learner", None)
+            if ac is not None:
+                learners["acrl"] = ac
+            slug = slugs[name]
+            run.save(f"{slug}.npz" if phase == "online" else f"{slug}-offline.npz", trial, learners, {
+                "preset": f"pilarski2013/{slug}", "controller": name, "trial": trial + 1, "phase": phase,
+                "steps": steps, "coders": {"predictions": coder}}, phase=phase)
+
+    def analyse(self, cfg: Config2013, results: Results2013) -> dict[str, Any]:
+        return analyse(cfg, results.online, results.offline, results.n_pre)
+
+    def tables(self, cfg: Config2013, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
+        on, off = metrics["online"], metrics["offline"]
+        return [("Summary (reward per step = -|wrist error| in rad)",
+                 [{"controller": n, "online last-3000 median": on[n]["last_median"], "95% CI": on[n]["last_ci95"],
+                   "offline last-3000 median": off[n]["last_median"], "anticipation lead (s)": on[n]["lead_s_median"]}
+                  for n in CONTROLLERS])]
+
+    def figures(self, cfg: Config2013, results: Results2013, metrics: dict[str, Any], report: Any) -> None:
+        figures(cfg, report, results.online, results.offline, metrics, results.n_pre)
+
+    def summary(self, cfg: Config2013, metrics: dict[str, Any]) -> list[str]:
+        on, off = metrics["online"], metrics["offline"]
+        lines = [f"{'controller':22s} {'online median':>14s} {'offline median':>15s} {'lead (s)':>9s}"]
+        for n in CONTROLLERS:
+            lead = on[n]["lead_s_median"]
+            lines.append(f"{n:22s} {on[n]['last_median']:14.3f} {off[n]['last_median']:15.3f} "
+                         f"{'' if lead is None else f'{lead:9.2f}'}")
+        return lines
 
 
-def _summary(m: dict[str, Any]) -> str:
-    lines = [f"{'controller':22s} {'online median':>14s} {'offline median':>15s} {'lead (s)':>9s}"]
-    for n in CONTROLLERS:
-        lead = m["online"][n]["lead_s_median"]
-        lines.append(f"{n:22s} {m['online'][n]['last_median']:14.3f} {m['offline'][n]['last_median']:15.3f} "
-                     f"{'' if lead is None else f'{lead:9.2f}'}")
-    lines.append("claims: " + "; ".join(f"{'HELD' if c['held'] else 'not held'}: {c['claim']}" for c in m["claims"]))
-    return "\n".join(lines)
+REPLICATION = Pilarski2013()
+#: ``run_2013(cfg, out, progress=True, echo=print)``: :meth:`Pilarski2013.run` (the driver's template)
+run_2013 = REPLICATION.run

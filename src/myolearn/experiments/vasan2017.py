@@ -1,49 +1,28 @@
 """Vasan and Pilarski: context-aware learning from demonstration with a camera's colour context.
 
-The task (Sec. III): grasp an object on the table, lift it by flexing the
-elbow, extend the arm, drop it. The elbow follows the user's myoelectric
-signal (biceps minus triceps MAV) through proportional control and is the
-same for the three objects (a large blue ball, a red sponge, a small yellow
-ball); the wrist rotation, wrist flexion and hand trajectories that the
-training arm demonstrates differ per object. Three GVFs predict those three
-target angles at a 1 s time scale from the elbow angle and velocity, the
-object class (from the camera, by colour) and the EMG difference, with a
-hashed tile coding (32 tilings, N = 10, 8192 + bias: m = 33), alpha =
-0.1/m, lambda = 0.7, gamma = 0.99.
+Grasp an object, lift it by flexing the elbow, extend the arm, drop it: the
+elbow follows the user's EMG (proportional control) alike for the three
+objects, while the demonstrated wrist rotation, wrist flexion and hand
+differ per object. Three GVFs (the live preset's,
+:mod:`myolearn.experiments.presets.vasan2017`: hashed tile coding, 32
+tilings, N = 10, 8192 + bias, alpha 0.1/m, lambda 0.7, gamma 0.99 at 100 Hz:
+a 1 s time scale) predict those targets from the elbow angle and velocity,
+the object class (rendered camera frames classified by colour) and the EMG;
+"without vision" holds the class at 0. Per trial: simulated demonstrations
+in blocks (:func:`demonstrations`; 15 min per object to train, two passes,
+5 to test, learning going on), the GVFs with and without vision, saved after
+training as ``checkpoints/vision.npz`` and ``no-vision.npz``
+(:data:`CHECKPOINTS_VASAN`).
 
-Readings (fidelity notes, also in the report):
-
-* Rate 100 Hz, so gamma = 0.99 is the paper's 1 s time scale (1/(1-gamma) =
-  100 steps).
-* Demonstrations are simulated (rest, lift, examine, extend, with jittered
-  durations; the per-object wrist trajectories scale with the lift progress
-  and the hand closes on the object over the first 15 % of the lift, so
-  "there exists a policy that could map any given elbow position uniquely
-  into a combination of higher dimensional joint movements"); camera frames
-  are rendered and classified by colour; the EMG is synthetic. Each object
-  is demonstrated in a block (15 min to train, 5 min to test, as the paper).
-* Training is two passes over the training recording; testing is one pass
-  over the test recording with learning continuing (the paper replays its
-  recordings to "simulate real-time sampling and learning"); the error with
-  the trained weights frozen is reported too (the shared bias unit drifts
-  towards the last-demonstrated object).
-* "Without vision" is the same learner with the object-class input held at
-  0 (same coder, same features per other input).
-* GVF traces accumulate, ``e <- gamma lambda e + x`` (the paper's equation).
-
-The tile coder and the GVFs are the live preset's own
-(:mod:`myolearn.experiments.presets.vasan2017`). The GVFs trained on the
-demonstrations (after the training passes, before the test) are saved in
-the run folder's ``checkpoints/`` as ``vision.npz`` and ``no-vision.npz``
-(the learner ``predictions`` of the preset ``vasan2017/lfd``; later trials
-``vision-trial2.npz``, ...). Their tile coder spans the replication's elbow
-range, [0, 1.6] rad (recorded in the checkpoint's metadata).
+The readings of the paper are the report's notes (:attr:`Vasan2017.notes`);
+the protocol and the checkpoints are documented in
+``docs/replications/vasan2017.md``.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import Any, Literal
+from collections.abc import Mapping
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
@@ -52,10 +31,10 @@ from pydantic_core import PydanticCustomError
 from ..control.demonstration import DEMO_JOINTS, OBJECT_NAMES, OBJECT_POSES, Demonstrator
 from ..learn import Horde, discounted_returns
 from ..signals import ColourClassifier, SceneRenderer
-from . import CHECKPOINT_HEADING, ReplicationConfig, checkpoint_name, checkpoint_rows, save_learners
+from .driver import Replication, ReplicationConfig, Run
 from .presets.vasan2017 import ELBOW_RANGE, VasanParams, camera_classes, coder_vasan, horde_vasan
 
-__all__ = ["ConfigVasan", "run_vasan", "demonstrations", "OBJECT_POSES", "coder_vasan",
+__all__ = ["ConfigVasan", "Vasan2017", "REPLICATION", "run_vasan", "demonstrations", "OBJECT_POSES", "coder_vasan",
            "CHECKPOINTS_VASAN"]
 
 JOINTS = DEMO_JOINTS
@@ -113,10 +92,8 @@ class ConfigVasan(VasanParams, ReplicationConfig):
             raise PydanticCustomError("fps", f"at most one frame a step (the rate, {rate:g} Hz)")
         return v
 
-    @classmethod
-    def quick(cls, **kw: Any) -> ConfigVasan:
-        """A shorter run: 3 min per object to train, 1 to test (validated)."""
-        return cls.load({**dict(train_min=3.0, test_min=1.0), **kw})
+    #: the quick run: 3 min per object to train, 1 to test
+    QUICK: ClassVar[Mapping[str, Any]] = {"train_min": 3.0, "test_min": 1.0}
 
 
 def demonstrations(cfg: ConfigVasan, minutes: float, seed: int, classifier: ColourClassifier) -> dict[str, np.ndarray]:
@@ -174,118 +151,18 @@ def _learn(cfg: ConfigVasan, train, test, vision: bool, save=None) -> dict[str, 
     return {"train": np.concatenate(online), "test": P * (1 - cfg.gamma), "frozen": frozen * (1 - cfg.gamma), "m": m}
 
 
-def run_vasan(cfg: ConfigVasan, out: str | Path, progress: bool = True, echo=print) -> dict[str, Any]:
-    """Run the study and write the report and the trained GVFs' checkpoints; returns the metrics."""
-    import matplotlib.pyplot as plt
+# ---------------------------------------------------------------------------- the replication's steps
+class Vasan2017(Replication[ConfigVasan]):
+    """The study (see the module docstring). Seeds, per trial k: the training demonstrations ``seed(k)``
+    (their camera ``seed(k) + 11``), the test's ``seed(k) + 1`` (``+ 12``), the classifier's labelled
+    frames ``seed(k) + 101``."""
 
-    from ..report import Report
-
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover
-        tqdm = None
-    results = []
-    saved: dict[str, Any] = {}
-    bar = tqdm(total=cfg.trials * 4, desc="vasan2017", unit="phase", disable=not progress) if tqdm else None
-    for trial in range(cfg.trials):
-        seed = cfg.seed * 1000 + trial
-        calib = SceneRenderer(cfg.frame_height, cfg.frame_width, seed=seed + 101)
-        frames, labels = zip(*[(calib.render(k % 4), k % 4) for k in range(120)], strict=True)
-        clf = ColourClassifier().fit(frames, labels)
-        train = demonstrations(cfg, cfg.train_min, seed, clf)
-        bar and bar.update()
-        test = demonstrations(cfg, cfg.test_min, seed + 1, clf)
-        bar and bar.update()
-        res = {"train": train, "test": test, "class_accuracy": float(np.mean(test["class"] == test["object"]))}
-        for vision in (True, False):
-            key = "vision" if vision else "no_vision"
-            file = checkpoint_name("vision.npz" if vision else "no-vision.npz", trial)
-
-            def save(h: Horde, file: str = file, vision: bool = vision) -> None:
-                save_learners(out, file, {"predictions": h}, {
-                    "experiment": "vasan2017", "preset": "vasan2017/lfd", "vision": vision, "trial": trial + 1,
-                    "steps": cfg.passes * len(train["elbow"]), "elbow_range": list(ELBOW_RANGE),
-                    "coders": {"predictions": coder_vasan(cfg).config()}, "config": cfg.to_json()})
-                saved[file] = {"preset": "vasan2017/lfd", "vision": vision, "trial": trial + 1,
-                               "learners": ["predictions"]}
-
-            res[key] = _learn(cfg, train, test, vision, save)
-            bar and bar.update()
-        results.append(res)
-    if bar:
-        bar.close()
-    metrics: dict[str, Any] = {"joints": {}, "class_accuracy": [r["class_accuracy"] for r in results]}
-    for j, name in enumerate(JOINTS):
-        row = {}
-        for key in ("vision", "no_vision"):
-            rr, rt, rf = [], [], []
-            for r in results:
-                G = discounted_returns(r["test"][name], cfg.gamma) * (1 - cfg.gamma)
-                keep = slice(0, len(G) - int(5 / (1 - cfg.gamma)))  # drop the last 5 time scales: G is truncated there
-                P = r[key]["test"][:, j]
-                rr.append(np.sqrt(np.mean((P[keep] - G[keep]) ** 2)))
-                rt.append(np.sqrt(np.mean((P - r["test"][name]) ** 2)))
-                rf.append(np.sqrt(np.mean((r[key]["frozen"][keep, j] - G[keep]) ** 2)))
-            row[key] = {"rmse_vs_return": float(np.mean(rr)), "rmse_vs_target": float(np.mean(rt)),
-                        "frozen_rmse_vs_return": float(np.mean(rf))}
-        row["ratio"] = row["vision"]["rmse_vs_return"] / row["no_vision"]["rmse_vs_return"]
-        metrics["joints"][name] = row
-    # when the vision predictions became accurate in the first training pass: their 1-min RMSE against the
-    # true return first within 1.5x its value in the pass's last minute
-    r0 = results[0]
-    n_tr = len(r0["train"]["hand"])
-    G_tr = np.stack([discounted_returns(r0["train"][n], cfg.gamma) * (1 - cfg.gamma) for n in JOINTS], axis=1)
-    err = np.sqrt(((r0["vision"]["train"][:n_tr] - G_tr[:n_tr]) ** 2).mean(axis=1))
-    win = int(60 * cfg.rate)
-    roll = np.array([err[i:i + win].mean() for i in range(0, n_tr - win, win)])
-    final = roll[-1]
-    t_acc = float(np.flatnonzero(roll <= 1.5 * final)[0]) if len(roll) else None
-    metrics["minutes_to_accurate"] = t_acc
-    claims = [
-        {"claim": "vision context lets the GVFs tell apart synergies with the same EMG: prediction error clearly "
-                  "below the no-vision GVFs' for every joint (with vision at least 20 % lower)",
-         "held": all(metrics["joints"][n]["ratio"] < 0.8 for n in JOINTS),
-         "values": {n: metrics["joints"][n]["ratio"] for n in JOINTS}},
-        {"claim": "accurate predictions after about 5-6 min of real-time sampling and learning",
-         "held": t_acc is not None and t_acc <= 7.0,
-         "values": {"minutes_to_accurate": t_acc, "training_minutes_per_pass": 3 * cfg.train_min}},
-    ]
-    metrics["claims"] = claims
-    rep = Report("Vasan and Pilarski: context-aware learning from demonstration", out,
-                 paper="Context-aware learning from demonstration: using camera data to support the synergistic "
-                       "control of a multi-joint prosthetic arm; replicated with simulated demonstrations and "
-                       "rendered camera frames.")
-    rep.table("Test error of the normalised predictions P (1 - gamma), rad (hand: open fraction)",
-              [{"joint": n, "with vision vs return": metrics["joints"][n]["vision"]["rmse_vs_return"],
-                "without vs return": metrics["joints"][n]["no_vision"]["rmse_vs_return"],
-                "with vision vs target": metrics["joints"][n]["vision"]["rmse_vs_target"],
-                "without vs target": metrics["joints"][n]["no_vision"]["rmse_vs_target"],
-                "ratio": metrics["joints"][n]["ratio"],
-                "frozen weights, with / without vision": [metrics["joints"][n]["vision"]["frozen_rmse_vs_return"],
-                                                          metrics["joints"][n]["no_vision"]["frozen_rmse_vs_return"]]}
-               for n in JOINTS])
-    rep.claims(claims)
-    for j, name in enumerate(JOINTS):
-        fig, axes = plt.subplots(1, 2, figsize=(13, 3.4), sharey=True)
-        span = int(40 * cfg.rate)
-        for ax, phase in zip(axes, ("train", "test"), strict=True):
-            data = r0[phase]
-            n = len(data[name])
-            if phase == "train":  # the end of the second pass, last object
-                tgt, pv, pn = data[name][-span:], r0["vision"]["train"][-span:, j], r0["no_vision"]["train"][-span:, j]
-            else:  # the start of each object's test block
-                each = min(span // 3, n // 3)  # 40 s in all, or each block whole when the test is shorter
-                idx = np.concatenate([np.arange(int(k * n / 3), int(k * n / 3) + each) for k in range(3)])
-                tgt, pv, pn = data[name][idx], r0["vision"]["test"][idx, j], r0["no_vision"]["test"][idx, j]
-            t = np.arange(len(tgt)) / cfg.rate
-            ax.plot(t, tgt, color="0.6", lw=2, label="target")
-            ax.plot(t, pv, color="#d62728", lw=1.1, label="prediction, with vision")
-            ax.plot(t, pn, color="#1f77b4", lw=1, ls="--", label="prediction, without vision")
-            ax.set_title(f"{name.replace('_', ' ')}: {'training (end)' if phase == 'train' else 'testing (3 objects)'}")
-            ax.set_xlabel("time (s)")
-        axes[0].legend(fontsize=8)
-        rep.figure(fig, f"predictions_{name}", f"Like Fig. {4 + j}: target (grey) and normalised predictions "
-                   f"P (1 - gamma) at a 1 s time scale, with (red) and without (blue) the vision input.")
+    name = "vasan2017"
+    title = "Vasan and Pilarski: context-aware learning from demonstration"
+    paper = ("Context-aware learning from demonstration: using camera data to support the synergistic control of a "
+             "multi-joint prosthetic arm; replicated with simulated demonstrations and rendered camera frames.")
+    config = ConfigVasan
+    unit = "phase"
     notes = [
         "Rate 100 Hz, so gamma = 0.99 is the paper's 1 s time scale.",
         "Demonstrations are simulated and camera frames are rendered (no public frames fit); the object class comes "
@@ -300,13 +177,127 @@ def run_vasan(cfg: ConfigVasan, out: str | Path, progress: bool = True, echo=pri
         "Error against the true discounted return excludes the last 5 time scales of each test recording, where "
         "the recorded future is too short.",
     ]
-    metrics["checkpoints"] = saved
-    rep.table(CHECKPOINT_HEADING, checkpoint_rows(saved))
-    rep.write(metrics, cfg.to_json(), notes)
-    echo("\n".join([f"{'joint':16s} {'with vision':>12s} {'without':>9s} {'ratio':>6s}"] +
-                   [f"{n:16s} {metrics['joints'][n]['vision']['rmse_vs_return']:12.3f} "
-                    f"{metrics['joints'][n]['no_vision']['rmse_vs_return']:9.3f} {metrics['joints'][n]['ratio']:6.2f}"
-                    for n in JOINTS] + [f"class accuracy {np.mean(metrics['class_accuracy']):.3f}",
-                                        "claims: " + "; ".join(f"{'HELD' if c['held'] else 'not held'}: {c['claim']}"
-                                                               for c in claims)]))
-    return metrics
+
+    def work(self, cfg: ConfigVasan) -> int:
+        """Phases: per trial, the two demonstrations and the two learners (with and without vision)."""
+        return cfg.trials * 4
+
+    def simulate(self, run: Run[ConfigVasan]) -> list[dict[str, Any]]:
+        """Per trial: the classifier calibrated, the training and test demonstrations, then the GVFs with and
+        without vision (saved after training, before the test)."""
+        cfg = run.cfg
+        results = []
+        for trial in range(cfg.trials):
+            seed = run.seed(trial)
+            calib = SceneRenderer(cfg.frame_height, cfg.frame_width, seed=seed + 101)
+            frames, labels = zip(*[(calib.render(k % 4), k % 4) for k in range(120)], strict=True)
+            clf = ColourClassifier().fit(frames, labels)
+            train = demonstrations(cfg, cfg.train_min, seed, clf)
+            run.progress()
+            test = demonstrations(cfg, cfg.test_min, seed + 1, clf)
+            run.progress()
+            res = {"train": train, "test": test, "class_accuracy": float(np.mean(test["class"] == test["object"]))}
+            for vision in (True, False):
+
+                def save(h: Horde, vision: bool = vision, trial: int = trial, steps: int = len(train["elbow"])) -> None:
+                    run.save("vision.npz" if vision else "no-vision.npz", trial, {"predictions": h}, {
+                        "preset": "vasan2017/lfd", "vision": vision, "trial": trial + 1, "steps": cfg.passes * steps,
+                        "elbow_range": list(ELBOW_RANGE), "coders": {"predictions": coder_vasan(cfg).config()}},
+                        vision=vision)
+
+                res["vision" if vision else "no_vision"] = _learn(cfg, train, test, vision, save)
+                run.progress()
+            results.append(res)
+        return results
+
+    def analyse(self, cfg: ConfigVasan, results: list[dict[str, Any]]) -> dict[str, Any]:
+        """Per joint, the test's error against the true discounted return and the target, with and without
+        vision (and with the weights frozen); when the predictions became accurate; the claims."""
+        metrics: dict[str, Any] = {"joints": {}, "class_accuracy": [r["class_accuracy"] for r in results]}
+        for j, name in enumerate(JOINTS):
+            row = {}
+            for key in ("vision", "no_vision"):
+                rr, rt, rf = [], [], []
+                for r in results:
+                    G = discounted_returns(r["test"][name], cfg.gamma) * (1 - cfg.gamma)
+                    keep = slice(0, len(G) - int(5 / (1 - cfg.gamma)))  # drop the last 5 time scales: G is cut there
+                    P = r[key]["test"][:, j]
+                    rr.append(np.sqrt(np.mean((P[keep] - G[keep]) ** 2)))
+                    rt.append(np.sqrt(np.mean((P - r["test"][name]) ** 2)))
+                    rf.append(np.sqrt(np.mean((r[key]["frozen"][keep, j] - G[keep]) ** 2)))
+                row[key] = {"rmse_vs_return": float(np.mean(rr)), "rmse_vs_target": float(np.mean(rt)),
+                            "frozen_rmse_vs_return": float(np.mean(rf))}
+            row["ratio"] = row["vision"]["rmse_vs_return"] / row["no_vision"]["rmse_vs_return"]
+            metrics["joints"][name] = row
+        # when the vision predictions became accurate in the first training pass: their 1-min RMSE against the
+        # true return first within 1.5x its value in the pass's last minute
+        r0 = results[0]
+        n_tr = len(r0["train"]["hand"])
+        G_tr = np.stack([discounted_returns(r0["train"][n], cfg.gamma) * (1 - cfg.gamma) for n in JOINTS], axis=1)
+        err = np.sqrt(((r0["vision"]["train"][:n_tr] - G_tr[:n_tr]) ** 2).mean(axis=1))
+        win = int(60 * cfg.rate)
+        roll = np.array([err[i:i + win].mean() for i in range(0, n_tr - win, win)])
+        t_acc = float(np.flatnonzero(roll <= 1.5 * roll[-1])[0]) if len(roll) else None
+        metrics["minutes_to_accurate"] = t_acc
+        metrics["claims"] = [
+            {"claim": "vision context lets the GVFs tell apart synergies with the same EMG: prediction error clearly "
+                      "below the no-vision GVFs' for every joint (with vision at least 20 % lower)",
+             "held": all(metrics["joints"][n]["ratio"] < 0.8 for n in JOINTS),
+             "values": {n: metrics["joints"][n]["ratio"] for n in JOINTS}},
+            {"claim": "accurate predictions after about 5-6 min of real-time sampling and learning",
+             "held": t_acc is not None and t_acc <= 7.0,
+             "values": {"minutes_to_accurate": t_acc, "training_minutes_per_pass": 3 * cfg.train_min}},
+        ]
+        return metrics
+
+    def tables(self, cfg: ConfigVasan, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
+        js = metrics["joints"]
+        return [("Test error of the normalised predictions P (1 - gamma), rad (hand: open fraction)",
+                 [{"joint": n, "with vision vs return": js[n]["vision"]["rmse_vs_return"],
+                   "without vs return": js[n]["no_vision"]["rmse_vs_return"],
+                   "with vision vs target": js[n]["vision"]["rmse_vs_target"],
+                   "without vs target": js[n]["no_vision"]["rmse_vs_target"], "ratio": js[n]["ratio"],
+                   "frozen weights, with / without vision": [js[n]["vision"]["frozen_rmse_vs_return"],
+                                                             js[n]["no_vision"]["frozen_rmse_vs_return"]]}
+                  for n in JOINTS])]
+
+    def figures(self, cfg: ConfigVasan, results: list[dict[str, Any]], metrics: dict[str, Any],
+                report: Any) -> None:
+        import matplotlib.pyplot as plt
+
+        r0 = results[0]
+        for j, name in enumerate(JOINTS):
+            fig, axes = plt.subplots(1, 2, figsize=(13, 3.4), sharey=True)
+            span = int(40 * cfg.rate)
+            for ax, phase in zip(axes, ("train", "test"), strict=True):
+                data = r0[phase]
+                n = len(data[name])
+                if phase == "train":  # the end of the second pass, last object
+                    tgt, pv, pn = (data[name][-span:], r0["vision"]["train"][-span:, j],
+                                   r0["no_vision"]["train"][-span:, j])
+                else:  # the start of each object's test block
+                    each = min(span // 3, n // 3)  # 40 s in all, or each block whole when the test is shorter
+                    idx = np.concatenate([np.arange(int(k * n / 3), int(k * n / 3) + each) for k in range(3)])
+                    tgt, pv, pn = data[name][idx], r0["vision"]["test"][idx, j], r0["no_vision"]["test"][idx, j]
+                t = np.arange(len(tgt)) / cfg.rate
+                ax.plot(t, tgt, color="0.6", lw=2, label="target")
+                ax.plot(t, pv, color="#d62728", lw=1.1, label="prediction, with vision")
+                ax.plot(t, pn, color="#1f77b4", lw=1, ls="--", label="prediction, without vision")
+                ax.set_title(f"{name.replace('_', ' ')}: "
+                             f"{'training (end)' if phase == 'train' else 'testing (3 objects)'}")
+                ax.set_xlabel("time (s)")
+            axes[0].legend(fontsize=8)
+            report.figure(fig, f"predictions_{name}", f"Like Fig. {4 + j}: target (grey) and normalised predictions "
+                          f"P (1 - gamma) at a 1 s time scale, with (red) and without (blue) the vision input.")
+
+    def summary(self, cfg: ConfigVasan, metrics: dict[str, Any]) -> list[str]:
+        js = metrics["joints"]
+        return ([f"{'joint':16s} {'with vision':>12s} {'without':>9s} {'ratio':>6s}"]
+                + [f"{n:16s} {js[n]['vision']['rmse_vs_return']:12.3f} {js[n]['no_vision']['rmse_vs_return']:9.3f} "
+                   f"{js[n]['ratio']:6.2f}" for n in JOINTS]
+                + [f"class accuracy {np.mean(metrics['class_accuracy']):.3f}"])
+
+
+REPLICATION = Vasan2017()
+#: ``run_vasan(cfg, out, progress=True, echo=print)``: :meth:`Vasan2017.run` (the driver's template)
+run_vasan = REPLICATION.run

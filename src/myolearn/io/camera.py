@@ -93,6 +93,8 @@ class CameraProcess:
         would leave the camera stale) or ``"idle"`` (SCHED_IDLE). cpus : the CPUs it may use (Linux).
     start_timeout : seconds to wait for the first frame (OpenCV's import, the source opened).
 
+    Notes
+    -----
     A source that cannot be opened raises here, naming it (FileNotFoundError for a missing path,
     :class:`CameraError` otherwise). Use as a context manager, or call :meth:`close`.
     """

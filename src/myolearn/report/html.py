@@ -1,4 +1,10 @@
-"""A run's report: ``report.html`` (figures inline), the PNGs, ``metrics.json`` and ``config.json``."""
+"""A run's report: ``report.html`` (figures inline), the PNGs, ``metrics.json`` and ``config.json``.
+
+The page is self-contained (the figures are inline PNGs, the style is in the
+page): its sections come in the order they were added (the experiment driver
+adds the summary tables, the claims, the figures, then the checkpoints),
+followed by the parameters (``config.json``) and the fidelity notes.
+"""
 
 from __future__ import annotations
 
@@ -39,7 +45,11 @@ def _fmt(v: Any) -> str:
 
 @dataclass
 class Report:
-    """Collects figures, tables, claims and notes, then writes the run folder."""
+    """Collects figures, tables and claims, then writes the run folder ``out`` (created if needed).
+
+    ``title`` is the page's heading, ``paper`` its first paragraph (the paper
+    and what stands for its data).
+    """
 
     title: str
     out: Path
@@ -51,8 +61,9 @@ class Report:
         self.out = Path(self.out)
         self.out.mkdir(parents=True, exist_ok=True)
 
-    def figure(self, fig, name: str, caption: str) -> Path:
-        """Save a matplotlib figure as ``name.png`` and add it to the report."""
+    def figure(self, fig: Any, name: str, caption: str) -> Path:
+        """Save a matplotlib figure as ``out/name.png`` (110 dpi), close it and add it to the report; returns
+        the PNG's path."""
         path = self.out / f"{name}.png"
         fig.savefig(path, dpi=110, bbox_inches="tight")
         plt.close(fig)
@@ -61,9 +72,12 @@ class Report:
         return path
 
     def text(self, heading: str, body_html: str) -> None:
+        """Add a section of HTML (not escaped) under ``heading``."""
         self.sections.append((heading, body_html))
 
     def table(self, heading: str, rows: list[dict[str, Any]]) -> None:
+        """Add a table under ``heading``: one row a dict, the first row's keys the columns (floats to 4
+        significant digits; no rows: nothing is added)."""
         if not rows:
             return
         cols = list(rows[0])
@@ -72,6 +86,8 @@ class Report:
         self.sections.append((heading, f"<table><tr>{head}</tr>{body}</table>"))
 
     def claims(self, claims: list[dict[str, Any]]) -> None:
+        """Add the paper's claims: each ``{"claim": str, "held": bool, "values": {...}}``, its values shown as
+        JSON."""
         rows = []
         for c in claims:
             cls = "held" if c["held"] else "not"

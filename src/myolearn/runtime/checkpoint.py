@@ -461,11 +461,18 @@ def load_compatible(path: os.PathLike | str,
     expected : the learner a preset builds (the file must hold one learner),
         or its learners by name (the file must hold the same names).
 
-    Returns the checkpoint's learners rebuilt with their own parameters
-    (step sizes may differ from ``expected``'s) and restored: one learner, or
-    a dict by name. Raises CheckpointError naming the file and every
-    structural difference (:func:`compatibility`), learner by learner,
-    before anything is rebuilt.
+    Returns
+    -------
+    Learner or dict
+        The checkpoint's learners rebuilt with their own parameters (step
+        sizes may differ from ``expected``'s) and restored: one learner, or a
+        dict by name.
+
+    Raises
+    ------
+    CheckpointError
+        Naming the file and every structural difference
+        (:func:`compatibility`), learner by learner, before anything is rebuilt.
     """
     path = Path(path)
     single = isinstance(expected, Learner)

@@ -85,6 +85,8 @@ class Recorder:
     durable : flush each closed segment to the disk (fsync of its files and folders), so that it survives a
         power cut as well as a crash; a disk flush per segment, in the writer.
 
+    Notes
+    -----
     ``buffer_bytes``, ``writer_priority`` and ``writer_cpus`` concern the writer process only. Use as a
     context manager, or call :meth:`close`. Times are seconds on any clock (usually ``time.time()`` or the
     loop's), stored as integer ns.

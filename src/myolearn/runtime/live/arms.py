@@ -142,6 +142,8 @@ class DynamixelArm(Arm):
     max_speed : largest command (native units; default the profile's).
     horizon_s : the longest expected time (s) between commands (Protocol 2.0 cropping near a limit).
 
+    Notes
+    -----
     The bus opens on entering the arm's context (or the first :meth:`read` or
     :meth:`command`). A communication fault raises
     :class:`~myolearn.arms.dynamixel.DynamixelError` naming the servo (id and

@@ -1,0 +1,326 @@
+"""The experiment driver: one template runs every replication, each paper's module fills in its steps.
+
+A replication is a :class:`Replication` subclass (one per paper's module)
+that supplies four steps, as scikit-learn's ``BaseMixture.fit_predict``
+owns the loop and its subclasses the steps:
+
+* :meth:`Replication.simulate` runs the protocol's trials and saves the
+  trained learners (through the :class:`Run` it is given) and returns its
+  results, whatever they are;
+* :meth:`Replication.analyse` turns the results into the metrics (JSON
+  values), with ``"claims"``: the paper's claims, each ``{"claim": str,
+  "held": bool, "values": {...}}``;
+* :meth:`Replication.tables` gives the report's summary tables, and
+  :meth:`Replication.figures` draws the figures into the
+  :class:`~myolearn.report.Report`;
+* :meth:`Replication.summary` gives the lines printed at the end (the
+  claims are printed after them by the driver).
+
+:meth:`Replication.run` owns everything else, once: the configuration's
+type and data folder checked, the progress bar, the seed scheme
+(:meth:`Run.seed`), the checkpoints folder (:meth:`Run.save`), and the run
+folder's ``report.html`` (summary tables, the claims, the figures, the
+checkpoints, the parameters, the fidelity notes), ``metrics.json``,
+``config.json`` and the printed summary. ``quick()`` is
+:meth:`ReplicationConfig.quick`, from each configuration's ``QUICK``.
+
+Adding a paper is one module: its configuration (a :class:`ReplicationConfig`
+with ``experiment: Literal["<name>"]`` and ``QUICK``), its
+:class:`Replication` subclass, ``REPLICATION = ThatClass()``, and its line in
+:data:`myolearn.experiments.EXPERIMENTS`.
+"""
+
+from __future__ import annotations
+
+import os
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, ClassVar, Generic, TypeVar
+
+from pydantic import field_validator
+from pydantic_core import PydanticCustomError
+
+from ..config import ConfigModel, load_config
+
+__all__ = [
+    "ReplicationConfig",
+    "Replication",
+    "Run",
+    "SEED_STRIDE",
+    "CHECKPOINT_FOLDER",
+    "CHECKPOINT_HEADING",
+    "checkpoint_name",
+    "save_learners",
+    "checkpoint_rows",
+    "claims_summary",
+]
+
+P = TypeVar("P", bound=ConfigModel)
+R = TypeVar("R", bound="ReplicationConfig")
+C = TypeVar("C", bound="ReplicationConfig")
+#: the run folder's subfolder holding the trained learners
+CHECKPOINT_FOLDER = "checkpoints"
+#: the report's heading of the checkpoints' table
+CHECKPOINT_HEADING = (
+    'Checkpoints: the trained learners (live: myolearn live --preset PRESET with "controller": {"checkpoint": FILE})'
+)
+#: the seed scheme: trial ``k`` (0-based) of a run with ``seed`` s draws from ``s * SEED_STRIDE + k`` plus a
+#: fixed offset per random source (each module documents its offsets, all below SEED_STRIDE)
+SEED_STRIDE = 1000
+
+
+# ---------------------------------------------------------------------------- configurations
+class ReplicationConfig(ConfigModel):
+    """Base of the replications' configurations: the ``experiment`` name, ``quick()`` and validated updates.
+
+    Each subclass declares ``experiment: Literal["<name>"] = "<name>"``,
+    ``seed`` and ``trials``, its protocol's fields and ``QUICK`` (the
+    shorter run's changes); the learners' parameters come from the
+    presets' models (the same models as a live session's).
+    """
+
+    #: the changes that make the quick run (tests, CI, ``myolearn replicate NAME --quick``)
+    QUICK: ClassVar[Mapping[str, Any]] = {}
+
+    experiment: str
+
+    @field_validator("experiment", mode="before")
+    @classmethod
+    def _this_experiment(cls, v: Any) -> Any:
+        want = cls.model_fields["experiment"].default
+        if v != want:
+            raise PydanticCustomError("experiment", f"configures another experiment, not {want!r}")
+        return v
+
+    @classmethod
+    def quick(cls: type[R], **changes: Any) -> R:
+        """The quick run (``QUICK``), with ``changes`` on top; validated like a file
+        (:class:`~myolearn.config.ConfigError` naming the key if not)."""
+        return cls.load({**cls.QUICK, **changes})
+
+    @classmethod
+    def load(
+        cls: type[R],
+        source: str | os.PathLike | Mapping[str, Any] | ConfigModel,
+        *,
+        overrides: Mapping[str, Any] | None = None,
+    ) -> R:
+        """Read a configuration (a ``config.json``, a mapping, a model): :func:`myolearn.config.load_config`."""
+        return load_config(cls, source, overrides=overrides)
+
+    def with_updates(self: R, **changes: Any) -> R:
+        """A copy with ``changes`` applied, validated like a file (:class:`~myolearn.config.ConfigError` if not)."""
+        return load_config(type(self), {**self.to_json(), **changes})
+
+    def part(self, model: type[P]) -> P:
+        """This configuration's values of ``model``'s fields, as a ``model`` (for example the live
+        controller's learner parameters: ``cfg.part(AC2011Params)``)."""
+        return model.model_validate({k: getattr(self, k) for k in model.model_fields})
+
+
+# ---------------------------------------------------------------------------- checkpoints of a run
+def checkpoint_name(file: str, trial: int) -> str:
+    """The checkpoint file of trial ``trial`` (0-based): ``goal.npz`` for the first, ``goal-trial2.npz``, ..."""
+    if trial == 0:
+        return file
+    stem, dot, ext = file.rpartition(".")
+    return f"{stem}-trial{trial + 1}{dot}{ext}"
+
+
+def save_learners(out: str | os.PathLike, file: str, learners: Mapping[str, Any], extra: Mapping[str, Any]) -> str:
+    """Save ``learners`` (name -> learner, the names a live preset's ``learners(cfg)`` gives) to
+    ``out/checkpoints/file`` through :func:`myolearn.runtime.save_checkpoint`; returns ``file``.
+
+    ``extra`` (JSON) goes into the checkpoint's metadata: what was trained, on
+    what, and the run's configuration.
+    """
+    from ..runtime import save_checkpoint
+
+    folder = Path(out) / CHECKPOINT_FOLDER
+    folder.mkdir(parents=True, exist_ok=True)
+    save_checkpoint(folder / file, dict(learners), extra=dict(extra))
+    return file
+
+
+def checkpoint_rows(saved: Mapping[str, Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """The report's table of a run's checkpoints (``saved``: file -> its description)."""
+    return [
+        {
+            "file": f"{CHECKPOINT_FOLDER}/{f}",
+            "live preset": d.get("preset") or "(none)",
+            "learners": ", ".join(d.get("learners", ())),
+            **{k: v for k, v in d.items() if k not in ("preset", "learners")},
+        }
+        for f, d in saved.items()
+    ]
+
+
+def claims_summary(claims: list[Mapping[str, Any]]) -> list[str]:
+    """The printed lines of the claims: ``claims: H of N held``, then ``  HELD      <claim>`` or
+    ``  not held  <claim>`` for each."""
+    held = sum(bool(c["held"]) for c in claims)
+    return [f"claims: {held} of {len(claims)} held"] + [
+        f"  {'HELD' if c['held'] else 'not held':8s}  {c['claim']}" for c in claims
+    ]
+
+
+# ---------------------------------------------------------------------------- a run in progress
+class _NoBar:
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+class Run(Generic[C]):
+    """What a replication's steps are given while it runs: the configuration, the run folder, the seed
+    scheme, the progress bar and the checkpoints saved so far.
+
+    Attributes
+    ----------
+    cfg : ReplicationConfig
+    out : Path
+        The run folder.
+    saved : dict
+        Checkpoint file -> its row in the report (``preset``, what it is, ``trial``
+        (1-based), ``learners``); ``metrics["checkpoints"]`` once the run ends.
+    """
+
+    def __init__(self, replication: Replication, cfg: C, out: Path, bar: Any) -> None:
+        self.replication = replication
+        self.cfg = cfg
+        self.out = out
+        self.saved: dict[str, dict[str, Any]] = {}
+        self._bar = bar
+
+    def seed(self, trial: int, offset: int = 0) -> int:
+        """The seed of trial ``trial`` (0-based) for the random source at ``offset``:
+        ``cfg.seed * SEED_STRIDE + trial + offset`` (:data:`SEED_STRIDE`)."""
+        return self.cfg.seed * SEED_STRIDE + trial + offset
+
+    def progress(self, n: int = 1) -> None:
+        """Advance the progress bar by ``n`` of the replication's units (:meth:`Replication.work`)."""
+        self._bar.update(n)
+
+    def save(self, file: str, trial: int, learners: Mapping[str, Any], extra: Mapping[str, Any], **row: Any) -> str:
+        """Save trial ``trial``'s (0-based) ``learners`` as ``checkpoints/file`` (``file-trialK`` for later
+        trials: :func:`checkpoint_name`); returns the file's name.
+
+        The checkpoint's metadata is ``{"experiment": name, **extra, "config":
+        cfg}``; ``extra["preset"]`` is the live preset that takes it (None:
+        none). ``row`` (what it is: ``run="goal"``, ``phase="online"``, ...)
+        goes into its row of the report's table and of ``metrics["checkpoints"]``.
+        """
+        name = checkpoint_name(file, trial)
+        save_learners(
+            self.out, name, learners, {"experiment": self.replication.name, **extra, "config": self.cfg.to_json()}
+        )
+        self.saved[name] = {"preset": extra.get("preset"), **row, "trial": trial + 1, "learners": list(learners)}
+        return name
+
+
+# ---------------------------------------------------------------------------- the template
+class Replication(ABC, Generic[C]):
+    """One paper's replication: its configuration model, its steps, and the template that runs them.
+
+    Class attributes
+    ----------------
+    name : str
+        ``myolearn replicate NAME``; the configuration's ``experiment``.
+    title : str
+        The report's title.
+    paper : str
+        The report's first paragraph (the paper and what stands for its data), or
+        override :meth:`describe` to depend on the configuration.
+    config : type of ReplicationConfig
+    notes : list of str
+        The report's fidelity notes.
+    unit : str
+        The progress bar's unit (``"step"``), counted by :meth:`work`.
+    """
+
+    name: ClassVar[str]
+    title: ClassVar[str]
+    paper: ClassVar[str] = ""
+    config: ClassVar[type[ReplicationConfig]]
+    notes: ClassVar[list[str]] = []
+    unit: ClassVar[str] = "step"
+
+    # the steps ---------------------------------------------------------------------------------
+    @abstractmethod
+    def work(self, cfg: C) -> int:
+        """How many progress units (:attr:`unit`) the run does (the progress bar's total)."""
+
+    @abstractmethod
+    def simulate(self, run: Run[C]) -> Any:
+        """Run every trial (seeds from :meth:`Run.seed`, progress through :meth:`Run.progress`), save the
+        trained learners (:meth:`Run.save`); returns the results that the other steps read."""
+
+    @abstractmethod
+    def analyse(self, cfg: C, results: Any) -> dict[str, Any]:
+        """The metrics (JSON values) with ``"claims"``; ``"checkpoints"`` is added by the driver."""
+
+    @abstractmethod
+    def tables(self, cfg: C, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
+        """The report's summary tables, ``(heading, rows)`` each (a row: column -> value), shown first."""
+
+    @abstractmethod
+    def figures(self, cfg: C, results: Any, metrics: dict[str, Any], report: Any) -> None:
+        """Draw the figures into the report (``report.figure(fig, name, caption)``), shown after the claims."""
+
+    @abstractmethod
+    def summary(self, cfg: C, metrics: dict[str, Any]) -> list[str]:
+        """The lines printed when the run ends (a table of the main numbers); the claims follow."""
+
+    def describe(self, cfg: C, results: Any) -> str:
+        """The report's first paragraph (default: :attr:`paper`)."""
+        return self.paper
+
+    # the template ------------------------------------------------------------------------------
+    def check(self, cfg: Any) -> None:
+        """Refuse a configuration of another model (TypeError) or a ``data`` folder that does not exist
+        (FileNotFoundError), before anything runs."""
+        if not isinstance(cfg, self.config):
+            raise TypeError(f"{self.name} runs a {self.config.__name__}, not a {type(cfg).__name__}")
+        data = getattr(cfg, "data", None)
+        if data and not Path(data).is_dir():
+            raise FileNotFoundError(f"data {data}: no such folder")
+
+    def run(
+        self, cfg: C, out: str | os.PathLike, progress: bool = True, echo: Callable[[str], Any] = print
+    ) -> dict[str, Any]:
+        """Run the protocol; write ``report.html``, the figures (PNG), ``metrics.json``, ``config.json`` and
+        ``checkpoints/`` into ``out``; print the summary and the claims through ``echo``; return the metrics.
+
+        Raises TypeError for a configuration of another replication and
+        FileNotFoundError for a ``data`` folder that does not exist.
+        """
+        from ..report import Report
+
+        self.check(cfg)
+        out = Path(out)
+        bar: Any = _NoBar()
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=self.work(cfg), desc=self.name, unit=self.unit, mininterval=1.0)
+        run = Run(self, cfg, out, bar)
+        try:
+            results = self.simulate(run)
+        finally:
+            bar.close()
+        metrics = self.analyse(cfg, results)
+        if "claims" not in metrics:
+            raise RuntimeError(f"{type(self).__name__}.analyse gave no 'claims'")
+        report = Report(self.title, out, paper=self.describe(cfg, results))
+        for heading, rows in self.tables(cfg, metrics):
+            report.table(heading, rows)
+        report.claims(metrics["claims"])
+        self.figures(cfg, results, metrics, report)
+        metrics["checkpoints"] = run.saved
+        report.table(CHECKPOINT_HEADING, checkpoint_rows(run.saved))
+        report.write(metrics, cfg.to_json(), list(self.notes))
+        echo("\n".join([*self.summary(cfg, metrics), *claims_summary(metrics["claims"])]))
+        return metrics
