@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from myolearn.io.rosbag import Playback, PlaybackError, Recorder, RecorderError
+from myolearn.io.rosbag.writer import Ring
 
 
 def _wait_until(cond, timeout: float = 60.0, what: str = "a condition") -> None:
@@ -119,8 +120,9 @@ def test_a_dead_writer_process_is_an_error_not_lost_data(tmp_path):
     rec.flush()
     os.kill(rec.writer_pid, signal.SIGKILL)
     _wait_until(lambda: _ended(rec.writer_pid), what="the killed writer to end")
-    with pytest.raises(RecorderError, match="writer process has ended"):
-        rec.array("/v", 1.0, [100])  # the very next call: the writer's pipe is broken
+    with pytest.raises(RecorderError, match="writer process has ended"):  # at the latest at the next poll
+        for k in range(Ring._POLL_EVERY + 1):  # usually the very next call (the writer's pipe is broken)
+            rec.array("/v", 1.0 + k, [100 + k])
     with pytest.raises(RecorderError, match="writer process"):
         rec.close()
     ks = [int(m.data[0]) for m in Playback(tmp_path / "s")]

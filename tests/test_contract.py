@@ -312,7 +312,8 @@ def _state_equal(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
 
 
 def test_every_learner_has_a_case():
-    assert set(CASES) == set(LEARNERS), "a learner without a contract case (or a case of no learner)"
+    ours = {n for n, c in LEARNERS.items() if c.__module__.startswith("myolearn.")}  # not other tests' subclasses
+    assert set(CASES) == ours, "a learner without a contract case (or a case of no learner)"
     for name, case in CASES.items():
         assert LEARNERS[name] is case.cls
 

@@ -303,8 +303,12 @@ class Ring:
             self.check()
 
     def check(self) -> None:
-        """Read the writer's reports; raise if it has failed or ended."""
-        if any(t == b"X" for t, _ in self._receive()):
+        """Read the writer's reports; raise if it has failed or ended.
+
+        The end is seen either way: its report pipe closing or the process having exited (a kernel
+        may show a killed process as exited before it releases the pipes it held).
+        """
+        if any(t == b"X" for t, _ in self._receive()) or self._proc.poll() is not None:
             raise self._ended()
 
     def _ended(self) -> RecorderError:
