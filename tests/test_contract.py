@@ -26,7 +26,9 @@ A learner registered in ``LEARNERS`` without a case here fails
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -330,6 +332,37 @@ def test_params_round_trip(name):
     d = case.data(1)
     assert np.array_equal(case.steps(a, d, 0, T - 1), case.steps(b, d, 0, T - 1))  # fixed at construction: all
     assert _state_equal(a.get_state(), b.get_state())
+
+
+@names
+def test_making_a_learner_resident_changes_nothing_it_computes(name):
+    case = CASES[name]
+    d = case.data(5)
+    a, b = case.make(), case.make()
+    case.steps(a, d, 0, T // 2)
+    case.steps(b, d, 0, T // 2)
+    a.make_resident()
+    assert _state_equal(a.get_state(), b.get_state())
+    assert np.array_equal(case.steps(a, d, T // 2, T - 1), case.steps(b, d, T // 2, T - 1))
+
+
+def _rss() -> int:
+    """This process's resident memory (bytes), as the kernel counts it."""
+    return int(Path("/proc/self/statm").read_text().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+@pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="no /proc here")
+def test_a_resident_learner_is_all_in_memory_and_grows_no_more():
+    h = Horde(4_000_000, [GVF(g, 0.9, 0.9, 0.01) for g in "abc"])  # 96 MB of weights, 16 MB of trace positions
+    size = h.W.nbytes + h.trace.pos.nbytes
+    before = _rss()
+    h.make_resident()
+    after = _rss()
+    assert after - before >= 0.95 * size, (after - before, size)  # lazily allocated until now
+    rng = np.random.default_rng(0)
+    for _ in range(2000):  # new features everywhere: no new pages
+        h.update(rng.integers(0, h.n_features, 16), rng.normal(size=3), rng.integers(0, h.n_features, 16))
+    assert _rss() - after < 2 * 2**20
 
 
 @names

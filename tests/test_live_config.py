@@ -209,6 +209,7 @@ TABLE = [
     ("loop.cpu", 4096, "loop.cpu", "must be one of the CPUs available here"),
     ("loop.spin", -0.001, "loop.spin", GE0),
     ("loop.watchdog_periods", 0.0, "loop.watchdog_periods", GT0),
+    ("loop.resident", "yes", "loop.resident", BOOL),
     ("loop.stall_timeout", 0.0, "loop.stall_timeout", GT0),
 ]
 

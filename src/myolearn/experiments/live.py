@@ -306,6 +306,9 @@ def build_session(cfg: LiveConfig, *, hooks: list | None = None, echo=print):
     p = cfg.the_preset
     rate = cfg.rate or p.rate
     learned = _checkpoint_learners(cfg, p)
+    if cfg.loop.resident:
+        for learner in learned.values():
+            learner.make_resident()
     source = build_input(cfg, p)
     source, task, reward, controller = p.live_parts(cfg, source, learned)
     if cfg.camera is not None:

@@ -16,7 +16,7 @@ import mmap
 
 import numpy as np
 
-__all__ = ["lazy_zeros"]
+__all__ = ["lazy_zeros", "make_resident"]
 
 
 def lazy_zeros(shape: tuple[int, ...], dtype=np.float64, prefault: bool = False) -> np.ndarray:
@@ -33,3 +33,14 @@ def lazy_zeros(shape: tuple[int, ...], dtype=np.float64, prefault: bool = False)
     buf = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
     buf.madvise(mmap.MADV_NOHUGEPAGE)
     return np.frombuffer(buf, dtype=dtype, count=count).reshape(shape)
+
+
+def make_resident(a: np.ndarray) -> None:
+    """Write every page of the C-contiguous array ``a`` now, its values unchanged.
+
+    A page never written before is then resident: a later first touch costs no page fault.
+    """
+    if not a.flags.c_contiguous:
+        raise ValueError("make_resident needs a C-contiguous array")
+    pages = a.reshape(-1).view(np.uint8)[::mmap.PAGESIZE]  # a view: a byte of every page
+    np.bitwise_or(pages, 0, out=pages)  # a write (an assignment of a view to itself is skipped)

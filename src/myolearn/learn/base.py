@@ -9,7 +9,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from . import _kernels as K
-from ._memory import lazy_zeros
+from ._memory import lazy_zeros, make_resident
 
 __all__ = ["Learner", "LEARNERS", "check_fraction", "check_positive", "weight_matrix", "touched_rows"]
 
@@ -36,6 +36,21 @@ class Learner:
     def __init_subclass__(cls, **kw: Any) -> None:
         super().__init_subclass__(**kw)
         LEARNERS[cls.__name__] = cls
+
+    def make_resident(self) -> None:
+        """Write every page of the learner's large arrays (weights, trace positions) now, values unchanged.
+
+        A lazily allocated learner (``prefault=False``) grows in memory as features become active for the
+        first time, each first touch a page fault inside a step. A live session calls this before its clock
+        starts, so that its loop never faults on them and its resident memory stays flat, at the cost of the
+        whole matrices resident (the 2011 learner: 4,636,426 x 5 float64 weights, 177 MiB, and 18 MiB of
+        trace positions).
+        """
+        for a in self._large_arrays():
+            make_resident(a)
+
+    def _large_arrays(self) -> tuple[np.ndarray, ...]:
+        return (self.W, self.trace.pos)
 
     def params(self) -> dict[str, Any]:  # pragma: no cover - abstract
         raise NotImplementedError

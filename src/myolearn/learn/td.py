@@ -66,6 +66,10 @@ class TDLambda(Learner):
         self._g = np.zeros(1)
 
     n_features = property(lambda self: self._h.n_features)
+
+    def _large_arrays(self) -> tuple[np.ndarray, ...]:
+        return self._h._large_arrays()
+
     gamma = property(lambda self: self._h.gvfs[0].gamma)
     lambda_ = property(lambda self: self._h.gvfs[0].lambda_)
     alpha = property(lambda self: self._h.gvfs[0].alpha)

@@ -52,6 +52,7 @@ import os
 import sys
 import time
 import warnings
+from array import array
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -87,8 +88,8 @@ class LoopStats:
     overruns: int = 0
     missed: int = 0
     stopped_by: str | None = None
-    latency: list[float] = field(default_factory=list)
-    lateness: list[float] = field(default_factory=list)
+    latency: array = field(default_factory=lambda: array("d"))  # float64, 8 bytes a step: no object per value
+    lateness: array = field(default_factory=lambda: array("d"))
     cpu_time: float = 0.0
     wall_time: float = 0.0
     late_waits: int = 0

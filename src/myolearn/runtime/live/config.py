@@ -329,6 +329,9 @@ class LoopConfig(ConfigModel):
     spin: bool | Annotated[float, Field(ge=0)] = Field(False, description="busy-wait for deadlines: true never "
                                                                            "sleeps, a number: the last seconds")
     watchdog_periods: float = Field(3.0, gt=0)
+    resident: bool = Field(True, description="write every page of the learners' weights and traces before the "
+                                             "clock starts: no page fault in the loop and flat memory, the whole "
+                                             "matrices resident (2011: 195 MiB; the 2013 Horde: 114 MiB)")
     stall_timeout: Seconds = Field(0.5, description="a live source silent this long stops the run")
 
     @field_validator("cpu")
