@@ -16,6 +16,7 @@ demo: $(STAMP)
 	$(VENV)/bin/myolearn demo
 
 test: $(STAMP)
+	$(VENV)/bin/ruff check .
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
