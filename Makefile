@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench docs clean clean-cache
+.PHONY: demo test bench docs mutate clean clean-cache
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -30,6 +30,16 @@ $(DOCS_STAMP): pyproject.toml $(STAMP)
 
 docs: $(DOCS_STAMP)
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
+
+MUTATE_STAMP := $(VENV)/.mutate-installed
+$(MUTATE_STAMP): pyproject.toml $(STAMP)
+	$(PY) -m pip install -q -e '.[mutate]'
+	touch $(MUTATE_STAMP)
+
+# mutation testing of the safety and integrity modules (not in CI): counts per module, then every survivor;
+# ONLY=checkpoint|dynamixel|loop|recorder|config runs one group
+mutate: $(MUTATE_STAMP)
+	nice -n 10 $(PY) tools/mutate.py --jobs 1 $(if $(ONLY),--only $(ONLY))
 
 clean:
 	rm -rf $(VENV) build *.egg-info src/*.egg-info .pytest_cache bench.json runs site

@@ -46,3 +46,11 @@ def small_tmpfs(tmp_path_factory):
     if p.returncode != 0:
         pytest.skip(f"mounting a tmpfs is not permitted here: {p.stderr.strip()}")
     return prefix
+
+
+def pytest_collection_modifyitems(config, items):
+    """Every test that reads the shared recordings carries the ``data`` marker (``-m "not data"`` leaves them
+    out): those that ask for ``shared_data`` directly or through another fixture, marked or not."""
+    for item in items:
+        if "shared_data" in getattr(item, "fixturenames", ()) and item.get_closest_marker("data") is None:
+            item.add_marker(pytest.mark.data)

@@ -168,14 +168,19 @@ def _writer_faults(folder, frames, monkeypatch, settings):
 @pytest.mark.skipif(platform.libc_ver()[0] != "glibc" or not Path("/proc/self/stat").exists(),
                     reason="glibc's malloc settings and /proc fault counts")
 def test_the_writer_reuses_its_frame_buffers_instead_of_faulting_in_new_pages(tmp_path, monkeypatch):
-    """WRITER_MALLOC, measured: the writer's minor page faults per 640 x 480 frame (225 pages of 4 KiB)."""
+    """WRITER_MALLOC reaches the writer process: its minor page faults per 640 x 480 frame (225 pages of 4 KiB).
+
+    A count from the kernel, not a time. The only test that fails if the writer process is started
+    without its malloc settings; glibc's own settings are the control (where they already reuse the
+    pages, the settings cannot be shown to matter here, and the test says so and skips)."""
     frames = 60
     from myolearn.io.rosbag import WRITER_MALLOC
 
-    tuned = _writer_faults(tmp_path / "tuned", frames, monkeypatch, dict(WRITER_MALLOC))
     default = _writer_faults(tmp_path / "default", frames, monkeypatch, {})  # glibc's own settings
-    assert default > 225 * frames  # each frame's buffers are new pages (about 2 frames' worth here)
-    assert tuned < 20 * frames  # the same pages reused (about 8 faults a frame here)
+    if default <= 225 * frames:
+        pytest.skip(f"this glibc reuses a frame's pages by itself ({default / frames:.0f} faults a frame)")
+    tuned = _writer_faults(tmp_path / "tuned", frames, monkeypatch, dict(WRITER_MALLOC))
+    assert tuned < 20 * frames  # the same pages reused (about 8 faults a frame here; about 450 without)
 
 
 @pytest.mark.parametrize("writer", ["inline", "process"])

@@ -86,6 +86,7 @@ def test_subject_reaches_cued_poses():
     assert 5.0 - 1e-9 <= gaps.min() and gaps.max() <= 15.0 + 1 / 30
 
 
+@pytest.mark.data
 def test_subject_with_spliced_real_emg(shared_data):
     emg = SplicedEMG.from_myo_session(shared_data / "myo_readings" / "_readings_right_hand" / "12345-1")
     assert emg.rate == 200.0

@@ -40,6 +40,8 @@ def test_shared_trace_groups():
 
 
 def test_predictions_and_batch():
+    """The batch path against the step path (a consistency check, not a reference: they share one kernel);
+    the normalised prediction is the prediction times 1 - gamma (0.1 and 1.0, by hand)."""
     rng = np.random.default_rng(0)
     gvfs = [GVF("a", 0.9, 0.8, 0.05), GVF("b", 0.0, 0.0, 0.1)]
     a, b = Horde(N, gvfs), Horde(N, gvfs)

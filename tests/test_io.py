@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+
 import numpy as np
 import pytest
 
@@ -22,6 +24,7 @@ from myolearn.io import (
 )
 
 
+@pytest.mark.data
 def test_dymnz_all_files(shared_data):
     files = sorted((shared_data / "dymnz_wrist").glob("raw_S2WA_10_*.txt"))
     assert len(files) == 25
@@ -37,6 +40,7 @@ def test_dymnz_all_files(shared_data):
         assert np.abs(r.data[:, 4:]).max() < 100  # no ~107 degree spikes left
 
 
+@pytest.mark.data
 def test_dymnz_spike_on_first_row_is_dropped(shared_data):
     r = load_dymnz(shared_data / "dymnz_wrist" / "raw_S2WA_10_PROSUP_3.txt")
     assert open(shared_data / "dymnz_wrist" / "raw_S2WA_10_PROSUP_3.txt").readline().split(",")[4] == "107.0"
@@ -44,21 +48,47 @@ def test_dymnz_spike_on_first_row_is_dropped(shared_data):
     assert abs(r.data[0, 4]) < 20
 
 
-def test_myo_readings_sessions(shared_data):
-    root = shared_data / "myo_readings" / "_readings_right_hand"
-    for session in ("12345-1", "12345-2", "12345-3"):
-        r = load_myo_session(root / session)
-        assert r.rate == 200.0 and r.data.shape[1] == 8
-        assert sorted(set(r.labels.tolist())) == list(range(8))
-        assert -128 <= r.data.min() and r.data.max() <= 127
-        assert 8 * 11_000 < r.n_samples < 8 * 12_500  # ~12,000 rows per gesture file
-    one = load_myo_readings(root / "12345-1" / "2.txt")
-    assert set(one.labels.tolist()) == {0, 2} and one.metadata["gesture"] == "extension"
-    # labels alternate every 5 s (about 1000 rows at 200 Hz)
-    runs = np.diff(np.flatnonzero(np.diff(one.labels) != 0))
-    assert 800 < np.median(runs) < 1200
+def _myo_sessions(shared_data):
+    """Every session folder of the myo-readings set, both hands where present: {(hand, participant): [folders]}."""
+    out: dict[tuple[str, str], list] = {}
+    for hand in ("_readings_right_hand", "_readings_left_hand"):
+        for d in sorted((shared_data / "myo_readings" / hand).glob("*-*")):
+            out.setdefault((hand, d.name.split("-")[0]), []).append(d)
+    return out
 
 
+def _rows(f):
+    """The file read with the standard library's csv module: its rows as integers (an independent parse)."""
+    with open(f, newline="") as fh:
+        return np.array([[int(v) for v in row] for row in csv.reader(fh)], dtype=np.int64)
+
+
+@pytest.mark.data
+def test_myo_readings_every_participant_and_session(shared_data):
+    """Each participant's sessions (three right-handed participants here; the left hand if it is there),
+    against the files read independently: no participant's counts pinned."""
+    sessions = _myo_sessions(shared_data)
+    assert len(sessions) >= 2, f"a second participant's sessions: found {sorted(sessions)}"
+    for (hand, person), folders in sessions.items():
+        assert len(folders) >= 2, f"{hand} {person}: another session"
+        for d in folders:
+            r = load_myo_session(d)
+            files = [_rows(d / f"{g}.txt") for g in range(8)]
+            assert r.rate == 200.0 and r.data.shape[1] == 8 and r.metadata["session"] == d.name
+            assert np.array_equal(r.data, np.concatenate([f[:, :8] for f in files]))  # every row, in order
+            assert np.array_equal(r.labels, np.concatenate([f[:, 8] for f in files]))
+            assert sorted(set(r.labels.tolist())) == list(range(8)), d
+            for g, rows in enumerate(files):
+                assert set(rows[:, 8].tolist()) == ({0} if g == 0 else {0, g}), (d, g)  # rest, and its gesture
+                assert 40 * 200 < len(rows) < 80 * 200, (d, g)  # "one minute", about 200 Hz
+                if g:  # labels alternate every 5 s: about 1000 rows at about 200 Hz
+                    runs = np.diff(np.flatnonzero(np.diff(rows[:, 8]) != 0))
+                    assert 800 < np.median(runs) < 1200, (d, g)
+    one = load_myo_readings(shared_data / "myo_readings" / "_readings_right_hand" / "12345-1" / "2.txt")
+    assert one.metadata["gesture"] == "extension" and one.metadata["session"] == "12345-1"
+
+
+@pytest.mark.data
 def test_ninapro(shared_data):
     r = load_ninapro(shared_data / "ninapro_db1" / "S2_A1_E1.mat")
     assert r.rate == 100.0 and r.kinds.count("emg") == 10 and r.kinds.count("glove") == 22
@@ -68,6 +98,7 @@ def test_ninapro(shared_data):
     assert 900 < r.duration < 1100
 
 
+@pytest.mark.data
 def test_mythesis_all_recordings(shared_data):
     files = sorted((shared_data / "mythesis_force").glob("recording_force_*.mat"))
     assert len(files) == 8
@@ -81,6 +112,7 @@ def test_mythesis_all_recordings(shared_data):
         assert r.n_samples > 5000
 
 
+@pytest.mark.data
 def test_jhu_alignment(shared_data):
     r = load_jhu_ntx(shared_data / "jhu_ntx2023")
     assert 600 < r.metadata["overlap_s"] < 640  # "overlapping about 620 s"
@@ -90,6 +122,7 @@ def test_jhu_alignment(shared_data):
     assert 0 < r.of_kind("angle").data.min() and r.of_kind("angle").data.max() < 360
 
 
+@pytest.mark.data
 def test_libemg_onesubject(shared_data):
     r = load_libemg_onesubject(shared_data / "libemg_onesubjectmyo")
     assert r.rate == 200.0 and r.data.shape[1] == 8
@@ -100,11 +133,17 @@ def test_libemg_onesubject(shared_data):
     assert s.data.shape[1] == 8 and s.n_samples > 1000
 
 
+@pytest.mark.data
 def test_bento_logs(shared_data):
-    raw = load_bento_log(shared_data / "bento_arm_logs" / "2023_09_14_124801_dynavalues.csv")
-    norm = load_bento_log(shared_data / "bento_arm_logs" / "2023_09_14_124629_normalized.csv")
-    assert raw.units[0] == "counts" and raw.data.max() <= 4095 and raw.n_samples == 1203
-    assert norm.units[0] == "fraction" and 0 <= norm.data.min() and norm.data.max() <= 1 and norm.n_samples == 1026
+    raw_file = shared_data / "bento_arm_logs" / "2023_09_14_124801_dynavalues.csv"
+    norm_file = shared_data / "bento_arm_logs" / "2023_09_14_124629_normalized.csv"
+    raw, norm = load_bento_log(raw_file), load_bento_log(norm_file)
+    for rec, f in ((raw, raw_file), (norm, norm_file)):  # every row, as the csv module reads the file
+        with open(f, newline="") as fh:
+            rows = np.array([[float(v) for v in row] for row in csv.reader(fh) if row])
+        assert rec.data.shape == rows.shape and np.array_equal(rec.data, rows), f
+    assert raw.units[0] == "counts" and raw.data.max() <= 4095 and raw.data.shape[1] == 5
+    assert norm.units[0] == "fraction" and 0 <= norm.data.min() and norm.data.max() <= 1
 
 
 def test_malformed_csv_names_file_and_line(tmp_path):

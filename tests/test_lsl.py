@@ -35,14 +35,18 @@ def test_reads_a_real_outlet_and_reconnects():
     out = _outlet(name, src, labels=["BI", "TRI", "WF", "WE"])
     inp = LSLInput(name=name, timeout=5.0)
     assert inp.n_channels == 4 and inp.rate == 200.0 and inp.labels == ["BI", "TRI", "WF", "WE"]
-    time.sleep(0.3)
+    assert out.wait_for_consumers(20.0)  # the inlet's data connection is up: nothing pushed from here is lost
     for k in range(40):
         out.push_sample([k, k + 1, k + 2, k + 3])
     x = _collect(inp, 40)
     assert np.array_equal(x[:, 0], np.arange(40)) and np.array_equal(x[:, 3], np.arange(3, 43))
     assert inp.age() < 5.0
     del out  # the stream drops ...
-    time.sleep(1.0)
+    t0 = time.time()  # ... which a resolver sees (an event, not a fixed wait)
+    gone = False
+    while not gone and time.time() - t0 < 20.0:
+        gone = not pylsl.resolve_byprop("source_id", src, timeout=0.5)
+    assert gone, "the dropped stream is still resolved after 20 s"
     out2 = _outlet(name, src)  # ... and comes back with the same source id
     # Samples pushed before the inlet has found the new outlet are not delivered, and how long recovery
     # takes depends on the machine, so push until they arrive (up to 20 s) rather than after a fixed wait.
@@ -62,7 +66,7 @@ def test_non_finite_samples_are_held_and_counted():
     name = f"EMG-{uuid.uuid4().hex[:8]}"
     out = _outlet(name, name, n=2)
     inp = LSLInput(name=name)
-    time.sleep(0.3)
+    assert out.wait_for_consumers(20.0)
     for row in ([1.0, 2.0], [np.nan, 3.0], [4.0, np.inf]):
         out.push_sample(row)
     x = _collect(inp, 3)
@@ -75,7 +79,7 @@ def test_output_stream_and_errors():
     res = pylsl.resolve_byprop("name", name, timeout=5.0)
     inlet = pylsl.StreamInlet(res[0])
     inlet.open_stream(timeout=5.0)
-    time.sleep(0.3)
+    assert out.outlet.wait_for_consumers(20.0)
     out.push([0.5, -0.25])
     sample, _ = inlet.pull_sample(timeout=5.0)
     assert sample == [0.5, -0.25]

@@ -88,6 +88,7 @@ def test_non_finite_samples_are_refused():
     assert np.array_equal(f.zi, zi)
 
 
+@pytest.mark.data
 def test_libemg_reference_features(shared_data):
     """The classic features equal the MATLAB values LibEMG ships (windows 200, increment 25)."""
     rec, ref = load_libemg_reference(shared_data / "libemg_reference")

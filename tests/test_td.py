@@ -103,6 +103,8 @@ def test_bad_inputs_leave_weights_untouched():
 
 
 def test_learn_batch_equals_updates():
+    """A consistency check, not a reference: the batch and step paths share one kernel (the references are the
+    dense reference (reference.py) and the random walk's true values)."""
     rng = np.random.default_rng(3)
     X = rng.integers(0, 50, size=(300, 4))
     c = rng.normal(size=299)

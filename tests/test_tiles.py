@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -122,6 +123,8 @@ def test_shape_errors():
 
 @given(st.lists(st.lists(st.floats(-0.5, 1.5), min_size=4, max_size=4), min_size=1, max_size=30))
 def test_batch_equals_single(rows):
+    """A consistency check, not a reference: both paths share one kernel (the reference is
+    test_unhashed_matches_reference and test_hash_matches_independent_formula)."""
     for tc in (pilarski2011(), TileCoder([(0, 1)] * 4, [Tiling((0, 1, 2, 3), 10, 32)], memory_size=8192)):
         X = np.array(rows)
         B = tc.indices_batch(X)
@@ -150,14 +153,25 @@ def test_hash_matches_independent_formula():
 
 
 def test_hash_identical_across_processes():
-    code = ("from myolearn.features import TileCoder, Tiling;"
+    """Two interpreters with different string-hash seeds give the same indices as this one.
+
+    The subprocesses get a bare environment (no inherited hash seed) with ``PYTHONPATH`` on the tree
+    under test (the ``src`` this process imported ``myolearn`` from), and say which file they imported:
+    the tree under test, never whatever copy of the package happens to be installed."""
+    import myolearn
+
+    src = str(Path(myolearn.__file__).resolve().parents[1])
+    code = ("import myolearn; from myolearn.features import TileCoder, Tiling;"
             "tc=TileCoder([(0,1)]*4,[Tiling((0,1,2,3),10,32)],memory_size=8192);"
-            "print(tc.indices([0.1,0.5,0.9,0.3]).tolist())")
+            "print(myolearn.__file__); print(tc.indices([0.1,0.5,0.9,0.3]).tolist())")
     outs = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                           env={"PYTHONHASHSEED": str(seed), "PATH": ""}).stdout for seed in (1, 2)}
+                           env={"PYTHONHASHSEED": str(seed), "PATH": "", "PYTHONPATH": src}).stdout
+            for seed in (1, 2)}
     assert len(outs) == 1
+    where, indices = outs.pop().strip().splitlines()
+    assert Path(where).resolve() == Path(myolearn.__file__).resolve()
     tc = TileCoder([(0, 1)] * 4, [Tiling((0, 1, 2, 3), 10, 32)], memory_size=8192)
-    assert outs.pop().strip() == str(tc.indices([0.1, 0.5, 0.9, 0.3]).tolist())
+    assert indices == str(tc.indices([0.1, 0.5, 0.9, 0.3]).tolist())
 
 
 def test_config_round_trip():

@@ -1,0 +1,216 @@
+"""Mutation testing of the safety and integrity modules (``make mutate``): which deliberate bugs the tests miss.
+
+Each group mutates its modules with mutmut (3.x) and runs, for each mutant,
+only the tests of the group's own test files that reach the mutated function
+(mutmut's per-function coverage), never the whole suite. The groups:
+
+========== ============================================================ =====================================
+group      modules mutated                                              test files that guard them
+========== ============================================================ =====================================
+checkpoint runtime/checkpoint.py                                        test_checkpoint.py,
+                                                                        test_checkpoint_errors.py
+dynamixel  arms/dynamixel.py                                            test_dynamixel.py, test_live_arms.py
+loop       runtime/loop.py: FixedRateLoop's checks, feed, stop, the     test_loop.py
+           watchdog's halt and the step/overrun/watchdog schedule
+recorder   io/rosbag/writer.py, io/rosbag/recorder.py                   test_bag.py
+config     runtime/live/config.py, experiments/live.py's LiveConfig     test_live_config.py
+========== ============================================================ =====================================
+
+mutmut leaves decorated functions alone (pydantic's validators) and class
+bodies (pydantic's ``Field`` bounds), which is most of a configuration
+model, so the config group makes its own mutants of those (``config_mutants``
+below: each bound moved past its edge, each comparison in a validator turned
+round, each validator made to accept anything), each run against
+``test_live_config.py`` in a process of its own.
+
+Everything happens in a copy of the tree (``--workdir``, default
+``build/mutate``): the tree itself is never modified. The tests run with
+``PYTHONPATH`` on the mutated copy, so subprocesses (the writer process, the
+CLI) import the mutant too. Prints, per module, the mutants, killed,
+survived, timeouts and those no test reached, then every survivor's diff.
+Exit status 0 whatever survives (it is a report); 2 for a bad argument.
+
+Usage: ``python tools/mutate.py [--only GROUP ...] [--workdir DIR] [--jobs N] [--keep]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from mutate_config import config_mutants, run_config_group  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@dataclass(frozen=True)
+class Group:
+    """Modules mutated together and the test files that guard them (paths from the repository's root)."""
+
+    modules: tuple[str, ...]
+    tests: tuple[str, ...]
+    functions: tuple[str, ...] = ()  # mutmut name patterns (fnmatch); empty: every function of the modules
+    tool: str = "mutmut"
+    notes: dict[str, str] = field(default_factory=dict)
+
+
+_LOOP = "myolearn.runtime.loop.xǁFixedRateLoopǁ"
+GROUPS: dict[str, Group] = {
+    "checkpoint": Group(("src/myolearn/runtime/checkpoint.py",),
+                        ("tests/test_checkpoint.py", "tests/test_checkpoint_errors.py")),
+    "dynamixel": Group(("src/myolearn/arms/dynamixel.py",), ("tests/test_dynamixel.py", "tests/test_live_arms.py")),
+    "loop": Group(("src/myolearn/runtime/loop.py",), ("tests/test_loop.py",),
+                  functions=tuple(f"{_LOOP}{f}__mutmut_*" for f in ("__init__", "feed", "stop", "_halt", "_steps"))),
+    "recorder": Group(("src/myolearn/io/rosbag/writer.py", "src/myolearn/io/rosbag/recorder.py"),
+                      ("tests/test_bag.py",)),
+    "config": Group(("src/myolearn/runtime/live/config.py", "src/myolearn/experiments/live.py"),
+                    ("tests/test_live_config.py",), tool="config"),
+}
+
+try:  # mutmut's own reading of its exit codes (3.x)
+    from mutmut.stats import status_by_exit_code as STATUS
+except ImportError:  # mutmut not installed: --list still works, and run_mutmut_group says what is missing
+    STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped", 36: "timeout",
+              -24: "timeout", 24: "timeout", 152: "timeout", 255: "timeout", -11: "segfault", -9: "segfault"}
+
+
+def _stage(workdir: Path, group: Group) -> None:
+    """A fresh copy of the tree's src/, tests/ and pyproject.toml, with mutmut's configuration beside them."""
+    if workdir.exists():
+        shutil.rmtree(workdir)
+    ignore = shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc", "*.pyc", ".hypothesis")
+    for d in ("src", "tests"):
+        shutil.copytree(REPO / d, workdir / d, ignore=ignore)
+    shutil.copy2(REPO / "pyproject.toml", workdir / "pyproject.toml")
+    lines = ["[mutmut]", "source_paths = src", "only_mutate =", *[f"    {m}" for m in group.modules],
+             "pytest_add_cli_args_test_selection =", *[f"    {t}" for t in group.tests],
+             "pytest_add_cli_args =", "    -p", "    no:cacheprovider", "    -x", "    -q",
+             "use_git_change_detection = false", "timeout_multiplier = 5.0", "timeout_constant = 20.0", ""]
+    (workdir / "setup.cfg").write_text("\n".join(lines))
+    # made now, so that it is on the path when Python starts (a folder missing then is never looked in again):
+    # mutmut fills it, and the tree's own src (an editable install's path) comes after it
+    (workdir / "mutants" / "src").mkdir(parents=True)
+
+
+def _env(src: Path, workdir: Path) -> dict[str, str]:
+    """The tests' environment: the mutated copy ``src`` first on the path (subprocesses too), the shared data
+    found, numba's cache in ``workdir`` (the copy's kernels compiled once for all its mutants)."""
+    env = dict(os.environ)
+    paths = [str(src)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
+    env["PYTHONPATH"] = os.pathsep.join(paths)
+    env.setdefault("MYOLEARN_DATA", str(REPO.parent / "shared" / "data"))
+    env["NUMBA_CACHE_DIR"] = str(workdir / "numba-cache")
+    return env
+
+
+def _mutmut_env(workdir: Path) -> dict[str, str]:
+    return _env(workdir / "mutants" / "src", workdir)
+
+
+def _mutmut(args: list[str], workdir: Path, log) -> int:
+    p = subprocess.run([sys.executable, "-m", "mutmut", *args], cwd=workdir, env=_mutmut_env(workdir), stdout=log,
+                       stderr=subprocess.STDOUT)
+    return p.returncode
+
+
+def _matches(name: str, group: Group) -> bool:
+    import fnmatch
+
+    return not group.functions or any(fnmatch.fnmatch(name, p) for p in group.functions)
+
+
+def _results(workdir: Path, group: Group) -> dict[str, dict[str, str]]:
+    """Each module's mutants and their status, from mutmut's own records (mutants/<module>.meta)."""
+    out: dict[str, dict[str, str]] = {}
+    for module in group.modules:
+        meta = workdir / "mutants" / (module + ".meta")
+        codes = json.loads(meta.read_text())["exit_code_by_key"] if meta.exists() else {}
+        out[module] = {k: STATUS.get(v, "suspicious" if v is not None else "not checked")
+                       for k, v in codes.items() if _matches(k, group)}
+    return out
+
+
+def run_mutmut_group(name: str, group: Group, workdir: Path, jobs: int) -> tuple[dict[str, dict[str, str]],
+                                                                                 dict[str, str]]:
+    """Run mutmut over one group in its own copy: each module's statuses, and each survivor's diff."""
+    try:
+        import mutmut  # noqa: F401
+    except ImportError:
+        raise SystemExit("mutmut is not installed here: pip install -e '.[mutate]' (or make mutate)") from None
+    _stage(workdir, group)
+    with open(workdir / "mutmut.log", "w") as log:
+        code = _mutmut(["run", "--max-children", str(jobs), *group.functions], workdir, log)
+    if code != 0:
+        print(f"  mutmut run ended with status {code}: see {workdir / 'mutmut.log'}", flush=True)
+    results = _results(workdir, group)
+    diffs = {}
+    for statuses in results.values():
+        for mutant, status in statuses.items():
+            if status != "killed":
+                p = subprocess.run([sys.executable, "-m", "mutmut", "show", mutant], cwd=workdir,
+                                   env=_mutmut_env(workdir),
+                                   capture_output=True, text=True)
+                diffs[mutant] = p.stdout.strip() or p.stderr.strip()
+    return results, diffs
+
+
+def _counts(statuses: dict[str, str]) -> dict[str, int]:
+    c = {"mutants": len(statuses)}
+    for s in ("killed", "survived", "timeout", "no tests"):
+        c[s] = sum(1 for v in statuses.values() if v == s)
+    c["other"] = c["mutants"] - sum(c[s] for s in ("killed", "survived", "timeout", "no tests"))  # suspicious, ...
+    return c
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--only", nargs="+", choices=sorted(GROUPS), help="these groups only (default: all)")
+    ap.add_argument("--workdir", type=Path, default=REPO / "build" / "mutate", help="where the copies go")
+    ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="mutants run at once")
+    ap.add_argument("--list", action="store_true", help="list the config group's mutants and stop")
+    args = ap.parse_args(argv)
+    if args.list:
+        for m in config_mutants(REPO):
+            print(m.name, "|", m.description)
+        return 0
+    table, survivors = [], {}
+    for name in args.only or list(GROUPS):
+        group = GROUPS[name]
+        t0 = time.monotonic()
+        print(f"== {name}: {', '.join(group.modules)} against {', '.join(group.tests)}", flush=True)
+        if group.tool == "mutmut":
+            results, diffs = run_mutmut_group(name, group, args.workdir / name, args.jobs)
+        else:
+            results, diffs = run_config_group(REPO, group.modules, group.tests, args.workdir / name, args.jobs,
+                                              _env_for=_env)
+        for module, statuses in results.items():
+            c = _counts(statuses)
+            table.append((name, module, c))
+            print(f"  {module}: " + ", ".join(f"{k} {v}" for k, v in c.items() if v or k in ("mutants", "killed",
+                                                                                            "survived", "timeout")),
+                  flush=True)
+        survivors.update(diffs)
+        print(f"  ({time.monotonic() - t0:.0f} s)", flush=True)
+    print("\n== counts per module")
+    print(f"{'module':52s} {'mutants':>7s} {'killed':>6s} {'survived':>8s} {'timeout':>7s} {'no tests':>8s} other")
+    for _, module, c in table:
+        other = c["other"]
+        print(f"{module:52s} {c['mutants']:7d} {c['killed']:6d} {c['survived']:8d} {c['timeout']:7d} "
+              f"{c['no tests']:8d} {other}")
+    print(f"\n== survivors and mutants no test reached ({len(survivors)})")
+    for mutant, diff in sorted(survivors.items()):
+        print(f"\n-- {mutant}\n{diff}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
