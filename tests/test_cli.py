@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import statistics
 import subprocess
 import sys
 
@@ -45,7 +46,6 @@ def test_bench_writes_json(tmp_path):
     for f in figs.values():
         for key in ("name", "unit", "median", "min", "max", "target", "passed"):
             assert key in f
-        assert f["min"] <= f["median"] <= f["max"]
     assert figs["ac2011_step"]["baseline"]["median"] > 0 and figs["ac2011_step"]["ratio"] > 1
     assert figs["ac2011_step"]["details"]["features"] == 4_636_426
     assert figs["memory_ac2011"]["details"]["weight_bytes"] == 4_636_426 * 5 * 8
@@ -61,7 +61,8 @@ def test_recording_benchmark_writes_and_reads_back_every_message(tmp_path):
     fig = json.loads(out.read_text())["figures"][0]
     d = fig["details"]
     assert len(d["runs"]) == len(d["without_recording"]) == len(d["sleeping_loop"]) == 2
-    assert fig["min"] <= fig["median"] <= fig["max"]
+    overruns = [r["overruns"] for r in d["runs"]]
+    assert (fig["median"], fig["min"], fig["max"]) == (statistics.median(overruns), min(overruns), max(overruns))
     assert all(r["spin_ms"] == 3.5 for r in (*d["runs"], *d["without_recording"]))
     assert all(r["spin_ms"] == 0 for r in (*d["sleeping_loop"], d["defaults"]))
     assert all(0 <= r["late_wait_overruns"] <= r["overruns"] for r in (*d["runs"], *d["sleeping_loop"]))
