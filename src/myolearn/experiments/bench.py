@@ -320,7 +320,8 @@ def _loop():
 
 
 def _live_plan(quick: bool) -> list[tuple[str, Callable[[], Figure]]]:
-    """The live sessions' figures (:mod:`myolearn.experiments.bench_live`), imported when run."""
+    """The live sessions' figures (:mod:`myolearn.experiments.bench_live`, :mod:`~.bench_console`), imported
+    when run."""
     from .presets import PRESETS
 
     def preset(name):
@@ -338,8 +339,14 @@ def _live_plan(quick: bool) -> list[tuple[str, Callable[[], Figure]]]:
 
         return bench_soak(60.0 if quick else 600.0)
 
+    def console():
+        from .bench_console import bench_console
+
+        return bench_console(3.0 if quick else 20.0, 2 if quick else 3)
+
     return [*((f"live_{n.replace('/', '_')}_p99_lateness", preset(n)) for n in PRESETS),
-            ("live_press_latency_200hz", press), ("live_soak_rss_growth", soak)]
+            ("live_press_latency_200hz", press), ("live_soak_rss_growth", soak),
+            ("console_200hz_p99_lateness_delta", console)]
 
 
 def report(figures: list[Figure]) -> str:

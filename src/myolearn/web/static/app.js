@@ -90,6 +90,7 @@
     S.plots = window.MyoPlots.buildPlots($("plots"), m.layout, m.window_s || 20);
     const reward = parts.reward || {};
     $("reward").hidden = !m.human;
+    $("grid").classList.toggle("no-reward", !m.human);
     const decay = Number(reward.decay);
     if (Number.isFinite(decay) && decay > 0 && decay < 1) {
       const half = Math.log(0.5) / Math.log(decay);
@@ -199,9 +200,10 @@
       ["missed", s.missed ?? "–", s.missed ? "warn" : ""],
       ["watchdog", s.watchdog ?? "–", s.watchdog && !/^ok|armed|fine/i.test(String(s.watchdog)) ? "warn" : ""],
       ["learning", s.learning === false ? "paused" : s.learning ? "on" : "–", s.learning === false ? "warn" : ""],
-      ["stage", s.stage ?? "–"],
-      ["recording", rec ? `${fmt(rec.bytes / 1e6, 1)} MB, ${rec.segments} seg` : "off"],
+      ["recording", rec ? `${fmt(rec.bytes / 1e6, 1)} MB` + (rec.segments != null ? `, ${rec.segments} seg`
+        : rec.messages != null ? `, ${rec.messages} msgs` : "") : "off"],
     ];
+    if (s.stage != null) items.splice(8, 0, ["stage", s.stage]);  // sessions without stages have none
     for (const [l, v, c] of items) box.appendChild(chip(l, String(v), c));
     const learn = $("learn");
     learn.textContent = s.learning === false ? "Resume learning" : "Pause learning";
@@ -224,8 +226,9 @@
     const now = sessionNow();
     let at = c && Number.isFinite(c.next_at) ? c.next_at : null;  // session time of the next cue
     if (at === null && c && Number.isFinite(c.in_s) && S.status) at = Number(S.status.t) + c.in_s;
-    if (c && c.next && at !== null && now !== null) {
-      $("cue-count").textContent = `in ${Math.max(0, Math.ceil(at - now))} s`;
+    if (c && at !== null && now !== null) {  // the next cue may be unknown (the 2013 user draws it): when
+      const left = Math.max(0, Math.ceil(at - now));
+      $("cue-count").textContent = c.next ? `in ${left} s` : `a new cue in ${left} s`;
     } else $("cue-count").textContent = "";
   }
 
@@ -321,14 +324,18 @@
 
   function buildParts(parts, sess) {
     const rows = [["rate", `${sess.rate} Hz`], ["speed", `${sess.speed}×`]];
-    const flat = (prefix, x, depth) => {
-      if (x && typeof x === "object" && !Array.isArray(x) && depth < 3) {
+    const plain = (x) => x === null || typeof x !== "object";
+    const flat = (prefix, x, depth) => {  // every leaf its own row: a.b.c, a list of objects as a.b[0].c
+      if (Array.isArray(x) && x.length && x.length <= 50 && x.some((v) => v && typeof v === "object" &&
+          !Array.isArray(v)) && depth < 8) {
+        x.forEach((v, i) => flat(`${prefix}[${i}]`, v, depth + 1));
+      } else if (x && typeof x === "object" && !Array.isArray(x) && depth < 8 && Object.keys(x).length) {
         for (const [k, v] of Object.entries(x)) if (k !== "kinematics") flat(prefix ? `${prefix}.${k}` : k, v, depth + 1);
-      } else rows.push([prefix, Array.isArray(x) ? JSON.stringify(x) : String(x)]);
+      } else rows.push([prefix, plain(x) ? String(x) : JSON.stringify(x)]);
     };
     flat("", parts, 0);
     const table = document.createElement("table");
-    for (const [k, v] of rows.slice(0, 200)) {
+    for (const [k, v] of rows.slice(0, 400)) {
       const tr = document.createElement("tr");
       const a = document.createElement("td"), b = document.createElement("td");
       a.textContent = k; b.textContent = v.length > 160 ? v.slice(0, 160) + "…" : v;

@@ -10,6 +10,14 @@
   const PALETTE = ["#2b5d9b", "#e8892c", "#1f8a4c", "#c0392b", "#7b4fb0", "#17a2b8", "#8d6e63", "#d63384",
                    "#6c757d", "#b7950b", "#20c997", "#343a40"];
 
+  /* The y range: uPlot's padded range, and a constant series (a phase flag, a sigma not yet learning) centred
+   * in a range around its value rather than at the bottom of uPlot's default [0, 100]. */
+  function yRange(u, min, max) {
+    if (min == null || max == null || !Number.isFinite(min) || !Number.isFinite(max)) return [-1, 1];
+    if (min === max) { const d = min !== 0 ? Math.abs(min) * 0.1 : 1; return [min - d, max + d]; }
+    return uPlot.rangeNum(min, max, 0.1, true);
+  }
+
   class Plot {
     /* series: [{label, unit, col, color, dash}]; col: the value's column in a data frame */
     constructor(parent, title, subtitle, series, windowS) {
@@ -33,7 +41,7 @@
       const self = this;
       this.u = new uPlot({
         width, height: 170,
-        scales: { x: { time: false, range: () => [self.x1 - self.windowS, self.x1] } },
+        scales: { x: { time: false, range: () => [self.x1 - self.windowS, self.x1] }, y: { range: yRange } },
         axes: [{ size: 30, values: (u, ticks) => ticks.map((v) => v.toFixed(0) + " s") }, { size: 56 }],
         legend: { live: false },
         cursor: { drag: { x: false, y: false } },
@@ -48,6 +56,12 @@
       });
       this.ro.observe(box);
       this.renders = 0;
+      this.visible = true;  // on screen: drawn with every frame; scrolled away: twice a second (a slow machine
+      this.drawnAt = 0;     // or a tablet showing the cue and the arm pays for what it shows)
+      this.io = typeof IntersectionObserver === "function" ? new IntersectionObserver((es) => {
+        for (const e of es) this.visible = e.isIntersecting;
+      }) : null;
+      if (this.io) this.io.observe(this.el);
     }
 
     /* Append rows: times t (Float64Array n), values (Float32Array n * nCols). */
@@ -71,13 +85,16 @@
         this.xs.splice(0, n);
         for (const y of this.ys) y.splice(0, n);
       }
+      const now = performance.now();
+      if (!this.visible && now - this.drawnAt < 500) return;
+      this.drawnAt = now;
       this.u.setData([this.xs, ...this.ys], true);
       this.renders++;
     }
 
     lastX() { return this.xs.length ? this.xs[this.xs.length - 1] : null; }
 
-    destroy() { this.ro.disconnect(); this.u.destroy(); this.el.remove(); }
+    destroy() { this.ro.disconnect(); if (this.io) this.io.disconnect(); this.u.destroy(); this.el.remove(); }
   }
 
   /* The plots for a session's layout: [{topic, kind, labels, units, col, size}]. */
@@ -109,7 +126,9 @@
           });
         }
       }
-      const what = g.kind === "joint_state" ? "positions" + (targets ? " and targets" : "") : g.labels.length + " ch";
+      const paired = g.kind !== "joint_state" && series.some((x) => x.dash);
+      const what = g.kind === "joint_state" ? "positions" + (targets ? " and targets (dashed)" : "")
+        : g.labels.length + " ch" + (paired ? ", against their cumulants (dashed)" : "");
       plots.push(new Plot(parent, g.topic, what, series, windowS));
     }
     return plots;

@@ -1,0 +1,456 @@
+"""End-to-end training in a real browser (issue 11): a scripted trainer on the console trains the 2011 learner.
+
+``myolearn live`` runs ``pilarski2011/human`` (the Smart Arm, the paper's
+actor-critic with its parameters, the simulated 2011 subject cycling its
+2-minute session, cues every 10 s) with its console; Chromium opens the
+console's URL as printed; a trainer written in JavaScript (``TRAINER``,
+injected into the page) watches only what the page shows (the streamed
+joint angles and targets, ``window.__console``) and presses the page's
+keys, as keyboard events: holding "+" repeats. It switches the training
+stage with the page's buttons (elbow, then wrist, then both, as the paper
+trained), pauses learning with the page's pause button, watches the frozen
+policy, and stops the run with the stop button.
+
+The trainer (a behaviour a person can produce, in wall-clock time):
+
+* it looks at each frame the page draws and decides (about 13 decisions a
+  second here; the page sends 25 frames a second): "+" while every joint of
+  the stage is within ``tol`` (0.1 rad: the page's green target numbers) of
+  its target, and while it is within ``near`` (0.3 rad) and closing in (0.05
+  rad closer than ``win`` = 6 frames before); "-" while it is more than
+  ``far`` (0.6 rad) off and not closing in; no key otherwise;
+* an approval is pressed as soon as it is seen (the arm is seen arriving:
+  the press is anticipated), a change of mind (letting go, disapproving)
+  ``react`` = 0.2 s later; the chain to the loop adds its own delay (the
+  printed line measures the whole: median 50-110 ms for approvals here);
+* a key held down presses once, then auto-repeats 30 times a second after
+  0.5 s, as a keyboard does;
+* on 10 % of the key-downs it first hits the wrong key once and gets the
+  right one a reaction time later (wrong-sign presses).
+
+The settings (``CONFIG``) and why:
+
+* ``speed`` 3: the session runs three times faster than real time (the
+  paper's 300k steps took under 10 minutes, 2.5 times or more), so 330 s of
+  session time (66,000 steps at 200 Hz) train in 110 s. The trainer's
+  reaction is in wall-clock time, so in session time it is ``speed`` times
+  longer.
+* the stages: elbow for 150 s of session time (the wrist driven to its
+  target), wrist for 150 s (the elbow driven), both for 30 s. A longer
+  "both" stage (150 s) let the elbow drift off in one of two browser runs
+  (0.07 on target at the end, 0.64 at the start of the stage).
+* the trace decay ``0.98`` per step (a 50-step, 0.25 s time constant) instead
+  of the paper's 0.01, which fades within a step: with 0.01 a press is one
+  step of reward 0.5 and this trainer taught nothing (an offline model of
+  the same rules against the same session: 2-10 % on target after 90,000
+  steps, the still arm 0 %). 0.98 keeps a held key's reward near the goal
+  reward's scale; 0.995 made it five times larger and the actor's sigma
+  diverged in some runs.
+* approval of held poses only (no "closing in", no "-") taught nothing in
+  most runs once the page was seen at 9-14 frames a second (the offline
+  model: on target 0.06-0.08 in 3 of 4 runs); approving the arm closing in
+  and disapproving it far off and still learned in 8 of 12 (a failure: the
+  elbow wandered to its lower limit, far from every target, in the elbow
+  stage and was disapproved there, never approved). Approving closing in
+  from anywhere, or disapproving the arm going away, did no better (2 of 3,
+  3 of 4).
+* training until the arm is on target: after the stages the trainer pauses
+  learning and watches the frozen policy for ``EVAL_S`` (90 s of session
+  time), counting the frames it sees on target (both joints within 0.1
+  rad); below ``goal`` (0.3 of them) it resumes learning with the page's
+  button and trains again, stage by stage, up to ``max_rounds`` (3) rounds,
+  as a trainer does who sees that the arm has not learned yet. One round
+  learned in 8 of 12 runs of the offline model, so three leave about 4 %
+  of runs to fail if rounds were independent; the measurement is of the
+  last evaluation.
+* the watchdog off (``watchdog_periods`` 1e6): a loaded CI host may be
+  late; a late step then only slows the session's clock (missed deadlines
+  are skipped, not caught up), which shortens the trainer's reaction in
+  session time.
+
+The measurement: from the recording, the fraction of the 90 s of session
+time after learning was paused in which both joints are within 0.1 rad of
+their targets, against an arm that never moves from its rest pose (the Smart
+Arm's rest, elbow and wrist flexion at 0 rad) on the same recorded targets.
+Threshold: on target more than the still arm + 0.15 (the still arm is on
+target 0 % of the time here: its elbow is never within 0.1 rad of 0.2, 0.9
+or 1.5). Measured in the browser (this 2-core VM, shared with other work, load
+average 4-11): on target 0.573, 0.506, 0.580, 0.531 and 0.522 of the
+evaluation against the still arm's 0.000 in five runs (0.36-0.43 above the
+threshold), 2 min 44 s to 3 min 23 s each; a sixth run, with two more
+CPU-bound processes of ours on the two cores, failed (0.035): the trainer's
+reaction rose to 210 ms (median) and it taught nothing. In the offline model of this
+trainer the same settings learned in 8 of 12 runs at a 0.2 s approval delay
+and 4 of 5 at 0.1 s. The test is sensitive to a host so loaded that the
+page lags (see the printed line: frames seen a second, reaction times).
+
+Marked slow; skipped where Chromium or Playwright is missing unless
+MYOLEARN_REQUIRE_BROWSER=1. With MYOLEARN_UPDATE_FIGURES=1 it also writes the
+README's screenshots (docs/figures/console.png, console_tablet.png).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from myolearn.arms.models import SmartArm
+from myolearn.experiments.bench_console import CHROMIUM, CHROMIUM_ARGS
+from myolearn.io.rosbag import Playback
+
+pytestmark = pytest.mark.slow
+ROOT = Path(__file__).resolve().parents[1]
+
+SPEED = 3.0
+DECAY = 0.98
+STAGES = [["elbow", 150.0], ["wrist", 300.0], ["both", 330.0]]  # stage, until (s of session time from the start)
+EVAL_S = 90.0  # s of session time with learning paused
+MARGIN = 0.15  # on target more often than the still arm by this much (fraction of the evaluation)
+CONFIG = {"preset": "pilarski2011/human", "duration": 1800.0,  # a bound: the trainer stops the run
+          "input": {"kind": "simulated", "speed": SPEED},
+          "reward": {"kind": "human", "decay": DECAY},
+          "loop": {"watchdog_periods": 1e6}}
+TRAINER_CFG = {"stages": STAGES, "eval_s": EVAL_S, "tol": 0.1, "release": 0.1, "near": 0.3, "away": None, "far": 0.6,
+               "win": 6, "eps": 0.05, "react_on": 0.0, "react": 0.2, "wrong": 0.1, "minus_repeats": True,
+               "repeat_delay": 0.5, "repeat_hz": 30.0, "tap_hz": 0.0, "seed": 7, "shot_after": 302.0,
+               "goal": 0.3, "max_rounds": 3,
+               "watch": {"elbow": ["elbow"], "wrist": ["wrist_flexion"], "both": ["elbow", "wrist_flexion"]}}
+
+TRAINER = r"""
+(cfg) => {
+  const S = window.__console;
+  const T = { cfg, phase: "training", t0: S.lastT, stage: null, key: null, pending: null, keydowns: 0, slips: 0,
+              sent: { plus: 0, minus: 0 }, decisions: 0, pausedAt: null, stopAt: null, shot: false, seen: -1,
+              rounds: [],
+              approving: false, hist: [], taps: [], log: [], wall0: performance.now(), errors: [] };
+  window.__trainer = T;
+  let seed = cfg.seed >>> 0;  // mulberry32: the trainer's own slips, reproducible
+  const rand = () => {
+    seed = (seed + 0x6D2B79F5) >>> 0;
+    let t = seed;
+    t = Math.imul(t ^ (t >>> 15), t | 1);
+    t ^= t + Math.imul(t ^ (t >>> 7), t | 61);
+    return ((t ^ (t >>> 14)) >>> 0) / 4294967296;
+  };
+  const keyName = (sign) => (sign > 0 ? "+" : "-");
+  const dispatch = (type, sign, repeat) =>
+    document.dispatchEvent(new KeyboardEvent(type, { key: keyName(sign), repeat, bubbles: true }));
+  function press(sign, repeat, seen, later) {  // one keydown: the page sends one press for each, repeats too
+    dispatch("keydown", sign, repeat);
+    T.sent[sign > 0 ? "plus" : "minus"]++;
+    if (T.log.length < 20000) T.log.push([seen, repeat || later ? 1 : 0]);  // the session time it reacted to
+  }
+  function release() {
+    if (T.key !== null) dispatch("keyup", T.key, false);
+    clearTimeout(T.repeat); clearInterval(T.repeat); clearTimeout(T.pendingTimer);
+    for (const id of T.taps) clearTimeout(id);
+    T.key = null; T.pending = null;
+  }
+  function keyDown(sign, seen) {  // a press now, taps until the key is held long enough to auto-repeat
+    T.key = sign; T.keydowns++;
+    press(sign, false, seen);
+    T.taps = [];
+    for (let i = 1; cfg.tap_hz && i / cfg.tap_hz < cfg.repeat_delay - 1e-6; i++) {
+      T.taps.push(setTimeout(() => press(sign, false, seen, true), 1000 * i / cfg.tap_hz));
+    }
+    if (sign < 0 && !cfg.minus_repeats) return;  // a disapproval is one tap
+    T.repeat = setTimeout(() => {
+      press(sign, true, seen);
+      T.repeat = setInterval(() => press(sign, true, seen), 1000 / cfg.repeat_hz);
+    }, cfg.repeat_delay * 1000);
+  }
+  function apply(want, seen) {  // a decision about what was seen at session time `seen`, a reaction later
+    if (T.phase !== "training") return;
+    const holding = T.pending !== null ? T.pending : T.key;
+    if (want === holding) return;
+    release();
+    if (want === null) return;
+    if (rand() < cfg.wrong) {  // a slip: the wrong key once, the right one a reaction later
+      T.slips++;
+      press(-want, false, seen);
+      dispatch("keyup", -want, false);
+      T.pending = want;
+      T.pendingTimer = setTimeout(() => { T.pending = null; keyDown(want, seen); }, cfg.react * 1000);
+    } else keyDown(want, seen);
+  }
+  const idx = (group, name) => group.col + group.labels.indexOf(name);
+  function error(joints) {  // the largest |angle - target| (rad) of the joints watched, as the page shows them
+    const v = S.latest, js = S.jointGroup, tg = S.targets;
+    let e = 0;
+    for (const j of joints) e = Math.max(e, Math.abs(v[idx(js, j)] - v[idx(tg, j)]));
+    return e;
+  }
+  function decide(e) {  // +1, -1 or null (no key) from the error now and a few frames ago
+    const h = T.hist;
+    h.push(e);
+    if (h.length > 64) h.shift();
+    const closer = h.length > cfg.win ? h[h.length - 1 - cfg.win] - e : 0;  // rad closer than `win` frames ago
+    let want = null;
+    if (e <= cfg.tol || (T.approving && e <= cfg.release) ||
+        (cfg.near != null && e < cfg.near && closer > cfg.eps)) want = +1;  // on target (held), or closing in
+    else if (cfg.away != null && e > cfg.away && closer < -cfg.eps) want = -1;  // going the wrong way
+    else if (cfg.far != null && e > cfg.far && closer <= cfg.eps) want = -1;  // far off and not coming
+    T.approving = want === +1;
+    return want;
+  }
+  function click(selector) {
+    const b = document.querySelector(selector);
+    if (!b) throw new Error("no " + selector);
+    b.click();
+  }
+  function onFrame() {  // each new frame the page drew
+    const t = S.lastT - T.t0;
+    if (T.phase === "training") {
+      const st = cfg.stages.find(([, until]) => t < until);
+      if (!st) {  // trained: hands off the keys, pause learning with the page's button
+        release();
+        T.phase = "pausing";
+        click("#learn");
+        return;
+      }
+      if (st[0] !== T.stage) {
+        release();
+        T.stage = st[0];
+        click(`#stages button[data-stage='${st[0]}']`);
+      }
+      const e = error(cfg.watch[T.stage]);
+      const want = decide(e);
+      T.decisions++;
+      if (!T.shot && T.stage === "both" && t >= cfg.shot_after && e > 0.15 && e < 0.6) T.shot = true;
+      const seen = S.lastT;  // a press as the arm arrives is anticipated; letting go is a reaction
+      setTimeout(() => apply(want, seen), (want === +1 ? cfg.react_on : cfg.react) * 1000);
+    } else if (T.phase === "pausing") {
+      const st = S.status && S.status.status;
+      if (st && st.learning === false) { T.pausedAt = S.lastT; T.phase = "evaluating"; T.on = 0; T.seenEval = 0; }
+    } else if (T.phase === "evaluating") {  // watching the frozen policy: how often is it on target?
+      T.seenEval++;
+      T.on += error(cfg.watch.both) <= cfg.tol ? 1 : 0;
+      if (S.lastT < T.pausedAt + cfg.eval_s) return;
+      T.rounds.push(T.on / T.seenEval);
+      if (T.on / T.seenEval >= cfg.goal || T.rounds.length >= cfg.max_rounds) {
+        T.stopAt = S.lastT;
+        T.phase = "stopping";
+        click("#stop");
+      } else {  // not there yet: resume learning and train again, stage by stage
+        T.phase = "resuming";
+        click("#learn");
+      }
+    } else if (T.phase === "resuming") {
+      const st = S.status && S.status.status;
+      if (st && st.learning === true) { T.t0 = S.lastT; T.stage = null; T.hist = []; T.phase = "training"; }
+    }
+  }
+  T.tick = setInterval(() => {
+    try {
+      if (S.frames !== T.seen && S.latest) { T.seen = S.frames; onFrame(); }
+    } catch (err) { T.errors.push(String(err)); }
+  }, 5);
+  return T.t0;
+}
+"""
+
+
+def _missing(why: str) -> None:
+    if os.environ.get("MYOLEARN_REQUIRE_BROWSER") == "1":
+        pytest.fail(f"MYOLEARN_REQUIRE_BROWSER=1 but {why}")
+    pytest.skip(why)
+
+
+class Live:
+    """``myolearn live --config FILE`` in a process of its own: the console's URL it prints, then its summary."""
+
+    def __init__(self, config: Path) -> None:
+        self.proc = subprocess.Popen([sys.executable, "-m", "myolearn.cli", "live", "--config", str(config)],
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        self.out: list[str] = []
+        self.err: list[str] = []
+        self.url: str | None = None
+        self.printed = threading.Event()
+        self._threads = [threading.Thread(target=self._read, args=(self.proc.stdout, self.out), daemon=True),
+                         threading.Thread(target=self._read, args=(self.proc.stderr, self.err), daemon=True)]
+        for th in self._threads:
+            th.start()
+
+    def _read(self, stream, lines: list[str]) -> None:
+        for line in stream:
+            lines.append(line)
+            m = re.fullmatch(r"console: (http://127\.0\.0\.1:\d+/\?token=\S+)\s*", line)
+            if m:
+                self.url = m.group(1)
+                self.printed.set()
+        self.printed.set()  # ended without a URL: the waiter sees it
+
+    def wait_url(self, timeout: float) -> str:
+        if not self.printed.wait(timeout) or self.url is None:
+            raise AssertionError(f"myolearn live printed no console URL within {timeout} s:\n{''.join(self.err)}")
+        return self.url
+
+    def summary(self, timeout: float) -> dict:
+        code = self.proc.wait(timeout)
+        for th in self._threads:
+            th.join(10)
+        text = "".join(self.out)
+        assert code == 0, f"myolearn live exited with {code}:\n{text}\n{''.join(self.err)}"
+        return json.loads(text[text.index("\n{") + 1:])
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(30)
+
+
+def _pixels(png: bytes) -> np.ndarray:
+    import io
+
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(np.int32)
+
+
+def _near(img: np.ndarray, rgb, tol: int = 40) -> int:
+    return int((np.abs(img - np.array(rgb)) <= tol).all(axis=2).sum())
+
+
+def _screenshots(browser, page, url: str, out: Path) -> None:
+    """The console mid-training (laptop, and a tablet's view of the same moment): into ``out``, and into
+    docs/figures with MYOLEARN_UPDATE_FIGURES=1."""
+    shots = {"console.png": page.screenshot(full_page=True)}
+    arm = _pixels(page.locator("#arm").screenshot())
+    assert _near(arm, (0x2b, 0x5d, 0x9b)) > 150 and _near(arm, (0xf4, 0xc2, 0x92), tol=30) > 50  # arm and ghost
+    update = os.environ.get("MYOLEARN_UPDATE_FIGURES") == "1"
+    if update:
+        ctx = browser.new_context(viewport={"width": 820, "height": 1180}, device_scale_factor=1, has_touch=True,
+                                  is_mobile=True)
+        tab = ctx.new_page()
+        tab.goto(url)
+        tab.wait_for_function("() => window.__console && window.__console.renders > 10", timeout=60_000)
+        shots["console_tablet.png"] = tab.screenshot(full_page=False)
+        ctx.close()
+    for name, png in shots.items():
+        (out / name).write_bytes(png)
+        if update:
+            (ROOT / "docs" / "figures" / name).write_bytes(png)
+
+
+def test_a_trainer_in_the_browser_trains_the_2011_learner(tmp_path):
+    if not CHROMIUM.exists():
+        _missing(f"{CHROMIUM} is missing (apt-get install chromium)")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _missing("playwright is not installed (pip install playwright)")
+    cfg = dict(CONFIG, record={"path": str(tmp_path / "rec"), "segment_seconds": 10.0})  # few segments: read fast
+    (tmp_path / "live.json").write_text(json.dumps(cfg))
+    started = time.monotonic()
+    live = Live(tmp_path / "live.json")
+    try:
+        url = live.wait_url(300)
+        t_url = time.monotonic() - started
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+            page = browser.new_context(viewport={"width": 1400, "height": 1000}).new_page()
+            errors: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            assert page.goto(url).status == 200
+            page.wait_for_function("() => window.__console && window.__console.renders > 3 && "
+                                   "window.__console.latest", timeout=120_000)
+            t0 = page.evaluate(TRAINER, TRAINER_CFG)
+            train_end = t0 + STAGES[-1][1]
+            slow = 20 * (STAGES[-1][1] + EVAL_S) / SPEED * 1000  # ms: 20 times the nominal wall time
+            page.wait_for_function("() => window.__trainer.shot || window.__trainer.phase !== 'training'",
+                                   timeout=slow)
+            if page.evaluate("() => window.__trainer.shot"):
+                _screenshots(browser, page, url, tmp_path)
+            page.wait_for_function("() => window.__trainer.phase === 'stopping'",
+                                   timeout=slow * TRAINER_CFG["max_rounds"])
+            page.wait_for_selector("#banner", state="visible", timeout=120_000)
+            trainer = page.evaluate("""() => { const T = window.__trainer, S = window.__console;
+                return {sent: T.sent, slips: T.slips, keydowns: T.keydowns, decisions: T.decisions,
+                        pausedAt: T.pausedAt, stopAt: T.stopAt, errors: T.errors, counts: S.counts, log: T.log,
+                        rounds: T.rounds,
+                        wall: (performance.now() - T.wall0) / 1000}; }""")
+            banner = page.text_content("#banner-title")
+            browser.close()
+        summary = live.summary(120)
+    finally:
+        live.kill()
+    wall = time.monotonic() - started
+    assert errors == [] and trainer["errors"] == [], (errors, trainer["errors"])
+    assert banner == "Run stopped: stop"
+    assert summary["stopped_by"] == "stop"
+    assert trainer["pausedAt"] >= train_end
+
+    t_load = time.monotonic()
+    tracks = Playback(tmp_path / "rec", topics=["/session/events", "/reward/reward", "/reward/presses",
+                                                "/arm/joint_states", "/task/targets"]).load()
+    t_load = time.monotonic() - t_load
+    events = tracks["/session/events"].events()
+    texts = [text for _, text in events]
+    stages = [text for text in texts if text.startswith("stage: ")]
+    rounds = trainer["rounds"]  # the trainer's own count of each evaluation (on target, the frames it saw)
+    assert 1 <= len(rounds) <= TRAINER_CFG["max_rounds"]
+    assert stages == ["stage: elbow", "stage: wrist", "stage: both"] * len(rounds), stages
+    pauses = [ns for ns, text in events if text == "learning paused"]
+    assert len(pauses) == len(rounds) == len([1 for text in texts if text == "learning resumed"]) + 1
+    paused = pauses[-1]  # the last evaluation is the one measured
+    (stop,) = [ns for ns, text in events if text.startswith("stop requested")]
+    assert (stop - paused) / 1e9 >= EVAL_S - 1.0
+
+    # every press reached the learner as +0.5 or -0.5, through the trace r <- DECAY r + r_h, before the pause
+    rew = tracks["/reward/reward"]
+    pr = np.zeros(len(rew.ns))
+    presses = []
+    for ns, text in tracks["/reward/presses"].events():
+        assert ns <= paused  # a press in flight may arrive with the pause, in the same step
+        for v in text.split("; "):
+            presses.append(v)
+            pr[np.searchsorted(rew.ns, ns)] += float(v)
+    assert set(presses) <= {"+0.5", "-0.5"}
+    stamps = np.array([ns / 1e9 for ns, text in tracks["/reward/presses"].events() for _ in text.split("; ")])
+    log = np.array(trainer["log"]).reshape(-1, 2)
+    firsts = log[:, 1] == 0
+    lag = stamps[:len(log)][firsts] - log[firsts, 0]  # s of session time from what it saw to the learner
+    lag_ms = np.percentile(lag, [10, 50, 90]) * 1e3 / SPEED  # ms of wall time
+    fps = trainer["decisions"] / max(trainer["wall"], 1e-9)
+    plus, minus = presses.count("+0.5"), presses.count("-0.5")
+    assert (plus, minus) == (trainer["sent"]["plus"], trainer["sent"]["minus"]) == \
+        (trainer["counts"]["plus"], trainer["counts"]["minus"])
+    assert summary["presses"] == plus + minus
+    r, expect = 0.0, np.zeros(len(pr))
+    for k in range(1, len(pr)):  # r_{t+1} = decay r_t + r_h, zero below 1e-3
+        r = DECAY * r + pr[k]
+        r = 0.0 if abs(r) < 1e-3 else r
+        expect[k] = r
+    np.testing.assert_allclose(rew.values[1:, 0], expect[1:], rtol=1e-12, atol=1e-12)
+
+    # the frozen policy against an arm that never moves, on the same recorded targets
+    js, tg = tracks["/arm/joint_states"], tracks["/task/targets"]
+    assert np.array_equal(js.ns, tg.ns[:len(js.ns)]) or np.array_equal(js.ns[:len(tg.ns)], tg.ns)
+    n = min(len(js.ns), len(tg.ns))
+    ns = js.ns[:n]
+    window = (ns >= paused) & (ns < stop)
+    names = ("elbow", "wrist_flexion")
+    q = js.values[:n][:, [js.labels.index(j) for j in names]][window]
+    g = tg.values[:n][:, [tg.labels.index(j) for j in names]][window]
+    rest = np.array([next(s.rest for s in SmartArm.joints if s.name == j) for j in names])
+    on = float((np.abs(q - g) <= 0.1).all(axis=1).mean())
+    still = float((np.abs(rest - g) <= 0.1).all(axis=1).mean())
+    each = (np.abs(q - g) <= 0.1).mean(axis=0)
+    print(f"\non target (both joints) {on:.3f} (elbow {each[0]:.3f}, wrist {each[1]:.3f}) vs a still arm "
+          f"{still:.3f} over {window.sum() / 200:.0f} s with learning paused, after {len(rounds)} round(s) of "
+          f"training (the trainer's counts: {', '.join(f'{r:.2f}' for r in rounds)}); presses +{plus} -{minus} "
+          f"(slips {trainer['slips']}); wall {wall:.0f} s, session {summary['t']:.0f} s, overruns "
+          f"{summary['overruns']} (the URL after {t_url:.0f} s, the recording read in {t_load:.0f} s); the trainer "
+          f"saw {fps:.1f} frames/s and reacted in {lag_ms[1]:.0f} ms "
+          f"(10-90 %: {lag_ms[0]:.0f}-{lag_ms[2]:.0f} ms, wall)")
+    assert window.sum() >= (EVAL_S - 1) * 200
+    assert on > still + MARGIN, (on, still)
