@@ -12,13 +12,19 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import re
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 from websockets.sync.client import connect
 
 from myolearn.arms.models import SmartArm
@@ -27,6 +33,7 @@ from myolearn.runtime.loop import FixedRateLoop
 from myolearn.web import ConsoleHook
 from myolearn.web.protocol import decode_frame
 
+ROOT = Path(__file__).resolve().parents[1]  # the tree under test
 EMG = ("biceps", "triceps", "wrist_flexors", "wrist_extensors")
 JOINTS = tuple(j.name for j in SmartArm.joints)
 LEARNED = ("elbow", "wrist_flexion")
@@ -218,3 +225,53 @@ class Page:
 
     def close(self) -> None:
         self._stack.close()
+
+
+def missing(why: str) -> None:
+    """Skip for a missing browser, or fail where MYOLEARN_REQUIRE_BROWSER=1 (CI)."""
+    if os.environ.get("MYOLEARN_REQUIRE_BROWSER") == "1":
+        pytest.fail(f"MYOLEARN_REQUIRE_BROWSER=1 but {why}")
+    pytest.skip(why)
+
+
+class Live:
+    """``myolearn live --config FILE`` in a process of its own: the console's URL it prints, then its summary."""
+
+    def __init__(self, config: Path) -> None:
+        self.proc = subprocess.Popen([sys.executable, "-m", "myolearn.cli", "live", "--config", str(config)],
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        self.out: list[str] = []
+        self.err: list[str] = []
+        self.url: str | None = None
+        self.printed = threading.Event()
+        self._threads = [threading.Thread(target=self._read, args=(self.proc.stdout, self.out), daemon=True),
+                         threading.Thread(target=self._read, args=(self.proc.stderr, self.err), daemon=True)]
+        for th in self._threads:
+            th.start()
+
+    def _read(self, stream, lines: list[str]) -> None:
+        for line in stream:
+            lines.append(line)
+            m = re.fullmatch(r"console: (http://127\.0\.0\.1:\d+/\?token=\S+)\s*", line)
+            if m:
+                self.url = m.group(1)
+                self.printed.set()
+        self.printed.set()  # ended without a URL: the waiter sees it
+
+    def wait_url(self, timeout: float) -> str:
+        if not self.printed.wait(timeout) or self.url is None:
+            raise AssertionError(f"myolearn live printed no console URL within {timeout} s:\n{''.join(self.err)}")
+        return self.url
+
+    def summary(self, timeout: float) -> dict:
+        code = self.proc.wait(timeout)
+        for th in self._threads:
+            th.join(10)
+        text = "".join(self.out)
+        assert code == 0, f"myolearn live exited with {code}:\n{text}\n{''.join(self.err)}"
+        return json.loads(text[text.index("\n{") + 1:])
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(30)

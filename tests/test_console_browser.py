@@ -8,13 +8,12 @@ ConsoleHook stepped at 200 Hz by a FixedRateLoop (tests/conftest_console.py).
 from __future__ import annotations
 
 import io
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest_console import JOINTS, Driver, joint_angles, session_info, wait_until
+from conftest_console import JOINTS, Driver, joint_angles, missing, session_info, wait_until
 from myolearn.arms.kinematics import chain_points
 from myolearn.arms.models import BentoArm, SmartArm, ThreeJointArm
 from myolearn.web import ConsoleHook
@@ -25,20 +24,14 @@ ARGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-background
         "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
-def _missing(why: str) -> None:
-    if os.environ.get("MYOLEARN_REQUIRE_BROWSER") == "1":
-        pytest.fail(f"MYOLEARN_REQUIRE_BROWSER=1 but {why}")
-    pytest.skip(why)
-
-
 @pytest.fixture(scope="module")
 def browser():
     if not CHROMIUM.exists():
-        _missing(f"{CHROMIUM} is missing (apt-get install chromium)")
+        missing(f"{CHROMIUM} is missing (apt-get install chromium)")
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
-        _missing("playwright is not installed (pip install playwright)")
+        missing("playwright is not installed (pip install playwright)")
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
         yield b

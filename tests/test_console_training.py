@@ -93,16 +93,13 @@ from __future__ import annotations
 
 import json
 import os
-import re
-import subprocess
-import sys
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest_console import Live, missing
 from myolearn.arms.models import SmartArm
 from myolearn.experiments.bench_console import CHROMIUM, CHROMIUM_ARGS
 from myolearn.io.rosbag import Playback
@@ -259,55 +256,6 @@ TRAINER = r"""
 """
 
 
-def _missing(why: str) -> None:
-    if os.environ.get("MYOLEARN_REQUIRE_BROWSER") == "1":
-        pytest.fail(f"MYOLEARN_REQUIRE_BROWSER=1 but {why}")
-    pytest.skip(why)
-
-
-class Live:
-    """``myolearn live --config FILE`` in a process of its own: the console's URL it prints, then its summary."""
-
-    def __init__(self, config: Path) -> None:
-        self.proc = subprocess.Popen([sys.executable, "-m", "myolearn.cli", "live", "--config", str(config)],
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
-        self.out: list[str] = []
-        self.err: list[str] = []
-        self.url: str | None = None
-        self.printed = threading.Event()
-        self._threads = [threading.Thread(target=self._read, args=(self.proc.stdout, self.out), daemon=True),
-                         threading.Thread(target=self._read, args=(self.proc.stderr, self.err), daemon=True)]
-        for th in self._threads:
-            th.start()
-
-    def _read(self, stream, lines: list[str]) -> None:
-        for line in stream:
-            lines.append(line)
-            m = re.fullmatch(r"console: (http://127\.0\.0\.1:\d+/\?token=\S+)\s*", line)
-            if m:
-                self.url = m.group(1)
-                self.printed.set()
-        self.printed.set()  # ended without a URL: the waiter sees it
-
-    def wait_url(self, timeout: float) -> str:
-        if not self.printed.wait(timeout) or self.url is None:
-            raise AssertionError(f"myolearn live printed no console URL within {timeout} s:\n{''.join(self.err)}")
-        return self.url
-
-    def summary(self, timeout: float) -> dict:
-        code = self.proc.wait(timeout)
-        for th in self._threads:
-            th.join(10)
-        text = "".join(self.out)
-        assert code == 0, f"myolearn live exited with {code}:\n{text}\n{''.join(self.err)}"
-        return json.loads(text[text.index("\n{") + 1:])
-
-    def kill(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait(30)
-
-
 def _pixels(png: bytes) -> np.ndarray:
     import io
 
@@ -343,11 +291,11 @@ def _screenshots(browser, page, url: str, out: Path) -> None:
 
 def test_a_trainer_in_the_browser_trains_the_2011_learner(tmp_path):
     if not CHROMIUM.exists():
-        _missing(f"{CHROMIUM} is missing (apt-get install chromium)")
+        missing(f"{CHROMIUM} is missing (apt-get install chromium)")
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
-        _missing("playwright is not installed (pip install playwright)")
+        missing("playwright is not installed (pip install playwright)")
     cfg = dict(CONFIG, record={"path": str(tmp_path / "rec"), "segment_seconds": 10.0})  # few segments: read fast
     (tmp_path / "live.json").write_text(json.dumps(cfg))
     started = time.monotonic()
