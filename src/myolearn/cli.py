@@ -185,6 +185,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--trials", type=int, help="number of trials (default 4, as in the paper)")
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
     d.set_defaults(func=_cmd_demo)
+    from .experiments.sweep_run import add_sweep_parser
+
+    add_sweep_parser(sub)
     return p
 
 

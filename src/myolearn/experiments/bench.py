@@ -293,6 +293,7 @@ def run_benchmarks(quick: bool = False, only: list[str] | None = None, progress:
         ("memory_ac2011", lambda: bench_memory("ac2011", s)),
         ("memory_horde100", lambda: bench_memory("horde100", s // 5)),
         *_live_plan(quick),
+        *_sweep_plan(quick),
     ]
     if only:
         unknown = set(only) - {n for n, _ in plan}
@@ -347,6 +348,13 @@ def _live_plan(quick: bool) -> list[tuple[str, Callable[[], Figure]]]:
     return [*((f"live_{n.replace('/', '_')}_p99_lateness", preset(n)) for n in PRESETS),
             ("live_press_latency_200hz", press), ("live_soak_rss_growth", soak),
             ("console_200hz_p99_lateness_delta", console)]
+
+
+def _sweep_plan(quick: bool) -> list[tuple[str, Callable[[], Figure]]]:
+    """The sweep figures (:mod:`myolearn.experiments.bench_sweep`): the local pool's, and Ray's where installed."""
+    from .bench_sweep import sweep_plan
+
+    return sweep_plan(quick)
 
 
 def report(figures: list[Figure]) -> str:
