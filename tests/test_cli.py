@@ -37,8 +37,7 @@ def test_unknown_benchmark_is_a_clear_error(capsys):
 @pytest.mark.slow
 def test_bench_writes_json(tmp_path):
     out = tmp_path / "b.json"
-    r = run("bench", "--quick", "--only", "ac2011_step", "--only", "memory_ac2011", "--json", str(out),
-            "--no-progress")
+    r = run("bench", "--quick", "--only", "ac2011_step", "--only", "memory_ac2011", "--json", str(out), "--no-progress")
     assert r.returncode == 0, r.stderr
     data = json.loads(out.read_text())
     figs = {f["name"]: f for f in data["figures"]}
@@ -55,8 +54,7 @@ def test_bench_writes_json(tmp_path):
 def test_recording_benchmark_writes_and_reads_back_every_message(tmp_path):
     """The recording figure's runs: every message handed to the writer process is read back."""
     out = tmp_path / "b.json"
-    r = run("bench", "--quick", "--only", "recording_200hz_camera_30fps_overruns", "--json", str(out),
-            "--no-progress")
+    r = run("bench", "--quick", "--only", "recording_200hz_camera_30fps_overruns", "--json", str(out), "--no-progress")
     assert r.returncode == 0, r.stderr
     fig = json.loads(out.read_text())["figures"][0]
     d = fig["details"]
@@ -78,8 +76,15 @@ def test_demo_runs_the_2013_comparison(tmp_path):
     r = run("demo", "--quick", "--trials", "1", "--out", str(tmp_path / "demo"), "--no-progress")
     assert r.returncode == 0, r.stderr
     assert "Direct W-Predictive" in r.stdout and "claims:" in r.stdout
-    for f in ("report.html", "metrics.json", "config.json", "learning_curves_online.png", "boxplots_offline.png",
-              "wrist_trajectories.png", "anticipation.png"):
+    for f in (
+        "report.html",
+        "metrics.json",
+        "config.json",
+        "learning_curves_online.png",
+        "boxplots_offline.png",
+        "wrist_trajectories.png",
+        "anticipation.png",
+    ):
         assert (tmp_path / "demo" / f).exists(), f
 
 
@@ -87,12 +92,27 @@ def test_replicate_errors_are_clear(tmp_path, capsys):
     assert main(["replicate", "pilarski2013", "--data", str(tmp_path / "nope")]) == 2
     assert "no such folder" in capsys.readouterr().err
     bad = tmp_path / "c.json"
-    for text, said in (('{"experiment": "pilarski2013", "trails": 3}', "config key 'trails': unknown key"),
-                       ('{"experiment": "vasan2017"}', "configures another experiment, not 'pilarski2013'"),
-                       ("[1, 2]", "must be a JSON object, not a JSON array"),
-                       ('{"trials": -1}', "config key 'trials': input should be greater than or equal to 1"),
-                       ('{"trials": "4"}', "config key 'trials': input should be a valid integer")):
+    for text, said in (
+        ('{"experiment": "pilarski2013", "trails": 3}', "config key 'trails': unknown key"),
+        ('{"experiment": "vasan2017"}', "configures another experiment, not 'pilarski2013'"),
+        ("[1, 2]", "must be a JSON object, not a JSON array"),
+        ('{"trials": -1}', "config key 'trials': input should be greater than or equal to 1"),
+        ('{"trials": "4"}', "config key 'trials': input should be a valid integer"),
+    ):
         bad.write_text(text)
         assert main(["replicate", "pilarski2013", "--config", str(bad)]) == 2
         err = capsys.readouterr().err
         assert said in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_an_earlier_run_is_not_overwritten_without_force(tmp_path, capsys):
+    (tmp_path / "metrics.json").write_text("{}")  # a folder holding a run
+    assert main(["replicate", "pilarski2013", "--quick", "--out", str(tmp_path), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert str(tmp_path) in err and "--force" in err
+    assert (tmp_path / "metrics.json").read_text() == "{}"  # untouched
+
+
+def test_participant_flags_are_refused_where_an_experiment_has_none(capsys):
+    assert main(["replicate", "pilarski2013", "--quick", "--participant", "12345", "--no-progress"]) == 2
+    assert "--participant" in capsys.readouterr().err

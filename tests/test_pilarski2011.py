@@ -41,6 +41,7 @@ def test_papers_configuration():
     assert task.arm.dt == 0.005  # one step per 5 ms of data
 
 
+@pytest.mark.data
 def test_dymnz_session(shared_data):
     folder = shared_data / "dymnz_wrist"
     tr = dymnz_session([folder / "raw_S2WA_10_FLXEXTPROSUP_1.txt", folder / "raw_S2WA_10_FLXEXTPROSUP_2.txt"])
@@ -53,7 +54,7 @@ def test_dymnz_session(shared_data):
 
 @pytest.mark.slow
 def test_goal_policy_beats_a_still_arm(tmp_path):
-    cfg = Config2011.quick(goal_steps=160_000, human_steps=20_000, stage_steps=25_000)
+    cfg = Config2011.quick(goal_steps=160_000, human_steps=20_000, stage_steps=25_000, study={"enabled": False})
     m = REPLICATION.run(cfg, tmp_path / "run", progress=False, echo=lambda s: None)
     still = m["still_arm_test"]["on_target"]
     got = m["goal"]["test_on_target"]
@@ -61,11 +62,12 @@ def test_goal_policy_beats_a_still_arm(tmp_path):
     assert m["goal"]["test_both"] > m["still_arm_test"]["both"] + 0.3
     assert all(e < s for e, s in zip(m["goal"]["sigma_end"], m["goal"]["sigma_start"], strict=True))
     saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    assert len(saved["claims"]) == 4
+    assert len(saved["claims"]) == 5
     for f in ("report.html", "tracking_goal.png", "tracking_human.png", "mu_sigma.png", "config.json"):
         assert (tmp_path / "run" / f).exists()
 
 
+@pytest.mark.data
 def test_myo_session(shared_data):
     root = shared_data / "myo_readings" / "_readings_right_hand"
     tr = myo_session([root / "12345-1", root / "12345-2"])
@@ -76,10 +78,14 @@ def test_myo_session(shared_data):
 
 
 @pytest.mark.slow
+@pytest.mark.data
 def test_goal_policy_on_real_myo_emg(shared_data, tmp_path):
-    cfg = Config2011.quick(goal_steps=160_000, human_steps=10_000, stage_steps=25_000, data=str(shared_data))
+    cfg = Config2011.quick(
+        goal_steps=160_000, human_steps=10_000, stage_steps=25_000, data=str(shared_data), study={"enabled": False}
+    )
     m = REPLICATION.run(cfg, tmp_path / "run", progress=False, echo=lambda s: None)
-    assert m["data"] == "myo_readings"
+    assert m["data"] == "myo_readings" and m["participant"] == "12345"  # the first participant found
+    assert m["tau"] == pytest.approx(1 - 0.95**10)  # the paper's time constant at 200 Hz
     still = m["still_arm_test"]
     # inside the target region (both joints within 0.1 rad) far more than an arm that never moves; the still
     # arm's wrist is on target whenever the pose keeps the wrist at 0 (rest, fist), so the elbow is the joint
@@ -101,10 +107,14 @@ def short_run(tmp_path_factory):
 
 
 #: what the replication gave on ``short_run``'s configuration before the experiment driver (commit 795bac9):
-#: run -> (test on-target fractions per joint, both, sigma at the end, presses)
-RECORDED_2011 = {"goal": ([0.0, 0.05375], 0.0, [520.1701324732691, 506.6969881611638], [0]),
-                 "human": ([0.0, 0.11875], 0.0, [0.0, 0.0], [5]),
-                 "human_long_trace": ([0.0, 0.12225], 0.0, [0.0, 0.0], [5])}
+#: run -> (test on-target fractions per joint, both, sigma at the end, presses). Sigma at the end is the code's
+#: since the fix of issue 12: runs shorter than 2 x 2000 steps filled only part of the end window (the rest
+#: stayed 0: the goal run's mean was about half, the human runs' 0)
+RECORDED_2011 = {
+    "goal": ([0.0, 0.05375], 0.0, [1047.619876520585, 1022.4202838284873], [0]),
+    "human": ([0.0, 0.11875], 0.0, [1023.396205699498, 1023.5038600312372], [5]),
+    "human_long_trace": ([0.0, 0.12225], 0.0, [1019.9127227296191, 1020.7553874029027], [5]),
+}
 
 
 def test_the_metrics_are_those_of_the_code_before_the_driver(short_run):
@@ -115,18 +125,40 @@ def test_the_metrics_are_those_of_the_code_before_the_driver(short_run):
         assert got["sigma_end"] == pytest.approx(sigma_end, rel=1e-9) and got["presses"] == presses, run
     assert m["human_long_trace"]["final_reward_mean"] == pytest.approx(-0.1512801292142833, rel=1e-9)
     assert m["still_arm_test"] == {"on_target": [0.0, 0.5], "both": 0.0}
-    assert [c["held"] for c in m["claims"]] == [False, False, True, False]
+    # 3000 goal steps: sigma has not fallen yet (1044 -> 1048 for the elbow), so its claim is not held
+    assert [c["held"] for c in m["claims"]] == [False, False, False, False, False]
     # the driver's printed summary: the table, then each claim
     text = "\n".join(printed)
-    assert text.startswith("run ") and "arm never moves" in text and "claims: 1 of 4 held" in text
+    assert text.startswith("run ") and "arm never moves" in text and "claims: 0 of 5 held" in text
+    assert "human-reward study" in text and "instant, never wrong (not a person)" in text
+    # the study in the report: its table, its heat map (6 cells by the quick run's 2 x 3), its claim
+    assert (out / "human_reward_heat_map.png").stat().st_size > 1000
+    html = (out / "report.html").read_text()
+    assert "The human-reward study" in html and "alt='human_reward_heat_map'" in html
+    assert np.asarray(m["study"]["heat"]["worse_joint"]).shape == (3, 2)
+    claim = m["claims"][1]["values"]
+    assert "> 0.5" in claim["threshold"] and claim["best_plausible"] in m["study"]["plausible"]
+    assert m["study"]["plausible"][claim["best_plausible"]] == []  # a behaviour a person can produce
     assert json.loads((out / "metrics.json").read_text()) == json.loads(json.dumps(m))
+
+
+def test_sigma_is_recorded_over_the_first_and_last_steps_even_in_short_runs(short_run):
+    """1000 human steps, windows of min(2000, steps): the start and end windows are the same 1000 steps."""
+    _, _, m, _ = short_run
+    for run in ("human", "human_long_trace"):
+        assert m[run]["sigma_start"] == m[run]["sigma_end"], run
+        assert all(v > 900 for v in m[run]["sigma_end"]), run  # no zeros averaged in: sigma starts at 1023
+    assert all(v > 900 for v in m["goal"]["sigma_end"])  # 3000 steps: both windows full
 
 
 def test_checkpoints_are_the_live_presets_learners(short_run):
     """Each trained learner is saved as the live preset's learner; ``myolearn live`` goes on with it."""
     cfg, out, m, _ = short_run
-    files = {"goal.npz": "pilarski2011/goal", "human.npz": "pilarski2011/human",
-             "human-long-trace.npz": "pilarski2011/human"}
+    files = {
+        "goal.npz": "pilarski2011/goal",
+        "human.npz": "pilarski2011/human",
+        "human-long-trace.npz": "pilarski2011/human",
+    }
     assert {f: d["preset"] for f, d in m["checkpoints"].items()} == files
     assert sorted(p.name for p in (out / "checkpoints").iterdir()) == sorted(files)
     for file, name in files.items():
@@ -147,16 +179,26 @@ def test_checkpoints_are_the_live_presets_learners(short_run):
     train = simulated_session(cfg.session_s, cfg.seed * 1000 + 1)
     ac = load_learners(out / "checkpoints" / "goal.npz")["actor_critic"]
     assert evaluate(Task2011(train), ac)["on_target"] == m["goal"]["train_on_target"]
-    assert evaluate(Task2011(train), learner_2011(cfg, Task2011(train).tiles(), 0))["on_target"] != \
-        m["goal"]["train_on_target"]
+    assert (
+        evaluate(Task2011(train), learner_2011(cfg, Task2011(train).tiles(), 0))["on_target"]
+        != m["goal"]["train_on_target"]
+    )
 
 
 def test_the_lab_goes_live_with_what_the_replication_learned(short_run, tmp_path):
     _, out, _, _ = short_run
     ck = out / "checkpoints" / "goal.npz"
-    r = run_live({**QUIET, "preset": "pilarski2011/goal", "duration": 0.5, "input": {"kind": "simulated",
-                  "speed": 4.0, "minutes": 0.5}, "controller": {"checkpoint": str(ck), "learn": False},
-                  "save": str(tmp_path / "after.npz")}, echo=lambda s: None)
+    r = run_live(
+        {
+            **QUIET,
+            "preset": "pilarski2011/goal",
+            "duration": 0.5,
+            "input": {"kind": "simulated", "speed": 4.0, "minutes": 0.5},
+            "controller": {"checkpoint": str(ck), "learn": False},
+            "save": str(tmp_path / "after.npz"),
+        },
+        echo=lambda s: None,
+    )
     assert r.ok and r.summary["steps"] == 100  # 0.5 s at 200 Hz
     before = load_learners(ck)["actor_critic"].get_state()
     after = load_learners(tmp_path / "after.npz")["actor_critic"]
@@ -165,5 +207,83 @@ def test_the_lab_goes_live_with_what_the_replication_learned(short_run, tmp_path
         assert np.array_equal(after.get_state()[key], before[key])
     # a 2011 checkpoint is refused by a preset of another kind, before anything moves
     with pytest.raises(ConfigError, match="controller.checkpoint.*goal.npz"):
-        build_session(load_live_config({**QUIET, "preset": "pilarski2013/w-predictive-acrl",
-                                        "controller": {"checkpoint": str(ck)}}))
+        build_session(
+            load_live_config(
+                {**QUIET, "preset": "pilarski2013/w-predictive-acrl", "controller": {"checkpoint": str(ck)}}
+            )
+        )
+
+
+# ---------------------------------------------------------------------------- issue 12: the data
+def test_the_smoothing_keeps_the_papers_time_constant():
+    from myolearn.experiments.pilarski2011_data import paper_tau
+    from myolearn.signals import Smoother
+
+    assert paper_tau(2000.0) == pytest.approx(0.05) and paper_tau(200.0) == pytest.approx(1 - 0.95**10)
+    # a unit step at 200 Hz rises as the paper's filter (0.05 per 2 kHz sample) does, sampled every 10th sample
+    slow = Smoother(1, paper_tau(200.0))(np.ones((50, 1)))[:, 0]
+    fast = Smoother(1, 0.05)(np.ones((500, 1)))[9::10, 0]
+    assert np.allclose(slow, fast, rtol=1e-12, atol=0)
+
+
+def _fake_myo(root, who: str, sessions=(1, 2, 3), seed=0):
+    """myo_readings files in which channel 2 fires with the fist (elbow), 5 with flexion, 6 with extension."""
+    rng = np.random.default_rng(seed)
+    for k in sessions:
+        folder = root / "myo_readings" / "_readings_right_hand" / f"{who}-{k}"
+        folder.mkdir(parents=True)
+        for g, ch in ((1, 5), (2, 6), (7, 2)):
+            labels = np.repeat(np.tile([0, g], 6), 1000)  # rest and the gesture, 5 s each at 200 Hz
+            emg = rng.integers(-5, 6, size=(len(labels), 8))
+            emg[labels == g, ch] = rng.choice([-60, 60], size=int((labels == g).sum()))
+            np.savetxt(folder / f"{g}.txt", np.column_stack([emg, labels]), fmt="%d", delimiter=",")
+
+
+def test_channels_are_chosen_per_participant_from_its_training_sessions(tmp_path):
+    from myolearn.experiments.pilarski2011_data import MYO_FOLDER, choose_pairs, participants
+
+    _fake_myo(tmp_path, "p1")
+    _fake_myo(tmp_path, "p2", sessions=(1, 2))  # no test session: not a participant
+    assert participants(tmp_path) == ["p1"]
+    root = tmp_path / MYO_FOLDER
+    pairs = choose_pairs([root / "p1-1", root / "p1-2"])
+    # the elbow (fist: 1.5 rad against 0.9 at rest) from channel 2 minus a quiet one; the wrist (flexion +0.8,
+    # extension -0.8) from channel 5 minus channel 6: each sign makes the difference rise with the target
+    assert pairs[0][0] == 2 and pairs[0][1] not in (5, 6) and pairs[1] == (5, 6)
+    # the test session is never read to choose: replaced by noise, the choice stays
+    for f in (root / "p1-3").iterdir():
+        f.write_text("\n".join(["1,2,3,4,5,6,7,8,0"] * 10))
+    assert choose_pairs([root / "p1-1", root / "p1-2"]) == pairs
+    cfg = Config2011.quick(data=str(tmp_path), participant="p1")
+    with pytest.raises(ValueError, match=r"participant 'p9': not among the myo_readings participants of .* \(p1\)"):
+        REPLICATION.check(cfg.with_updates(participant="p9"))
+    with pytest.raises(ConfigError, match="participant and all_participants choose myo_readings recordings"):
+        Config2011.quick(participant="p1")  # no data: nothing would be read
+
+
+def test_every_participant_and_their_median_and_iqr(tmp_path):
+    for k, who in enumerate(("a1", "b2")):
+        _fake_myo(tmp_path / "data", who, seed=k)
+    cfg = Config2011.quick(
+        data=str(tmp_path / "data"),
+        all_participants=True,
+        goal_steps=1500,
+        human_steps=300,
+        stage_steps=200,
+        study={"enabled": False},
+        channels="chosen",
+    )
+    m = REPLICATION.run(cfg, tmp_path / "run", progress=False, echo=lambda s: None)
+    ps = m["participants"]["by_participant"]
+    assert list(ps) == ["a1", "b2"] and m["participant"] == "a1"
+    assert [tuple(p) for p in m["pairs"]] == [tuple(p) for p in ps["a1"]["pairs"]]
+    assert [tuple(p) for p in ps["b2"]["pairs"]][1] == (5, 6)  # chosen from b2's own training sessions
+    for k, joint in enumerate(m["joints"]):  # two participants: median = mean, quartiles at 1/4 and 3/4 between
+        a, b = ps["a1"]["goal"][k], ps["b2"]["goal"][k]
+        st = m["participants"]["stats"]["goal"]
+        assert st["median"][k] == pytest.approx((a + b) / 2), joint
+        assert st["iqr"][0][k] == pytest.approx(min(a, b) + 0.25 * abs(a - b))
+        assert st["iqr"][1][k] == pytest.approx(min(a, b) + 0.75 * abs(a - b))
+    html = (tmp_path / "run" / "report.html").read_text()
+    assert "Per participant" in html and "median [IQR]" in html
+    assert set(m["checkpoints"]) == {"goal.npz", "human.npz", "human-long-trace.npz"}  # the first participant's

@@ -7,6 +7,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from myolearn.config import ConfigError
 from myolearn.experiments import EXPERIMENTS
@@ -71,7 +73,8 @@ def test_quick_run_holds_across_seeds(seed, tmp_path):
     # the prediction-driven ACRL improves within the short run
     assert on["W-Predictive ACRL"]["last_mean"] > on["W-Predictive ACRL"]["first_mean"] + 0.1
     claims = json.loads((tmp_path / "run" / "metrics.json").read_text())["claims"]
-    assert len(claims) == 5 and all({"claim", "held", "values"} <= set(c) for c in claims)
+    assert len(claims) == 8 and all({"claim", "held", "values"} <= set(c) for c in claims)
+    assert all(c["claim"].startswith("[quick-run check] ") for c in claims)  # a quick run's claims are checks
 
 
 @pytest.mark.slow
@@ -122,18 +125,38 @@ def test_the_metrics_are_those_of_the_code_before_the_driver(short_run):
         assert m["online"][name]["last_mean"] == pytest.approx(online, rel=1e-9), name
         assert m["offline"][name]["last_mean"] == pytest.approx(offline, rel=1e-9), name
         assert m["online"][name]["lead_s_median"] == pytest.approx(lead, rel=1e-9), name
-    assert [c["held"] for c in m["claims"]] == [True, True, False, False, False]
-    assert m["protocol"] == {"steps_prelearning": 3060, "steps_learning": 1800, "rate_hz": 30.0, "trials": 1,
-                             "offline_steps": 2700}
+    assert [c["held"] for c in m["claims"]] == [True, True, True, False, False, False, True, False]
+    for c in m["claims"]:  # each claim states the paper's number, the threshold used and what was measured
+        assert {"paper", "threshold", "here"} <= set(c["values"]), c["claim"]
+    # viable is measured from the first step, over a 1000-step window: never before 1000 / 30 s (0.56 min)
+    viable = m["claims"][0]["values"]["here"]
+    assert 1000 / 30 / 60 <= viable["minutes_from_start"] <= 3.0
+    assert viable["minutes_into_learning_phase"] == pytest.approx(viable["minutes_from_start"] - 1.7)
+    html = (out / "report.html").read_text()
+    assert html.index("Paper / here") < html.index("Summary (reward per step")  # the report opens with it
+    assert m["protocol"] == {
+        "steps_prelearning": 3060,
+        "steps_learning": 1800,
+        "rate_hz": 30.0,
+        "trials": 1,
+        "offline_steps": 2700,
+    }
 
 
 def test_checkpoints_are_the_live_presets_learners(short_run):
     cfg, out, m = short_run
     slugs = list(CONTROLLER_SLUGS)
-    assert slugs == ["direct-w-reactive", "direct-w-predictive", "full-reactive-acrl", "eh-predictive-acrl",
-                     "w-predictive-acrl"]
-    files = {**{f"{s}.npz": f"pilarski2013/{s}" for s in slugs}, **{f"{s}-offline.npz": f"pilarski2013/{s}"
-                                                                   for s in slugs}}
+    assert slugs == [
+        "direct-w-reactive",
+        "direct-w-predictive",
+        "full-reactive-acrl",
+        "eh-predictive-acrl",
+        "w-predictive-acrl",
+    ]
+    files = {
+        **{f"{s}.npz": f"pilarski2013/{s}" for s in slugs},
+        **{f"{s}-offline.npz": f"pilarski2013/{s}" for s in slugs},
+    }
     assert {f: d["preset"] for f, d in m["checkpoints"].items()} == files
     assert sorted(p.name for p in (out / "checkpoints").iterdir()) == sorted(files)
     live_options = {"predictions": cfg.part(Prediction2013Params).to_json(), "acrl": cfg.part(ACRL2013Params).to_json()}
@@ -142,8 +165,9 @@ def test_checkpoints_are_the_live_presets_learners(short_run):
         got = load_learners(path)
         controller = CONTROLLER_SLUGS[name.split("/")[1]]
         assert set(got) == ({"predictions", "acrl"} if controller in ACRL else {"predictions"})
-        assert isinstance(got["predictions"], Horde) and all(isinstance(got[k], ActorCritic) for k in got.keys() - {
-            "predictions"})
+        assert isinstance(got["predictions"], Horde) and all(
+            isinstance(got[k], ActorCritic) for k in got.keys() - {"predictions"}
+        )
         # the prediction learners saw every step once online (3060 + 1800 steps: 4859 transitions), and
         # pre-learning then 1.5 passes offline (3060 + 2700 steps)
         assert got["predictions"].steps[0] == (4859 if "offline" not in file else 5759)
@@ -153,8 +177,9 @@ def test_checkpoints_are_the_live_presets_learners(short_run):
         for k in fresh:
             assert compatibility(fresh[k], got[k]) == [], (file, k)
         if "offline" not in file:  # the same parameters as live (the offline study's alpha_sigma is 0.25)
-            assert {k: _without_seed(v.params()) for k, v in got.items()} == \
-                {k: _without_seed(v.params()) for k, v in fresh.items()}
+            assert {k: _without_seed(v.params()) for k, v in got.items()} == {
+                k: _without_seed(v.params()) for k, v in fresh.items()
+            }
         # the live controller tiles the predictions' inputs as the replication did (a Horde does not hold its coder)
         ctl = PRESETS[name].live_parts(live, None, fresh)[3]
         live_coder = json.loads(json.dumps(ctl.predictions.coder.config()))
@@ -178,10 +203,17 @@ def test_checkpoints_hold_the_learned_predictions(short_run):
 def test_the_lab_goes_live_with_what_the_replication_learned(short_run, tmp_path):
     _, out, _ = short_run
     ck = out / "checkpoints" / "w-predictive-acrl.npz"
-    r = run_live({**QUIET, "preset": "pilarski2013/w-predictive-acrl", "duration": 1.0,
-                  "input": {"kind": "simulated", "speed": 4.0},
-                  "controller": {"checkpoint": str(ck), "learn": False, "prelearning_s": 0.0},
-                  "save": str(tmp_path / "after.npz")}, echo=lambda s: None)
+    r = run_live(
+        {
+            **QUIET,
+            "preset": "pilarski2013/w-predictive-acrl",
+            "duration": 1.0,
+            "input": {"kind": "simulated", "speed": 4.0},
+            "controller": {"checkpoint": str(ck), "learn": False, "prelearning_s": 0.0},
+            "save": str(tmp_path / "after.npz"),
+        },
+        echo=lambda s: None,
+    )
     assert r.ok and r.summary["steps"] == 30  # 1 s at 30 Hz
     before, after = load_learners(ck), load_learners(tmp_path / "after.npz")
     for name in ("predictions", "acrl"):
@@ -189,7 +221,91 @@ def test_the_lab_goes_live_with_what_the_replication_learned(short_run, tmp_path
             assert np.array_equal(after[name].get_state()[key], before[name].get_state()[key]), (name, key)
     # another controller's checkpoint is refused before anything moves, naming the file and what differs
     with pytest.raises(ConfigError) as e:
-        build_session(load_live_config({**QUIET, "preset": "pilarski2013/eh-predictive-acrl",
-                                        "controller": {"checkpoint": str(ck)}}))
+        build_session(
+            load_live_config(
+                {**QUIET, "preset": "pilarski2013/eh-predictive-acrl", "controller": {"checkpoint": str(ck)}}
+            )
+        )
     assert "controller.checkpoint" in str(e.value) and "w-predictive-acrl.npz" in str(e.value)
     assert "number of inputs: expected 3, got 2" in str(e.value)
+
+
+# ---------------------------------------------------------------------------- the paper's readings side by side
+def test_per_axis_tiles_tile_each_input_alone():
+    from myolearn.experiments.pilarski2013_readings import coder_for
+    from myolearn.experiments.presets.pilarski2013 import STATE
+
+    # by hand: d inputs x 2 resolutions x the tilings per resolution, plus the bias
+    for name, d in (("Full-Reactive ACRL", 7), ("EH-Predictive ACRL", 3), ("W-Predictive ACRL", 2)):
+        assert coder_for(STATE[name], (3, 5), 5, "per_axis").n_active == d * 2 * 5 + 1
+        assert coder_for(STATE[name], (3, 5), 5, "joint").n_active == acrl_coder(name).n_active == 11
+    from myolearn.experiments.presets.pilarski2013 import PRED_INPUTS
+
+    assert coder_for(PRED_INPUTS, (4, 9), 8, "per_axis").n_active == 6 * 2 * 8 + 1
+    with pytest.raises(ValueError, match="tiling"):
+        coder_for(PRED_INPUTS, (4, 9), 8, "diagonal")
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    x=st.lists(st.floats(0.0, 1.0), min_size=7, max_size=7),
+    y=st.lists(st.floats(0.0, 1.0), min_size=7, max_size=7),
+    moved=st.sets(st.integers(0, 6)),
+)
+def test_per_axis_features_of_an_input_depend_on_it_alone(x, y, moved):
+    """Per axis, each input's 2 x 5 active tiles depend on that input alone: two observations that agree on
+    k inputs share at least the bias and those k inputs' 10 tiles each."""
+    from myolearn.experiments.pilarski2013_readings import coder_for
+    from myolearn.experiments.presets.pilarski2013 import RANGES, STATE
+
+    names = STATE["Full-Reactive ACRL"]
+    lo = np.array([RANGES[n][0] for n in names])
+    hi = np.array([RANGES[n][1] for n in names])
+    a = lo + np.array(x) * (hi - lo)
+    b = a.copy()
+    for i in moved:
+        b[i] = lo[i] + y[i] * (hi[i] - lo[i])
+    per = coder_for(names, (3, 5), 5, "per_axis")
+    fa, fb = set(per.indices(a).tolist()), set(per.indices(b).tolist())
+    assert len(fa) == 71 and len(fa & fb) >= 1 + 10 * (7 - len(moved))
+
+
+def test_the_readings_run_beside_the_presets(short_run):
+    cfg, out, m = short_run
+    assert cfg.readings == ["per_axis_tiles", "printed_trace_decay"]
+    r = m["readings"]
+    assert list(r) == ["joint tiles, gamma_lambda decay (this run)", "per_axis_tiles", "printed_trace_decay"]
+    this = r["joint tiles, gamma_lambda decay (this run)"]
+    assert this["online"]["W-Predictive ACRL"]["last_median"] == m["online"]["W-Predictive ACRL"]["last_median"]
+    for name in ("per_axis_tiles", "printed_trace_decay"):
+        assert sorted(r[name]["acrl_ranking_online"]) == sorted(ACRL)
+        # the same users: Direct W-Reactive, which learns nothing and reads no prediction, is unchanged
+        assert r[name]["online"]["Direct W-Reactive"]["last_mean"] == pytest.approx(
+            this["online"]["Direct W-Reactive"]["last_mean"], rel=1e-12
+        )
+        # another reading, another learner: the ACRL results differ
+        assert r[name]["online"]["W-Predictive ACRL"]["last_mean"] != this["online"]["W-Predictive ACRL"]["last_mean"]
+    # the printed decay keeps the predictions' traces 1/0.97 longer: Direct W-Predictive (the prediction alone)
+    # changes too; per-axis tiles change the predictions' features, so it changes there as well
+    assert (
+        r["printed_trace_decay"]["online"]["Direct W-Predictive"]["last_mean"]
+        != this["online"]["Direct W-Predictive"]["last_mean"]
+    )
+    html = (out / "report.html").read_text()
+    assert "readings side by side" in html and "per_axis_tiles" in html
+
+
+def test_a_run_of_another_reading_saves_no_preset_checkpoints():
+    from myolearn.experiments.pilarski2013_readings import acrl_learner_for, is_preset_reading, prediction_learners
+
+    cfg = Config2013.quick(trace_decay="lambda")
+    assert not is_preset_reading(cfg) and is_preset_reading(Config2013())
+    coder, horde = prediction_learners(cfg)
+    assert horde.trace_decay == "lambda" and coder.n_active == 17
+    ac = acrl_learner_for(cfg, "W-Predictive ACRL", 0, cfg.alpha_sigma)
+    assert ac.trace_decay == "lambda" and ac.tiles.n_active == 11
+    per = cfg.with_updates(tiling="per_axis", trace_decay="gamma_lambda")
+    assert prediction_learners(per)[0].n_active == 97 and prediction_learners(per)[1].trace_decay == "gamma_lambda"
+    assert acrl_learner_for(per, "W-Predictive ACRL", 0, 0.5).tiles.n_active == 21
+    with pytest.raises(ConfigError, match="readings"):
+        Config2013.load({"readings": ["no such reading"]})

@@ -67,12 +67,21 @@ CASES: dict[type[ReplicationConfig], dict[str, tuple[tuple, tuple]]] = {
         "stage_steps": ((2.5, INT), (-1, GE0)),
         "trace_decay": (("0.01", NUM), (1.0, LT1)),
         "long_trace_decay": ((False, NUM), (-0.5, GE0)),
-        "dataset": ((1, "input should be 'myo_readings' or 'dymnz'"),
-                    ("ninapro", "input should be 'myo_readings' or 'dymnz'")),
+        "dataset": (
+            (1, "input should be 'myo_readings' or 'dymnz'"),
+            ("ninapro", "input should be 'myo_readings' or 'dymnz'"),
+        ),
         "movement": ((5, STR), ("flx ext", "string should match pattern '^[A-Z]+$'")),
         "data": ((5, STR), ("", "string should have at least 1 character")),
+        "participant": ((5, STR), ("12 34", "string should match pattern '^[A-Za-z0-9_]+$'")),
+        "channels": ((3, "input should be 'chosen' or 'fixed'"), ("auto", "input should be 'chosen' or 'fixed'")),
     },
     Config2013: {
+        "tiling": ((3, "input should be 'joint' or 'per_axis'"), ("diagonal", "input should be 'joint' or 'per_axis'")),
+        "trace_decay": (
+            (None, "input should be 'gamma_lambda' or 'lambda'"),
+            ("gamma", "input should be 'gamma_lambda' or 'lambda'"),
+        ),
         "experiment": ((None, other("pilarski2013")), ("vasan2017", other("pilarski2013"))),
         "alpha_v": (("0.1", NUM), (0, GT0)),
         "alpha_mu": ((True, NUM), (-0.005, GT0)),
@@ -120,17 +129,94 @@ CASES: dict[type[ReplicationConfig], dict[str, tuple[tuple, tuple]]] = {
         "data": ((5, NO_DATA), ("../shared/data", NO_DATA)),
     },
 }
-ROWS = [(model, key, kind, value, msg) for model, fields in CASES.items() for key, cases in fields.items()
-        for kind, (value, msg) in zip(("wrong type", "out of range"), cases, strict=True)]
+ROWS = [
+    (model, key, kind, value, msg)
+    for model, fields in CASES.items()
+    for key, cases in fields.items()
+    for kind, (value, msg) in zip(("wrong type", "out of range"), cases, strict=True)
+]
+
+
+#: fields that are objects or lists of choices: their errors name the key inside (``trainer.hold``, ``readings[0]``)
+NESTED = {Config2011: {"trainer", "study", "all_participants"}, Config2013: {"readings"}, ConfigVasan: set()}
 
 
 @pytest.mark.parametrize("model", list(CASES), ids=lambda m: m.__name__)
 def test_the_table_covers_every_field(model):
-    assert set(CASES[model]) == set(model.model_fields)
+    assert set(CASES[model]) | NESTED[model] == set(model.model_fields)
 
 
-@pytest.mark.parametrize(("model", "key", "kind", "value", "msg"), ROWS,
-                         ids=[f"{m.__name__}.{k}-{kind.replace(' ', '_')}" for m, k, kind, _, _ in ROWS])
+def test_nested_keys_are_refused_naming_the_key_inside():
+    cases = [
+        (Config2011, {"trainer": 5}, "trainer", "config key 'trainer': must be a JSON object, not a JSON number"),
+        (
+            Config2011,
+            {"trainer": {"hold_negative": True}},
+            "trainer",
+            "config key 'trainer': value error, hold_negative needs hold (a held '-' key beside the held '+')",
+        ),
+        (
+            Config2011,
+            {"trainer": {"inconsistency": 1.5}},
+            "trainer.inconsistency",
+            "config key 'trainer.inconsistency': input should be less than or equal to 1, got 1.5",
+        ),
+        (
+            Config2011,
+            {"trainer": {"hold": True, "holds": 3}},
+            "trainer.holds",
+            "config key 'trainer.holds': unknown key (known: hold, hold_negative, inconsistency, min_key, "
+            "on_target_rate, press_rate, reaction_median, reaction_spread, refractory, repeat_delay, repeat_rate)",
+        ),
+        (
+            Config2011,
+            {"study": {"heat_x": "lambda_", "heat_y": "lambda_"}},
+            "study",
+            "config key 'study': value error, heat_x and heat_y are both 'lambda_'",
+        ),
+        (
+            Config2011,
+            {"study": {"steps": 0}},
+            "study.steps",
+            "config key 'study.steps': input should be greater than or equal to 1, got 0",
+        ),
+        (
+            Config2011,
+            {"all_participants": "yes"},
+            "all_participants",
+            "config key 'all_participants': input should be a valid boolean, got \"yes\"",
+        ),
+        (
+            Config2011,
+            {"all_participants": True},
+            None,
+            "the configuration: value error, participant and "
+            "all_participants choose myo_readings recordings: they need data (and dataset 'myo_readings')",
+        ),
+        (
+            Config2013,
+            {"readings": "per_axis_tiles"},
+            "readings",
+            "config key 'readings': input should be a valid array, got \"per_axis_tiles\"",
+        ),
+        (
+            Config2013,
+            {"readings": ["x"]},
+            "readings[0]",
+            "config key 'readings[0]': input should be 'per_axis_tiles' or 'printed_trace_decay', got \"x\"",
+        ),
+    ]
+    for model, data, key, msg in cases:
+        with pytest.raises(ConfigError) as e:
+            load_config(model, data)
+        assert (e.value.key, str(e.value)) == (key, msg)
+
+
+@pytest.mark.parametrize(
+    ("model", "key", "kind", "value", "msg"),
+    ROWS,
+    ids=[f"{m.__name__}.{k}-{kind.replace(' ', '_')}" for m, k, kind, _, _ in ROWS],
+)
 def test_each_key_refuses_a_wrong_type_and_an_out_of_range_value(model, key, kind, value, msg, tmp_path):
     with pytest.raises(ConfigError) as e:
         load_config(model, {key: value})
@@ -143,9 +229,11 @@ def test_each_key_refuses_a_wrong_type_and_an_out_of_range_value(model, key, kin
     assert str(e.value) == f"{path}: config key {key!r}: {msg}, got {json.dumps(value)}"
 
 
-@pytest.mark.parametrize(("model", "parts"), [(Config2011, [AC2011Params]),
-                                               (Config2013, [Prediction2013Params, ACRL2013Params]),
-                                               (ConfigVasan, [VasanParams])], ids=lambda m: getattr(m, "__name__", ""))
+@pytest.mark.parametrize(
+    ("model", "parts"),
+    [(Config2011, [AC2011Params]), (Config2013, [Prediction2013Params, ACRL2013Params]), (ConfigVasan, [VasanParams])],
+    ids=lambda m: getattr(m, "__name__", ""),
+)
 def test_the_replications_learners_are_the_live_presets_by_default(model, parts):
     """A replication's learner parameters are the live presets' models, and by default their values."""
     cfg = model()
@@ -178,31 +266,62 @@ def test_a_config_of_another_experiment_is_refused_naming_it(mine, theirs, tmp_p
     with pytest.raises(ConfigError) as e:
         EXPERIMENTS[mine].configure(path)
     # the message names the key, this experiment and the other one
-    assert str(e.value).startswith(f"{path}: config key 'experiment': configures another experiment, not "
-                                   f"{mine!r}, got \"{theirs}\"")
+    assert str(e.value).startswith(
+        f"{path}: config key 'experiment': configures another experiment, not {mine!r}, got \"{theirs}\""
+    )
 
 
 def test_cross_field_ranges_name_their_key():
     cases = [
-        (Config2013, {"emg": "spliced"}, "config key 'data': emg 'spliced' needs the shared recordings folder, "
-                                         "got null"),
+        (
+            Config2013,
+            {"emg": "spliced"},
+            "config key 'data': emg 'spliced' needs the shared recordings folder, got null",
+        ),
+        (
+            Config2013,
+            {"data": "/somewhere"},
+            "config key 'data': emg 'synthetic' reads no recordings (set emg "
+            "'spliced' to splice real myo_readings segments), got \"/somewhere\"",
+        ),
         # 1 min at 30 Hz is 1800 steps: the last 3000 do not fit
-        (Config2013, {"learning_min": 1.0}, "config key 'last_steps': last_steps and bin_steps (100) must fit in "
-                                            "the 1800 steps of learning (learning_min x 60 x rate), got 3000"),
-        (Config2013, {"learning_min": 1.0, "last_steps": 500, "bin_steps": 2000},
-         "config key 'last_steps': last_steps and bin_steps (2000) must fit in the 1800 steps of learning "
-         "(learning_min x 60 x rate), got 500"),
+        (
+            Config2013,
+            {"learning_min": 1.0},
+            "config key 'last_steps': last_steps and bin_steps (100) must fit in "
+            "the 1800 steps of learning (learning_min x 60 x rate), got 3000",
+        ),
+        (
+            Config2013,
+            {"learning_min": 1.0, "last_steps": 500, "bin_steps": 2000},
+            "config key 'last_steps': last_steps and bin_steps (2000) must fit in the 1800 steps of learning "
+            "(learning_min x 60 x rate), got 500",
+        ),
         # 0.05 passes of 37800 learning steps: 1890 offline steps
-        (Config2013, {"offline_passes": 0.05}, "config key 'last_steps': must fit in the 1890 steps of the offline "
-                                               "study (offline_passes x the learning steps), got 3000"),
+        (
+            Config2013,
+            {"offline_passes": 0.05},
+            "config key 'last_steps': must fit in the 1890 steps of the offline "
+            "study (offline_passes x the learning steps), got 3000",
+        ),
         # 0.0002 min at 30 Hz: 0.36 of a step
-        (Config2013, {"prelearning_min": 0.0002}, "config key 'last_steps': pre-learning (prelearning_min x 60 x "
-                                                  "rate) gives no step, got 3000"),
+        (
+            Config2013,
+            {"prelearning_min": 0.0002},
+            "config key 'last_steps': pre-learning (prelearning_min x 60 x rate) gives no step, got 3000",
+        ),
         # 3 objects x 0.02 min x 60 s x 100 Hz = 360 steps, less than 5 / (1 - 0.99) = 500
-        (ConfigVasan, {"test_min": 0.02}, "config key 'test_min': the test's 360 steps must outlast 5 time scales "
-                                          "of the predictions (5 / (1 - gamma) = 500 steps), got 0.02"),
-        (ConfigVasan, {"camera_fps": 200.0}, "config key 'camera_fps': at most one frame a step (the rate, 100 Hz), "
-                                             "got 200.0"),
+        (
+            ConfigVasan,
+            {"test_min": 0.02},
+            "config key 'test_min': the test's 360 steps must outlast 5 time scales "
+            "of the predictions (5 / (1 - gamma) = 500 steps), got 0.02",
+        ),
+        (
+            ConfigVasan,
+            {"camera_fps": 200.0},
+            "config key 'camera_fps': at most one frame a step (the rate, 100 Hz), got 200.0",
+        ),
     ]
     for model, data, msg in cases:
         with pytest.raises(ConfigError) as e:
@@ -220,8 +339,12 @@ def test_updates_are_validated():
     assert (cfg.trials, cfg.learning_min, cfg.offline_passes) == (1, 8.0, 1.5)
     new = cfg.with_updates(seed=4, alpha_sigma=0.3)
     assert (new.seed, new.alpha_sigma, new.trials) == (4, 0.3, 1) and cfg.seed == 0  # a copy
-    for changes, key in (({"trials": 0}, "trials"), ({"seed": "4"}, "seed"), ({"gamma": 2.0}, "gamma"),
-                         ({"trails": 3}, "trails")):
+    for changes, key in (
+        ({"trials": 0}, "trials"),
+        ({"seed": "4"}, "seed"),
+        ({"gamma": 2.0}, "gamma"),
+        ({"trails": 3}, "trails"),
+    ):
         with pytest.raises(ConfigError) as e:
             cfg.with_updates(**changes)
         assert e.value.key == key and str(e.value).startswith(f"config key {key!r}: ")
@@ -235,7 +358,13 @@ def test_configure_is_the_command_lines_configuration(tmp_path):
     exp = experiment("pilarski2013")
     assert exp.configure() == Config2013() and exp.configure(quick=True) == Config2013.quick()
     assert exp.configure(quick=True, seed=3, trials=1) == Config2013.quick(seed=3, trials=1)
-    assert exp.configure(data=tmp_path).data == str(tmp_path)
+    with pytest.raises(ConfigError) as e:  # the synthetic EMG reads no data: no config records data it did not read
+        exp.configure(data=tmp_path)
+    assert str(e.value).startswith("--data: config key 'data': emg 'synthetic' reads no recordings")
+    spliced = tmp_path / "spliced.json"
+    spliced.write_text(json.dumps({"experiment": "pilarski2013", "emg": "spliced", "data": "/elsewhere"}))
+    assert exp.configure(spliced, data=tmp_path).data == str(tmp_path)
+    assert experiment("pilarski2011").configure(data=tmp_path).data == str(tmp_path)  # 2011 reads it
     with pytest.raises(ConfigError) as e:
         exp.configure(trials=0)
     assert str(e.value) == "--trials: config key 'trials': input should be greater than or equal to 1, got 0"
@@ -246,8 +375,9 @@ def test_configure_is_the_command_lines_configuration(tmp_path):
     assert exp.configure(path, trials=2) == Config2013.quick(seed=7, trials=2)  # the file, then the flags
     with pytest.raises(ConfigError, match="no such configuration file"):
         exp.configure(tmp_path / "missing.json")
-    with pytest.raises(ValueError, match="unknown experiment 'pilarski2012'; choose one of pilarski2011, "
-                                         "pilarski2013, vasan2017"):
+    with pytest.raises(
+        ValueError, match="unknown experiment 'pilarski2012'; choose one of pilarski2011, pilarski2013, vasan2017"
+    ):
         experiment("pilarski2012")
 
 
@@ -265,12 +395,34 @@ def test_the_table_of_experiments():
 
 def test_a_config_json_of_the_earlier_version_still_loads(tmp_path):
     """The dataclass of the earlier version wrote ``alpha_sigma_online`` and an empty ``extra``."""
-    old = {"experiment": "pilarski2013", "trials": 2, "seed": 0, "rate": 30.0, "prelearning_min": 1.7,
-           "learning_min": 8.0, "offline_passes": 1.5, "emg": "synthetic", "data": None, "alpha_v": 0.1,
-           "alpha_mu": 0.005, "alpha_sigma_online": 0.4, "alpha_sigma_offline": 0.25, "gamma": 0.96,
-           "lambda_w": 0.3, "lambda_v": 0.7, "sigma_min": 0.01, "hold_steps": 3, "lambda_p": 0.999, "gamma_p": 0.97,
-           "alpha_p": 0.3, "direct_gain": 10.0, "wrist_delay": 1 / 30, "bin_steps": 100, "last_steps": 3000,
-           "extra": {}}
+    old = {
+        "experiment": "pilarski2013",
+        "trials": 2,
+        "seed": 0,
+        "rate": 30.0,
+        "prelearning_min": 1.7,
+        "learning_min": 8.0,
+        "offline_passes": 1.5,
+        "emg": "synthetic",
+        "data": None,
+        "alpha_v": 0.1,
+        "alpha_mu": 0.005,
+        "alpha_sigma_online": 0.4,
+        "alpha_sigma_offline": 0.25,
+        "gamma": 0.96,
+        "lambda_w": 0.3,
+        "lambda_v": 0.7,
+        "sigma_min": 0.01,
+        "hold_steps": 3,
+        "lambda_p": 0.999,
+        "gamma_p": 0.97,
+        "alpha_p": 0.3,
+        "direct_gain": 10.0,
+        "wrist_delay": 1 / 30,
+        "bin_steps": 100,
+        "last_steps": 3000,
+        "extra": {},
+    }
     path = tmp_path / "config.json"
     path.write_text(json.dumps(old, indent=2))
     assert load_config(Config2013, path) == Config2013.quick(alpha_sigma=0.4)
@@ -282,8 +434,13 @@ def test_a_config_json_of_the_earlier_version_still_loads(tmp_path):
 finite = st.floats(allow_nan=False, allow_infinity=False)
 
 
-@given(alpha_v=finite.filter(lambda x: x > 0), gamma=st.floats(0, 1), seed=st.integers(0, 2**63 - 1),
-       trace=st.floats(0, 1, exclude_max=True), steps=st.integers(1, 10**12))
+@given(
+    alpha_v=finite.filter(lambda x: x > 0),
+    gamma=st.floats(0, 1),
+    seed=st.integers(0, 2**63 - 1),
+    trace=st.floats(0, 1, exclude_max=True),
+    steps=st.integers(1, 10**12),
+)
 def test_a_written_config_json_round_trips_2011(tmp_path_factory, alpha_v, gamma, seed, trace, steps):
     cfg = Config2011(alpha_v=alpha_v, gamma=gamma, seed=seed, trace_decay=trace, goal_steps=steps)
     path = tmp_path_factory.mktemp("c") / "config.json"
@@ -300,20 +457,45 @@ def test_a_written_config_json_round_trips_2013_and_vasan(tmp_path_factory, rate
         path = tmp_path_factory.mktemp("c") / "config.json"
         path.write_text(json.dumps(c.to_json(), indent=2, default=float) + "\n")
         back = load_config(type(c), path)
-        assert back == c and all(math.isclose(getattr(back, k), getattr(c, k), rel_tol=0, abs_tol=0)
-                                 for k in ("rate",))
+        assert back == c and all(math.isclose(getattr(back, k), getattr(c, k), rel_tol=0, abs_tol=0) for k in ("rate",))
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("name", "smallest"), [
-    ("pilarski2011", {"session_s": 10.0, "goal_steps": 1, "human_steps": 1, "stage_steps": 0}),
-    ("pilarski2013", {"trials": 1, "prelearning_min": 0.0003, "learning_min": 1.0, "offline_passes": 0.0006,
-                      "last_steps": 1, "bin_steps": 1}),
-    ("pilarski2013", {"trials": 1, "rate": 1.0, "prelearning_min": 1.0, "learning_min": 1.0, "last_steps": 10,
-                      "bin_steps": 10}),
-    ("vasan2017", {"rate": 10.0, "gamma": 0.5, "train_min": 0.5, "test_min": 0.01, "passes": 1, "camera_fps": 0.01,
-                   "frame_height": 20, "frame_width": 20}),
-], ids=["2011", "2013-one-step-pre-and-offline", "2013-1Hz", "vasan-10Hz"])
+@pytest.mark.parametrize(
+    ("name", "smallest"),
+    [
+        ("pilarski2011", {"session_s": 10.0, "goal_steps": 1, "human_steps": 1, "stage_steps": 0}),
+        (
+            "pilarski2013",
+            {
+                "trials": 1,
+                "prelearning_min": 0.0003,
+                "learning_min": 1.0,
+                "offline_passes": 0.0006,
+                "last_steps": 1,
+                "bin_steps": 1,
+            },
+        ),
+        (
+            "pilarski2013",
+            {"trials": 1, "rate": 1.0, "prelearning_min": 1.0, "learning_min": 1.0, "last_steps": 10, "bin_steps": 10},
+        ),
+        (
+            "vasan2017",
+            {
+                "rate": 10.0,
+                "gamma": 0.5,
+                "train_min": 0.5,
+                "test_min": 0.01,
+                "passes": 1,
+                "camera_fps": 0.01,
+                "frame_height": 20,
+                "frame_width": 20,
+            },
+        ),
+    ],
+    ids=["2011", "2013-one-step-pre-and-offline", "2013-1Hz", "vasan-10Hz"],
+)
 def test_the_smallest_valid_configurations_run(name, smallest, tmp_path):
     """What the ranges accept runs through to its report, without a warning (no mean of nothing)."""
     exp = EXPERIMENTS[name]
@@ -361,9 +543,16 @@ class Toy(Replication[ConfigToy]):
 
     def analyse(self, cfg, results):
         want = [c / (1 - cfg.gamma) for c, _ in results]
-        return {"predictions": [p for _, p in results], "claims": [
-            {"claim": "the prediction reaches c / (1 - gamma)", "held": all(
-                abs(p - w) < 1e-6 for (_, p), w in zip(results, want, strict=True)), "values": {"want": want}}]}
+        return {
+            "predictions": [p for _, p in results],
+            "claims": [
+                {
+                    "claim": "the prediction reaches c / (1 - gamma)",
+                    "held": all(abs(p - w) < 1e-6 for (_, p), w in zip(results, want, strict=True)),
+                    "values": {"want": want},
+                }
+            ],
+        }
 
     def tables(self, cfg, metrics):
         return [("Predictions", [{"trial": i + 1, "prediction": p} for i, p in enumerate(metrics["predictions"])])]
@@ -397,8 +586,10 @@ def test_a_fourth_paper_is_one_module(tmp_path, monkeypatch, capsys):
     cs = [1.0 + np.random.default_rng(4 * 1000 + k).random() for k in range(2)]
     assert m["predictions"] == pytest.approx([c / 0.1 for c in cs], rel=1e-9)
     assert m["claims"][0]["held"] is True
-    assert m["checkpoints"] == {"td.npz": {"preset": None, "cumulant": cs[0], "trial": 1, "learners": ["td"]},
-                                "td-trial2.npz": {"preset": None, "cumulant": cs[1], "trial": 2, "learners": ["td"]}}
+    assert m["checkpoints"] == {
+        "td.npz": {"preset": None, "cumulant": cs[0], "trial": 1, "learners": ["td"]},
+        "td-trial2.npz": {"preset": None, "cumulant": cs[1], "trial": 2, "learners": ["td"]},
+    }
     assert json.loads((out / "metrics.json").read_text()) == m
     assert load_config(ConfigToy, out / "config.json") == cfg
     td = load_learners(out / "checkpoints" / "td-trial2.npz")["td"]
@@ -406,11 +597,24 @@ def test_a_fourth_paper_is_one_module(tmp_path, monkeypatch, capsys):
     extra = read_checkpoint(out / "checkpoints" / "td.npz")[0]["extra"]
     assert extra == {"experiment": "toy", "preset": None, "cumulant": cs[0], "config": cfg.to_json()}
     page = (out / "report.html").read_text()
-    order = [page.index(s) for s in (Toy.title, Toy.paper.replace("'", "&#x27;"), "<h2>Predictions", "claims, checked",
-                                     "data:image/png;base64", "<h2>Checkpoints", "<h2>Parameters", "a fidelity note")]
+    order = [
+        page.index(s)
+        for s in (
+            Toy.title,
+            Toy.paper.replace("'", "&#x27;"),
+            "<h2>Predictions",
+            "claims, checked",
+            "data:image/png;base64",
+            "<h2>Checkpoints",
+            "<h2>Parameters",
+            "a fidelity note",
+        )
+    ]
     assert order == sorted(order)  # tables, claims, figures, checkpoints, parameters, notes
-    assert printed == ["trial 1: {:.4f}\ntrial 2: {:.4f}\nclaims: 1 of 1 held\n  HELD      the prediction reaches "
-                       "c / (1 - gamma)".format(*m["predictions"])]
+    assert printed == [
+        "trial 1: {:.4f}\ntrial 2: {:.4f}\nclaims: 1 of 1 held\n  HELD      the prediction reaches "
+        "c / (1 - gamma)".format(*m["predictions"])
+    ]
 
 
 def test_the_driver_refuses_what_cannot_run(tmp_path):

@@ -31,7 +31,7 @@ def test_papers_configuration():
 def test_discounted_returns_equal_their_definition(c, gamma):
     G = discounted_returns(np.array(c), gamma)
     for t in range(len(c)):  # G_t = sum_k gamma^k c_{t+1+k}, to the recording's end
-        assert G[t] == pytest.approx(sum(gamma**k * x for k, x in enumerate(c[t + 1:])), rel=1e-9, abs=1e-9)
+        assert G[t] == pytest.approx(sum(gamma**k * x for k, x in enumerate(c[t + 1 :])), rel=1e-9, abs=1e-9)
 
 
 def test_discounted_returns_by_hand():
@@ -67,9 +67,11 @@ def short_run(tmp_path_factory):
 
 #: what the replication gave on ``short_run``'s configuration before the experiment driver (commit 795bac9):
 #: joint -> test RMSE against the true return, with and without vision
-RECORDED_VASAN = {"wrist_rotation": (0.2801650052831755, 0.40002733317346484),
-                  "wrist_flexion": (0.16430792682891823, 0.22473220997527732),
-                  "hand": (0.22457422177171335, 0.24818425032960117)}
+RECORDED_VASAN = {
+    "wrist_rotation": (0.2801650052831755, 0.40002733317346484),
+    "wrist_flexion": (0.16430792682891823, 0.22473220997527732),
+    "hand": (0.22457422177171335, 0.24818425032960117),
+}
 
 
 def test_the_metrics_are_those_of_the_code_before_the_driver(short_run):
@@ -77,20 +79,38 @@ def test_the_metrics_are_those_of_the_code_before_the_driver(short_run):
     for joint, (vision, without) in RECORDED_VASAN.items():
         assert m["joints"][joint]["vision"]["rmse_vs_return"] == pytest.approx(vision, rel=1e-9), joint
         assert m["joints"][joint]["no_vision"]["rmse_vs_return"] == pytest.approx(without, rel=1e-9), joint
-    assert m["class_accuracy"] == [1.0] and m["minutes_to_accurate"] == 0.0
-    assert [c["held"] for c in m["claims"]] == [False, True]
+    assert m["class_accuracy"] == [1.0]
+    # 30 s blocks are shorter than the 1-min windows: no object's predictions are "accurate" yet (before issue 12
+    # the check read the first block alone and gave 0.0 min)
+    assert m["minutes_to_accurate"] == {
+        "per_object": {"blue ball": None, "red sponge": None, "yellow ball": None},
+        "all_objects": None,
+    }
+    assert [c["held"] for c in m["claims"]] == [False, True, False]
+    assert "not the paper's" in m["claims"][2]["claim"]  # the with/without-vision comparison is the project's
+    for c in m["claims"]:
+        assert {"paper", "threshold", "here"} <= set(c["values"]), c["claim"]
+    # anticipation, by hand: each joint's prediction beats the constant (the test return's mean), 0.280 < 0.376 ...
+    for j in RECORDED_VASAN:
+        assert m["joints"][j]["vision"]["rmse_vs_return"] < m["joints"][j]["constant_rmse"]
 
 
 def _live(cfg: ConfigVasan, vision: bool):
-    return load_live_config({"preset": "vasan2017/lfd", "input": {"kind": "simulated", "minutes": 0.1},
-                             "controller": {"learner": cfg.part(VasanParams).to_json(), "vision": vision}})
+    return load_live_config(
+        {
+            "preset": "vasan2017/lfd",
+            "input": {"kind": "simulated", "minutes": 0.1},
+            "controller": {"learner": cfg.part(VasanParams).to_json(), "vision": vision},
+        }
+    )
 
 
 def test_checkpoints_are_the_live_presets_learners(short_run):
     cfg, out, m = short_run
     files = {"vision.npz": True, "no-vision.npz": False}
-    assert {f: (d["preset"], d["vision"]) for f, d in m["checkpoints"].items()} == \
-        {f: ("vasan2017/lfd", v) for f, v in files.items()}
+    assert {f: (d["preset"], d["vision"]) for f, d in m["checkpoints"].items()} == {
+        f: ("vasan2017/lfd", v) for f, v in files.items()
+    }
     assert sorted(p.name for p in (out / "checkpoints").iterdir()) == sorted(files)
     states = {}
     for file, vision in files.items():

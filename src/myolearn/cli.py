@@ -30,10 +30,18 @@ def _cmd_replicate(args: argparse.Namespace) -> int:
     from .experiments import experiment
 
     exp = experiment(args.name)
-    cfg = exp.configure(args.config, quick=args.quick, seed=args.seed, trials=args.trials, data=args.data)
+    cfg = exp.configure(
+        args.config,
+        quick=args.quick,
+        seed=args.seed,
+        trials=args.trials,
+        data=args.data,
+        participant=args.participant,
+        all_participants=args.participants == "all",
+    )
     out = Path(args.out) if args.out else Path("runs") / f"{args.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     t0 = time.time()
-    exp.run(cfg, out, progress=not args.no_progress)
+    exp.run(cfg, out, progress=not args.no_progress, force=args.force)
     print(f"report: {out / 'report.html'}  ({time.time() - t0:.0f} s)")
     return 0
 
@@ -42,6 +50,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     args.name = "pilarski2013"
     args.config = None
     args.data = None
+    args.participant, args.participants = None, None
     return _cmd_replicate(args)
 
 
@@ -75,8 +84,12 @@ def _cmd_live(args: argparse.Namespace) -> int:
         overrides["preset"] = args.preset
     if args.input is not None:
         overrides["input"] = _input_override(args.input)
-    for key, value in (("duration", args.duration), ("input.speed", args.speed), ("input.seed", args.seed),
-                       ("save", args.save)):
+    for key, value in (
+        ("duration", args.duration),
+        ("input.speed", args.speed),
+        ("input.seed", args.seed),
+        ("save", args.save),
+    ):
         if value is not None:
             overrides[key] = value
     if args.record is not None:
@@ -122,46 +135,71 @@ def build_parser() -> argparse.ArgumentParser:
     from .experiments import EXPERIMENTS
 
     p = argparse.ArgumentParser(
-        prog="myolearn",
-        description="Real-time prediction and control learning for myoelectric prostheses.",
+        prog="myolearn", description="Real-time prediction and control learning for myoelectric prostheses."
     )
     p.add_argument("--version", action="version", version=f"myolearn {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
-    b = sub.add_parser("bench", help="measure the learners' speed and memory (writes JSON with --json)",
-                       description="Benchmarks of the learning core, each with an in-process baseline.")
+    b = sub.add_parser(
+        "bench",
+        help="measure the learners' speed and memory (writes JSON with --json)",
+        description="Benchmarks of the learning core, each with an in-process baseline.",
+    )
     b.add_argument("--json", metavar="FILE", help="write the figures to FILE as JSON")
     b.add_argument("--quick", action="store_true", help="fewer, shorter repeats (a smoke run)")
     b.add_argument("--only", action="append", metavar="NAME", help="run only this figure (repeatable)")
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     b.set_defaults(func=_cmd_bench)
 
-    r = sub.add_parser("replicate", help="run a paper's protocol and write a report",
-                       description="Run one of the papers' experiments and write report.html, the figures, "
-                                   "metrics.json and config.json into the run folder.")
+    r = sub.add_parser(
+        "replicate",
+        help="run a paper's protocol and write a report",
+        description="Run one of the papers' experiments and write report.html, the figures, "
+        "metrics.json and config.json into the run folder.",
+    )
     r.add_argument("name", choices=list(EXPERIMENTS), metavar="NAME", help=f"one of {', '.join(EXPERIMENTS)}")
     r.add_argument("--quick", action="store_true", help="shorter phases and fewer trials")
     r.add_argument("--data", metavar="DIR", help="the shared recordings folder (real EMG instead of simulated)")
     r.add_argument("--out", metavar="DIR", help="run folder (default runs/NAME-TIME)")
+    r.add_argument("--force", action="store_true", help="replace the earlier run in --out (refused without it)")
+    r.add_argument(
+        "--participant",
+        metavar="ID",
+        help="pilarski2011 --data: the myo_readings participant "
+        "(sessions 1-2 train, 3 tests; default: the first found)",
+    )
+    r.add_argument(
+        "--participants",
+        choices=["all"],
+        help="pilarski2011 --data: every participant found, with a per-participant table (median and IQR)",
+    )
     r.add_argument("--seed", type=int, help="random seed")
     r.add_argument("--trials", type=int, help="number of trials")
     r.add_argument("--config", metavar="FILE", help="a config.json from an earlier run, to rerun it")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_replicate)
 
-    lv = sub.add_parser("live", help="run one of the papers' systems live (a preset) on a person or a recording",
-                        description="Run a preset (one of the papers' systems) at its rate on a source (the simulated "
-                                    "subject, a recording, LSL), an arm (simulated or Dynamixel), with recording, "
-                                    "LSL publishing and the trainer's console. --config FILE overrides any part "
-                                    "(myolearn schema live prints every key). Ctrl-C or SIGTERM stops safely.")
+    lv = sub.add_parser(
+        "live",
+        help="run one of the papers' systems live (a preset) on a person or a recording",
+        description="Run a preset (one of the papers' systems) at its rate on a source (the simulated "
+        "subject, a recording, LSL), an arm (simulated or Dynamixel), with recording, "
+        "LSL publishing and the trainer's console. --config FILE overrides any part "
+        "(myolearn schema live prints every key). Ctrl-C or SIGTERM stops safely.",
+    )
     lv.add_argument("--list-presets", action="store_true", help="print the presets' names, one a line")
     lv.add_argument("--preset", metavar="NAME", help="the preset (default pilarski2011/goal; see --list-presets)")
     lv.add_argument("--config", metavar="FILE", help="a JSON configuration (flags override it)")
-    lv.add_argument("--input", metavar="SPEC", help="simulated (default), lsl, lsl:type=T, lsl:name=N, or a "
-                                                    "recording to play back (a session folder, a bag, an .xdf file)")
+    lv.add_argument(
+        "--input",
+        metavar="SPEC",
+        help="simulated (default), lsl, lsl:type=T, lsl:name=N, or a "
+        "recording to play back (a session folder, a bag, an .xdf file)",
+    )
     lv.add_argument("--duration", type=float, metavar="S", help="seconds of session time (default: until stopped)")
-    lv.add_argument("--speed", type=float, metavar="X", help="run X times faster than real time (simulated and "
-                                                            "recorded inputs)")
+    lv.add_argument(
+        "--speed", type=float, metavar="X", help="run X times faster than real time (simulated and recorded inputs)"
+    )
     lv.add_argument("--seed", type=int, help="the simulated subject's seed")
     lv.add_argument("--record", metavar="DIR", help="record every stream into this session folder")
     lv.add_argument("--save", metavar="FILE", help="write the learners' checkpoint here when the run ends")
@@ -171,16 +209,24 @@ def build_parser() -> argparse.ArgumentParser:
     lv.add_argument("--token", metavar="T", help="the console's access token (needed on any address but loopback)")
     lv.set_defaults(func=_cmd_live)
 
-    sc = sub.add_parser("schema", help="print the JSON Schema of a configuration (for editors)",
-                        description="Print the JSON Schema of a configuration file.")
-    sc.add_argument("name", choices=("live", *EXPERIMENTS), help="which configuration: live, or a replication's "
-                                                                    "config.json")
+    sc = sub.add_parser(
+        "schema",
+        help="print the JSON Schema of a configuration (for editors)",
+        description="Print the JSON Schema of a configuration file.",
+    )
+    sc.add_argument(
+        "name", choices=("live", *EXPERIMENTS), help="which configuration: live, or a replication's config.json"
+    )
     sc.set_defaults(func=_cmd_schema)
 
-    d = sub.add_parser("demo", help="the 2013 comparison on the embedded simulated subject (no data needed)",
-                       description="Pilarski, Dick and Sutton 2013: five wrist controllers, online and offline.")
+    d = sub.add_parser(
+        "demo",
+        help="the 2013 comparison on the embedded simulated subject (no data needed)",
+        description="Pilarski, Dick and Sutton 2013: five wrist controllers, online and offline.",
+    )
     d.add_argument("--quick", action="store_true", help="shorter phases and fewer trials")
     d.add_argument("--out", metavar="DIR", help="run folder (default runs/pilarski2013-TIME)")
+    d.add_argument("--force", action="store_true", help="replace the earlier run in --out")
     d.add_argument("--seed", type=int, help="random seed")
     d.add_argument("--trials", type=int, help="number of trials (default 4, as in the paper)")
     d.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -1,20 +1,41 @@
-"""A simulated human trainer for the 2011 experiment (sparse +/- key presses).
+"""A simulated human trainer for the 2011 experiment: +/- key presses, with the behaviours a person can choose.
 
-The model: the trainer watches the arm and its target pose as they were
-``reaction`` seconds ago (log-normal, median 0.5 s, drawn per press), and
-presses at most once per ``refractory`` s (0.4 s), at a rate of
-``press_rate`` presses per second while something deserves comment:
+The trainer watches the arm and its target pose as they were a reaction
+time ago and judges every joint together: the arm is **on target** when
+every joint is within ``tolerance`` (0.1 rad) of its target, and **closing
+in** when its largest error shrinks faster than ``progress`` rad/s (over
+the last 50 ms it saw). Presses are ``+reward`` (+0.5) for approval and
+``-reward`` for disapproval; between presses the reward is 0 and the
+learner sees the presses through :class:`~myolearn.control.HumanRewardTrace`.
 
-* ``+0.5`` when every joint is within ``tolerance`` (0.1 rad) of its target,
-  or is clearly moving toward it (the error shrinking faster than
-  ``progress`` rad/s);
-* ``-0.5`` when the arm is off target and not getting closer;
-* with probability ``inconsistency`` (10 %) a press has the wrong sign, and
-  while the arm rests on target the trainer comments only a quarter as often
-  (people tire of approving a correct pose).
+Two ways of pressing (``hold``):
 
-Between presses the reward is 0; the learner sees the presses through
-:class:`~myolearn.control.HumanRewardTrace`.
+* **discrete presses** (``hold=False``, the default and the earlier model):
+  while something deserves comment the trainer presses at ``press_rate``
+  presses per second (1.5), at most once per ``refractory`` s (0.4): ``+``
+  when the arm is on target or closing in, ``-`` otherwise. While the arm
+  rests on target the rate is ``on_target_rate`` times that (0.25: people
+  tire of approving a correct pose; 1.0: approval of held poses at full
+  rate). The reaction time is drawn for every decision (log-normal, median
+  ``reaction`` s, spread ``reaction_spread``).
+* **a held key** (``hold=True``): the trainer holds ``+`` down while the
+  arm is closing in, and while it rests on target if ``on_target_rate`` is
+  1 (it keeps approving a held pose); the key-down is one press and, held
+  for ``repeat_delay`` s (0.5), the key auto-repeats at ``repeat_rate``
+  presses per second (30), as a keyboard does. The key goes down and up a
+  reaction time after what it responds to (one reaction time drawn per
+  change), and stays down or up at least ``min_key`` s (0.15: a person
+  does not tap faster than about 7 times a second). When the arm rests on target and ``on_target_rate`` < 1 the key
+  is released and approval is the discrete presses' at ``on_target_rate``
+  times ``press_rate``; away from the target and not closing in,
+  disapproval is discrete ``-`` presses as above, or with ``hold_negative``
+  a held ``-`` key.
+
+With probability ``inconsistency`` (10 %) a decision has the wrong sign: a
+discrete press, or a whole hold (the wrong key held down).
+
+A reaction time of 0 sees the current step. Every behaviour is a
+constructor argument, so a study can vary it (:mod:`myolearn.experiments.human_reward`).
 """
 
 from __future__ import annotations
@@ -25,45 +46,207 @@ import numpy as np
 
 __all__ = ["SimulatedTrainer"]
 
+#: steps over which "closing in" compares the error (10 steps: 50 ms at 200 Hz)
+CLOSING_STEPS = 10
+
 
 class SimulatedTrainer:
-    """Sparse, delayed, sometimes inconsistent +/-0.5 rewards (see the module docstring)."""
+    """Delayed, sometimes inconsistent +/-0.5 key presses (see the module docstring).
 
-    def __init__(self, dt: float = 0.005, seed: int = 0, tolerance: float = 0.1, reward: float = 0.5,
-                 press_rate: float = 1.5, refractory: float = 0.4, reaction_median: float = 0.5,
-                 inconsistency: float = 0.1, progress: float = 0.2) -> None:
+    Parameters
+    ----------
+    dt : float
+        s per step (the learner's rate).
+    seed : int
+        The trainer's random generator.
+    tolerance : float
+        rad: every joint within it is "on target".
+    reward : float
+        The value of a press (+/-).
+    press_rate : float
+        Discrete presses per second while something deserves comment.
+    refractory : float
+        s: at least this between two discrete presses.
+    reaction_median : float
+        s, the reaction time's median (0: none); log-normal with ``reaction_spread``.
+    inconsistency : float
+        Probability that a decision has the wrong sign, in [0, 1].
+    progress : float
+        rad/s: the error shrinking faster than this is "closing in".
+    on_target_rate : float
+        The rate of approval while the arm rests on target, as a fraction of the full rate, in [0, 1].
+    hold : bool
+        Approve with a held, auto-repeating key instead of discrete presses.
+    repeat_delay : float
+        s a key is held before it auto-repeats.
+    repeat_rate : float
+        Auto-repeated presses per second.
+    reaction_spread : float
+        The reaction time's log-normal spread (the sigma of its logarithm).
+    min_key : float
+        s a held key stays down, or up, at least.
+    hold_negative : bool
+        With ``hold``: hold ``-`` down too, while the arm is away from its target and not closing in.
+
+    Attributes
+    ----------
+    presses : int
+        Presses so far (each auto-repeat counts).
+    holds : int
+        Key-downs of the held key so far.
+    """
+
+    def __init__(
+        self,
+        dt: float = 0.005,
+        seed: int = 0,
+        tolerance: float = 0.1,
+        reward: float = 0.5,
+        press_rate: float = 1.5,
+        refractory: float = 0.4,
+        reaction_median: float = 0.5,
+        inconsistency: float = 0.1,
+        progress: float = 0.2,
+        *,
+        on_target_rate: float = 0.25,
+        hold: bool = False,
+        repeat_delay: float = 0.5,
+        repeat_rate: float = 30.0,
+        reaction_spread: float = 0.3,
+        min_key: float = 0.15,
+        hold_negative: bool = False,
+    ) -> None:
+        checks = {
+            "dt": (dt, 0.0, None, False),
+            "press_rate": (press_rate, 0.0, None, True),
+            "refractory": (refractory, 0.0, None, True),
+            "reaction_median": (reaction_median, 0.0, 3.0, True),
+            "inconsistency": (inconsistency, 0.0, 1.0, True),
+            "on_target_rate": (on_target_rate, 0.0, 1.0, True),
+            "repeat_delay": (repeat_delay, 0.0, None, True),
+            "repeat_rate": (repeat_rate, 0.0, None, False),
+            "reaction_spread": (reaction_spread, 0.0, None, True),
+            "tolerance": (tolerance, 0.0, None, False),
+            "min_key": (min_key, 0.0, None, True),
+        }
+        for name, (v, lo, hi, closed) in checks.items():
+            v = float(v)
+            if not np.isfinite(v) or v < lo or (v == lo and not closed) or (hi is not None and v > hi):
+                rng = f"[{lo:g}, {hi:g}]" if hi is not None else (f">= {lo:g}" if closed else f"> {lo:g}")
+                raise ValueError(f"SimulatedTrainer: {name} must be {rng}, got {v}")
         self.dt = float(dt)
         self.rng = np.random.default_rng(seed)
         self.tolerance, self.reward = float(tolerance), float(reward)
         self.press_rate, self.refractory = float(press_rate), float(refractory)
-        self.reaction_median, self.inconsistency, self.progress = reaction_median, inconsistency, progress
-        self._hist: deque = deque(maxlen=int(3.0 / self.dt) + 2)
+        self.reaction_median, self.inconsistency, self.progress = (
+            float(reaction_median),
+            float(inconsistency),
+            float(progress),
+        )
+        self.on_target_rate, self.hold, self.hold_negative = float(on_target_rate), bool(hold), bool(hold_negative)
+        self.repeat_delay, self.repeat_period = float(repeat_delay), 1.0 / float(repeat_rate)
+        self.reaction_spread, self.min_key = float(reaction_spread), float(min_key)
+        self._key_at = -np.inf  # when the key last went down or up
+        self._hist: deque = deque(maxlen=int(3.0 / self.dt) + 2)  # 3 s seen: the longest reaction
         self._last_press = -np.inf
         self.t = 0.0
         self.presses = 0
+        self.holds = 0
+        self._key = 0.0  # the key the trainer means to hold: +1, -1 or 0 (none)
+        self._held = 0.0  # the key actually held (the wrong one with probability inconsistency)
+        self._next_repeat = np.inf
+        self._lag = self._draw_lag() if self.hold else 0
+
+    def params(self) -> dict:
+        """The trainer's behaviour (JSON values)."""
+        return {
+            "tolerance": self.tolerance,
+            "reward": self.reward,
+            "press_rate": self.press_rate,
+            "refractory": self.refractory,
+            "reaction_median": self.reaction_median,
+            "inconsistency": self.inconsistency,
+            "progress": self.progress,
+            "on_target_rate": self.on_target_rate,
+            "hold": self.hold,
+            "repeat_delay": self.repeat_delay,
+            "repeat_rate": 1.0 / self.repeat_period,
+            "reaction_spread": self.reaction_spread,
+            "min_key": self.min_key,
+            "hold_negative": self.hold_negative,
+        }
+
+    def _draw_lag(self) -> int:
+        """A reaction time, in steps."""
+        if self.reaction_median == 0:
+            return 0
+        return int(self.rng.lognormal(np.log(self.reaction_median), self.reaction_spread) / self.dt)
+
+    def _seen(self, lag: int) -> tuple[bool, bool] | None:
+        """(on target, closing in) as seen ``lag`` steps ago; None before enough has been seen."""
+        if lag + CLOSING_STEPS >= len(self._hist):
+            return None
+        err = self._hist[-1 - lag]
+        before = self._hist[-1 - lag - CLOSING_STEPS]
+        return err <= self.tolerance, (before - err) / (CLOSING_STEPS * self.dt) > self.progress
+
+    def _press(self, r: float) -> float:
+        self.presses += 1
+        return r
 
     def __call__(self, angles, targets) -> float:
-        """Observe this step's arm and target; returns 0 or a key press (+/-0.5)."""
+        """Observe this step's arm and target (rad); returns 0 or a key press (+/-``reward``)."""
         a, g = np.asarray(angles, float), np.asarray(targets, float)
         if not (np.isfinite(a).all() and np.isfinite(g).all()):
             raise ValueError("SimulatedTrainer: angles and targets must be finite")
         self.t += self.dt
         self._hist.append(float(np.max(np.abs(a - g))))
+        if self.hold:
+            return self._holding()
+        return self._discrete(None)
+
+    def _discrete(self, seen: tuple[bool, bool] | None) -> float:
+        """A discrete press, or 0 (``seen``: the hold logic's view, or None to draw a reaction time now)."""
         if self.t - self._last_press < self.refractory:
             return 0.0
-        lag = int(self.rng.lognormal(np.log(self.reaction_median), 0.3) / self.dt)
-        if lag + 10 >= len(self._hist):
-            return 0.0
-        err = self._hist[-1 - lag]
-        before = self._hist[-1 - lag - 10]
-        closing = (before - err) / (10 * self.dt) > self.progress
-        on = err <= self.tolerance
-        rate = self.press_rate * (0.25 if on else 1.0)
+        if seen is None:
+            seen = self._seen(self._draw_lag() if self.reaction_median > 0 else 0)
+            if seen is None:
+                return 0.0
+        on, closing = seen
+        rate = self.press_rate * (self.on_target_rate if on else 1.0)
         if self.rng.random() >= rate * self.dt:
             return 0.0
         r = self.reward if (on or closing) else -self.reward
         if self.rng.random() < self.inconsistency:
             r = -r
         self._last_press = self.t
-        self.presses += 1
-        return r
+        return self._press(r)
+
+    def _holding(self) -> float:
+        seen = self._seen(self._lag)
+        if seen is None:
+            return 0.0
+        on, closing = seen
+        if closing or (on and self.on_target_rate >= 1.0):
+            want = 1.0
+        elif not on and self.hold_negative:
+            want = -1.0
+        else:
+            want = 0.0
+        if want != self._key and self.t - self._key_at >= self.min_key - 1e-12:  # the key changes
+            self._key, self._key_at, self._lag = want, self.t, self._draw_lag()
+            self._held = 0.0
+            if want != 0.0:  # key down: one press now, auto-repeat after repeat_delay
+                self._held = -want if self.rng.random() < self.inconsistency else want
+                self._next_repeat = self.t + self.repeat_delay
+                self.holds += 1
+                return self._press(self._held * self.reward)
+        if self._held != 0.0:
+            if self.t + 1e-12 >= self._next_repeat:
+                self._next_repeat += self.repeat_period
+                return self._press(self._held * self.reward)
+            return 0.0
+        if self._key != 0.0:
+            return 0.0  # a key is meant to be down (a change not yet possible)
+        return self._discrete(seen)  # resting on target (a fraction of the rate) or away: discrete presses

@@ -50,8 +50,20 @@ from .driver import (
     save_learners,
 )
 
-__all__ = ["EXPERIMENTS", "Experiment", "Replication", "ReplicationConfig", "Run", "experiment", "save_learners",
-           "checkpoint_name", "checkpoint_rows", "CHECKPOINT_FOLDER", "CHECKPOINT_HEADING", "SEED_STRIDE"]
+__all__ = [
+    "EXPERIMENTS",
+    "Experiment",
+    "Replication",
+    "ReplicationConfig",
+    "Run",
+    "experiment",
+    "save_learners",
+    "checkpoint_name",
+    "checkpoint_rows",
+    "CHECKPOINT_FOLDER",
+    "CHECKPOINT_HEADING",
+    "SEED_STRIDE",
+]
 
 
 @dataclass(frozen=True)
@@ -83,16 +95,33 @@ class Experiment:
         """The report's title: the paper and what is replicated."""
         return self.replication.title
 
-    def run(self, cfg: ReplicationConfig, out: str | os.PathLike, progress: bool = True,
-            echo: Callable[[str], Any] = print) -> dict[str, Any]:
+    def run(
+        self,
+        cfg: ReplicationConfig,
+        out: str | os.PathLike,
+        progress: bool = True,
+        echo: Callable[[str], Any] = print,
+        force: bool = False,
+    ) -> dict[str, Any]:
         """Run the protocol, write the report, figures, ``metrics.json``, ``config.json`` and
-        ``checkpoints/`` into ``out``; returns the metrics (:meth:`Replication.run`)."""
-        return self.replication.run(cfg, out, progress=progress, echo=echo)
+        ``checkpoints/`` into ``out`` (an earlier run there is refused unless ``force``); returns the metrics
+        (:meth:`Replication.run`)."""
+        return self.replication.run(cfg, out, progress=progress, echo=echo, force=force)
 
-    def configure(self, path: str | os.PathLike | None = None, *, quick: bool = False, seed: int | None = None,
-                  trials: int | None = None, data: str | os.PathLike | None = None) -> ReplicationConfig:
+    def configure(
+        self,
+        path: str | os.PathLike | None = None,
+        *,
+        quick: bool = False,
+        seed: int | None = None,
+        trials: int | None = None,
+        data: str | os.PathLike | None = None,
+        participant: str | None = None,
+        all_participants: bool = False,
+    ) -> ReplicationConfig:
         """The configuration of ``myolearn replicate``: a ``config.json`` (``path``), else the quick or the
-        paper's protocol, then the command line's ``seed``, ``trials`` and ``data`` on top.
+        paper's protocol, then the command line's ``seed``, ``trials``, ``data``, ``participant`` and
+        ``all_participants`` on top (the last two: configuration keys of the experiments that have them).
 
         Raises :class:`~myolearn.config.ConfigError` naming the file and the key
         (an unknown key, a wrong type, an out-of-range value, a configuration
@@ -113,21 +142,34 @@ class Experiment:
             if not Path(data).is_dir():
                 raise FileNotFoundError(f"--data {data}: no such folder")
             updates["data"] = str(data)
+        if participant is not None:
+            updates["participant"] = participant
+        if all_participants:
+            updates["all_participants"] = True
         if not updates:
             return cfg
         try:
             return cfg.with_updates(**updates)
         except ConfigError as e:  # name the flag, not only the key
-            flag = {"seed": "--seed", "trials": "--trials", "data": "--data"}.get(e.key or "", "")
+            flag = {
+                "seed": "--seed",
+                "trials": "--trials",
+                "data": "--data",
+                "participant": "--participant",
+                "all_participants": "--participants",
+            }.get(e.key or "", "")
             raise ConfigError(f"{flag + ': ' if flag else ''}{e}", e.key) from None
 
 
 #: the replications by name; a fourth paper is its module and one line here
-EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
-    Experiment("pilarski2011", f"{__name__}.pilarski2011"),
-    Experiment("pilarski2013", f"{__name__}.pilarski2013"),
-    Experiment("vasan2017", f"{__name__}.vasan2017"),
-)}
+EXPERIMENTS: dict[str, Experiment] = {
+    e.name: e
+    for e in (
+        Experiment("pilarski2011", f"{__name__}.pilarski2011"),
+        Experiment("pilarski2013", f"{__name__}.pilarski2013"),
+        Experiment("vasan2017", f"{__name__}.vasan2017"),
+    )
+}
 
 
 def experiment(name: str) -> Experiment:

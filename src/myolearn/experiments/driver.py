@@ -289,18 +289,26 @@ class Replication(ABC, Generic[C]):
             raise FileNotFoundError(f"data {data}: no such folder")
 
     def run(
-        self, cfg: C, out: str | os.PathLike, progress: bool = True, echo: Callable[[str], Any] = print
+        self,
+        cfg: C,
+        out: str | os.PathLike,
+        progress: bool = True,
+        echo: Callable[[str], Any] = print,
+        force: bool = False,
     ) -> dict[str, Any]:
         """Run the protocol; write ``report.html``, the figures (PNG), ``metrics.json``, ``config.json`` and
         ``checkpoints/`` into ``out``; print the summary and the claims through ``echo``; return the metrics.
 
-        Raises TypeError for a configuration of another replication and
-        FileNotFoundError for a ``data`` folder that does not exist.
+        Raises TypeError for a configuration of another replication,
+        FileNotFoundError for a ``data`` folder that does not exist and
+        FileExistsError for an ``out`` that holds an earlier run, unless ``force`` (then that run's files are
+        removed first: :func:`myolearn.report.html.prepare_out`).
         """
         from ..report import Report
+        from ..report.html import prepare_out
 
         self.check(cfg)
-        out = Path(out)
+        out = prepare_out(out, force)
         bar: Any = _NoBar()
         if progress:
             from tqdm import tqdm

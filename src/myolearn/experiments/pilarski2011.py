@@ -23,29 +23,59 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from ..arms import SmartArm
-from ..control import GoalReward, HumanRewardTrace, session_2011
+from ..control import GoalReward, HumanRewardTrace
 from ..control.trainer import SimulatedTrainer
 from ..features import TileCoder
-from ..io import Recording, load_dymnz, load_myo_readings
+from ..io import Recording
 from ..learn import ActorCritic
-from ..signals import Smoother, differential, emg_prefilter
+from ..report.html import PAPER_HERE_HEADING, is_quick, paper_here_rows, quick_label
 from .driver import Replication, ReplicationConfig, Run
+from .human_reward import (
+    HumanRewardStudy,
+    TrainerBehaviour,
+    run_study,
+    sigma_by_activity,
+    study_claim,
+    study_summary,
+    study_tables,
+)
+from .pilarski2011_data import (
+    ACTIVITY_NAMES,
+    MYO_PAIRS,
+    MYO_POSES,
+    dymnz_session,
+    myo_session,
+    participant_tables,
+    participants,
+    sessions,
+    simulated_session,
+)
 from .presets.pilarski2011 import JOINTS_2011, AC2011Params, coder_2011, follow_2011, joint_ranges_2011, learner_2011
 
-__all__ = ["Config2011", "Pilarski2011", "REPLICATION", "run_2011", "dymnz_session", "myo_session", "MYO_POSES",
-           "CHECKPOINTS_2011"]
+__all__ = [
+    "Config2011",
+    "Pilarski2011",
+    "REPLICATION",
+    "run_2011",
+    "dymnz_session",
+    "myo_session",
+    "MYO_POSES",
+    "CHECKPOINTS_2011",
+    "ACTIVITY_NAMES",
+    "PAPER_SIGMA",
+    "MYO_PAIRS",
+    "simulated_session",
+    "sessions",
+]
 
-#: myo_readings gesture -> (elbow, wrist flexion) target in rad: rest relaxes, flexion and extension bend the
-#: wrist, a fist bends the elbow (a grasp-and-retract); the EMG pairs are electrodes 5 - 2 and 7 - 4
-MYO_POSES = {0: (0.9, 0.0), 1: (0.9, 0.8), 2: (0.9, -0.8), 7: (1.5, 0.0)}
-MYO_PAIRS = [(4, 1), (6, 3)]
+#: the paper's sigma at the end of human training, per activity (AX-12 units): sigma is below it
+PAPER_SIGMA = {"relax": 1.0, "reach": 200.0, "retract": 400.0}
 
 
 class Config2011(AC2011Params, ReplicationConfig):
@@ -59,85 +89,80 @@ class Config2011(AC2011Params, ReplicationConfig):
     experiment: Literal["pilarski2011"] = "pilarski2011"
     seed: int = Field(0, ge=0)
     trials: int = Field(1, ge=1, description="independent repetitions (learner seeds)")
-    session_s: float = Field(300.0, ge=10.0, description="s, each simulated recording (\"approximately 5 minutes\"; "
-                                                         "at least one 10 s cued activity)")
+    session_s: float = Field(
+        300.0,
+        ge=10.0,
+        description='s, each simulated recording ("approximately 5 minutes"; at least one 10 s cued activity)',
+    )
     goal_steps: int = Field(750_000, ge=1, description="steps of goal-reward training (5 ms each)")
     human_steps: int = Field(300_000, ge=1, description="steps of human-reward training, each trace")
-    stage_steps: int = Field(100_000, ge=0, description="steps each joint learns alone, the other following its "
-                                                        "target; 0: both learn from the start")
+    stage_steps: int = Field(
+        100_000,
+        ge=0,
+        description="steps each joint learns alone, the other following its target; 0: both learn from the start",
+    )
     trace_decay: float = Field(0.01, ge=0, lt=1, description="the human reward's trace r <- decay r + r_h, per step")
     long_trace_decay: float = Field(0.995, ge=0, lt=1, description="the longer trace run beside it, per step")
     dataset: Literal["myo_readings", "dymnz"] = Field("myo_readings", description="the recordings used with data")
-    movement: str = Field("FLXEXTPROSUP", pattern=r"^[A-Z]+$", description="the dymnz recordings (file names "
-                                                                            "raw_S2WA_10_<movement>_<1-3>.txt)")
+    movement: str = Field(
+        "FLXEXTPROSUP",
+        pattern=r"^[A-Z]+$",
+        description="the dymnz recordings (file names raw_S2WA_10_<movement>_<1-3>.txt)",
+    )
     data: str | None = Field(None, min_length=1, description="the shared recordings folder; None: simulated subject")
+    participant: str | None = Field(
+        None,
+        pattern=r"^[A-Za-z0-9_]+$",
+        description="myo_readings: the participant (its sessions 1-2 train, 3 tests); None: the first found",
+    )
+    all_participants: bool = Field(
+        False, description="myo_readings: every participant found, a table per participant with the median and IQR"
+    )
+    channels: Literal["chosen", "fixed"] = Field(
+        "fixed",
+        description="myo_readings: MYO_PAIRS for everyone, or each "
+        "participant's pairs chosen from its training sessions (measured "
+        "worse: see docs/replications/pilarski2011.md)",
+    )
+    trainer: TrainerBehaviour = Field(
+        default_factory=TrainerBehaviour, description="the simulated trainer of the 'human' and 'human_long_trace' runs"
+    )
+    study: HumanRewardStudy = Field(
+        default_factory=HumanRewardStudy,
+        description="the human-reward study "
+        "(myolearn.experiments.human_reward): named trainer behaviours and a heat map",
+    )
 
-    #: the quick run: 2 min recordings, 200k goal and 150k human steps, 30k per stage
-    QUICK: ClassVar[Mapping[str, Any]] = {"session_s": 120.0, "goal_steps": 200_000, "human_steps": 150_000,
-                                          "stage_steps": 30_000}
+    @model_validator(mode="after")
+    def _participants_need_myo_data(self) -> Config2011:
+        if (self.participant is not None or self.all_participants) and not (
+            self.data and self.dataset == "myo_readings"
+        ):
+            raise ValueError(
+                "participant and all_participants choose myo_readings recordings: they need data "
+                "(and dataset 'myo_readings')"
+            )
+        return self
 
+    #: the quick run: 2 min recordings, 200k goal and 150k human steps, 30k per stage, a 2 x 3 heat map
+    QUICK: ClassVar[Mapping[str, Any]] = {
+        "session_s": 120.0,
+        "goal_steps": 200_000,
+        "human_steps": 150_000,
+        "stage_steps": 30_000,
+        "study": {"heat_x_values": [0.01, 0.9], "heat_y_values": [0.0, 0.1, 0.5]},
+    }
+
+
+#: steps at the end of training whose sigma is averaged per activity (60 s: six 10 s cued activities)
+ACTIVITY_WINDOW = 12_000
 
 #: checkpoint file (in the run folder's ``checkpoints/``) -> (run, the live preset it is for)
-CHECKPOINTS_2011 = {"goal.npz": ("goal", "pilarski2011/goal"), "human.npz": ("human", "pilarski2011/human"),
-                    "human-long-trace.npz": ("human_long_trace", "pilarski2011/human")}
-
-
-# ---------------------------------------------------------------------------- data
-def dymnz_session(paths: list[Path], calib: Recording | None = None, dt: float = 0.005) -> Recording:
-    """dymnz recordings -> a 2011-style session (s1, s2 and two joint targets) at 1/dt Hz.
-
-    EMG: 60 Hz notch + 10 Hz high-pass at 460 Hz, rectified and smoothed
-    (tau = 0.05 per sample), pairs ch1 - ch2 and ch3 - ch4, scaled by the
-    training session's 99th percentile of |s|.
-    """
-    parts = []
-    for p in paths:
-        r = load_dymnz(p)
-        emg = r.emg - 2048.0
-        sm = Smoother(4, 0.05)(emg_prefilter(r.rate, 4)(emg))
-        diff = differential(sm, [(0, 1), (2, 3)])
-        data = np.hstack([diff, np.deg2rad(r.data[:, [5, 4]])])  # targets: wrist rotation <- pro/sup, flexion <- f/e
-        rec = Recording(data, ["s1", "s2", "target_a", "target_b"], ["a.u.", "a.u.", "rad", "rad"],
-                        ["emg", "emg", "angle", "angle"], rate=r.rate, metadata={"file": str(p)})
-        parts.append(rec.resample(1.0 / dt))
-    out = Recording.concatenate(parts)
-    scale = calib.metadata["emg_scale"] if calib is not None else np.percentile(np.abs(out.data[:, :2]), 99, axis=0)
-    out.data[:, :2] /= scale
-    out.metadata.update({"emg_scale": scale, "joints": ("wrist_rotation", "wrist_flexion"), "source": "dymnz_wrist"})
-    return out
-
-
-def myo_session(folders: list[Path], calib: Recording | None = None, gestures=(1, 2, 7)) -> Recording:
-    """myo_readings sessions -> a 2011-style session at 200 Hz (the Myo's rate: one step per 5 ms).
-
-    Each gesture file alternates rest and the gesture every 5 s, like the
-    paper's cued activities; targets follow :data:`MYO_POSES`. EMG: rectified
-    and smoothed (tau = 0.05), pairs :data:`MYO_PAIRS`, scaled by the
-    training session's 99th percentile of |s|.
-    """
-    parts = []
-    for folder in folders:
-        for g in gestures:
-            r = load_myo_readings(Path(folder) / f"{g}.txt")
-            sm = Smoother(8, 0.05)(r.data)
-            diff = differential(sm, MYO_PAIRS)
-            tg = np.array([MYO_POSES[int(v)] for v in r.labels])
-            parts.append(Recording(np.hstack([diff, tg]), ["s1", "s2", "target_a", "target_b"],
-                                   ["a.u.", "a.u.", "rad", "rad"], ["emg", "emg", "angle", "angle"], rate=r.rate,
-                                   labels=r.labels, metadata={"file": r.metadata["file"]}))
-    out = Recording.concatenate(parts)
-    scale = calib.metadata["emg_scale"] if calib is not None else np.percentile(np.abs(out.data[:, :2]), 99, axis=0)
-    out.data[:, :2] /= scale
-    out.metadata.update({"emg_scale": scale, "joints": ("elbow", "wrist_flexion"), "source": "myo_readings"})
-    return out
-
-
-def simulated_session(seconds: float, seed: int) -> Recording:
-    s = session_2011(seconds, seed=seed)
-    data = np.stack([s.channel("s1"), s.channel("s2"), s.channel("elbow_target"), s.channel("wrist_target")], axis=1)
-    return Recording(data, ["s1", "s2", "target_a", "target_b"], ["a.u.", "a.u.", "rad", "rad"],
-                     ["emg", "emg", "angle", "angle"], rate=s.rate, labels=s.labels,
-                     metadata={"joints": ("elbow", "wrist_flexion"), "source": "simulated 2011 subject", "seed": seed})
+CHECKPOINTS_2011 = {
+    "goal.npz": ("goal", "pilarski2011/goal"),
+    "human.npz": ("human", "pilarski2011/human"),
+    "human-long-trace.npz": ("human_long_trace", "pilarski2011/human"),
+}
 
 
 # ---------------------------------------------------------------------------- learning
@@ -168,18 +193,44 @@ class Task2011:
         self.arm.command_joints(self.joints, (units_a, units_b))
 
 
-def train(cfg: Config2011, task: Task2011, ac: ActorCritic, steps: int, reward: str, seed: int,
-          trace_decay: float, record: int = 2000, progress=None) -> dict[str, Any]:
-    """Staged training for ``steps`` steps; returns the rewards and mu/sigma at the start and the end."""
+def train(
+    cfg: Config2011,
+    task: Task2011,
+    ac: ActorCritic,
+    steps: int,
+    reward: str,
+    seed: int,
+    trace_decay: float,
+    record: int = 2000,
+    progress=None,
+    trainer: Callable[[np.ndarray, np.ndarray], float] | None = None,
+) -> dict[str, Any]:
+    """Staged training for ``steps`` steps; returns the rewards, mu/sigma over the first and the last
+    ``min(record, steps)`` steps (``"start"``, ``"end"``: they overlap when ``steps < 2 record``) and the
+    presses.
+
+    ``reward``: ``"goal"`` or ``"human"``; a human reward comes from ``trainer`` (called with the joint
+    angles and targets in rad, returning a press or 0), by default the :class:`SimulatedTrainer` seeded
+    ``seed``, through the trace ``trace_decay`` per step.
+    """
     goal = GoalReward()
-    trainer = SimulatedTrainer(dt=task.arm.dt, seed=seed)
+    if trainer is None:
+        trainer = SimulatedTrainer(dt=task.arm.dt, seed=seed)
     trace = HumanRewardTrace(trace_decay)
+    record = min(record, steps)
     T = len(task.s)
     task.arm.reset()
     ac.learning, ac.greedy = True, False
     a = ac.start(task.obs(0))
     rewards = np.zeros(steps)
-    mu_sig = {"start": np.zeros((record, 4)), "end": np.zeros((record, 4))}
+    window = min(ACTIVITY_WINDOW, steps)
+    mu_sig = {
+        "start": np.zeros((record, 4)),
+        "end": np.zeros((record, 4)),
+        "end_rows": (np.arange(steps - record, steps) + 1) % T,  # the row each end state is of
+        "window_sigma": np.zeros((window, 2)),
+        "window_rows": (np.arange(steps - window, steps) + 1) % T,
+    }
     presses = 0
     for k in range(steps):
         stage = 0 if k < cfg.stage_steps else (1 if k < 2 * cfg.stage_steps else 2)
@@ -203,8 +254,10 @@ def train(cfg: Config2011, task: Task2011, ac: ActorCritic, steps: int, reward: 
         a = ac.step(r, task.obs(nrow))
         if k < record:
             mu_sig["start"][k] = [*ac.mu, *ac.sigma]
-        elif k >= steps - record:
+        if k >= steps - record:  # not elif: with steps < 2 record the two windows overlap
             mu_sig["end"][k - steps + record] = [*ac.mu, *ac.sigma]
+        if k >= steps - window:
+            mu_sig["window_sigma"][k - steps + window] = ac.sigma
         if progress is not None and k % 5000 == 0:
             progress(5000)
     ac.freeze_actor(0, False)
@@ -241,8 +294,11 @@ def still_arm(task: Task2011) -> dict[str, Any]:
 # ---------------------------------------------------------------------------- the replication's steps
 #: run -> (reward, steps, the human reward's trace decay)
 def _runs(cfg: Config2011) -> dict[str, tuple[str, int, float]]:
-    return {"goal": ("goal", cfg.goal_steps, cfg.trace_decay), "human": ("human", cfg.human_steps, cfg.trace_decay),
-            "human_long_trace": ("human", cfg.human_steps, cfg.long_trace_decay)}
+    return {
+        "goal": ("goal", cfg.goal_steps, cfg.trace_decay),
+        "human": ("human", cfg.human_steps, cfg.trace_decay),
+        "human_long_trace": ("human", cfg.human_steps, cfg.long_trace_decay),
+    }
 
 
 @dataclass
@@ -253,20 +309,67 @@ class Results2011:
     train: Recording
     test: Recording
     runs: dict[str, list[dict[str, Any]]]
+    study: dict[str, Any] | None = None
+    #: with ``all_participants``: the other participants' (training, test, runs)
+    others: dict[str, tuple[Recording, Recording, dict[str, list]]] | None = None
 
 
-def sessions(cfg: Config2011, seed: Callable[[int, int], int]) -> tuple[Recording, Recording]:
-    """The training and the test session: the real recordings of ``cfg.data`` (``cfg.dataset``), else two
-    simulated sessions seeded ``seed(0, 1)`` and ``seed(0, 2)`` (the run's, shared by its trials)."""
-    if cfg.data and cfg.dataset == "dymnz":
-        folder = Path(cfg.data) / "dymnz_wrist"
-        train_rec = dymnz_session([folder / f"raw_S2WA_10_{cfg.movement}_{i}.txt" for i in (1, 2)])
-        return train_rec, dymnz_session([folder / f"raw_S2WA_10_{cfg.movement}_3.txt"], calib=train_rec)
-    if cfg.data and cfg.dataset == "myo_readings":
-        root = Path(cfg.data) / "myo_readings" / "_readings_right_hand"
-        train_rec = myo_session([root / "12345-1", root / "12345-2"])
-        return train_rec, myo_session([root / "12345-3"], calib=train_rec)
-    return simulated_session(cfg.session_s, seed(0, 1)), simulated_session(cfg.session_s, seed(0, 2))
+def _data_info(rec: Recording) -> dict[str, Any]:
+    """What the metrics record of the data read: the participant, the electrode pairs and the smoothing."""
+    return {k: rec.metadata[k] for k in ("participant", "pairs", "tau") if k in rec.metadata}
+
+
+def _run_metrics(runs: dict[str, list[dict[str, Any]]], train_rec: Recording) -> dict[str, Any]:
+    """Per run, the mean over trials of the test's and the training's on-target fractions, the final reward,
+    the presses, sigma at the start and the end (AX-12 units) and sigma per activity (the first trial's)."""
+    out = {}
+    for key, rs in runs.items():
+        out[key] = {
+            "test_on_target": np.mean([r["test"]["on_target"] for r in rs], axis=0).tolist(),
+            "test_both": float(np.mean([r["test"]["both"] for r in rs])),
+            "test_greedy_on_target": np.mean([r["test_greedy"]["on_target"] for r in rs], axis=0).tolist(),
+            "train_on_target": np.mean([r["train_eval"]["on_target"] for r in rs], axis=0).tolist(),
+            "final_reward_mean": float(np.mean([r["train"]["rewards"][-20000:].mean() for r in rs])),
+            "presses": [r["train"]["presses"] for r in rs],
+            "sigma_start": np.mean([r["train"]["mu_sigma"]["start"][:, 2:].mean(axis=0) for r in rs], axis=0).tolist(),
+            "sigma_end": np.mean([r["train"]["mu_sigma"]["end"][:, 2:].mean(axis=0) for r in rs], axis=0).tolist(),
+            "sigma_by_activity": sigma_by_activity(
+                rs[0]["train"]["mu_sigma"], train_rec.labels, ACTIVITY_NAMES.get(train_rec.metadata["source"], {})
+            ),
+        }
+    return out
+
+
+def _participants(metrics: dict[str, Any], results: Results2011) -> dict[str, Any]:
+    """Per participant, the goal and human runs' test on-target fractions, the still arm's and the pairs;
+    their median and interquartile range over participants."""
+    rows = {
+        metrics.get("participant", "first"): {
+            "goal": metrics["goal"]["test_on_target"],
+            "goal_both": metrics["goal"]["test_both"],
+            "human": metrics["human"]["test_on_target"],
+            "still_arm": metrics["still_arm_test"]["on_target"],
+            "pairs": metrics.get("pairs"),
+        }
+    }
+    for p, (tr, te, runs) in (results.others or {}).items():
+        m = _run_metrics(runs, tr)
+        rows[p] = {
+            "goal": m["goal"]["test_on_target"],
+            "goal_both": m["goal"]["test_both"],
+            "human": m["human"]["test_on_target"],
+            "still_arm": still_arm(Task2011(te))["on_target"],
+            "pairs": tr.metadata.get("pairs"),
+        }
+    stats = {}
+    for k in ("goal", "goal_both", "human", "still_arm"):
+        v = np.array([r[k] for r in rows.values()], dtype=float)
+        q1, med, q3 = np.percentile(v, [25, 50, 75], axis=0)
+        stats[k] = {
+            "median": np.atleast_1d(med).tolist(),
+            "iqr": [np.atleast_1d(q1).tolist(), np.atleast_1d(q3).tolist()],
+        }
+    return {"by_participant": rows, "stats": stats}
 
 
 class Pilarski2011(Replication[Config2011]):
@@ -282,20 +385,78 @@ class Pilarski2011(Replication[Config2011]):
         "on-target fractions are in the table too.",
         "Staged training: joint a learns alone for the first stage while joint b is driven to its target, then the "
         "reverse, then both learn (the paper: 'each trained in isolation for 100k time steps').",
-        "The 2011 subject, its activities and EMG are simulated (see README) unless --data is given (dymnz wrist).",
+        "The 2011 subject, its activities and EMG are simulated (see README) unless --data is given (the Myo "
+        "recordings of myo_readings, or the dymnz wrist recordings).",
         "The paper's trace decay 0.01 vanishes within two 5 ms steps, far short of a human's reaction time: the run "
         "with 0.995 (a 1 s time constant) shows what a longer trace changes.",
+        "Smoothing: the paper's tau = 0.05 is per 2 kHz sample (a 10 ms time constant); the recordings keep that "
+        "time constant: 1 - 0.95^10 = 0.401 per 5 ms sample on the 200 Hz Myo data.",
+        "Myo electrode pairs: electrodes 5 - 2 and 7 - 4 for everyone (channels 'fixed'), or chosen per participant "
+        "from its training sessions alone (channels 'chosen': each joint's pair the one of the 28 whose smoothed "
+        "difference correlates most with the joint's target; the test session is never read to choose); on the "
+        "three participants the chosen pairs did worse.",
+        "Human reward: the simulated trainer's behaviour is a study (myolearn.experiments.human_reward): named "
+        "behaviours, each marked whether a person can plausibly produce it (a median reaction of at least 0.2 s, "
+        "key changes no faster than every 0.1 s, at most 30 auto-repeats/s, at least 2 % wrong presses); the claim "
+        "holds only if such a behaviour tracks for the majority of the test session on every dataset studied.",
+        "The paper's 300k human-reward steps (25 min of 5 ms steps) took under 10 minutes: at least 2.5x faster "
+        "than real time, so a person's reaction time spanned at least 2.5x as many steps as the simulated "
+        "trainer's in session time here (the study's reaction times are in session time).",
+        "With all_participants the study and the checkpoints are the first participant's; every participant runs "
+        "the goal and human runs.",
     ]
 
+    def check(self, cfg: Any) -> None:
+        """The driver's checks, and a participant that is not in the data folder (naming those found)."""
+        super().check(cfg)
+        if cfg.data and cfg.dataset == "myo_readings":
+            found = participants(cfg.data)
+            if cfg.participant is not None and cfg.participant not in found:
+                raise ValueError(
+                    f"participant {cfg.participant!r}: not among the myo_readings participants of "
+                    f"{cfg.data} ({', '.join(found) or 'none'})"
+                )
+
     def work(self, cfg: Config2011) -> int:
-        """Training steps, over every run and trial."""
-        return cfg.trials * sum(v[1] for v in _runs(cfg).values())
+        """Training steps, over every run and trial, and the study's."""
+        study = 0
+        if cfg.study.enabled:
+            datasets = 2 if cfg.data else 1
+            study = (
+                len(cfg.study.behaviours) * datasets + len(cfg.study.heat_x_values) * len(cfg.study.heat_y_values)
+            ) * (cfg.study.steps or cfg.human_steps)
+        return cfg.trials * sum(v[1] for v in _runs(cfg).values()) + study
 
     def simulate(self, run: Run[Config2011]) -> Results2011:
         """Each trial trains the goal, human and long-trace runs from fresh learners, saves each (after
         training, before the evaluation) and evaluates it on the training and the test session."""
         cfg = run.cfg
-        train_rec, test_rec = sessions(cfg, run.seed)
+        if cfg.all_participants and cfg.data and cfg.dataset == "myo_readings":
+            who = participants(cfg.data)
+        else:
+            who = [cfg.participant]
+        train_rec, test_rec = sessions(cfg, run.seed, who[0])
+        results = self._trials(run, train_rec, test_rec, save=True)
+        others = {}
+        for p in who[1:]:  # the other participants: the same runs, not saved (the checkpoints are the first's)
+            tr, te = sessions(cfg, run.seed, p)
+            others[p] = (tr, te, self._trials(run, tr, te, save=False))
+        study = None
+        if cfg.study.enabled:  # the run's data, and the simulated subject beside recorded data
+            datasets = {train_rec.metadata["source"]: (train_rec, test_rec)}
+            if cfg.data:
+                datasets["simulated 2011 subject"] = (
+                    simulated_session(cfg.session_s, run.seed(0, 1)),
+                    simulated_session(cfg.session_s, run.seed(0, 2)),
+                )
+            study = run_study(
+                cfg, cfg.study, datasets, cfg.study.steps or cfg.human_steps, run.seed, progress=run.progress
+            )
+        return Results2011(train_rec, test_rec, results, study, others)
+
+    @staticmethod
+    def _trials(run: Run[Config2011], train_rec: Recording, test_rec: Recording, save: bool) -> dict[str, list]:
+        cfg = run.cfg
         runs = _runs(cfg)
         results: dict[str, list] = {k: [] for k in runs}
         joints = train_rec.metadata["joints"]
@@ -304,114 +465,198 @@ class Pilarski2011(Replication[Config2011]):
             for key, (reward, steps, decay) in runs.items():
                 task = Task2011(train_rec)
                 ac = learner_2011(cfg, task.tiles(), seed=run.seed(trial))
-                tr = train(cfg, task, ac, steps, reward, seed=run.seed(trial, 17), trace_decay=decay,
-                           progress=run.progress)
+                tr = train(
+                    cfg,
+                    task,
+                    ac,
+                    steps,
+                    reward,
+                    seed=run.seed(trial, 17),
+                    trace_decay=decay,
+                    progress=run.progress,
+                    trainer=cfg.trainer.trainer(task.arm.dt, run.seed(trial, 17)),
+                )
                 file, preset = files[key]
                 # the live preset's learner when the joints are its own (elbow, wrist flexion); dymnz's are not
                 preset = preset if tuple(joints) == JOINTS_2011 else None
-                run.save(file, trial, {"actor_critic": ac}, {
-                    "preset": preset, "run": key, "trial": trial + 1, "reward": reward, "steps": steps,
-                    "trace_decay": decay, "joints": list(joints), "data": train_rec.metadata["source"]}, run=key)
+                if save:
+                    run.save(
+                        file,
+                        trial,
+                        {"actor_critic": ac},
+                        {
+                            "preset": preset,
+                            "run": key,
+                            "trial": trial + 1,
+                            "reward": reward,
+                            "steps": steps,
+                            "trace_decay": decay,
+                            "joints": list(joints),
+                            "data": train_rec.metadata["source"],
+                            "participant": train_rec.metadata.get("participant"),
+                        },
+                        run=key,
+                    )
                 test_task = Task2011(test_rec)
                 test_task.s = test_rec.data[:, :2]
-                results[key].append({"train": tr, "train_eval": evaluate(task, ac), "test": evaluate(test_task, ac),
-                                     "test_greedy": evaluate(test_task, ac, greedy=True)})
-        return Results2011(train_rec, test_rec, results)
+                results[key].append(
+                    {
+                        "train": tr,
+                        "train_eval": evaluate(task, ac),
+                        "test": evaluate(test_task, ac),
+                        "test_greedy": evaluate(test_task, ac, greedy=True),
+                    }
+                )
+        return results
 
     def describe(self, cfg: Config2011, results: Results2011) -> str:
-        return ("Online human training of a myoelectric prosthesis controller via actor-critic reinforcement "
-                f"learning (ICORR 2011); data: {results.train.metadata['source']}.")
+        return (
+            "Online human training of a myoelectric prosthesis controller via actor-critic reinforcement "
+            f"learning (ICORR 2011); data: {results.train.metadata['source']}."
+        )
 
     def analyse(self, cfg: Config2011, results: Results2011) -> dict[str, Any]:
         """Per run, the mean over trials of the test's and the training's on-target fractions, the final
         reward, the presses and sigma at the start and the end; the still arm's; the claims."""
         base = still_arm(Task2011(results.test))
-        metrics: dict[str, Any] = {"joints": list(results.train.metadata["joints"]), "still_arm_test": base,
-                                   "data": results.train.metadata["source"]}
-        for key, rs in results.runs.items():
-            metrics[key] = {
-                "test_on_target": np.mean([r["test"]["on_target"] for r in rs], axis=0).tolist(),
-                "test_both": float(np.mean([r["test"]["both"] for r in rs])),
-                "test_greedy_on_target": np.mean([r["test_greedy"]["on_target"] for r in rs], axis=0).tolist(),
-                "train_on_target": np.mean([r["train_eval"]["on_target"] for r in rs], axis=0).tolist(),
-                "final_reward_mean": float(np.mean([r["train"]["rewards"][-20000:].mean() for r in rs])),
-                "presses": [r["train"]["presses"] for r in rs],
-                "sigma_start": np.mean([r["train"]["mu_sigma"]["start"][:, 2:].mean(axis=0) for r in rs],
-                                       axis=0).tolist(),
-                "sigma_end": np.mean([r["train"]["mu_sigma"]["end"][:, 2:].mean(axis=0) for r in rs],
-                                     axis=0).tolist(),
-            }
+        metrics: dict[str, Any] = {
+            "joints": list(results.train.metadata["joints"]),
+            "still_arm_test": base,
+            "data": results.train.metadata["source"],
+            **_data_info(results.train),
+        }
+        metrics.update(_run_metrics(results.runs, results.train))
+        if results.others:
+            metrics["participants"] = _participants(metrics, results)
         g, h, hl = metrics["goal"], metrics["human"], metrics["human_long_trace"]
+        human_claim = {
+            "claim": "human reward: the learned policy tracks the targets for the majority of the "
+            "evaluation period (the 'human' run's trainer)",
+            "held": all(v > 0.5 for v in h["test_on_target"]),
+            "values": {
+                "on_target": h["test_on_target"],
+                "still_arm": base["on_target"],
+                "threshold": "every joint > 0.5 of the test time within 0.1 rad",
+                "paper": "the majority of the test session (no number given)",
+                "here": dict(zip(metrics["joints"], h["test_on_target"], strict=True)),
+            },
+        }
+        sigma_of, sigma_from = h["sigma_by_activity"], "the 'human' run"
+        if results.study is not None:
+            metrics["study"] = results.study
+            human_claim = study_claim(results.study, metrics["joints"])
+            best = human_claim["values"]["best_plausible"]
+            if best is not None:
+                sigma_of = results.study["behaviours"][metrics["data"]][best]["sigma_by_activity"]
+                sigma_from = f"the study's {best!r}"
+        checked = {a: sigma_of[a] for a in PAPER_SIGMA if a in sigma_of}
         metrics["claims"] = [
-            {"claim": "goal reward: on the test data the joints stay within their target regions for the majority "
-                      "of the evaluation period",
-             "held": all(v > 0.5 for v in g["test_on_target"]),
-             "values": {"on_target": g["test_on_target"], "still_arm": base["on_target"]}},
-            {"claim": "human reward: the learned policy tracks the targets for the majority of the evaluation period",
-             "held": all(v > 0.5 for v in h["test_on_target"]),
-             "values": {"on_target": h["test_on_target"], "still_arm": base["on_target"]}},
-            {"claim": "sigma decreases over the course of learning (from sigma_c = 1023)",
-             "held": all(e < s for e, s in zip(g["sigma_end"], g["sigma_start"], strict=True)),
-             "values": {"start": g["sigma_start"], "end": g["sigma_end"]}},
-            {"claim": "a longer human-reward trace (0.995 per step) than the paper's 0.01 changes the result "
-                      "(reported, not a paper claim): held means it tracks better",
-             "held": hl["test_both"] > h["test_both"],
-             "values": {"trace_0.01_both": h["test_both"], "trace_0.995_both": hl["test_both"]}},
+            {
+                "claim": "goal reward: on the test data the joints stay within their target regions for the majority "
+                "of the evaluation period",
+                "held": all(v > 0.5 for v in g["test_on_target"]),
+                "values": {
+                    "on_target": g["test_on_target"],
+                    "still_arm": base["on_target"],
+                    "threshold": "every joint > 0.5 of the test time within 0.1 rad",
+                    "paper": "the majority of the evaluation period (Fig. 5; no number given)",
+                    "here": dict(zip(metrics["joints"], g["test_on_target"], strict=True)),
+                },
+            },
+            human_claim,
+            {
+                "claim": "sigma decreases over the course of learning (from sigma_c = 1023)",
+                "held": all(e < s for e, s in zip(g["sigma_end"], g["sigma_start"], strict=True)),
+                "values": {
+                    "start": g["sigma_start"],
+                    "end": g["sigma_end"],
+                    "threshold": "mean sigma of the last 2000 goal-reward steps < that of the first 2000, each joint",
+                    "paper": "1023 at the start (sigma_c), lower at the end (Fig. 7)",
+                    "here": {"start": g["sigma_start"], "end": g["sigma_end"]},
+                },
+            },
+            {
+                "claim": "a longer human-reward trace (0.995 per step) than the paper's 0.01 changes the result "
+                "(reported, not a paper claim): held means it tracks better",
+                "held": hl["test_both"] > h["test_both"],
+                "values": {
+                    "trace_0.01_both": h["test_both"],
+                    "trace_0.995_both": hl["test_both"],
+                    "threshold": "both joints on target longer with 0.995 than with 0.01",
+                    "paper": "(not a paper claim: the paper uses 0.01)",
+                    "here": {"0.01": h["test_both"], "0.995": hl["test_both"]},
+                },
+            },
+            {
+                "claim": "at the end of human training sigma < 1 (relax), < 200 (reach), < 400 (retract), both joints, "
+                f"AX-12 units ({sigma_from}; the activities of this data: {', '.join(checked) or 'none'})",
+                "held": bool(checked) and all(max(v) < PAPER_SIGMA[a] for a, v in checked.items()),
+                "values": {
+                    "sigma_end": checked,
+                    "paper": {a: PAPER_SIGMA[a] for a in checked},
+                    "threshold": "the paper's bound, each joint's mean sigma over the steps of that activity in "
+                    "the last 60 s of training",
+                    "all_activities": sigma_of,
+                    "here": checked,
+                },
+            },
         ]
+        metrics["quick"] = is_quick(cfg)
+        metrics["claims"] = quick_label(metrics["claims"], metrics["quick"])
         return metrics
 
     def tables(self, cfg: Config2011, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
         joints, base = metrics["joints"], metrics["still_arm_test"]
-        return [("Fraction of test time within 0.1 rad of the target",
-                 [{"run": k, **{f"{j}": v for j, v in zip(joints, metrics[k]["test_on_target"], strict=True)},
-                   "both": metrics[k]["test_both"], "greedy": metrics[k]["test_greedy_on_target"]} for k in _runs(cfg)]
-                 + [{"run": "arm that never moves", **dict(zip(joints, base["on_target"], strict=True)),
-                     "both": base["both"], "greedy": ""}])]
+        return (
+            [
+                (PAPER_HERE_HEADING, paper_here_rows(metrics["claims"])),
+                (
+                    "Fraction of test time within 0.1 rad of the target",
+                    [
+                        {
+                            "run": k,
+                            **{f"{j}": v for j, v in zip(joints, metrics[k]["test_on_target"], strict=True)},
+                            "both": metrics[k]["test_both"],
+                            "greedy": metrics[k]["test_greedy_on_target"],
+                        }
+                        for k in _runs(cfg)
+                    ]
+                    + [
+                        {
+                            "run": "arm that never moves",
+                            **dict(zip(joints, base["on_target"], strict=True)),
+                            "both": base["both"],
+                            "greedy": "",
+                        }
+                    ],
+                ),
+            ]
+            + participant_tables(metrics)
+            + study_tables(metrics)
+        )
 
     def figures(self, cfg: Config2011, results: Results2011, metrics: dict[str, Any], report: Any) -> None:
-        import matplotlib.pyplot as plt
+        from .pilarski2011_figures import figures
 
-        joints, rate = metrics["joints"], results.train.rate
-        for key, fig_no in (("goal", 5), ("human", 6)):
-            r = results.runs[key][0]
-            fig, axes = plt.subplots(2, 2, figsize=(12, 5), sharex=True)
-            for row, (name, ev) in enumerate((("training", r["train_eval"]), ("testing", r["test"]))):
-                span = min(int(60 * rate), len(ev["targets"]))  # a minute, or the whole recording
-                for col in range(2):
-                    ax = axes[row, col]
-                    t = np.arange(span) / rate
-                    tg = ev["targets"][:span, col]
-                    ax.fill_between(t, tg - 0.1, tg + 0.1, color="0.85")
-                    ax.plot(t, tg, color="0.35", lw=1)
-                    ax.plot(t, ev["angles"][:span, col], color="#d62728" if col == 0 else "#1f77b4", lw=1)
-                    ax.set_title(f"{joints[col]} ({name})", fontsize=9)
-            axes[1, 0].set_xlabel("time (s)")
-            axes[0, 0].set_ylabel("angle (rad)")
-            report.figure(fig, f"tracking_{key}", f"Like Fig. {fig_no}: joint angles (colour), mean target (dark "
-                          f"grey) and target region (light grey) after {key} reward training, on training and "
-                          "testing data.")
-        r = results.runs["human"][0]["train"]["mu_sigma"]
-        fig, axes = plt.subplots(2, 2, figsize=(12, 5))
-        t = np.arange(len(r["start"])) * 0.005
-        for col, phase in enumerate(("start", "end")):
-            axes[0, col].plot(t, r[phase][:, 0], color="#1f77b4", lw=0.8, label=f"mu {joints[0]}")
-            axes[0, col].plot(t, r[phase][:, 1], color="#17becf", lw=0.8, label=f"mu {joints[1]}")
-            axes[1, col].plot(t, r[phase][:, 2], color="#d62728", lw=0.8, label=f"sigma {joints[0]}")
-            axes[1, col].plot(t, r[phase][:, 3], color="#ff9896", lw=0.8, label=f"sigma {joints[1]}")
-            axes[0, col].set_title(f"{phase} of learning", fontsize=9)
-            axes[1, col].set_xlabel("time (s)")
-        axes[0, 0].legend(fontsize=7)
-        axes[1, 0].legend(fontsize=7)
-        report.figure(fig, "mu_sigma", "Like Fig. 7: mu (top) and sigma (bottom) at the start and the end of "
-                      "human-reward training.")
+        figures(results, metrics, report)
 
     def summary(self, cfg: Config2011, metrics: dict[str, Any]) -> list[str]:
         joints, base = metrics["joints"], metrics["still_arm_test"]
-        return ([f"{'run':18s} " + " ".join(f"{j:>15s}" for j in joints) + f" {'both':>6s}"]
-                + [f"{k:18s} " + " ".join(f"{v:15.2f}" for v in metrics[k]["test_on_target"])
-                   + f" {metrics[k]['test_both']:6.2f}" for k in _runs(cfg)]
-                + [f"{'arm never moves':18s} " + " ".join(f"{v:15.2f}" for v in base["on_target"])
-                   + f" {base['both']:6.2f}"])
+        return (
+            [f"{'run':18s} " + " ".join(f"{j:>15s}" for j in joints) + f" {'both':>6s}"]
+            + [
+                f"{k:18s} "
+                + " ".join(f"{v:15.2f}" for v in metrics[k]["test_on_target"])
+                + f" {metrics[k]['test_both']:6.2f}"
+                for k in _runs(cfg)
+            ]
+            + [
+                f"{'arm never moves':18s} "
+                + " ".join(f"{v:15.2f}" for v in base["on_target"])
+                + f" {base['both']:6.2f}"
+            ]
+            + study_summary(metrics)
+        )
 
 
 REPLICATION = Pilarski2011()

@@ -31,7 +31,16 @@ from ..control.envs import WristEnv
 from ..control.subject import SplicedEMG
 from ..control.wrist import WristActuator, run_wrist
 from ..learn import Horde
+from ..report.html import PAPER_HERE_HEADING, is_quick, paper_here_rows, quick_label
 from .driver import Replication, ReplicationConfig, Run
+from .pilarski2013_readings import (
+    READINGS,
+    acrl_learner_for,
+    is_preset_reading,
+    prediction_learners,
+    reading_rows,
+    reading_summary,
+)
 from .presets.pilarski2013 import (
     ACRL,
     CONTROLLER_SLUGS,
@@ -42,13 +51,24 @@ from .presets.pilarski2013 import (
     ACRL2013Params,
     Prediction2013Params,
     acrl_coder,
-    acrl_learner,
     prediction_coder,
-    prediction_horde,
 )
 
-__all__ = ["Config2013", "Pilarski2013", "REPLICATION", "CONTROLLERS", "ACRL", "run_2013", "user_stream",
-           "predictions", "run_controllers", "analyse", "lead_times", "acrl_coder", "prediction_coder"]
+__all__ = [
+    "Config2013",
+    "Pilarski2013",
+    "REPLICATION",
+    "CONTROLLERS",
+    "ACRL",
+    "run_2013",
+    "user_stream",
+    "predictions",
+    "run_controllers",
+    "analyse",
+    "lead_times",
+    "acrl_coder",
+    "prediction_coder",
+]
 
 
 class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
@@ -70,16 +90,29 @@ class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
     rate: float = Field(30.0, ge=1.0, le=1000.0, description="Hz, the protocol's step rate (the paper: 30)")
     prelearning_min: float = Field(1.7, gt=0, description="min under Direct W-Reactive first (the paper: 1.7)")
     learning_min: float = Field(21.0, ge=1.0, description="min of learning (the paper: 21)")
-    offline_passes: float = Field(2.5, gt=0, description="passes through each learning phase offline (the paper: "
-                                                         "2.5)")
-    emg: Literal["synthetic", "spliced"] = Field("synthetic", description="spliced: real myo_readings segments "
-                                                                          "(needs data)")
+    offline_passes: float = Field(2.5, gt=0, description="passes through each learning phase offline (the paper: 2.5)")
+    emg: Literal["synthetic", "spliced"] = Field(
+        "synthetic", description="spliced: real myo_readings segments (needs data)"
+    )
     data: str | None = Field(None, min_length=1, description="the shared recordings folder (for emg 'spliced')")
     alpha_sigma_offline: float = Field(0.25, ge=0, description="x alpha_mu, the offline study's (the paper: 0.25)")
-    wrist_delay: float = Field(1 / 30, ge=0, le=1.0, description="s, the simulated wrist actuator's transport "
-                                                                 "delay (one step)")
+    wrist_delay: float = Field(
+        1 / 30, ge=0, le=1.0, description="s, the simulated wrist actuator's transport delay (one step)"
+    )
     bin_steps: int = Field(100, ge=1, description="steps per bin of the learning curves")
     last_steps: int = Field(3000, ge=1, description="the final period compared (the paper: the last 3000 steps)")
+    tiling: Literal["joint", "per_axis"] = Field(
+        "joint",
+        description="'two levels on each signal axis': joint "
+        "tilings of all inputs (the live presets'), or each input alone",
+    )
+    trace_decay: Literal["gamma_lambda", "lambda"] = Field(
+        "gamma_lambda", description="traces decay by gamma lambda, or by lambda alone (the printed pseudocode)"
+    )
+    readings: list[Literal["per_axis_tiles", "printed_trace_decay"]] = Field(
+        default_factory=lambda: ["per_axis_tiles", "printed_trace_decay"],
+        description="other readings run beside this one over the same users (pilarski2013_readings.READINGS)",
+    )
 
     @model_validator(mode="before")
     @classmethod
@@ -100,6 +133,11 @@ class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
     def _spliced_needs_data(cls, v: str | None, info: ValidationInfo) -> str | None:
         if v is None and info.data.get("emg") == "spliced":
             raise PydanticCustomError("needs_data", "emg 'spliced' needs the shared recordings folder")
+        if v is not None and info.data.get("emg") == "synthetic":  # no config records data it did not read
+            raise PydanticCustomError(
+                "no_data",
+                "emg 'synthetic' reads no recordings (set emg 'spliced' to splice real myo_readings segments)",
+            )
         return v
 
     @field_validator("last_steps")
@@ -114,11 +152,15 @@ class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
         if n_pre < 1:
             raise PydanticCustomError("steps", "pre-learning (prelearning_min x 60 x rate) gives no step")
         if v > n_learn or d["bin_steps"] > n_learn:
-            raise PydanticCustomError("steps", f"last_steps and bin_steps ({d['bin_steps']}) must fit in the "
-                                               f"{n_learn} steps of learning (learning_min x 60 x rate)")
+            raise PydanticCustomError(
+                "steps",
+                f"last_steps and bin_steps ({d['bin_steps']}) must fit in the "
+                f"{n_learn} steps of learning (learning_min x 60 x rate)",
+            )
         if v > n_off:
-            raise PydanticCustomError("steps", f"must fit in the {n_off} steps of the offline study (offline_passes "
-                                               "x the learning steps)")
+            raise PydanticCustomError(
+                "steps", f"must fit in the {n_off} steps of the offline study (offline_passes x the learning steps)"
+            )
         return v
 
     #: the quick run (tests, CI): 2 trials of 8 min, 1.5 offline passes
@@ -160,16 +202,22 @@ def predictions(cfg: Config2013, s: dict[str, np.ndarray], order: np.ndarray) ->
     (one pass online; pre-learning then several passes offline). The
     prediction learners start at the first step (in pre-learning).
     """
-    coder = prediction_coder()
+    coder, h = prediction_learners(cfg)  # the live preset's, or the configured reading's
     X = coder.indices_batch(np.stack([s[k][order] for k in PRED_INPUTS], axis=1))
     sig = np.stack([s["elbow"][order], s["hand"][order], s["target"][order]], axis=1)
-    h = prediction_horde(cfg, coder)
     P = h.learn_batch(X, sig[1:])  # cumulant of step t -> t+1 is the signal at t+1
     return P * (1.0 - cfg.gamma_p), h
 
 
-def run_controllers(cfg: Config2013, s: dict[str, np.ndarray], order: np.ndarray, n_pre: int, P: np.ndarray,
-                    sigma_frac: float, seed: int) -> dict[str, dict[str, np.ndarray]]:
+def run_controllers(
+    cfg: Config2013,
+    s: dict[str, np.ndarray],
+    order: np.ndarray,
+    n_pre: int,
+    P: np.ndarray,
+    sigma_frac: float,
+    seed: int,
+) -> dict[str, dict[str, np.ndarray]]:
     """Every controller through the steps ``order`` (the first ``n_pre`` under Direct W-Reactive); an ACRL
     controller's result holds its trained learner as ``"learner"``."""
     target = s["target"][order]
@@ -191,7 +239,7 @@ def run_controllers(cfg: Config2013, s: dict[str, np.ndarray], order: np.ndarray
             names = STATE[name]
             O = np.stack([cols[k] for k in names], axis=1)
             w_col = names.index("wrist")
-            learner = acrl_learner(cfg, name, seed * 100 + i, sigma_frac)
+            learner = acrl_learner_for(cfg, name, seed * 100 + i, sigma_frac)
         r = run_wrist(O, target, mode, goal=goal, learner=learner, w_col=w_col, actuator=act)
         r["target"] = target
         r["prediction"] = P[:, 2]
@@ -215,8 +263,9 @@ def notch_ci(x: np.ndarray) -> tuple[float, float, float]:
     return float(med), float(med - h), float(med + h)
 
 
-def lead_times(theta: np.ndarray, target: np.ndarray, rate: float, window_s: float = 2.0,
-               move: float = 0.05) -> np.ndarray:
+def lead_times(
+    theta: np.ndarray, target: np.ndarray, rate: float, window_s: float = 2.0, move: float = 0.05
+) -> np.ndarray:
     """Anticipation per target change, in s (positive: the wrist moved first).
 
     For each change of the target (with no other change in the ``window_s``
@@ -231,10 +280,10 @@ def lead_times(theta: np.ndarray, target: np.ndarray, rate: float, window_s: flo
     for c in changes:
         if c - w < 0 or c + w >= len(theta):
             continue
-        if np.any(np.abs(np.diff(target[c - w:c])) > 0.1):  # another change in the window
+        if np.any(np.abs(np.diff(target[c - w : c])) > 0.1):  # another change in the window
             continue
         d = np.sign(target[c] - target[c - 1])
-        above = (theta[c - w:c + w] - theta[c - w]) * d > move
+        above = (theta[c - w : c + w] - theta[c - w]) * d > move
         if not above[-1]:
             continue
         below = np.flatnonzero(~above)
@@ -253,123 +302,140 @@ def analyse(cfg: Config2013, online: list[dict], offline: list[dict], n_pre: int
             curve = np.stack([_bins(x, k) for x in rw])
             pooled_last = rw[:, -last:].ravel()
             med, lo, hi = notch_ci(pooled_last)
-            leads = np.concatenate([lead_times(r[name]["theta"][-int(5 * 60 * cfg.rate):],
-                                               r[name]["target"][-int(5 * 60 * cfg.rate):], cfg.rate) for r in runs])
+            leads = np.concatenate(
+                [
+                    lead_times(
+                        r[name]["theta"][-int(5 * 60 * cfg.rate) :],
+                        r[name]["target"][-int(5 * 60 * cfg.rate) :],
+                        cfg.rate,
+                    )
+                    for r in runs
+                ]
+            )
             m[phase][name] = {
-                "curve_mean": curve.mean(axis=0).tolist(), "curve_std": curve.std(axis=0).tolist(),
-                "last_median": med, "last_ci95": [lo, hi], "last_mean": float(pooled_last.mean()),
+                "curve_mean": curve.mean(axis=0).tolist(),
+                "curve_std": curve.std(axis=0).tolist(),
+                "last_median": med,
+                "last_ci95": [lo, hi],
+                "last_mean": float(pooled_last.mean()),
                 "first_mean": float(rw[:, :last].mean()),
                 "first20min_mean": float(rw[:, : int(20 * 60 * cfg.rate)].mean()),
-                "lead_s_median": float(np.median(leads)) if len(leads) else None, "lead_events": int(len(leads)),
+                "lead_s_median": float(np.median(leads)) if len(leads) else None,
+                "lead_events": int(len(leads)),
             }
     pre = np.concatenate([r["Direct W-Reactive"]["reward"][:n_pre] for r in online])
     m["prelearning_reactive"] = dict(zip(("median", "ci_low", "ci_high"), notch_ci(pre), strict=True))
     m["prelearning_reactive"]["mean"] = float(pre.mean())
-    # time for Direct W-Predictive to reach a viable policy: its error averaged over 10 bins (~33 s) first
-    # within 1.5 times its final error (last 3000 steps)
-    curve = np.array(m["online"]["Direct W-Predictive"]["curve_mean"])
-    final = m["online"]["Direct W-Predictive"]["last_mean"]
-    smooth = np.array([curve[i:i + 10].mean() for i in range(max(1, len(curve) - 9))])
-    ok = np.flatnonzero(smooth >= 1.5 * final)
-    t_viable = None if len(ok) == 0 else float(ok[0] * k / cfg.rate / 60)
+    # viable: the prediction Direct W-Predictive steers by, |P_w* (1 - gamma_p) - target| averaged over 1000 steps
+    # (33 s), first within 1.5 times its mean over the last steps; minutes from the start of learning (the
+    # predictions learn from the first step of pre-learning) and from the start of the learning phase
+    err = np.mean(
+        [np.abs(r["Direct W-Predictive"]["prediction"] - r["Direct W-Predictive"]["target"]) for r in online], axis=0
+    )
+    win = min(1000, len(err))
+    run_mean = np.convolve(err, np.ones(win) / win, mode="valid")
+    ok = np.flatnonzero(run_mean <= 1.5 * err[-last:].mean())
+    t_viable = None if len(ok) == 0 else float((ok[0] + win) / cfg.rate / 60)  # the end of the first such window
     on, off = m["online"], m["offline"]
-    dp = on["Direct W-Predictive"]["last_median"]
+    dp, dr = on["Direct W-Predictive"], on["Direct W-Reactive"]
+    sigmas = {a: float(np.mean([r[a]["sigma_end"][0] for r in online])) for a in ACRL}
     claims = [
-        {"claim": "Direct W-Predictive reaches a viable policy within about 2.5 min",
-         "held": t_viable is not None and t_viable <= 3.0,
-         "values": {"minutes_to_viable": t_viable,
-                    "viable_means": "33 s mean error within 1.5x its final (last 3000 steps) error"}},
-        {"claim": "Direct W-Predictive earns more reward than every ACRL method (last 3000 steps)",
-         "held": all(dp > on[a]["last_median"] for a in ACRL),
-         "values": {n: on[n]["last_median"] for n in ("Direct W-Predictive", *ACRL)}},
-        {"claim": "the ACRL methods improve over learning",
-         "held": all(on[a]["last_mean"] > on[a]["first_mean"] for a in ACRL),
-         "values": {a: {"first_3000": on[a]["first_mean"], "last_3000": on[a]["last_mean"]} for a in ACRL}},
-        {"claim": "offline, W-Predictive ACRL learns fastest of the ACRL methods",
-         "held": off["W-Predictive ACRL"]["first20min_mean"] > max(off[a]["first20min_mean"] for a in ACRL[:2]),
-         "values": {a: off[a]["first20min_mean"] for a in ACRL}},
-        {"claim": "the predictive controllers start moving before the target changes, the reactive one after",
-         "held": (on["Direct W-Predictive"]["lead_s_median"] or -1) > 0 > (on["Direct W-Reactive"]["lead_s_median"]
-                                                                             or 1),
-         "values": {n: on[n]["lead_s_median"] for n in CONTROLLERS}},
+        {
+            "claim": "Direct W-Predictive learns a viable policy in about 2.5 min (from the start of learning)",
+            "held": t_viable is not None and t_viable <= 3.0,
+            "values": {
+                "here": {
+                    "minutes_from_start": t_viable,
+                    "minutes_into_learning_phase": None if t_viable is None else t_viable - n_pre / cfg.rate / 60,
+                },
+                "paper": "~2.5 min",
+                "threshold": "<= 3.0 min",
+                "viable_means": "the 33 s mean |prediction - target| of the wrist within 1.5x its mean over the "
+                f"last {last} steps; minutes from the first step of pre-learning",
+            },
+        },
+        {
+            "claim": f"Direct W-Predictive earns more reward than every ACRL method (last {last} steps)",
+            "held": all(dp["last_median"] > on[a]["last_median"] for a in ACRL),
+            "values": {
+                "here": {n: on[n]["last_median"] for n in ("Direct W-Predictive", *ACRL)},
+                "paper": "more reward in all cases than ACRL (Fig. 3)",
+                "threshold": "median reward greater",
+            },
+        },
+        {
+            "claim": "Direct W-Predictive keeps improving over learning and approaches Direct W-Reactive",
+            "held": dp["last_mean"] > dp["first_mean"]
+            and dr["last_mean"] - dp["last_mean"] < dr["first_mean"] - dp["first_mean"],
+            "values": {
+                "here": {
+                    "first": dp["first_mean"],
+                    "last": dp["last_mean"],
+                    "gap_to_reactive_first": dr["first_mean"] - dp["first_mean"],
+                    "gap_to_reactive_last": dr["last_mean"] - dp["last_mean"],
+                },
+                "paper": "continued performance increases; compared favourably to Direct W-Reactive",
+                "threshold": f"mean reward of the last {last} learning steps > the first's, and the gap to "
+                "Direct W-Reactive smaller",
+            },
+        },
+        {
+            "claim": "the ACRL methods improve over learning",
+            "held": all(on[a]["last_mean"] > on[a]["first_mean"] for a in ACRL),
+            "values": {
+                "here": {a: {"first": on[a]["first_mean"], "last": on[a]["last_mean"]} for a in ACRL},
+                "paper": "slowly converging toward policies that produce lower error (Fig. 3a)",
+                "threshold": f"mean reward of the last {last} learning steps > the first's",
+            },
+        },
+        {
+            "claim": "offline, W-Predictive ACRL learns fastest of the ACRL methods",
+            "held": off["W-Predictive ACRL"]["first20min_mean"] > max(off[a]["first20min_mean"] for a in ACRL[:2]),
+            "values": {
+                "here": {a: off[a]["first20min_mean"] for a in ACRL},
+                "paper": "a statistically significant increase in learning speed (Fig. 4a)",
+                "threshold": "the highest mean reward over the first 20 min offline",
+            },
+        },
+        {
+            "claim": "offline, after the passes the ACRL methods converged to tightly track the target",
+            "held": all(-off[a]["last_median"] <= 0.1 for a in ACRL),
+            "values": {
+                "here": {a: -off[a]["last_median"] for a in ACRL},
+                "paper": "after 2.5 passes",
+                "threshold": f"median |wrist error| of the last {last} offline steps <= 0.1 rad",
+            },
+        },
+        {
+            "claim": "the ACRL actors still explore late in online learning (sigma >= 0.3)",
+            "held": all(v >= 0.3 for v in sigmas.values()),
+            "values": {
+                "here": sigmas,
+                "paper": ">= 0.3 at 17 min",
+                "threshold": "sigma >= 0.3 rad/s at the end of "
+                "online learning (the last step's state, mean over trials)",
+            },
+        },
+        {
+            "claim": "the predictive controllers start moving before the target changes, the reactive one after",
+            "held": (dp["lead_s_median"] or -1) > 0 > (dr["lead_s_median"] or 1),
+            "values": {
+                "here": {n: on[n]["lead_s_median"] for n in CONTROLLERS},
+                "paper": "consistently started wrist motion before the target changed (Fig. 6)",
+                "threshold": "median lead > 0 s (predictive), < 0 s (reactive)",
+            },
+        },
     ]
     m["claims"] = claims
     n_learn = int(round(cfg.learning_min * 60 * cfg.rate))
-    m["protocol"] = {"steps_prelearning": n_pre, "steps_learning": n_learn, "rate_hz": cfg.rate, "trials": cfg.trials,
-                     "offline_steps": int(round(cfg.offline_passes * n_learn))}
+    m["protocol"] = {
+        "steps_prelearning": n_pre,
+        "steps_learning": n_learn,
+        "rate_hz": cfg.rate,
+        "trials": cfg.trials,
+        "offline_steps": int(round(cfg.offline_passes * n_learn)),
+    }
     return m
-
-
-# ---------------------------------------------------------------------------- figures
-def figures(cfg: Config2013, report, online, offline, metrics, n_pre) -> None:
-    import matplotlib.pyplot as plt
-
-    colours = dict(zip(CONTROLLERS, ("#555555", "#d62728", "#1f77b4", "#2ca02c", "#9467bd"), strict=True))
-    for phase in ("online", "offline"):
-        fig, ax = plt.subplots(figsize=(9, 4.2))
-        for name in CONTROLLERS:
-            c = np.array(metrics[phase][name]["curve_mean"])
-            sd = np.array(metrics[phase][name]["curve_std"])
-            t = (np.arange(len(c)) + 0.5) * cfg.bin_steps / cfg.rate / 60
-            ax.plot(t, c, color=colours[name], label=name, lw=1.2)
-            ax.fill_between(t, c - sd, c + sd, color=colours[name], alpha=0.12)
-        ax.axhline(metrics["prelearning_reactive"]["mean"], color="k", ls=":", lw=1,
-                   label="Direct W-Reactive in pre-learning")
-        ax.set_xlabel(f"{phase} learning time (min)")
-        ax.set_ylabel(f"reward per step (mean of {cfg.bin_steps}-step bins)")
-        ax.legend(fontsize=8, loc="lower right")
-        ax.set_title(f"Learning curves, {phase} (n = {len(online if phase == 'online' else offline)})")
-        report.figure(fig, f"learning_curves_{phase}", f"Like Fig. {3 if phase == 'online' else 4}a: binned reward "
-                      "over learning, mean and spread (one standard deviation) over trials.")
-        fig, ax = plt.subplots(figsize=(9, 4))
-        runs = online if phase == "online" else offline
-        data = [np.concatenate([r["Direct W-Reactive"]["reward"][:n_pre] for r in online])]
-        data += [np.concatenate([r[n]["reward"][-cfg.last_steps:] for r in runs]) for n in CONTROLLERS]
-        ax.boxplot(data, notch=True, showfliers=False)
-        ax.set_xticks(range(1, len(data) + 1), ["W-Reactive\n(pre-learning)"] + [n.replace(" ", "\n", 1)
-                                                                                   for n in CONTROLLERS], fontsize=8)
-        ax.set_ylabel("reward per step")
-        ax.set_title(f"Last {cfg.last_steps} steps of {phase} learning (notches: 95 % CI of the median)")
-        report.figure(fig, f"boxplots_{phase}", f"Like Fig. {3 if phase == 'online' else 4}b: quartiles of the reward "
-                      f"over the last {cfg.last_steps} steps, against Direct W-Reactive in pre-learning.")
-    fig, axes = plt.subplots(2, 4, figsize=(13, 5), sharey=True)
-    span = int(40 * cfg.rate)
-    for row, runs in enumerate((online, offline)):
-        for col, name in enumerate(("Direct W-Predictive", "Full-Reactive ACRL", "W-Predictive ACRL",
-                                    "EH-Predictive ACRL")):
-            r = runs[0][name]
-            t = np.arange(min(span, len(r["target"]))) / cfg.rate  # 40 s, or the whole run when shorter
-            axes[row, col].plot(t, r["target"][-span:], color="0.6", lw=2)
-            axes[row, col].plot(t, r["theta"][-span:], color="#d62728", lw=1)
-            axes[row, col].set_title(f"{name}\n({'online' if row == 0 else 'offline'})", fontsize=9)
-    axes[1, 0].set_xlabel("time (s)")
-    axes[0, 0].set_ylabel("wrist (rad)")
-    report.figure(fig, "wrist_trajectories", "Like Fig. 5: target (grey) and achieved (red) wrist angle in the last "
-                  "40 s of online (top) and offline (bottom) learning.")
-    fig, axes = plt.subplots(1, 4, figsize=(13, 3.2), sharey=True)
-    cases = (("Direct W-Reactive", online, -1), ("Direct W-Predictive", online, -1),
-             ("Direct W-Predictive", online, 0), ("W-Predictive ACRL", offline, -1))
-    for ax, (name, runs, where) in zip(axes, cases, strict=True):
-        r = runs[0][name]
-        tg = r["target"]
-        ch = np.flatnonzero(np.abs(np.diff(tg)) > 0.1) + 1
-        ch = ch[ch > n_pre + 60] if where == 0 else ch[ch < len(tg) - 60]
-        ax.set_title(f"{name}\n{'start' if where == 0 else 'end'} of {'online' if runs is online else 'offline'}",
-                     fontsize=9)
-        if len(ch) == 0:  # a run too short for a target change there
-            ax.text(0.5, 0.5, "no target change", transform=ax.transAxes, ha="center")
-            continue
-        c = ch[0] if where == 0 else ch[-1]
-        sl = slice(max(c - int(2 * cfg.rate), 0), c + int(2 * cfg.rate))
-        t = (np.arange(sl.start, min(sl.stop, len(tg))) - c) / cfg.rate
-        ax.plot(t, tg[sl], color="0.6", lw=2, label="target")
-        ax.plot(t, r["theta"][sl], color="#d62728", lw=1.2, label="achieved")
-        ax.plot(t, r["prediction"][sl], "--", color="#1f77b4", lw=1, label="predicted")
-        ax.axvline(0, color="k", lw=0.5)
-        ax.set_xlabel("time from target change (s)")
-    axes[0].legend(fontsize=7)
-    report.figure(fig, "anticipation", "Like Fig. 6: 4 s around a target change: target (grey), achieved (red) and "
-                  "predicted (dashed blue) wrist angle.")
 
 
 # ---------------------------------------------------------------------------- the report's notes
@@ -383,8 +449,9 @@ NOTES = [
     "Controllers see normalised predictions P (1 - gamma_p); Direct W-Predictive steers towards P_w* (1 - gamma_p).",
     "Direct controllers: v = clip(10 (goal - wrist), +-3 rad/s), 'as quickly as possible' without chattering.",
     "The simulated user, its EMG and the wrist target table for closed-hand poses are ours (see README).",
-    "'Viable policy': Direct W-Predictive's error averaged over 10 bins (about 33 s) first comes within 1.5 times "
-    "its final error (mean of the last 3000 steps); minutes counted from the start of learning.",
+    "'Viable policy': the 33 s (1000-step) mean of |P_w* (1 - gamma_p) - wrist target|, the goal Direct "
+    "W-Predictive steers to, first within 1.5 times its mean over the last steps; minutes from the start of "
+    "learning (the predictions learn from the first step of pre-learning) to the end of that window.",
     "Anticipation lead: per target change (no other change within 2 s), seconds between the start of the wrist's "
     "final approach (staying 0.05 rad past its earlier position, toward the new target) and the change, over the "
     "last 5 min; positive = anticipation.",
@@ -403,6 +470,8 @@ class Results2013:
     online: list[dict[str, dict[str, Any]]]
     offline: list[dict[str, dict[str, Any]]]
     n_pre: int
+    #: the other readings' (``cfg.readings``) online and offline results, over the same users
+    readings: dict[str, tuple[list, list]] | None = None
 
 
 class Pilarski2013(Replication[Config2013]):
@@ -412,8 +481,10 @@ class Pilarski2013(Replication[Config2013]):
 
     name = "pilarski2013"
     title = "Pilarski, Dick and Sutton 2013: prediction learning for multi-joint control"
-    paper = ("Real-time prediction learning for the simultaneous actuation of multiple prosthetic joints (ICORR "
-             "2013), replicated with a simulated user and arm.")
+    paper = (
+        "Real-time prediction learning for the simultaneous actuation of multiple prosthetic joints (ICORR "
+        "2013), replicated with a simulated user and arm."
+    )
     config = Config2013
     notes = NOTES
 
@@ -428,51 +499,106 @@ class Pilarski2013(Replication[Config2013]):
         n_pre = int(round(cfg.prelearning_min * 60 * cfg.rate))
         n_learn = int(round(cfg.learning_min * 60 * cfg.rate))
         T = n_pre + n_learn
+        n_off = int(round(cfg.offline_passes * n_learn))
+        off_order = np.concatenate([np.arange(n_pre), n_pre + (np.arange(n_off) % n_learn)])
+        others = {name: cfg.with_updates(**READINGS[name][0], readings=[]) for name in cfg.readings}
         online, offline = [], []
+        readings: dict[str, tuple[list, list]] = {name: ([], []) for name in others}
         for trial in range(cfg.trials):
             seed = run.seed(trial)
             s = user_stream(cfg, seed, progress=run.progress)
-            order = np.arange(T)
-            P, horde = predictions(cfg, s, order)
-            online.append(run_controllers(cfg, s, order, n_pre, P, cfg.alpha_sigma, seed))
-            self._save(run, trial, "online", horde, online[-1], T)
-            n_off = int(round(cfg.offline_passes * n_learn))
-            off_order = np.concatenate([np.arange(n_pre), n_pre + (np.arange(n_off) % n_learn)])
-            P_off, horde = predictions(cfg, s, off_order)
-            offline.append(run_controllers(cfg, s, off_order, n_pre, P_off, cfg.alpha_sigma_offline, seed + 500))
-            self._save(run, trial, "offline", horde, offline[-1], len(off_order))
-            del horde
-        return Results2013(online, offline, n_pre)
+            for name, c in [("", cfg), *others.items()]:
+                on, off = (online, offline) if not name else readings[name]
+                P, horde = predictions(c, s, np.arange(T))
+                on.append(run_controllers(c, s, np.arange(T), n_pre, P, c.alpha_sigma, seed))
+                if not name:
+                    self._save(run, trial, "online", horde, on[-1], T)
+                P_off, horde = predictions(c, s, off_order)
+                off.append(run_controllers(c, s, off_order, n_pre, P_off, c.alpha_sigma_offline, seed + 500))
+                if not name:
+                    self._save(run, trial, "offline", horde, off[-1], len(off_order))
+                if name:  # the other readings' learners are not kept
+                    for res in (on[-1], off[-1]):
+                        for r in res.values():
+                            r.pop("learner", None)
+                del horde
+        return Results2013(online, offline, n_pre, readings)
 
     @staticmethod
-    def _save(run: Run[Config2013], trial: int, phase: str, horde: Horde, res: dict[str, dict[str, Any]],
-              steps: int) -> None:
+    def _save(
+        run: Run[Config2013], trial: int, phase: str, horde: Horde, res: dict[str, dict[str, Any]], steps: int
+    ) -> None:
         """Save each controller's trained learners as its live preset's (``predictions``, and ``acrl`` for an
         ACRL controller): ``checkpoints/<preset slug>.npz`` online, ``<slug>-offline.npz`` offline. The
         result's learners are dropped once saved."""
         slugs = {name: slug for slug, name in CONTROLLER_SLUGS.items()}
-        coder = prediction_coder().config()
+        coder = prediction_learners(run.cfg)[0].config()
+        preset = is_preset_reading(run.cfg)  # a live preset takes the learners of its own reading only
         for name in CONTROLLERS:
             learners: dict[str, Any] = {"predictions": horde}
             ac = res[name].pop("learner", None)
             if ac is not None:
                 learners["acrl"] = ac
             slug = slugs[name]
-            run.save(f"{slug}.npz" if phase == "online" else f"{slug}-offline.npz", trial, learners, {
-                "preset": f"pilarski2013/{slug}", "controller": name, "trial": trial + 1, "phase": phase,
-                "steps": steps, "coders": {"predictions": coder}}, phase=phase)
+            run.save(
+                f"{slug}.npz" if phase == "online" else f"{slug}-offline.npz",
+                trial,
+                learners,
+                {
+                    "preset": f"pilarski2013/{slug}" if preset else None,
+                    "controller": name,
+                    "trial": trial + 1,
+                    "phase": phase,
+                    "steps": steps,
+                    "coders": {"predictions": coder},
+                },
+                phase=phase,
+            )
 
     def analyse(self, cfg: Config2013, results: Results2013) -> dict[str, Any]:
-        return analyse(cfg, results.online, results.offline, results.n_pre)
+        """:func:`analyse`, and each other reading's summary under ``"readings"`` (this run's first)."""
+        m = analyse(cfg, results.online, results.offline, results.n_pre)
+        if results.readings:
+            m["readings"] = {f"{cfg.tiling} tiles, {cfg.trace_decay} decay (this run)": reading_summary(m)}
+            for name, (on, off) in results.readings.items():
+                m["readings"][name] = reading_summary(
+                    analyse(cfg.with_updates(**READINGS[name][0]), on, off, results.n_pre)
+                )
+        m["quick"] = is_quick(cfg)
+        m["claims"] = quick_label(m["claims"], m["quick"])
+        return m
 
     def tables(self, cfg: Config2013, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
         on, off = metrics["online"], metrics["offline"]
-        return [("Summary (reward per step = -|wrist error| in rad)",
-                 [{"controller": n, "online last-3000 median": on[n]["last_median"], "95% CI": on[n]["last_ci95"],
-                   "offline last-3000 median": off[n]["last_median"], "anticipation lead (s)": on[n]["lead_s_median"]}
-                  for n in CONTROLLERS])]
+        return [
+            (PAPER_HERE_HEADING, paper_here_rows(metrics["claims"])),
+            (
+                "Summary (reward per step = -|wrist error| in rad)",
+                [
+                    {
+                        "controller": n,
+                        "online last-3000 median": on[n]["last_median"],
+                        "95% CI": on[n]["last_ci95"],
+                        "offline last-3000 median": off[n]["last_median"],
+                        "anticipation lead (s)": on[n]["lead_s_median"],
+                    }
+                    for n in CONTROLLERS
+                ],
+            ),
+        ] + (
+            [
+                (
+                    "The paper's readings side by side (the same simulated users): tile coding and trace decay",
+                    reading_rows(metrics["readings"]),
+                )
+            ]
+            if metrics.get("readings")
+            else []
+        )
 
     def figures(self, cfg: Config2013, results: Results2013, metrics: dict[str, Any], report: Any) -> None:
+        from .pilarski2013_figures import figures
+
         figures(cfg, report, results.online, results.offline, metrics, results.n_pre)
 
     def summary(self, cfg: Config2013, metrics: dict[str, Any]) -> list[str]:
@@ -480,8 +606,10 @@ class Pilarski2013(Replication[Config2013]):
         lines = [f"{'controller':22s} {'online median':>14s} {'offline median':>15s} {'lead (s)':>9s}"]
         for n in CONTROLLERS:
             lead = on[n]["lead_s_median"]
-            lines.append(f"{n:22s} {on[n]['last_median']:14.3f} {off[n]['last_median']:15.3f} "
-                         f"{'' if lead is None else f'{lead:9.2f}'}")
+            lines.append(
+                f"{n:22s} {on[n]['last_median']:14.3f} {off[n]['last_median']:15.3f} "
+                f"{'' if lead is None else f'{lead:9.2f}'}"
+            )
         return lines
 
 

@@ -30,12 +30,21 @@ from pydantic_core import PydanticCustomError
 
 from ..control.demonstration import DEMO_JOINTS, OBJECT_NAMES, OBJECT_POSES, Demonstrator
 from ..learn import Horde, discounted_returns
+from ..report.html import PAPER_HERE_HEADING, is_quick, paper_here_rows, quick_label
 from ..signals import ColourClassifier, SceneRenderer
 from .driver import Replication, ReplicationConfig, Run
 from .presets.vasan2017 import ELBOW_RANGE, VasanParams, camera_classes, coder_vasan, horde_vasan
 
-__all__ = ["ConfigVasan", "Vasan2017", "REPLICATION", "run_vasan", "demonstrations", "OBJECT_POSES", "coder_vasan",
-           "CHECKPOINTS_VASAN"]
+__all__ = [
+    "ConfigVasan",
+    "Vasan2017",
+    "REPLICATION",
+    "run_vasan",
+    "demonstrations",
+    "OBJECT_POSES",
+    "coder_vasan",
+    "CHECKPOINTS_VASAN",
+]
 
 JOINTS = DEMO_JOINTS
 NAMES = OBJECT_NAMES
@@ -55,12 +64,19 @@ class ConfigVasan(VasanParams, ReplicationConfig):
     experiment: Literal["vasan2017"] = "vasan2017"
     seed: int = Field(0, ge=0)
     trials: int = Field(1, ge=1, description="independent repetitions of the whole study (seeds)")
-    rate: float = Field(100.0, ge=10.0, le=1000.0, description="Hz (100: gamma 0.99 is the paper's 1 s; at least "
-                                                                "10, a step per 0.1 s of the demonstrations' phases)")
+    rate: float = Field(
+        100.0,
+        ge=10.0,
+        le=1000.0,
+        description="Hz (100: gamma 0.99 is the paper's 1 s; at least "
+        "10, a step per 0.1 s of the demonstrations' phases)",
+    )
     train_min: float = Field(15.0, ge=0.5, description="min of demonstration per object, to train (the paper: 15)")
     test_min: float = Field(5.0, gt=0, description="min of demonstration per object, to test (the paper: 5)")
     passes: int = Field(2, ge=1, description="passes through the training demonstrations")
-    camera_fps: float = Field(5.0, gt=0, description="frames per second classified (held between frames)")
+    camera_fps: float = Field(
+        50.0, gt=0, description="frames per second classified (held between frames; the paper's camera: 50)"
+    )
     frame_height: int = Field(60, ge=20, le=2160, description="pixels of each rendered frame")
     frame_width: int = Field(80, ge=20, le=3840, description="pixels of each rendered frame")
     data: None = Field(None, description="no recordings: the demonstrations and frames are simulated")
@@ -69,8 +85,9 @@ class ConfigVasan(VasanParams, ReplicationConfig):
     @classmethod
     def _no_recordings(cls, v: Any) -> Any:
         if v is not None:
-            raise PydanticCustomError("no_data", "takes no recordings: the demonstrations and camera frames are "
-                                                 "simulated")
+            raise PydanticCustomError(
+                "no_data", "takes no recordings: the demonstrations and camera frames are simulated"
+            )
         return v
 
     @field_validator("test_min")
@@ -80,8 +97,11 @@ class ConfigVasan(VasanParams, ReplicationConfig):
         if {"rate", "gamma"} <= set(d):
             steps, need = 3 * v * 60 * d["rate"], 5 / (1 - d["gamma"])
             if steps <= need:
-                raise PydanticCustomError("horizon", f"the test's {steps:.0f} steps must outlast 5 time scales of "
-                                                     f"the predictions (5 / (1 - gamma) = {need:.0f} steps)")
+                raise PydanticCustomError(
+                    "horizon",
+                    f"the test's {steps:.0f} steps must outlast 5 time scales of "
+                    f"the predictions (5 / (1 - gamma) = {need:.0f} steps)",
+                )
         return v
 
     @field_validator("camera_fps")
@@ -106,8 +126,13 @@ def demonstrations(cfg: ConfigVasan, minutes: float, seed: int, classifier: Colo
     dem = Demonstrator(cfg.rate, minutes, seed)
     dt = dem.dt
     T = dem.T
-    d = {"intent": dem.intent, "wrist_rotation": dem.targets[:, 0], "wrist_flexion": dem.targets[:, 1],
-         "hand": dem.targets[:, 2], "object": dem.object}
+    d = {
+        "intent": dem.intent,
+        "wrist_rotation": dem.targets[:, 0],
+        "wrist_flexion": dem.targets[:, 1],
+        "hand": dem.targets[:, 2],
+        "object": dem.object,
+    }
     elbow = np.empty(T)
     d_elbow = np.empty(T)
     diff = np.empty(T)
@@ -159,8 +184,10 @@ class Vasan2017(Replication[ConfigVasan]):
 
     name = "vasan2017"
     title = "Vasan and Pilarski: context-aware learning from demonstration"
-    paper = ("Context-aware learning from demonstration: using camera data to support the synergistic control of a "
-             "multi-joint prosthetic arm; replicated with simulated demonstrations and rendered camera frames.")
+    paper = (
+        "Context-aware learning from demonstration: using camera data to support the synergistic control of a "
+        "multi-joint prosthetic arm; replicated with simulated demonstrations and rendered camera frames."
+    )
     config = ConfigVasan
     unit = "phase"
     notes = [
@@ -200,10 +227,20 @@ class Vasan2017(Replication[ConfigVasan]):
             for vision in (True, False):
 
                 def save(h: Horde, vision: bool = vision, trial: int = trial, steps: int = len(train["elbow"])) -> None:
-                    run.save("vision.npz" if vision else "no-vision.npz", trial, {"predictions": h}, {
-                        "preset": "vasan2017/lfd", "vision": vision, "trial": trial + 1, "steps": cfg.passes * steps,
-                        "elbow_range": list(ELBOW_RANGE), "coders": {"predictions": coder_vasan(cfg).config()}},
-                        vision=vision)
+                    run.save(
+                        "vision.npz" if vision else "no-vision.npz",
+                        trial,
+                        {"predictions": h},
+                        {
+                            "preset": "vasan2017/lfd",
+                            "vision": vision,
+                            "trial": trial + 1,
+                            "steps": cfg.passes * steps,
+                            "elbow_range": list(ELBOW_RANGE),
+                            "coders": {"predictions": coder_vasan(cfg).config()},
+                        },
+                        vision=vision,
+                    )
 
                 res["vision" if vision else "no_vision"] = _learn(cfg, train, test, vision, save)
                 run.progress()
@@ -225,44 +262,106 @@ class Vasan2017(Replication[ConfigVasan]):
                     rr.append(np.sqrt(np.mean((P[keep] - G[keep]) ** 2)))
                     rt.append(np.sqrt(np.mean((P - r["test"][name]) ** 2)))
                     rf.append(np.sqrt(np.mean((r[key]["frozen"][keep, j] - G[keep]) ** 2)))
-                row[key] = {"rmse_vs_return": float(np.mean(rr)), "rmse_vs_target": float(np.mean(rt)),
-                            "frozen_rmse_vs_return": float(np.mean(rf))}
+                row[key] = {
+                    "rmse_vs_return": float(np.mean(rr)),
+                    "rmse_vs_target": float(np.mean(rt)),
+                    "frozen_rmse_vs_return": float(np.mean(rf)),
+                }
             row["ratio"] = row["vision"]["rmse_vs_return"] / row["no_vision"]["rmse_vs_return"]
+            consts = []  # a constant prediction, the test return's mean: what "anticipating" must beat
+            for r in results:
+                G = discounted_returns(r["test"][name], cfg.gamma) * (1 - cfg.gamma)
+                G = G[: len(G) - int(5 / (1 - cfg.gamma))]
+                consts.append(np.sqrt(np.mean((G - G.mean()) ** 2)))
+            row["constant_rmse"] = float(np.mean(consts))
             metrics["joints"][name] = row
-        # when the vision predictions became accurate in the first training pass: their 1-min RMSE against the
-        # true return first within 1.5x its value in the pass's last minute
+        # when the vision predictions became accurate, per object block of the first training pass (so the check
+        # covers all three objects, not the first block alone): minutes from the block's start until the 1-min
+        # RMSE against the true return first comes within 1.5x that of the block's last minute
         r0 = results[0]
         n_tr = len(r0["train"]["hand"])
         G_tr = np.stack([discounted_returns(r0["train"][n], cfg.gamma) * (1 - cfg.gamma) for n in JOINTS], axis=1)
         err = np.sqrt(((r0["vision"]["train"][:n_tr] - G_tr[:n_tr]) ** 2).mean(axis=1))
         win = int(60 * cfg.rate)
-        roll = np.array([err[i:i + win].mean() for i in range(0, n_tr - win, win)])
-        t_acc = float(np.flatnonzero(roll <= 1.5 * roll[-1])[0]) if len(roll) else None
-        metrics["minutes_to_accurate"] = t_acc
+        per_object: dict[str, float | None] = {}
+        for k, name in NAMES.items():
+            rows = np.flatnonzero(r0["train"]["object"] == k)
+            e = err[rows[0] : rows[-1] + 1] if len(rows) else err[:0]
+            roll = np.array([e[i : i + win].mean() for i in range(0, len(e) - win + 1, win)])
+            per_object[name] = float(np.flatnonzero(roll <= 1.5 * roll[-1])[0] + 1) if len(roll) else None
+        t_acc = None if None in per_object.values() else max(per_object.values())
+        metrics["minutes_to_accurate"] = {"per_object": per_object, "all_objects": t_acc}
+        ratios = {n: metrics["joints"][n]["ratio"] for n in JOINTS}
         metrics["claims"] = [
-            {"claim": "vision context lets the GVFs tell apart synergies with the same EMG: prediction error clearly "
-                      "below the no-vision GVFs' for every joint (with vision at least 20 % lower)",
-             "held": all(metrics["joints"][n]["ratio"] < 0.8 for n in JOINTS),
-             "values": {n: metrics["joints"][n]["ratio"] for n in JOINTS}},
-            {"claim": "accurate predictions after about 5-6 min of real-time sampling and learning",
-             "held": t_acc is not None and t_acc <= 7.0,
-             "values": {"minutes_to_accurate": t_acc, "training_minutes_per_pass": 3 * cfg.train_min}},
+            {
+                "claim": "accurate predictions after about 5-6 min of real-time sampling and learning, for each of the "
+                "three objects",
+                "held": t_acc is not None and t_acc <= 7.0,
+                "values": {
+                    "here": per_object,
+                    "paper": "5-6 min",
+                    "threshold": "every object's block: <= 7 min until "
+                    "the 1-min RMSE vs the true return is within 1.5x its last minute's",
+                    "training_minutes_per_object": cfg.train_min,
+                },
+            },
+            {
+                "claim": "the system anticipates the joint trajectories for all three objects: each joint's test "
+                "prediction is closer to the true return than a constant (the mean) is",
+                "held": all(
+                    metrics["joints"][n]["vision"]["rmse_vs_return"] < metrics["joints"][n]["constant_rmse"]
+                    for n in JOINTS
+                ),
+                "values": {
+                    "here": {
+                        n: [metrics["joints"][n]["vision"]["rmse_vs_return"], metrics["joints"][n]["constant_rmse"]]
+                        for n in JOINTS
+                    },
+                    "paper": "successfully anticipate the joint trajectories for all three objects (Fig. 4)",
+                    "threshold": "RMSE (with vision) < the RMSE of the test return's mean",
+                },
+            },
+            {
+                "claim": "(this project's comparison, not the paper's) vision context lets the GVFs tell apart "
+                "synergies with the same EMG: prediction error with vision at least 20 % below the "
+                "no-vision GVFs' for every joint",
+                "held": all(v < 0.8 for v in ratios.values()),
+                "values": {
+                    "here": ratios,
+                    "paper": "(not in the paper: it reports no run without vision)",
+                    "threshold": "RMSE ratio with / without vision < 0.8",
+                },
+            },
         ]
+        metrics["quick"] = is_quick(cfg)
+        metrics["claims"] = quick_label(metrics["claims"], metrics["quick"])
         return metrics
 
     def tables(self, cfg: ConfigVasan, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
         js = metrics["joints"]
-        return [("Test error of the normalised predictions P (1 - gamma), rad (hand: open fraction)",
-                 [{"joint": n, "with vision vs return": js[n]["vision"]["rmse_vs_return"],
-                   "without vs return": js[n]["no_vision"]["rmse_vs_return"],
-                   "with vision vs target": js[n]["vision"]["rmse_vs_target"],
-                   "without vs target": js[n]["no_vision"]["rmse_vs_target"], "ratio": js[n]["ratio"],
-                   "frozen weights, with / without vision": [js[n]["vision"]["frozen_rmse_vs_return"],
-                                                             js[n]["no_vision"]["frozen_rmse_vs_return"]]}
-                  for n in JOINTS])]
+        return [
+            (PAPER_HERE_HEADING, paper_here_rows(metrics["claims"])),
+            (
+                "Test error of the normalised predictions P (1 - gamma), rad (hand: open fraction)",
+                [
+                    {
+                        "joint": n,
+                        "with vision vs return": js[n]["vision"]["rmse_vs_return"],
+                        "without vs return": js[n]["no_vision"]["rmse_vs_return"],
+                        "with vision vs target": js[n]["vision"]["rmse_vs_target"],
+                        "without vs target": js[n]["no_vision"]["rmse_vs_target"],
+                        "ratio": js[n]["ratio"],
+                        "frozen weights, with / without vision": [
+                            js[n]["vision"]["frozen_rmse_vs_return"],
+                            js[n]["no_vision"]["frozen_rmse_vs_return"],
+                        ],
+                    }
+                    for n in JOINTS
+                ],
+            ),
+        ]
 
-    def figures(self, cfg: ConfigVasan, results: list[dict[str, Any]], metrics: dict[str, Any],
-                report: Any) -> None:
+    def figures(self, cfg: ConfigVasan, results: list[dict[str, Any]], metrics: dict[str, Any], report: Any) -> None:
         import matplotlib.pyplot as plt
 
         r0 = results[0]
@@ -273,8 +372,11 @@ class Vasan2017(Replication[ConfigVasan]):
                 data = r0[phase]
                 n = len(data[name])
                 if phase == "train":  # the end of the second pass, last object
-                    tgt, pv, pn = (data[name][-span:], r0["vision"]["train"][-span:, j],
-                                   r0["no_vision"]["train"][-span:, j])
+                    tgt, pv, pn = (
+                        data[name][-span:],
+                        r0["vision"]["train"][-span:, j],
+                        r0["no_vision"]["train"][-span:, j],
+                    )
                 else:  # the start of each object's test block
                     each = min(span // 3, n // 3)  # 40 s in all, or each block whole when the test is shorter
                     idx = np.concatenate([np.arange(int(k * n / 3), int(k * n / 3) + each) for k in range(3)])
@@ -282,20 +384,35 @@ class Vasan2017(Replication[ConfigVasan]):
                 t = np.arange(len(tgt)) / cfg.rate
                 ax.plot(t, tgt, color="0.6", lw=2, label="target")
                 ax.plot(t, pv, color="#d62728", lw=1.1, label="prediction, with vision")
-                ax.plot(t, pn, color="#1f77b4", lw=1, ls="--", label="prediction, without vision")
-                ax.set_title(f"{name.replace('_', ' ')}: "
-                             f"{'training (end)' if phase == 'train' else 'testing (3 objects)'}")
-                ax.set_xlabel("time (s)")
-            axes[0].legend(fontsize=8)
-            report.figure(fig, f"predictions_{name}", f"Like Fig. {4 + j}: target (grey) and normalised predictions "
-                          f"P (1 - gamma) at a 1 s time scale, with (red) and without (blue) the vision input.")
+                ax.plot(t, pn, color="#1f77b4", lw=1, ls="--", label="prediction, without vision (this project's)")
+                ax.set_title(
+                    f"{name.replace('_', ' ')}: {'training (end)' if phase == 'train' else 'testing (3 objects)'}"
+                )
+                ax.set_xlabel("time (s)" if phase == "train" else "time, 3 object blocks joined (s)")
+            axes[0].set_ylabel("open fraction" if name == "hand" else f"{name.replace('_', ' ')} (rad)")
+            axes[1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)  # off the data
+            fig.tight_layout()
+            report.figure(
+                fig,
+                f"predictions_{name}",
+                f"Like Fig. {4 + j}: target (grey) and normalised predictions "
+                f"P (1 - gamma) at a 1 s time scale, with (red) and without (blue) the vision input.",
+            )
 
     def summary(self, cfg: ConfigVasan, metrics: dict[str, Any]) -> list[str]:
         js = metrics["joints"]
-        return ([f"{'joint':16s} {'with vision':>12s} {'without':>9s} {'ratio':>6s}"]
-                + [f"{n:16s} {js[n]['vision']['rmse_vs_return']:12.3f} {js[n]['no_vision']['rmse_vs_return']:9.3f} "
-                   f"{js[n]['ratio']:6.2f}" for n in JOINTS]
-                + [f"class accuracy {np.mean(metrics['class_accuracy']):.3f}"])
+        return (
+            [
+                "test RMSE of P (1 - gamma) against the true return (rad; hand: open fraction)",
+                f"{'joint':16s} {'with vision':>12s} {'without':>9s} {'ratio':>6s}",
+            ]
+            + [
+                f"{n:16s} {js[n]['vision']['rmse_vs_return']:12.3f} {js[n]['no_vision']['rmse_vs_return']:9.3f} "
+                f"{js[n]['ratio']:6.2f}"
+                for n in JOINTS
+            ]
+            + [f"class accuracy {np.mean(metrics['class_accuracy']):.3f}"]
+        )
 
 
 REPLICATION = Vasan2017()

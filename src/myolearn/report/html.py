@@ -9,8 +9,12 @@ followed by the parameters (``config.json``) and the fidelity notes.
 from __future__ import annotations
 
 import base64
+import datetime
 import html
 import json
+import shutil
+import subprocess
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,7 +24,24 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-__all__ = ["Report"]
+__all__ = [
+    "Report",
+    "prepare_out",
+    "paper_here_rows",
+    "provenance",
+    "is_quick",
+    "quick_label",
+    "RUN_FILES",
+    "PAPER_HERE_HEADING",
+    "QUICK_LABEL",
+]
+#: the prefix of a quick run's claims: checks of the code at a shorter protocol, not the paper's results
+QUICK_LABEL = "[quick-run check] "
+
+#: what a run writes into its folder (a folder holding any of them is a run folder)
+RUN_FILES = ("report.html", "metrics.json", "config.json", "checkpoints")
+#: the heading of the table each report opens with
+PAPER_HERE_HEADING = "Paper / here: each claim, the paper's number, the threshold used and what this run measured"
 
 _CSS = """
 body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}
@@ -41,6 +62,99 @@ def _fmt(v: Any) -> str:
     if isinstance(v, dict):
         return "; ".join(f"{k}: {_fmt(x)}" for k, x in v.items())
     return html.escape(str(v))
+
+
+def prepare_out(out: str | Path, force: bool = False) -> Path:
+    """The run folder ``out``, checked before a run: a folder that holds another run (any of
+    :data:`RUN_FILES`) is refused with :class:`FileExistsError` unless ``force``; with ``force`` that run's
+    files (:data:`RUN_FILES` and its ``*.png``) are removed first, so nothing of it is left beside the new
+    one. Other files are left alone. A file (not a folder) at ``out`` is refused even with ``force``."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"--out {out}: a file, not a folder")
+    found = [f for f in RUN_FILES if (out / f).exists()] if out.is_dir() else []
+    if found and not force:
+        raise FileExistsError(
+            f"--out {out}: holds another run ({', '.join(found)}); give --force to replace it, or another folder"
+        )
+    for f in found:
+        path = out / f
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
+    if found:
+        for png in out.glob("*.png"):
+            png.unlink()
+    return out
+
+
+def provenance(argv: list[str] | None = None, quick: bool | None = None) -> dict[str, Any]:
+    """Where a report comes from: the package version, the git commit (and whether the checkout had changes)
+    when the package runs from a git checkout, the date (UTC, ISO 8601), the command line and whether it was
+    a quick run."""
+    from .. import __version__
+
+    here = Path(__file__).resolve().parent
+    commit, dirty = None, None
+    try:
+        top = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        if top.returncode == 0:
+            commit = top.stdout.strip()
+            st = subprocess.run(
+                ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+                capture_output=True,
+                text=True,
+                timeout=10,
+            )
+            dirty = bool(st.stdout.strip()) if st.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):  # no git: not a checkout we can name
+        pass
+    return {
+        "version": __version__,
+        "commit": commit,
+        "uncommitted_changes": dirty,
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "command": " ".join(sys.argv if argv is None else argv),
+        "quick": quick,
+    }
+
+
+def is_quick(cfg: Any) -> bool:
+    """Whether a replication's configuration is a quick run (``--quick``) or otherwise shorter than the
+    paper's protocol: any key its ``QUICK`` changes differs from the paper's (the default) value."""
+    quick = getattr(type(cfg), "QUICK", None)
+    if not quick:
+        return False
+    paper, got = type(cfg)().to_json(), cfg.to_json()
+    return any(got.get(k) != paper.get(k) for k in quick)
+
+
+def quick_label(claims: list[dict[str, Any]], quick: bool) -> list[dict[str, Any]]:
+    """The claims, each labelled :data:`QUICK_LABEL` when ``quick``."""
+    if not quick:
+        return claims
+    return [
+        {**c, "claim": c["claim"] if c["claim"].startswith(QUICK_LABEL) else QUICK_LABEL + c["claim"]} for c in claims
+    ]
+
+
+def paper_here_rows(claims: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The "paper / here" table: per claim, the paper's number (``values["paper"]``), the threshold used
+    (``values["threshold"]``), what was measured (``values["here"]``, else the values but those two) and
+    whether it held."""
+    rows = []
+    for c in claims:
+        v = dict(c.get("values", {}))
+        paper, threshold = v.pop("paper", "(not stated)"), v.pop("threshold", "(none)")
+        here = v.pop("here", None)
+        rows.append(
+            {
+                "claim": c["claim"],
+                "paper": paper,
+                "threshold": threshold,
+                "here": here if here is not None else v,
+                "held": "held" if c["held"] else "not held",
+            }
+        )
+    return rows
 
 
 @dataclass
@@ -92,31 +206,44 @@ class Report:
         for c in claims:
             cls = "held" if c["held"] else "not"
             vals = html.escape(json.dumps(c.get("values", {}), default=float))
-            rows.append(f"<tr><td>{html.escape(c['claim'])}</td><td class='{cls}'>"
-                        f"{'held' if c['held'] else 'not held'}</td><td><code>{vals}</code></td></tr>")
-        self.sections.append(("The paper's claims, checked",
-                              "<table><tr><th>claim</th><th>result</th><th>measured</th></tr>" + "".join(rows)
-                              + "</table>"))
+            rows.append(
+                f"<tr><td>{html.escape(c['claim'])}</td><td class='{cls}'>"
+                f"{'held' if c['held'] else 'not held'}</td><td><code>{vals}</code></td></tr>"
+            )
+        self.sections.append(
+            (
+                "The paper's claims, checked",
+                "<table><tr><th>claim</th><th>result</th><th>measured</th></tr>" + "".join(rows) + "</table>",
+            )
+        )
 
     def write(self, metrics: dict[str, Any], config: dict[str, Any], notes: list[str]) -> Path:
-        """Write ``report.html``, ``metrics.json`` and ``config.json``; returns the HTML path."""
+        """Write ``report.html``, ``metrics.json`` and ``config.json``; returns the HTML path. The
+        provenance (:func:`provenance`, quick from ``metrics["quick"]``) is added to ``metrics`` (in place)
+        and shown under the title."""
+        prov = metrics.setdefault("provenance", provenance(quick=metrics.get("quick")))
         (self.out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float) + "\n")
         (self.out / "config.json").write_text(json.dumps(config, indent=2, default=float) + "\n")
         parts = [f"<h1>{html.escape(self.title)}</h1>"]
         if self.paper:
             parts.append(f"<p>{html.escape(self.paper)}</p>")
+        parts.append("<p class='prov'>" + "; ".join(f"{html.escape(k)}: {_fmt(v)}" for k, v in prov.items()) + "</p>")
         for heading, body in self.sections:
             if heading == "figure":
                 cap = dict(self.figures)[body]
                 data = base64.b64encode((self.out / f"{body}.png").read_bytes()).decode()
-                parts.append(f"<figure><img alt='{html.escape(body)}' src='data:image/png;base64,{data}'>"
-                             f"<figcaption>{html.escape(cap)}</figcaption></figure>")
+                parts.append(
+                    f"<figure><img alt='{html.escape(body)}' src='data:image/png;base64,{data}'>"
+                    f"<figcaption>{html.escape(cap)}</figcaption></figure>"
+                )
             else:
                 parts.append(f"<h2>{html.escape(heading)}</h2>{body}")
         parts.append("<h2>Parameters</h2><pre>" + html.escape(json.dumps(config, indent=2, default=float)) + "</pre>")
         parts.append("<h2>Fidelity notes</h2><ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
-        page = f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(self.title)}</title>" \
-               f"<style>{_CSS}</style></head><body>{''.join(parts)}</body></html>"
+        page = (
+            f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(self.title)}</title>"
+            f"<style>{_CSS}</style></head><body>{''.join(parts)}</body></html>"
+        )
         path = self.out / "report.html"
         path.write_text(page)
         return path
