@@ -41,8 +41,9 @@ def small_tmpfs(tmp_path_factory):
     prefix = ["unshare", "--map-root-user", "--mount", "sh", "-c"]
     if shutil.which("unshare") is None:
         pytest.skip("no unshare(1) here to mount a tmpfs in a private namespace")
-    p = subprocess.run([*prefix, f"mount -t tmpfs -o size=2m tmpfs {tmp_path_factory.mktemp('probe')}"],
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        [*prefix, f"mount -t tmpfs -o size=2m tmpfs {tmp_path_factory.mktemp('probe')}"], capture_output=True, text=True
+    )
     if p.returncode != 0:
         pytest.skip(f"mounting a tmpfs is not permitted here: {p.stderr.strip()}")
     return prefix

@@ -61,22 +61,44 @@ def streams() -> dict[str, StreamSpec]:
 def session_info(rate: float = 200.0, speed: float = 1.0, human: bool = True) -> SessionInfo:
     arm = SmartArm(1 / rate)
     parts = {
-        "arm": {"type": "SimulatedArm", "model": "smart_arm", "joints": list(JOINTS), "limits": arm.limits.tolist(),
-                "native_unit": "ax12", "kinematics": arm.kinematics()},
+        "arm": {
+            "type": "SimulatedArm",
+            "model": "smart_arm",
+            "joints": list(JOINTS),
+            "limits": arm.limits.tolist(),
+            "native_unit": "ax12",
+            "kinematics": arm.kinematics(),
+        },
         "reward": {"type": "HumanRewardPart", "human": human, "decay": 0.995, "press": 0.5},
-        "controller": {"type": "ActorCriticController", "preset": "pilarski2011",
-                       "learner": {"alpha_v": 0.1 / 101, "gamma": 0.99, "lambda_v": 0.3, "sigma_c": 1023.0}},
+        "controller": {
+            "type": "ActorCriticController",
+            "preset": "pilarski2011",
+            "learner": {"alpha_v": 0.1 / 101, "gamma": 0.99, "lambda_v": 0.3, "sigma_c": 1023.0},
+        },
         "task": {"type": "CueTargets", "activities": ["reach", "relax", "retract"]},
         "source": {"type": "SimulatedSubject"},
     }
-    return SessionInfo(streams(), rate, speed, parts=parts, metadata={"preset": "pilarski2011", "seed": 0},
-                       stages=("elbow", "wrist", "both"))
+    return SessionInfo(
+        streams(),
+        rate,
+        speed,
+        parts=parts,
+        metadata={"preset": "pilarski2011", "seed": 0},
+        stages=("elbow", "wrist", "both"),
+    )
 
 
 def joint_angles(t: float) -> np.ndarray:
     """The arm's angles (rad) at session time t: slow sines within the Smart Arm's limits."""
-    return np.array([0.4 * math.sin(0.5 * t), 0.8 * math.sin(0.7 * t + 0.3), 0.5 * math.sin(0.3 * t),
-                     0.6 * math.sin(0.9 * t + 1.0), 0.5 + 0.4 * math.sin(1.3 * t)])
+    return np.array(
+        [
+            0.4 * math.sin(0.5 * t),
+            0.8 * math.sin(0.7 * t + 0.3),
+            0.5 * math.sin(0.3 * t),
+            0.6 * math.sin(0.9 * t + 1.0),
+            0.5 + 0.4 * math.sin(1.3 * t),
+        ]
+    )
 
 
 def values_at(t: float, k: int) -> dict[str, Any]:
@@ -85,7 +107,8 @@ def values_at(t: float, k: int) -> dict[str, Any]:
     emg = 0.5 + 0.4 * np.sin(2 * math.pi * 0.5 * t + np.arange(4))
     cue = ("reach", "relax", "retract")[int(t // 4) % 3]
     return {
-        "/source/emg": emg, "/source/camera": b"\x00" * 12,
+        "/source/emg": emg,
+        "/source/camera": b"\x00" * 12,
         "/arm/joint_states": ArmState(q, 0.1 * np.cos(t + np.arange(5))),
         "/arm/command": np.round(100 * np.sin(t + np.arange(5))),
         "/task/targets": np.array([0.6 if cue == "reach" else -0.3, -0.5 if cue == "retract" else 0.4]),
@@ -110,8 +133,14 @@ class Driver:
     then tells the hook.
     """
 
-    def __init__(self, hook, rate: float = 200.0, steps: int | None = None,
-                 timer: Callable[[float], None] | None = None, stop_on_command: bool = True) -> None:
+    def __init__(
+        self,
+        hook,
+        rate: float = 200.0,
+        steps: int | None = None,
+        timer: Callable[[float], None] | None = None,
+        stop_on_command: bool = True,
+    ) -> None:
         self.hook, self.rate, self.steps = hook, rate, steps
         self.timer = timer
         self.commands: list = []
@@ -137,11 +166,24 @@ class Driver:
         self.hook.step(t, values)
         self.step_times.append(time.perf_counter() - a)
         if k % int(self.rate / 2) == 0:
-            self.hook.status(t, {"t": t, "rate_hz": self.rate, "steps": k, "lateness_p99_ms": 0.05, "overruns": 0,
-                                 "late_wait_overruns": 0, "missed": 0, "watchdog": "ok", "learning": True,
-                                 "stage": "both", "cue": {"now": "reach", "next": "relax", "next_at": t + 3.0},
-                                 "presses": {"plus": 0, "minus": 0},
-                                 "recording": {"bytes": 1_234_567, "segments": int(t)}})
+            self.hook.status(
+                t,
+                {
+                    "t": t,
+                    "rate_hz": self.rate,
+                    "steps": k,
+                    "lateness_p99_ms": 0.05,
+                    "overruns": 0,
+                    "late_wait_overruns": 0,
+                    "missed": 0,
+                    "watchdog": "ok",
+                    "learning": True,
+                    "stage": "both",
+                    "cue": {"now": "reach", "next": "relax", "next_at": t + 3.0},
+                    "presses": {"plus": 0, "minus": 0},
+                    "recording": {"bytes": 1_234_567, "segments": int(t)},
+                },
+            )
         if self.stop_on_command and any(c.kind == "stop" for c in got):
             return False
         return None
@@ -189,8 +231,14 @@ class Page:
 
     def __init__(self, hook: ConsoleHook, ack: bool = True, read: bool = True, **kw) -> None:
         self._stack = ExitStack()
-        self.ws = self._stack.enter_context(connect(f"ws://127.0.0.1:{hook.port}/ws?token={hook.token}",
-                                                    origin=f"http://127.0.0.1:{hook.port}", proxy=None, **kw))
+        self.ws = self._stack.enter_context(
+            connect(
+                f"ws://127.0.0.1:{hook.port}/ws?token={hook.token}",
+                origin=f"http://127.0.0.1:{hook.port}",
+                proxy=None,
+                **kw,
+            )
+        )
         self.notes: list[dict] = []
         self.frames: list[tuple[int, np.ndarray, np.ndarray]] = []
         self.ack = ack
@@ -238,14 +286,21 @@ class Live:
     """``myolearn live --config FILE`` in a process of its own: the console's URL it prints, then its summary."""
 
     def __init__(self, config: Path) -> None:
-        self.proc = subprocess.Popen([sys.executable, "-m", "myolearn.cli", "live", "--config", str(config)],
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "myolearn.cli", "live", "--config", str(config)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=ROOT,
+        )
         self.out: list[str] = []
         self.err: list[str] = []
         self.url: str | None = None
         self.printed = threading.Event()
-        self._threads = [threading.Thread(target=self._read, args=(self.proc.stdout, self.out), daemon=True),
-                         threading.Thread(target=self._read, args=(self.proc.stderr, self.err), daemon=True)]
+        self._threads = [
+            threading.Thread(target=self._read, args=(self.proc.stdout, self.out), daemon=True),
+            threading.Thread(target=self._read, args=(self.proc.stderr, self.err), daemon=True),
+        ]
         for th in self._threads:
             th.start()
 
@@ -269,7 +324,7 @@ class Live:
             th.join(10)
         text = "".join(self.out)
         assert code == 0, f"myolearn live exited with {code}:\n{text}\n{''.join(self.err)}"
-        return json.loads(text[text.index("\n{") + 1:])
+        return json.loads(text[text.index("\n{") + 1 :])
 
     def kill(self) -> None:
         if self.proc.poll() is None:

@@ -65,9 +65,31 @@ def true_online_td(n, X, C, G, *, alpha, lam, gamma0, threshold=0.0):
     return np.array(out)
 
 
-def actor_critic(n, X, R, normals, *, A, alpha_v, alpha_mu, alpha_sigma, gamma, lambda_v, lambda_w,
-                 replacing_critic, mean_score, sigma_2013, sigma_c, sigma_min, low, high, hold,
-                 decay_uses_gamma=True, threshold=0.0, deltas=None):
+def actor_critic(
+    n,
+    X,
+    R,
+    normals,
+    *,
+    A,
+    alpha_v,
+    alpha_mu,
+    alpha_sigma,
+    gamma,
+    lambda_v,
+    lambda_w,
+    replacing_critic,
+    mean_score,
+    sigma_2013,
+    sigma_c,
+    sigma_min,
+    low,
+    high,
+    hold,
+    decay_uses_gamma=True,
+    threshold=0.0,
+    deltas=None,
+):
     """Dense continuous actor-critic: returns (W history (T, n, 1+2A), clipped actions (T, A)).
 
     ``deltas``: a list that receives each step's TD error (0 at the first step).
@@ -116,7 +138,7 @@ def actor_critic(n, X, R, normals, *, A, alpha_v, alpha_mu, alpha_sigma, gamma, 
         mu = wm @ x
         sigma = np.maximum(np.exp(np.minimum(ws @ x + np.log(sigma_c), 700.0)), sigma_min)
         if hold_left <= 0:
-            a = mu + sigma * normals[k:k + A]
+            a = mu + sigma * normals[k : k + A]
             k += A
             hold_left = hold
         hold_left -= 1

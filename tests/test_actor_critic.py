@@ -17,14 +17,16 @@ def small_coder():
     return TileCoder([(0, 1), (0, 1)], [Tiling((0, 1), 3, 2), Tiling((0,), 4, 1)])
 
 
-variants = st.fixed_dictionaries({
-    "critic_trace": st.sampled_from(["accumulating", "replacing"]),
-    "mean_update": st.sampled_from(["paper", "score"]),
-    "sigma_update": st.sampled_from(["pilarski2011", "pilarski2013"]),
-    "trace_decay": st.sampled_from(["gamma_lambda", "lambda"]),
-    "hold_steps": st.integers(1, 3),
-    "n_actions": st.integers(1, 2),
-})
+variants = st.fixed_dictionaries(
+    {
+        "critic_trace": st.sampled_from(["accumulating", "replacing"]),
+        "mean_update": st.sampled_from(["paper", "score"]),
+        "sigma_update": st.sampled_from(["pilarski2011", "pilarski2013"]),
+        "trace_decay": st.sampled_from(["gamma_lambda", "lambda"]),
+        "hold_steps": st.integers(1, 3),
+        "n_actions": st.integers(1, 2),
+    }
+)
 
 
 @given(variants, st.integers(0, 2**31), st.integers(2, 40))
@@ -33,10 +35,29 @@ def test_matches_dense_reference(v, seed, T):
     rng = np.random.default_rng(seed)
     O = rng.random((T, 2))
     R = rng.normal(size=T)
-    kw = dict(alpha_v=0.1, alpha_mu=0.02, alpha_sigma=0.01, gamma=0.9, lambda_v=0.7, lambda_w=0.4,
-              sigma_c=0.8, sigma_min=0.05, action_low=-1.0, action_high=1.5, seed=seed % 1000)
-    ac = ActorCritic(tc, v["n_actions"], critic_trace=v["critic_trace"], mean_update=v["mean_update"],
-                     sigma_update=v["sigma_update"], trace_decay=v["trace_decay"], hold_steps=v["hold_steps"], **kw)
+    kw = dict(
+        alpha_v=0.1,
+        alpha_mu=0.02,
+        alpha_sigma=0.01,
+        gamma=0.9,
+        lambda_v=0.7,
+        lambda_w=0.4,
+        sigma_c=0.8,
+        sigma_min=0.05,
+        action_low=-1.0,
+        action_high=1.5,
+        seed=seed % 1000,
+    )
+    ac = ActorCritic(
+        tc,
+        v["n_actions"],
+        critic_trace=v["critic_trace"],
+        mean_update=v["mean_update"],
+        sigma_update=v["sigma_update"],
+        trace_decay=v["trace_decay"],
+        hold_steps=v["hold_steps"],
+        **kw,
+    )
     acts = [ac.start(O[0]).copy()]
     deltas = [ac.delta]
     for t in range(1, T):
@@ -46,12 +67,29 @@ def test_matches_dense_reference(v, seed, T):
     X = tc.indices_batch(O)
     ref_deltas: list[float] = []
     W_ref, a_ref = dense_ac(
-        tc.n_features, X, R, normal_array(seed_state(seed % 1000), 2 * T + 2), A=v["n_actions"],
-        alpha_v=0.1, alpha_mu=0.02, alpha_sigma=0.01, gamma=0.9, lambda_v=0.7, lambda_w=0.4,
-        replacing_critic=v["critic_trace"] == "replacing", mean_score=v["mean_update"] == "score",
-        sigma_2013=v["sigma_update"] == "pilarski2013", sigma_c=0.8, sigma_min=0.05, low=-1.0, high=1.5,
-        hold=v["hold_steps"], decay_uses_gamma=v["trace_decay"] == "gamma_lambda", threshold=1e-8,
-        deltas=ref_deltas)
+        tc.n_features,
+        X,
+        R,
+        normal_array(seed_state(seed % 1000), 2 * T + 2),
+        A=v["n_actions"],
+        alpha_v=0.1,
+        alpha_mu=0.02,
+        alpha_sigma=0.01,
+        gamma=0.9,
+        lambda_v=0.7,
+        lambda_w=0.4,
+        replacing_critic=v["critic_trace"] == "replacing",
+        mean_score=v["mean_update"] == "score",
+        sigma_2013=v["sigma_update"] == "pilarski2013",
+        sigma_c=0.8,
+        sigma_min=0.05,
+        low=-1.0,
+        high=1.5,
+        hold=v["hold_steps"],
+        decay_uses_gamma=v["trace_decay"] == "gamma_lambda",
+        threshold=1e-8,
+        deltas=ref_deltas,
+    )
     assert np.abs(ac.W - W_ref[-1]).max() <= 1e-9 * max(1.0, np.abs(W_ref[-1]).max())
     assert np.allclose(deltas, ref_deltas, rtol=1e-9, atol=1e-9)  # ActorCritic.delta: the TD error of each step
     assert np.allclose(acts, a_ref, atol=1e-9)
@@ -59,8 +97,18 @@ def test_matches_dense_reference(v, seed, T):
 
 def test_run_is_bit_identical_to_steps():
     tc = TileCoder([(0, 1)] * 4, [Tiling((0, 1, 2, 3), n, 25) for n in (5, 8, 12, 20)])
-    kw = dict(alpha_v=0.1 / 101, alpha_mu=0.01 / 101, gamma=0.99, lambda_v=0.3, lambda_w=0.3, sigma_c=1023,
-              sigma_min=1, action_low=-1023, action_high=1023, seed=5)
+    kw = dict(
+        alpha_v=0.1 / 101,
+        alpha_mu=0.01 / 101,
+        gamma=0.99,
+        lambda_v=0.3,
+        lambda_w=0.3,
+        sigma_c=1023,
+        sigma_min=1,
+        action_low=-1023,
+        action_high=1023,
+        seed=5,
+    )
     t = np.arange(3000) * 0.005
     O = np.stack([0.5 + 0.4 * np.sin(0.7 * t + k) for k in range(4)], axis=1)
     R = np.where(np.abs(O[:, 0] - 0.5) < 0.1, 1.0, -0.5)
@@ -75,8 +123,20 @@ def test_run_is_bit_identical_to_steps():
 
 def test_actions_clipped_and_sigma_bounded():
     tc = small_coder()
-    ac = ActorCritic(tc, 2, alpha_v=0.1, alpha_mu=0.1, gamma=0.9, lambda_v=0.5, lambda_w=0.5, sigma_c=1023,
-                     sigma_min=1.0, action_low=[-1023, -10], action_high=[1023, 10], seed=1)
+    ac = ActorCritic(
+        tc,
+        2,
+        alpha_v=0.1,
+        alpha_mu=0.1,
+        gamma=0.9,
+        lambda_v=0.5,
+        lambda_w=0.5,
+        sigma_c=1023,
+        sigma_min=1.0,
+        action_low=[-1023, -10],
+        action_high=[1023, 10],
+        seed=1,
+    )
     rng = np.random.default_rng(0)
     ac.start(rng.random(2))
     for _ in range(500):
@@ -93,7 +153,7 @@ def test_actions_held_for_hold_steps():
     acts = [ac.start(rng.random(2)).copy()] + [ac.step(0.0, rng.random(2)).copy() for _ in range(11)]
     acts = np.array(acts)[:, 0]
     for k in range(4):
-        assert np.all(acts[3 * k:3 * k + 3] == acts[3 * k])
+        assert np.all(acts[3 * k : 3 * k + 3] == acts[3 * k])
     assert len(set(acts.tolist())) == 4
 
 
@@ -119,14 +179,29 @@ def _tracking(ac, rng, steps, learn):
     return float(np.mean(err))
 
 
-@pytest.mark.parametrize("mean_update,sigma_update,alpha_mu", [("score", "pilarski2011", 0.01),
-                                                                ("paper", "pilarski2013", 0.1)])
+@pytest.mark.parametrize(
+    "mean_update,sigma_update,alpha_mu", [("score", "pilarski2011", 0.01), ("paper", "pilarski2013", 0.1)]
+)
 def test_learns_one_dimensional_tracking(mean_update, sigma_update, alpha_mu):
     tc = TileCoder([(0, 1), (0, 1)], [Tiling((0, 1), 8, 8)])
     m = tc.n_active
-    ac = ActorCritic(tc, 1, alpha_v=0.2 / m, alpha_mu=alpha_mu / m, gamma=0.9, lambda_v=0.7, lambda_w=0.3,
-                     mean_update=mean_update, sigma_update=sigma_update, sigma_c=0.5, sigma_min=0.02,
-                     action_low=-1, action_high=1, critic_trace="replacing", seed=0)
+    ac = ActorCritic(
+        tc,
+        1,
+        alpha_v=0.2 / m,
+        alpha_mu=alpha_mu / m,
+        gamma=0.9,
+        lambda_v=0.7,
+        lambda_w=0.3,
+        mean_update=mean_update,
+        sigma_update=sigma_update,
+        sigma_c=0.5,
+        sigma_min=0.02,
+        action_low=-1,
+        action_high=1,
+        critic_trace="replacing",
+        seed=0,
+    )
     rng = np.random.default_rng(0)
     before = _tracking(ac, rng, 3000, learn=False)  # zero mean: the arm does not move
     _tracking(ac, rng, 40000, learn=True)

@@ -147,6 +147,7 @@ def test_smart_arm_chain_agrees_with_smart_arm_fk(q):
 def _ikpy_bento_tip(q):
     """brachIOplexus's ikpy chain (inverse_kinematics.py), cm: each link is translation, then its fixed
     roll-pitch-yaw, then its joint's rotation, composed as ikpy does (4x4 frames)."""
+
     def T(t=(0, 0, 0), roll=0.0, axis=None, a=0.0):
         M = np.eye(4)
         M[:3, 3] = t
@@ -158,9 +159,17 @@ def _ikpy_bento_tip(q):
             R = R @ (np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * K @ K)
         M[:3, :3] = R
         return M
-    links = [T((0, 0, 32)), T((12, 0, 0)), T((0, 0, -6.99), np.pi, (0, 0, 1), q[0]),
-             T((2.9, 0, 12.503), 0, (0, 1, 0), q[1]), T((15.123, 0, -0.225), 0, (1, 0, 0), q[2]),
-             T((4.38, 0, 0.065), 0, (0, 1, 0), q[3]), T((8.43, 0, 0.073), np.pi), T((10.52, -0.092, 0))]
+
+    links = [
+        T((0, 0, 32)),
+        T((12, 0, 0)),
+        T((0, 0, -6.99), np.pi, (0, 0, 1), q[0]),
+        T((2.9, 0, 12.503), 0, (0, 1, 0), q[1]),
+        T((15.123, 0, -0.225), 0, (1, 0, 0), q[2]),
+        T((4.38, 0, 0.065), 0, (0, 1, 0), q[3]),
+        T((8.43, 0, 0.073), np.pi),
+        T((10.52, -0.092, 0)),
+    ]
     M = np.eye(4)
     for L in links:
         M = M @ L
@@ -174,12 +183,16 @@ def test_bento_chain_is_brachioplexus_ikpy_chain(q):
 
 def test_forward_kinematics_by_hand():
     tip = BentoArm().forward(np.zeros(5))[-1]  # the ikpy numbers summed by hand (cm)
-    assert np.allclose(tip, [(12 + 2.9 + 15.123 + 4.38 + 8.43 + 10.52) / 100, -0.00092,
-                             (32 - 6.99 - 12.503 + 0.225 - 0.065 - 0.073) / 100], atol=1e-12)
+    assert np.allclose(
+        tip,
+        [(12 + 2.9 + 15.123 + 4.38 + 8.43 + 10.52) / 100, -0.00092, (32 - 6.99 - 12.503 + 0.225 - 0.065 - 0.073) / 100],
+        atol=1e-12,
+    )
     arm = ThreeJointArm()
     straight = arm.forward([0.0, 0.0, 0.0])  # elbow straight: the forearm and hand hang below the shoulder
-    assert np.allclose(straight[1], [0, 0.098, 0.100]) and np.allclose(straight[-1], [0, 0.098, 0.100 - 0.105
-                                                                                         - 0.05595 - 0.05775])
+    assert np.allclose(straight[1], [0, 0.098, 0.100]) and np.allclose(
+        straight[-1], [0, 0.098, 0.100 - 0.105 - 0.05595 - 0.05775]
+    )
     bent = arm.forward([np.pi / 2, 0.0, 1.0])  # elbow at 90 degrees: forearm and hand forward along x
     assert np.allclose(bent[-1], [0.05595 + 0.05775, 0.098, 0.100 - 0.105], atol=1e-12)
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import signal
 import subprocess
 import sys
@@ -40,8 +39,7 @@ def _ended(pid: int) -> bool:
 def test_round_trip(tmp_path, writer):
     s = tmp_path / "session"
     frame = np.random.default_rng(0).integers(0, 255, (48, 64, 3), dtype=np.uint8)
-    with Recorder(s, metadata={"seed": 3, "config": {"rate": 200}}, segment_seconds=0.05,
-                  writer=writer) as rec:
+    with Recorder(s, metadata={"seed": 3, "config": {"rate": 200}}, segment_seconds=0.05, writer=writer) as rec:
         rec.add_stream("/arm/joint_states", "joint_state")
         rec.add_stream("/emg", "array", labels=["ch1", "ch2", "ch3", "ch4"])
         rec.add_stream("/camera", "image")
@@ -70,8 +68,13 @@ def test_round_trip(tmp_path, writer):
     assert [m.data for m in msgs if m.kind == "event"] == ["cue 0", "cue 10", "cue 20", "cue 30"]
     # standard ROS 2 types, as ROS 2 tools expect
     meta = (pb.paths[0] / "metadata.yaml").read_text()
-    for t in ("sensor_msgs/msg/JointState", "std_msgs/msg/Float64MultiArray", "sensor_msgs/msg/Image",
-              "std_msgs/msg/String", "mcap"):
+    for t in (
+        "sensor_msgs/msg/JointState",
+        "std_msgs/msg/Float64MultiArray",
+        "sensor_msgs/msg/Image",
+        "std_msgs/msg/String",
+        "mcap",
+    ):
         assert t in meta
     with pytest.raises(FileExistsError):
         Recorder(s)
@@ -141,46 +144,30 @@ def test_writer_process_runs_on_the_cpus_given_and_below_the_loop(tmp_path):
         Recorder(tmp_path / "s3", writer="process", writer_priority="low")
 
 
-def _writer_faults(folder, frames, monkeypatch, settings):
-    import myolearn.io.rosbag.writer as bag
-
-    for k in bag.WRITER_MALLOC:
-        monkeypatch.delenv(k, raising=False)
-    monkeypatch.setattr(bag, "WRITER_MALLOC", settings)
-    frame = np.random.default_rng(1).integers(0, 255, (480, 640, 3), dtype=np.uint8)
-    with Recorder(folder, writer="process") as rec:
-        rec.add_stream("/camera", "image")
-        for k in range(5):  # warm: the writer's imports, the first segment
-            rec.image("/camera", k / 30, frame)
-        rec.flush()
-        pid = rec.writer_pid
-
-        def minflt():
-            return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[7])
-
-        before = minflt()
-        for k in range(5, 5 + frames):
-            rec.image("/camera", k / 30, frame)
-        rec.flush()
-        return minflt() - before
+def _environ(pid: int) -> dict[str, str]:
+    raw = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+    return dict(item.decode().split("=", 1) for item in raw if b"=" in item)
 
 
-@pytest.mark.skipif(platform.libc_ver()[0] != "glibc" or not Path("/proc/self/stat").exists(),
-                    reason="glibc's malloc settings and /proc fault counts")
-def test_the_writer_reuses_its_frame_buffers_instead_of_faulting_in_new_pages(tmp_path, monkeypatch):
-    """WRITER_MALLOC reaches the writer process: its minor page faults per 640 x 480 frame (225 pages of 4 KiB).
-
-    A count from the kernel, not a time. The only test that fails if the writer process is started
-    without its malloc settings; glibc's own settings are the control (where they already reuse the
-    pages, the settings cannot be shown to matter here, and the test says so and skips)."""
-    frames = 60
+@pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="reads the writer's environment from /proc")
+def test_the_writer_process_gets_its_malloc_settings_unless_the_user_sets_them(tmp_path, monkeypatch):
+    """WRITER_MALLOC reaches the writer process (glibc then reuses a frame's pages instead of faulting in new
+    ones: the recording benchmark measures that, ``writer_faults_per_s``); a setting of the user's own wins."""
     from myolearn.io.rosbag import WRITER_MALLOC
 
-    default = _writer_faults(tmp_path / "default", frames, monkeypatch, {})  # glibc's own settings
-    if default <= 225 * frames:
-        pytest.skip(f"this glibc reuses a frame's pages by itself ({default / frames:.0f} faults a frame)")
-    tuned = _writer_faults(tmp_path / "tuned", frames, monkeypatch, dict(WRITER_MALLOC))
-    assert tuned < 20 * frames  # the same pages reused (about 8 faults a frame here; about 450 without)
+    (key, value), *others = WRITER_MALLOC.items()
+    for k in WRITER_MALLOC:
+        monkeypatch.delenv(k, raising=False)
+    with Recorder(tmp_path / "a", writer="process") as rec:
+        env = _environ(rec.writer_pid)
+    assert {k: env.get(k) for k in WRITER_MALLOC} == {
+        "MALLOC_MMAP_THRESHOLD_": str(16 << 20),
+        "MALLOC_TRIM_THRESHOLD_": str(64 << 20),
+    }
+    monkeypatch.setenv(key, "4096")
+    with Recorder(tmp_path / "b", writer="process") as rec:
+        env = _environ(rec.writer_pid)
+    assert env[key] == "4096" and all(env[k] == v for k, v in others)
 
 
 @pytest.mark.parametrize("writer", ["inline", "process"])
@@ -229,10 +216,13 @@ def test_bad_input(tmp_path):
         rec.add_stream("/x", "video")
     rec.add_stream("/jpeg", "compressed_image")
     png = _encoded(np.zeros((4, 4, 3), np.uint8), "png")
-    for topic, data, fmt, problem in (("/jpeg", png, "jpeg", r"'/jpeg' frame is not JPEG.*a PNG"),
-                                      ("/jpeg", png, "gif", "format must be one of"),
-                                      ("/jpeg", b"", "png", "is not PNG"), ("/jpeg", "text", "png", "must be bytes"),
-                                      ("/cam", png, "png", "'image' without a compression")):
+    for topic, data, fmt, problem in (
+        ("/jpeg", png, "jpeg", r"'/jpeg' frame is not JPEG.*a PNG"),
+        ("/jpeg", png, "gif", "format must be one of"),
+        ("/jpeg", b"", "png", "is not PNG"),
+        ("/jpeg", "text", "png", "must be bytes"),
+        ("/cam", png, "png", "'image' without a compression"),
+    ):
         with pytest.raises(ValueError, match=problem):
             rec.compressed_image(topic, 0.0, data, fmt)
     rec.close()
@@ -329,9 +319,14 @@ def test_reads_ros1_and_sqlite_bags(tmp_path):
     b1 = tmp_path / "old.bag"
     with Writer1(b1) as w:
         c = w.add_connection("/v", F1.__msgtype__, typestore=ts1)
-        w.write(c, 7_000_000_000, ts1.serialize_ros1(
-            F1(layout=L1(dim=[D1(label="x,y", size=2, stride=2)], data_offset=0), data=np.array([3.0, 4.0])),
-            F1.__msgtype__))
+        w.write(
+            c,
+            7_000_000_000,
+            ts1.serialize_ros1(
+                F1(layout=L1(dim=[D1(label="x,y", size=2, stride=2)], data_offset=0), data=np.array([3.0, 4.0])),
+                F1.__msgtype__,
+            ),
+        )
     m = list(Playback(b1))
     assert m[0].t == 7.0 and np.allclose(m[0].data, [3.0, 4.0])
 
@@ -463,17 +458,23 @@ def _flip(f: Path) -> None:  # one byte in the middle: a message's data, MCAP's 
     f.write_bytes(bytes(b))
 
 
-_DAMAGE = {"truncate": lambda f: os.truncate(f, f.stat().st_size // 2), "flip": _flip,
-           "garble": lambda f: f.write_text("rosbag2_bagfile_information: [version: 9\n  : :\n")}
+_DAMAGE = {
+    "truncate": lambda f: os.truncate(f, f.stat().st_size // 2),
+    "flip": _flip,
+    "garble": lambda f: f.write_text("rosbag2_bagfile_information: [version: 9\n  : :\n"),
+}
 
 
-@pytest.mark.parametrize("damage, file, checksums, problem", [
-    ("truncate", "segment_00002.mcap", True, "truncated or overwritten"),
-    ("flip", "segment_00002.mcap", True, "damaged: CRC-32"),  # MCAP's structure intact: only the CRC sees it
-    ("garble", "metadata.yaml", True, "does not parse"),
-    ("truncate", "segment_00002.mcap", False, "cannot be read"),  # a session recorded without checksums
-    ("garble", "metadata.yaml", False, "Could not load YAML"),
-])
+@pytest.mark.parametrize(
+    "damage, file, checksums, problem",
+    [
+        ("truncate", "segment_00002.mcap", True, "truncated or overwritten"),
+        ("flip", "segment_00002.mcap", True, "damaged: CRC-32"),  # MCAP's structure intact: only the CRC sees it
+        ("garble", "metadata.yaml", True, "does not parse"),
+        ("truncate", "segment_00002.mcap", False, "cannot be read"),  # a session recorded without checksums
+        ("garble", "metadata.yaml", False, "Could not load YAML"),
+    ],
+)
 def test_a_damaged_segment_is_named_or_skipped_and_counted(tmp_path, damage, file, checksums, problem):
     s = _session(tmp_path / "s")
     for f in [] if checksums else s.glob("segment_*/myolearn.crc32"):
@@ -572,8 +573,9 @@ def _check_filled(session: Path, out: dict, problem: str) -> None:
 def test_a_file_size_limit_is_a_clear_error_and_the_closed_segments_stay_whole(tmp_path, writer):
     """RLIMIT_FSIZE in a subprocess: the writer (a process of its own too) sees EFBIG, not SIGXFSZ's death."""
     session = tmp_path / "s"
-    p = subprocess.run([sys.executable, "-c", _FILL, str(session), writer, str(3 << 19)], capture_output=True,
-                       text=True, timeout=300)
+    p = subprocess.run(
+        [sys.executable, "-c", _FILL, str(session), writer, str(3 << 19)], capture_output=True, text=True, timeout=300
+    )
     assert p.returncode == 0, p.stderr
     _check_filled(session, json.loads(p.stdout), "file size limit")
 
@@ -585,8 +587,12 @@ def test_a_full_disk_is_a_clear_error_and_the_closed_segments_stay_whole(tmp_pat
     mnt.mkdir()
     out.mkdir()
     cmd = 'mount -t tmpfs -o size=2m tmpfs "$1" && "$2" -c "$3" "$1/s" "$4" 0 > "$5/result.json"; cp -a "$1/s" "$5"/'
-    p = subprocess.run([*small_tmpfs, cmd, "sh", str(mnt), sys.executable, _FILL, writer, str(out)],
-                       capture_output=True, text=True, timeout=300)
+    p = subprocess.run(
+        [*small_tmpfs, cmd, "sh", str(mnt), sys.executable, _FILL, writer, str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 0, p.stderr
     result = json.loads((out / "result.json").read_text())
     assert result["path"].startswith(str(mnt / "s"))

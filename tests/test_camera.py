@@ -22,13 +22,7 @@ import numpy as np
 import pytest
 
 from myolearn.config import ConfigError
-from myolearn.io.camera import (
-    CameraError,
-    CameraProcess,
-    fit_rendered,
-    load_calibration,
-    save_calibration,
-)
+from myolearn.io.camera import CameraError, CameraProcess, fit_rendered, load_calibration, save_calibration
 from myolearn.runtime.live.sources import CameraSource
 from myolearn.signals.vision import SceneRenderer
 
@@ -101,11 +95,19 @@ def test_classes_follow_the_video_played_at_speed_4(video, calib):
     span, due = seen[nos[-1]][1] - seen[nos[0]][1], (nos[-1] - nos[0]) / (FPS * 4)
     assert due - 1 / (FPS * 4) <= span <= due + 1.5, (span, due)
     lat = np.array([s - t for s, t, _ in seen.values()])
-    print(f"\ndecode -> latest(): median {np.median(lat) * 1e3:.2f} ms, p95 {np.percentile(lat, 95) * 1e3:.2f} ms; "
-          f"camera CPU per frame {stats['cpu_s'] / stats['published'] * 1e3:.2f} ms")
+    print(
+        f"\ndecode -> latest(): median {np.median(lat) * 1e3:.2f} ms, p95 {np.percentile(lat, 95) * 1e3:.2f} ms; "
+        f"camera CPU per frame {stats['cpu_s'] / stats['published'] * 1e3:.2f} ms"
+    )
     assert 0 <= np.median(lat) < 0.25
-    assert (d["source"], d["name"], d["fps"], d["frames"], d["width"], d["height"]) == \
-        ("file", str(path), FPS, N, 160, 120)
+    assert (d["source"], d["name"], d["fps"], d["frames"], d["width"], d["height"]) == (
+        "file",
+        str(path),
+        FPS,
+        N,
+        160,
+        120,
+    )
     assert d["calibration"] == json.loads(calib.read_text())
 
 
@@ -140,8 +142,10 @@ def test_latest_never_blocks_and_never_tears(video, calib):
             calls = {k: int(v) for k, v in (ln.split(": ") for ln in io1.splitlines())}
             calls0 = {k: int(v) for k, v in (ln.split(": ") for ln in io0.splitlines())}
             assert calls["syscr"] - calls0["syscr"] < 20 and calls["syscw"] - calls0["syscw"] < 20
-        print(f"\n1e6 latest(): {total:.2f} s ({total:.3f} us each), slowest 1000 {max(chunks) * 1e3:.2f} ms, "
-              f"torn reads {cam.torn}")
+        print(
+            f"\n1e6 latest(): {total:.2f} s ({total:.3f} us each), slowest 1000 {max(chunks) * 1e3:.2f} ms, "
+            f"torn reads {cam.torn}"
+        )
         assert total < 10 and max(chunks) < 0.2
         # consistency: a frame number always comes with the same time, label and confidence
         got: dict[int, tuple] = {}
@@ -260,19 +264,22 @@ def _bag(folder: Path, frames: list[tuple[int, np.ndarray]], compressed: bool) -
         cam = w.add_connection("/source/frame", msgtype, typestore=ts)
         emg = w.add_connection("/source/emg", "std_msgs/msg/Float64MultiArray", typestore=ts)
         for ns, rgb in frames:
-            head = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9,
-                                                                                  nanosec=ns % 10**9), frame_id="")
+            head = T["std_msgs/msg/Header"](
+                stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""
+            )
             if compressed:
                 data = cv2.imencode(".jpg", np.ascontiguousarray(rgb[:, :, ::-1]), [cv2.IMWRITE_JPEG_QUALITY, 85])[1]
                 out.append(data.tobytes())
                 msg = T["sensor_msgs/msg/CompressedImage"](header=head, format="jpeg", data=data.ravel())
             else:
                 h, wd = rgb.shape[:2]
-                msg = T["sensor_msgs/msg/Image"](header=head, height=h, width=wd, encoding="rgb8", is_bigendian=0,
-                                                 step=wd * 3, data=rgb.reshape(-1))
+                msg = T["sensor_msgs/msg/Image"](
+                    header=head, height=h, width=wd, encoding="rgb8", is_bigendian=0, step=wd * 3, data=rgb.reshape(-1)
+                )
             w.write(cam, ns, ts.serialize_cdr(msg, msgtype))
-            arr = T["std_msgs/msg/Float64MultiArray"](layout=T["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0),
-                                                      data=np.zeros(2))
+            arr = T["std_msgs/msg/Float64MultiArray"](
+                layout=T["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0), data=np.zeros(2)
+            )
             w.write(emg, ns, ts.serialize_cdr(arr, "std_msgs/msg/Float64MultiArray"))
     return out
 
@@ -302,8 +309,13 @@ def test_frames_recorded_into_a_session_play_back(tmp_path, calib):
             time.sleep(0.0005)
         d = cam.describe()
     assert cam.ended and cam.final["published"] + cam.final["skipped"] == n
-    assert (d["source"], d["topic"], d["frames"], d["width"], d["height"]) == ("recording", "/source/frame", n,
-                                                                               160, 120)
+    assert (d["source"], d["topic"], d["frames"], d["width"], d["height"]) == (
+        "recording",
+        "/source/frame",
+        n,
+        160,
+        120,
+    )
     assert d["fps"] == pytest.approx(rate, rel=1e-6)
     right = np.mean([label == truth[no] for no, label in seen.items()])
     assert right >= 0.9 and len(seen) >= n // 2, (right, len(seen))
@@ -365,8 +377,12 @@ def test_calibration_round_trip_and_bad_files(tmp_path):
         a, b = clf(f), back(f)
         assert (a.label, a.confidence, a.counts) == (b.label, b.confidence, b.counts)
     good = json.loads((tmp_path / "c.json").read_text())
-    for change, match in (({"bins": {"1": [36]}}, "0-35"), ({"bins": {"x": [1]}}, "positive integer"),
-                          ({"min_value": "0.2"}, "min_value"), ({"colour": 1}, "colour")):
+    for change, match in (
+        ({"bins": {"1": [36]}}, "0-35"),
+        ({"bins": {"x": [1]}}, "positive integer"),
+        ({"min_value": "0.2"}, "min_value"),
+        ({"colour": 1}, "colour"),
+    ):
         (tmp_path / "bad.json").write_text(json.dumps({**good, **change}))
         with pytest.raises(ConfigError, match=match) as e:
             load_calibration(tmp_path / "bad.json")

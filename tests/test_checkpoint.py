@@ -56,14 +56,36 @@ def drive(learner, O, R, start, tiles=TC):
 
 def make(kind, **kw):
     if kind == "ac":
-        p = dict(alpha_v=0.01, alpha_mu=0.005, gamma=0.96, lambda_v=0.7, lambda_w=0.3, critic_trace="replacing",
-                 sigma_update="pilarski2013", hold_steps=3, seed=3, action_low=-2.0, action_high=2.0)
+        p = dict(
+            alpha_v=0.01,
+            alpha_mu=0.005,
+            gamma=0.96,
+            lambda_v=0.7,
+            lambda_w=0.3,
+            critic_trace="replacing",
+            sigma_update="pilarski2013",
+            hold_steps=3,
+            seed=3,
+            action_low=-2.0,
+            action_high=2.0,
+        )
         return ActorCritic(kw.pop("tiles", TC), kw.pop("n_actions", 2), **{**p, **kw})
     if kind == "ac2011":  # a coder of its own: its clip counts are part of the learner's state
         m = TC2011.n_active
-        return ActorCritic(TileCoder.from_config(TC2011.config()), 2, alpha_v=0.1 / m, alpha_mu=0.01 / m,
-                           gamma=0.99, lambda_v=0.3, lambda_w=0.3, sigma_c=1023.0, sigma_min=1.0,
-                           action_low=-1023.0, action_high=1023.0, seed=0)
+        return ActorCritic(
+            TileCoder.from_config(TC2011.config()),
+            2,
+            alpha_v=0.1 / m,
+            alpha_mu=0.01 / m,
+            gamma=0.99,
+            lambda_v=0.3,
+            lambda_w=0.3,
+            sigma_c=1023.0,
+            sigma_min=1.0,
+            action_low=-1023.0,
+            action_high=1023.0,
+            seed=0,
+        )
     n = kw.pop("n_features", TC.n_features)
     if kind == "horde":
         return Horde(n, kw.pop("gvfs", [GVF("a", 0.97, 0.999, 0.3 / 9), GVF("b", 0.5, 0.7, 0.1 / 9)]))
@@ -118,9 +140,15 @@ def write_v1(path, learner, W):
     """A version-1 file exactly as the code before version 2 wrote it: one learner, dense W, keys at the top."""
     state = {k: v for k, v in learner.get_state().items() if not k.startswith("W_")}
     state["W"] = np.array(W)
-    meta = {"format": "myolearn-checkpoint", "version": 1, "learner": type(learner).__name__,
-            "params": learner.params(), "myolearn": "0.1.0", "extra": {"note": "v1"},
-            "arrays": {k: {"dtype": str(v.dtype), "shape": list(v.shape), "sha256": sha(v)} for k, v in state.items()}}
+    meta = {
+        "format": "myolearn-checkpoint",
+        "version": 1,
+        "learner": type(learner).__name__,
+        "params": learner.params(),
+        "myolearn": "0.1.0",
+        "extra": {"note": "v1"},
+        "arrays": {k: {"dtype": str(v.dtype), "shape": list(v.shape), "sha256": sha(v)} for k, v in state.items()},
+    }
     np.savez(path, __meta__=np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8), **state)
     return path
 
@@ -182,11 +210,17 @@ def test_weight_rows_are_validated(tmp_path):
     nan = vals.copy()
     nan[1, 0] = np.nan
     others = {k: v for k, v in good.items() if not k.startswith("W_")}
-    cases = [({"W_rows": rows[::-1].copy()}, "strictly increasing"), ({"W_rows": np.r_[rows[:1], rows[:-1]]},
-              "strictly increasing"), ({"W_rows": np.r_[rows[:-1], TC.n_features]}, r"strictly increasing.*2001"),
-             ({"W_rows": np.r_[-1, rows[1:]]}, "strictly increasing"), ({"W_rows": rows.astype(float)}, "integer"),
-             ({"W_vals": vals[:-1]}, r"shape"), ({"W_vals": nan}, "non-finite"),
-             ({"W_vals": None}, "needs both"), ({"W": np.zeros((TC.n_features, 1))}, "both a dense")]
+    cases = [
+        ({"W_rows": rows[::-1].copy()}, "strictly increasing"),
+        ({"W_rows": np.r_[rows[:1], rows[:-1]]}, "strictly increasing"),
+        ({"W_rows": np.r_[rows[:-1], TC.n_features]}, r"strictly increasing.*2001"),
+        ({"W_rows": np.r_[-1, rows[1:]]}, "strictly increasing"),
+        ({"W_rows": rows.astype(float)}, "integer"),
+        ({"W_vals": vals[:-1]}, r"shape"),
+        ({"W_vals": nan}, "non-finite"),
+        ({"W_vals": None}, "needs both"),
+        ({"W": np.zeros((TC.n_features, 1))}, "both a dense"),
+    ]
     before = bits(td)
     for change, message in cases:
         state = {**others, "W_rows": rows, "W_vals": vals, **change}
@@ -299,27 +333,42 @@ def test_compatibility_names_each_structural_difference():
     cases = [
         (make("horde"), ["class: expected ActorCritic, got Horde"]),
         (make("ac", n_actions=1), ["number of actions: expected 2, got 1"]),
-        (make("ac", action_low=-1.0),
-         ["action range: expected low [-2, -2] high [2, 2], got low [-1, -1] high [2, 2]"]),
-        (make("ac", tiles=TileCoder([(0, 1)] * 4, [Tiling((0, 1, 2), 6, 8)], memory_size=2000)),
-         ["number of inputs: expected 3, got 4"]),
-        (make("ac", tiles=TileCoder([(0, 1), (0, 1), (-1, 1)], [Tiling((0, 1, 2), 6, 8)], memory_size=2000)),
-         ["range of input 2: expected [0, 1], got [-1, 1]"]),
-        (make("ac", tiles=TileCoder([(0, 1)] * 3, [Tiling((0, 1, 2), 5, 8)], memory_size=2000)),
-         ["tilings: expected [inputs (0, 1, 2) N=6 x8], got [inputs (0, 1, 2) N=5 x8]"]),
-        (make("ac", tiles=TileCoder([(0, 1)] * 3, [Tiling((0, 1, 2), 6, 8)], memory_size=500)),
-         ["memory size: expected 2000, got 500", "feature count: expected 2001, got 501"]),
-        (make("ac", tiles=TileCoder([(0, 1)] * 3, [Tiling((0, 1, 2), 6, 8)])),
-         ["memory size: expected 2000, got None", "feature count: expected 2001, got 1729"]),
+        (
+            make("ac", action_low=-1.0),
+            ["action range: expected low [-2, -2] high [2, 2], got low [-1, -1] high [2, 2]"],
+        ),
+        (
+            make("ac", tiles=TileCoder([(0, 1)] * 4, [Tiling((0, 1, 2), 6, 8)], memory_size=2000)),
+            ["number of inputs: expected 3, got 4"],
+        ),
+        (
+            make("ac", tiles=TileCoder([(0, 1), (0, 1), (-1, 1)], [Tiling((0, 1, 2), 6, 8)], memory_size=2000)),
+            ["range of input 2: expected [0, 1], got [-1, 1]"],
+        ),
+        (
+            make("ac", tiles=TileCoder([(0, 1)] * 3, [Tiling((0, 1, 2), 5, 8)], memory_size=2000)),
+            ["tilings: expected [inputs (0, 1, 2) N=6 x8], got [inputs (0, 1, 2) N=5 x8]"],
+        ),
+        (
+            make("ac", tiles=TileCoder([(0, 1)] * 3, [Tiling((0, 1, 2), 6, 8)], memory_size=500)),
+            ["memory size: expected 2000, got 500", "feature count: expected 2001, got 501"],
+        ),
+        (
+            make("ac", tiles=TileCoder([(0, 1)] * 3, [Tiling((0, 1, 2), 6, 8)])),
+            ["memory size: expected 2000, got None", "feature count: expected 2001, got 1729"],
+        ),
     ]
     for got, phrases in cases:
         assert compatibility(base, got) == phrases
     h = make("horde")
     assert compatibility(h, make("horde", gvfs=[GVF("a", 0.9, 0.9, 0.2), GVF("b", 0.1, 0.1, 0.1)])) == []
     assert compatibility(h, make("horde", gvfs=[GVF("a", 0.97, 0.999, 0.1)])) == [
-        "number of GVFs: expected 2, got 1", "GVF names: expected ['a', 'b'], got ['a']"]
+        "number of GVFs: expected 2, got 1",
+        "GVF names: expected ['a', 'b'], got ['a']",
+    ]
     assert compatibility(h, make("horde", gvfs=[GVF("a", 0.97, 0.999, 0.1), GVF("c", 0.5, 0.7, 0.1)])) == [
-        "GVF names: expected ['a', 'b'], got ['a', 'c']"]
+        "GVF names: expected ['a', 'b'], got ['a', 'c']"
+    ]
     assert compatibility(make("td"), make("td", n_features=50)) == ["n_features: expected 2001, got 50"]
     assert compatibility(make("td"), make("true_online")) == ["class: expected TDLambda, got TrueOnlineTDLambda"]
 
@@ -337,10 +386,13 @@ def test_load_compatible_refuses_a_checkpoint_that_does_not_fit(tmp_path):
         load_compatible(path, make("horde"))
     pair = save_checkpoint(tmp_path / "pair.npz", {"horde": make("horde"), "ac": trained})
     assert sorted(load_compatible(pair, {"horde": make("horde"), "ac": make("ac")})) == ["ac", "horde"]
-    with pytest.raises(CheckpointError, match=r"pair\.npz: does not fit: learner 'horde': number of GVFs: expected 1, "
-                                              r"got 2; learner 'horde': GVF names: expected \['a'\], got \['a', 'b'\]; "
-                                              r"learner 'ac': action range: expected low \[-1, -1\] high \[2, 2\], "
-                                              r"got low \[-2, -2\] high \[2, 2\]$"):
+    with pytest.raises(
+        CheckpointError,
+        match=r"pair\.npz: does not fit: learner 'horde': number of GVFs: expected 1, "
+        r"got 2; learner 'horde': GVF names: expected \['a'\], got \['a', 'b'\]; "
+        r"learner 'ac': action range: expected low \[-1, -1\] high \[2, 2\], "
+        r"got low \[-2, -2\] high \[2, 2\]$",
+    ):
         load_compatible(pair, {"horde": make("horde", gvfs=[GVF("a", 0.9, 0.9, 0.1)]), "ac": make("ac", action_low=-1)})
     with pytest.raises(CheckpointError, match=r"holds learners \['ac', 'horde'\], the controller expects \['ac'\]"):
         load_compatible(pair, {"ac": make("ac")})
@@ -379,12 +431,26 @@ def test_tampered_array_in_a_valid_zip_is_refused_by_the_hash(saved, monkeypatch
 
 def test_arrays_their_dtypes_and_shapes_must_be_those_the_metadata_lists(saved):
     raw, steps = saved.read_bytes(), read_checkpoint(saved)[1]["learner"]["steps"]
-    cases = [({"replace": {"learner/steps": steps.astype(np.int32)}}, r"array 'learner/steps' is int32\[1\], "
-              r"metadata says int64\[1\]"), ({"replace": {"learner/steps": np.zeros(2, dtype=np.int64)}},
-             r"array 'learner/steps' is int64\[2\], metadata says int64\[1\]"), ({"drop": ["learner/steps"]},
-             r"arrays do not match the metadata \(missing \['learner/steps'\], unexpected \[\]\)"),
-             ({"replace": {"learner/more": np.zeros(1)}}, r"arrays do not match the metadata \(missing \[\], "
-              r"unexpected \['learner/more'\]\)")]
+    cases = [
+        (
+            {"replace": {"learner/steps": steps.astype(np.int32)}},
+            r"array 'learner/steps' is int32\[1\], "
+            r"metadata says int64\[1\]",
+        ),
+        (
+            {"replace": {"learner/steps": np.zeros(2, dtype=np.int64)}},
+            r"array 'learner/steps' is int64\[2\], metadata says int64\[1\]",
+        ),
+        (
+            {"drop": ["learner/steps"]},
+            r"arrays do not match the metadata \(missing \['learner/steps'\], unexpected \[\]\)",
+        ),
+        (
+            {"replace": {"learner/more": np.zeros(1)}},
+            r"arrays do not match the metadata \(missing \[\], "
+            r"unexpected \['learner/more'\]\)",
+        ),
+    ]
     for change, message in cases:
         saved.write_bytes(raw)
         rewrite(saved, **change)
@@ -394,12 +460,14 @@ def test_arrays_their_dtypes_and_shapes_must_be_those_the_metadata_lists(saved):
 
 def test_format_version_and_metadata_are_checked(saved):
     raw = saved.read_bytes()
-    cases = [(lambda m: m.update(format="other"), r"format is 'other', expected 'myolearn-checkpoint'"),
-             (lambda m: m.update(version=3), r"format version 3 is not supported \(this reads versions 1, 2\)"),
-             (lambda m: m.update(version="2"), r"format version '2' is not supported"),
-             (lambda m: m.pop("learners"), r"metadata is malformed: 'learners' must be a non-empty object"),
-             (lambda m: m["learners"]["learner"].update(**{"class": "Nope"}), r"unknown learner class 'Nope'"),
-             (lambda m: m["learners"]["learner"]["params"].update(alpha=-1.0), r"cannot rebuild TDLambda.*alpha")]
+    cases = [
+        (lambda m: m.update(format="other"), r"format is 'other', expected 'myolearn-checkpoint'"),
+        (lambda m: m.update(version=3), r"format version 3 is not supported \(this reads versions 1, 2\)"),
+        (lambda m: m.update(version="2"), r"format version '2' is not supported"),
+        (lambda m: m.pop("learners"), r"metadata is malformed: 'learners' must be a non-empty object"),
+        (lambda m: m["learners"]["learner"].update(**{"class": "Nope"}), r"unknown learner class 'Nope'"),
+        (lambda m: m["learners"]["learner"]["params"].update(alpha=-1.0), r"cannot rebuild TDLambda.*alpha"),
+    ]
     for edit, message in cases:
         saved.write_bytes(raw)
         rewrite(saved, edit_meta=edit)
@@ -447,8 +515,10 @@ def test_pickled_content_is_never_unpickled(saved):
     rewrite(saved, drop=["notes.txt"])
     with zipfile.ZipFile(saved) as z:
         entries = {n: z.read(n) for n in z.namelist()}
-    for meta, message in ((b"\xff\xfe", "metadata is not valid JSON"),
-                          (b"[1, 2]", "metadata is malformed: a JSON list")):
+    for meta, message in (
+        (b"\xff\xfe", "metadata is not valid JSON"),
+        (b"[1, 2]", "metadata is malformed: a JSON list"),
+    ):
         entries["__meta__.npy"] = npy(np.frombuffer(meta, dtype=np.uint8))
         with zipfile.ZipFile(saved, "w") as z:
             for k, b in entries.items():

@@ -100,8 +100,10 @@ def test_http_needs_the_token(console):
         assert c.get(console.url, headers={"Host": f"evil.example:{console.port}"}).status_code == 403
         r = c.get(console.url)
         assert r.status_code == 200 and "myolearn console" in r.text
-        assert r.headers["referrer-policy"] == "no-referrer" and "frame-ancestors 'none'" in r.headers[
-            "content-security-policy"]
+        assert (
+            r.headers["referrer-policy"] == "no-referrer"
+            and "frame-ancestors 'none'" in r.headers["content-security-policy"]
+        )
         # the page's files: with the cookie the page load set
         js = c.get(base + "/static/app.js")
         assert js.status_code == 200 and "__console" in js.text
@@ -112,18 +114,28 @@ def test_http_needs_the_token(console):
 def test_websocket_needs_token_and_origin(console):
     port, token = console.port, console.token
     own = f"http://127.0.0.1:{port}"
-    bad = [(f"/ws?token={token}x", own), ("/ws", own), (f"/ws?token={token}", "http://evil.example"),
-           (f"/ws?token={token}", None), (f"/ws?token={token}", f"http://127.0.0.1:{port + 1}")]
+    bad = [
+        (f"/ws?token={token}x", own),
+        ("/ws", own),
+        (f"/ws?token={token}", "http://evil.example"),
+        (f"/ws?token={token}", None),
+        (f"/ws?token={token}", f"http://127.0.0.1:{port + 1}"),
+    ]
     for path, origin in bad:
-        with pytest.raises(InvalidStatus) as e, connect(f"ws://127.0.0.1:{port}{path}", origin=origin, proxy=None,
-                                                        open_timeout=20):
+        with (
+            pytest.raises(InvalidStatus) as e,
+            connect(f"ws://127.0.0.1:{port}{path}", origin=origin, proxy=None, open_timeout=20),
+        ):
             pass
         assert e.value.response.status_code == 403, (path, origin)
     page = Page(console)  # the right token and the page's own origin
     assert page.hello["session"]["rate"] == 200.0 and page.hello["session"]["stages"] == ["elbow", "wrist", "both"]
     page.close()
-    server_stats(console, lambda s: s["ws_refused"] == {"token": 2, "origin": 3, "host": 0},
-                 what="refused WebSockets counted by reason")
+    server_stats(
+        console,
+        lambda s: s["ws_refused"] == {"token": 2, "origin": 3, "host": 0},
+        what="refused WebSockets counted by reason",
+    )
 
 
 # -- commands ------------------------------------------------------------------------------------------------
@@ -131,18 +143,32 @@ def test_page_requests_come_out_of_poll(console):
     d = Driver(console).start()
     try:
         page = Page(console)
-        sent = [{"type": "press", "value": 0.5}, {"type": "press", "value": -0.5}, {"type": "pause"},
-                {"type": "resume"}, {"type": "save"}, {"type": "mark", "text": "  subject sneezed "},
-                {"type": "mark"}, {"type": "stage", "name": "wrist", "id": 7}]
+        sent = [
+            {"type": "press", "value": 0.5},
+            {"type": "press", "value": -0.5},
+            {"type": "pause"},
+            {"type": "resume"},
+            {"type": "save"},
+            {"type": "mark", "text": "  subject sneezed "},
+            {"type": "mark"},
+            {"type": "stage", "name": "wrist", "id": 7},
+        ]
         before = time.monotonic()
         for m in sent:
             page.send(m)
         wait_until(lambda: len(d.commands) >= len(sent), 20, "the commands from poll()")
         after = time.monotonic()
         got = d.commands
-        assert [(c.kind, c.value) for c in got] == [("press", 0.5), ("press", -0.5), ("pause", None),
-                                                     ("resume", None), ("save", None), ("mark", "subject sneezed"),
-                                                     ("mark", ""), ("stage", "wrist")]
+        assert [(c.kind, c.value) for c in got] == [
+            ("press", 0.5),
+            ("press", -0.5),
+            ("pause", None),
+            ("resume", None),
+            ("save", None),
+            ("mark", "subject sneezed"),
+            ("mark", ""),
+            ("stage", "wrist"),
+        ]
         assert got[0] == Command("press", 0.5, got[0].sent, got[0].origin)
         assert all(before <= c.sent <= after and c.origin.startswith("console:") for c in got)
         ack = page.note(lambda n: n["type"] == "ack" and n["id"] == 7, what="the stage's ack")
@@ -155,16 +181,27 @@ def test_page_requests_come_out_of_poll(console):
 
 
 BAD = [  # (message, the reason it is refused)
-    ("not json at all", "not json"), ("[1, 2]", "not an object"), ('{"type": "press", "value": NaN}', "not json"),
-    ({"type": "fire"}, "unknown type"), ({"kind": "press"}, "unknown type"), ({"type": 5}, "unknown type"),
-    ({"type": "press", "value": 0.7}, "bad value"), ({"type": "press", "value": "0.5"}, "bad value"),
-    ({"type": "press", "value": True}, "bad value"), ({"type": "press"}, "bad value"),
+    ("not json at all", "not json"),
+    ("[1, 2]", "not an object"),
+    ('{"type": "press", "value": NaN}', "not json"),
+    ({"type": "fire"}, "unknown type"),
+    ({"kind": "press"}, "unknown type"),
+    ({"type": 5}, "unknown type"),
+    ({"type": "press", "value": 0.7}, "bad value"),
+    ({"type": "press", "value": "0.5"}, "bad value"),
+    ({"type": "press", "value": True}, "bad value"),
+    ({"type": "press"}, "bad value"),
     ('{"type": "press", "value": 1e400}', "bad value"),
-    ({"type": "stop", "now": True}, "unknown key"), ({"type": "stage", "name": "shoulder"}, "bad value"),
-    ({"type": "stage"}, "bad value"), ({"type": "mark", "text": "x" * 201}, "bad value"),
-    ({"type": "mark", "text": "bell\x07"}, "bad value"), ({"type": "mark", "text": 3}, "bad value"),
-    ({"type": "save", "id": -1}, "bad value"), ({"type": "ack", "seq": "1"}, "bad value"),
-    (b"\x01\x02", "binary"), ("{" + " " * 1100 + "}", "too big"),
+    ({"type": "stop", "now": True}, "unknown key"),
+    ({"type": "stage", "name": "shoulder"}, "bad value"),
+    ({"type": "stage"}, "bad value"),
+    ({"type": "mark", "text": "x" * 201}, "bad value"),
+    ({"type": "mark", "text": "bell\x07"}, "bad value"),
+    ({"type": "mark", "text": 3}, "bad value"),
+    ({"type": "save", "id": -1}, "bad value"),
+    ({"type": "ack", "seq": "1"}, "bad value"),
+    (b"\x01\x02", "binary"),
+    ("{" + " " * 1100 + "}", "too big"),
 ]
 
 
@@ -235,8 +272,11 @@ def test_two_pages_get_the_same_stream_and_it_is_the_truth():
         assert a.hello["layout"] == b.hello["layout"] and "/source/camera" not in lay and "/task/cue" not in lay
         d = Driver(hook, steps=600).start()
         d.join(30)
-        wait_until(lambda: all(p.frames and p.frames[-1][1][-1] == 599 / 200 for p in (a, b)), 20,
-                   "both pages at the last step")
+        wait_until(
+            lambda: all(p.frames and p.frames[-1][1][-1] == 599 / 200 for p in (a, b)),
+            20,
+            "both pages at the last step",
+        )
         (ta, va), (tb, vb) = a.rows(), b.rows()
         np.testing.assert_array_equal(ta, tb)
         np.testing.assert_array_equal(va, vb)
@@ -244,12 +284,14 @@ def test_two_pages_get_the_same_stream_and_it_is_the_truth():
         emg, js = lay["/source/emg"], lay["/arm/joint_states"]
         for i in range(0, len(ta), 37):
             truth = values_at(ta[i], round(ta[i] * 200))
-            np.testing.assert_allclose(va[i, emg["col"]:emg["col"] + 4], truth["/source/emg"], rtol=1e-6)
+            np.testing.assert_allclose(va[i, emg["col"] : emg["col"] + 4], truth["/source/emg"], rtol=1e-6)
             n = len(JOINTS)
-            np.testing.assert_allclose(va[i, js["col"]:js["col"] + n], truth["/arm/joint_states"].position,
-                                       rtol=1e-6, atol=1e-7)
-            np.testing.assert_allclose(va[i, js["col"] + n:js["col"] + 2 * n], truth["/arm/joint_states"].velocity,
-                                       rtol=1e-6, atol=1e-7)
+            np.testing.assert_allclose(
+                va[i, js["col"] : js["col"] + n], truth["/arm/joint_states"].position, rtol=1e-6, atol=1e-7
+            )
+            np.testing.assert_allclose(
+                va[i, js["col"] + n : js["col"] + 2 * n], truth["/arm/joint_states"].velocity, rtol=1e-6, atol=1e-7
+            )
         assert a.hello["layout"][0]["labels"] == list(EMG)
         s = hook.stats()
         assert s["rows"] == 600 and s["rows_dropped"] == 0 and s["bad_values"] == 0
@@ -282,7 +324,7 @@ def test_bad_values_are_nan_and_counted():
 
         def cols(topic, row):
             g = lay[topic]
-            return v[row, g["col"]:g["col"] + g["size"]]
+            return v[row, g["col"] : g["col"] + g["size"]]
 
         for topic in ("/source/emg", "/arm/command", "/controller/mu", "/controller/sigma"):
             assert np.isnan(cols(topic, 0)).all(), topic
@@ -321,8 +363,9 @@ def test_a_frozen_page_does_not_slow_the_loop(console):
     p50, p99 = np.percentile(times, [50, 99])
     print(f"step() with a frozen page: p50 {p50:.1f} us, p99 {p99:.1f} us, max {times.max():.0f} us")
     assert p99 < 200, p99  # microseconds, whatever the page does
-    s = server_stats(console, lambda s: s["rows_read"] == 800 and s["dropped_frames"] > 0,
-                     what="the frozen page's frames dropped")
+    s = server_stats(
+        console, lambda s: s["rows_read"] == 800 and s["dropped_frames"] > 0, what="the frozen page's frames dropped"
+    )
     by_id = {c["id"]: c for c in s["clients"]}
     assert by_id[1]["dropped_frames"] > 0 and by_id[2]["dropped_frames"] == 0
     wait_until(lambda: live.frames and live.frames[-1][1][-1] == 799 / 200, 20, "the live page at the last step")
@@ -351,8 +394,16 @@ def test_a_stopped_server_costs_the_loop_nothing():
 def test_status_events_and_the_end_reach_the_pages(console):
     page = Page(console)
     console.event(1.5, "mark: electrode moved")
-    console.status(1.6, {"rate_hz": np.float64(200.0), "overruns": np.int64(2), "lateness_p99_ms": float("nan"),
-                         "cue": {"now": "reach", "next": "relax", "next_at": 5.0}, "recording": None})
+    console.status(
+        1.6,
+        {
+            "rate_hz": np.float64(200.0),
+            "overruns": np.int64(2),
+            "lateness_p99_ms": float("nan"),
+            "cue": {"now": "reach", "next": "relax", "next_at": 5.0},
+            "recording": None,
+        },
+    )
     ev = page.note(lambda n: n["type"] == "event")
     assert ev == {"type": "event", "t": 1.5, "text": "mark: electrode moved"}
     stn = page.note(lambda n: n["type"] == "status")
@@ -453,8 +504,10 @@ def test_decimator_keeps_spikes_and_the_last_joint_values():
     np.testing.assert_array_equal(out[:, 3], [0.4, 0.8])
 
 
-@given(st.lists(st.tuples(st.integers(1, 254), st.binary(max_size=700)), max_size=60),
-       st.lists(st.booleans(), min_size=60, max_size=60))
+@given(
+    st.lists(st.tuples(st.integers(1, 254), st.binary(max_size=700)), max_size=60),
+    st.lists(st.booleans(), min_size=60, max_size=60),
+)
 def test_byte_ring_keeps_order_and_never_overwrites(records, reads):
     region = SharedRegion(Layout(msg_bytes=4096), create=True)
     try:

@@ -20,8 +20,15 @@ from myolearn.web import ConsoleHook
 
 pytestmark = pytest.mark.slow
 CHROMIUM = Path("/usr/bin/chromium")
-ARGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--no-first-run"]
+ARGS = [
+    "--headless=new",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
 
 
 @pytest.fixture(scope="module")
@@ -77,8 +84,8 @@ def test_the_page_loads_and_draws_the_arm_and_the_plots(browser, session, tmp_pa
     page = open_page(browser, hook, errors, viewport={"width": 1400, "height": 1000})
     assert page.title() == "myolearn console"
     arm = pixels(page.locator("#arm").screenshot())
-    assert near(arm, (0x2b, 0x5d, 0x9b)) > 150  # the arm in its colour (a blank canvas has none)
-    assert near(arm, (0xf4, 0xc2, 0x92), tol=30) > 50  # the ghost: its orange at 45 % over the background
+    assert near(arm, (0x2B, 0x5D, 0x9B)) > 150  # the arm in its colour (a blank canvas has none)
+    assert near(arm, (0xF4, 0xC2, 0x92), tol=30) > 50  # the ghost: its orange at 45 % over the background
     plots = pixels(page.locator("#plots").screenshot())
     ink = (np.abs(plots - plots[2, 2]) > 60).any(axis=2).mean()
     assert ink > 0.01 and len(np.unique(plots.reshape(-1, 3), axis=0)) > 200  # lines and text, not blank
@@ -105,12 +112,15 @@ def test_the_page_draws_each_arm_from_its_own_kinematics(browser, session):
         lim = arm.limits
         for _ in range(5):
             q = rng.uniform(lim[:, 0], lim[:, 1])
-            got = page.evaluate("""([kin, joints, q, lim]) => {
+            got = page.evaluate(
+                """([kin, joints, q, lim]) => {
                 const limits = Object.fromEntries(joints.map((j, i) => [j, lim[i]]));
                 const m = MyoArm.parseChain(kin, limits);
                 const fk = MyoArm.forward(m, Object.fromEntries(joints.map((j, i) => [j, q[i]])));
                 return fk.points.concat(fk.fingers[0].slice(1));
-            }""", [arm.kinematics(), arm.names, q.tolist(), lim.tolist()])
+            }""",
+                [arm.kinematics(), arm.names, q.tolist(), lim.tolist()],
+            )
             want = chain_points(arm.kinematics(), arm.names, q, fingers=True)
             np.testing.assert_allclose(np.array(got), want, atol=1e-12, err_msg=type(arm).__name__)
     # and what it draws is the arm at the streamed angles (once the stream has stopped, after a redraw)
@@ -119,7 +129,7 @@ def test_the_page_draws_each_arm_from_its_own_kinematics(browser, session):
     page.wait_for_function(f"() => window.__console.lastT === {hook_driver.t} && !window.__console.fresh")
     col, latest, drawn = page.evaluate("""() => [window.__console.layout.find(g => g.kind === 'joint_state').col,
         Array.from(window.__console.latest), window.__console.arm.last.points]""")
-    q = np.array(latest[col:col + len(JOINTS)], dtype=np.float64)
+    q = np.array(latest[col : col + len(JOINTS)], dtype=np.float64)
     np.testing.assert_allclose(q, joint_angles(hook_driver.t), atol=1e-6)  # float32 on the wire
     np.testing.assert_allclose(drawn, SmartArm().forward(q), atol=1e-9)
 
@@ -138,8 +148,10 @@ def test_a_key_and_a_button_reach_poll(browser, session):
     presses = [c for c in d.commands if c.kind == "press"]
     assert [c.value for c in presses] == [0.5, -0.5, 0.5, 0.5, 0.5]
     assert all(c.origin.startswith("console:") and c.sent is not None for c in presses)
-    page.wait_for_function("() => document.getElementById('count-plus').textContent === '4'"
-                           " && document.getElementById('count-minus').textContent === '1'")
+    page.wait_for_function(
+        "() => document.getElementById('count-plus').textContent === '4'"
+        " && document.getElementById('count-minus').textContent === '1'"
+    )
     assert "received" in page.text_content("#press-ack")
 
 
@@ -202,8 +214,9 @@ def test_wrong_token_and_foreign_pages_are_refused(browser, session):
 
 def test_a_tablet_gets_touch_sized_controls(browser, session):
     hook, d = session
-    page = open_page(browser, hook, viewport={"width": 820, "height": 1180}, has_touch=True, is_mobile=True,
-                     device_scale_factor=2)
+    page = open_page(
+        browser, hook, viewport={"width": 820, "height": 1180}, has_touch=True, is_mobile=True, device_scale_factor=2
+    )
     sizes = page.evaluate("""() => Array.from(document.querySelectorAll('button')).filter(b => b.offsetParent)
         .map(b => { const r = b.getBoundingClientRect(); return [b.id || b.textContent, r.width, r.height]; })""")
     assert len(sizes) >= 9  # -, +, pause, save, stop, mark, three stages

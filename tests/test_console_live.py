@@ -31,8 +31,12 @@ def test_a_key_and_a_button_reach_the_learner_as_recorded(tmp_path):
         from playwright.sync_api import sync_playwright
     except ImportError:
         missing("playwright is not installed (pip install playwright)")
-    cfg = {"preset": "pilarski2011/human", "duration": 600.0, "loop": {"watchdog_periods": 1e6},
-           "record": {"path": str(tmp_path / "rec")}}
+    cfg = {
+        "preset": "pilarski2011/human",
+        "duration": 600.0,
+        "loop": {"watchdog_periods": 1e6},
+        "record": {"path": str(tmp_path / "rec")},
+    }
     (tmp_path / "live.json").write_text(json.dumps(cfg))
     live = Live(tmp_path / "live.json")
     try:
@@ -43,11 +47,9 @@ def test_a_key_and_a_button_reach_the_learner_as_recorded(tmp_path):
             assert page.goto(url).status == 200
             page.wait_for_function("() => window.__console && window.__console.renders > 3", timeout=120_000)
             page.keyboard.press("+")
-            page.wait_for_function("() => document.getElementById('count-plus').textContent === '1'",
-                                   timeout=60_000)
+            page.wait_for_function("() => document.getElementById('count-plus').textContent === '1'", timeout=60_000)
             page.click("#minus")
-            page.wait_for_function("() => document.getElementById('count-minus').textContent === '1'",
-                                   timeout=60_000)
+            page.wait_for_function("() => document.getElementById('count-minus').textContent === '1'", timeout=60_000)
             page.click("#stop")
             page.wait_for_selector("#banner", state="visible", timeout=120_000)
             banner = page.text_content("#banner-title")

@@ -112,15 +112,36 @@ DECAY = 0.98
 STAGES = [["elbow", 150.0], ["wrist", 300.0], ["both", 330.0]]  # stage, until (s of session time from the start)
 EVAL_S = 90.0  # s of session time with learning paused
 MARGIN = 0.15  # on target more often than the still arm by this much (fraction of the evaluation)
-CONFIG = {"preset": "pilarski2011/human", "duration": 1800.0,  # a bound: the trainer stops the run
-          "input": {"kind": "simulated", "speed": SPEED},
-          "reward": {"kind": "human", "decay": DECAY},
-          "loop": {"watchdog_periods": 1e6}}
-TRAINER_CFG = {"stages": STAGES, "eval_s": EVAL_S, "tol": 0.1, "release": 0.1, "near": 0.3, "away": None, "far": 0.6,
-               "win": 6, "eps": 0.05, "react_on": 0.0, "react": 0.2, "wrong": 0.1, "minus_repeats": True,
-               "repeat_delay": 0.5, "repeat_hz": 30.0, "tap_hz": 0.0, "seed": 7, "shot_after": 302.0,
-               "goal": 0.3, "max_rounds": 3,
-               "watch": {"elbow": ["elbow"], "wrist": ["wrist_flexion"], "both": ["elbow", "wrist_flexion"]}}
+CONFIG = {
+    "preset": "pilarski2011/human",
+    "duration": 1800.0,  # a bound: the trainer stops the run
+    "input": {"kind": "simulated", "speed": SPEED},
+    "reward": {"kind": "human", "decay": DECAY},
+    "loop": {"watchdog_periods": 1e6},
+}
+TRAINER_CFG = {
+    "stages": STAGES,
+    "eval_s": EVAL_S,
+    "tol": 0.1,
+    "release": 0.1,
+    "near": 0.3,
+    "away": None,
+    "far": 0.6,
+    "win": 6,
+    "eps": 0.05,
+    "react_on": 0.0,
+    "react": 0.2,
+    "wrong": 0.1,
+    "minus_repeats": True,
+    "repeat_delay": 0.5,
+    "repeat_hz": 30.0,
+    "tap_hz": 0.0,
+    "seed": 7,
+    "shot_after": 302.0,
+    "goal": 0.3,
+    "max_rounds": 3,
+    "watch": {"elbow": ["elbow"], "wrist": ["wrist_flexion"], "both": ["elbow", "wrist_flexion"]},
+}
 
 TRAINER = r"""
 (cfg) => {
@@ -273,11 +294,12 @@ def _screenshots(browser, page, url: str, out: Path) -> None:
     docs/figures with MYOLEARN_UPDATE_FIGURES=1."""
     shots = {"console.png": page.screenshot(full_page=True)}
     arm = _pixels(page.locator("#arm").screenshot())
-    assert _near(arm, (0x2b, 0x5d, 0x9b)) > 150 and _near(arm, (0xf4, 0xc2, 0x92), tol=30) > 50  # arm and ghost
+    assert _near(arm, (0x2B, 0x5D, 0x9B)) > 150 and _near(arm, (0xF4, 0xC2, 0x92), tol=30) > 50  # arm and ghost
     update = os.environ.get("MYOLEARN_UPDATE_FIGURES") == "1"
     if update:
-        ctx = browser.new_context(viewport={"width": 820, "height": 1180}, device_scale_factor=1, has_touch=True,
-                                  is_mobile=True)
+        ctx = browser.new_context(
+            viewport={"width": 820, "height": 1180}, device_scale_factor=1, has_touch=True, is_mobile=True
+        )
         tab = ctx.new_page()
         tab.goto(url)
         tab.wait_for_function("() => window.__console && window.__console.renders > 10", timeout=60_000)
@@ -309,17 +331,18 @@ def test_a_trainer_in_the_browser_trains_the_2011_learner(tmp_path):
             errors: list[str] = []
             page.on("pageerror", lambda e: errors.append(str(e)))
             assert page.goto(url).status == 200
-            page.wait_for_function("() => window.__console && window.__console.renders > 3 && "
-                                   "window.__console.latest", timeout=120_000)
+            page.wait_for_function(
+                "() => window.__console && window.__console.renders > 3 && window.__console.latest", timeout=120_000
+            )
             t0 = page.evaluate(TRAINER, TRAINER_CFG)
             train_end = t0 + STAGES[-1][1]
             slow = 20 * (STAGES[-1][1] + EVAL_S) / SPEED * 1000  # ms: 20 times the nominal wall time
-            page.wait_for_function("() => window.__trainer.shot || window.__trainer.phase !== 'training'",
-                                   timeout=slow)
+            page.wait_for_function("() => window.__trainer.shot || window.__trainer.phase !== 'training'", timeout=slow)
             if page.evaluate("() => window.__trainer.shot"):
                 _screenshots(browser, page, url, tmp_path)
-            page.wait_for_function("() => window.__trainer.phase === 'stopping'",
-                                   timeout=slow * TRAINER_CFG["max_rounds"])
+            page.wait_for_function(
+                "() => window.__trainer.phase === 'stopping'", timeout=slow * TRAINER_CFG["max_rounds"]
+            )
             page.wait_for_selector("#banner", state="visible", timeout=120_000)
             trainer = page.evaluate("""() => { const T = window.__trainer, S = window.__console;
                 return {sent: T.sent, slips: T.slips, keydowns: T.keydowns, decisions: T.decisions,
@@ -338,8 +361,10 @@ def test_a_trainer_in_the_browser_trains_the_2011_learner(tmp_path):
     assert trainer["pausedAt"] >= train_end
 
     t_load = time.monotonic()
-    tracks = Playback(tmp_path / "rec", topics=["/session/events", "/reward/reward", "/reward/presses",
-                                                "/arm/joint_states", "/task/targets"]).load()
+    tracks = Playback(
+        tmp_path / "rec",
+        topics=["/session/events", "/reward/reward", "/reward/presses", "/arm/joint_states", "/task/targets"],
+    ).load()
     t_load = time.monotonic() - t_load
     events = tracks["/session/events"].events()
     texts = [text for _, text in events]
@@ -366,12 +391,15 @@ def test_a_trainer_in_the_browser_trains_the_2011_learner(tmp_path):
     stamps = np.array([ns / 1e9 for ns, text in tracks["/reward/presses"].events() for _ in text.split("; ")])
     log = np.array(trainer["log"]).reshape(-1, 2)
     firsts = log[:, 1] == 0
-    lag = stamps[:len(log)][firsts] - log[firsts, 0]  # s of session time from what it saw to the learner
+    lag = stamps[: len(log)][firsts] - log[firsts, 0]  # s of session time from what it saw to the learner
     lag_ms = np.percentile(lag, [10, 50, 90]) * 1e3 / SPEED  # ms of wall time
     fps = trainer["decisions"] / max(trainer["wall"], 1e-9)
     plus, minus = presses.count("+0.5"), presses.count("-0.5")
-    assert (plus, minus) == (trainer["sent"]["plus"], trainer["sent"]["minus"]) == \
-        (trainer["counts"]["plus"], trainer["counts"]["minus"])
+    assert (
+        (plus, minus)
+        == (trainer["sent"]["plus"], trainer["sent"]["minus"])
+        == (trainer["counts"]["plus"], trainer["counts"]["minus"])
+    )
     assert summary["presses"] == plus + minus
     r, expect = 0.0, np.zeros(len(pr))
     for k in range(1, len(pr)):  # r_{t+1} = decay r_t + r_h, zero below 1e-3
@@ -382,7 +410,7 @@ def test_a_trainer_in_the_browser_trains_the_2011_learner(tmp_path):
 
     # the frozen policy against an arm that never moves, on the same recorded targets
     js, tg = tracks["/arm/joint_states"], tracks["/task/targets"]
-    assert np.array_equal(js.ns, tg.ns[:len(js.ns)]) or np.array_equal(js.ns[:len(tg.ns)], tg.ns)
+    assert np.array_equal(js.ns, tg.ns[: len(js.ns)]) or np.array_equal(js.ns[: len(tg.ns)], tg.ns)
     n = min(len(js.ns), len(tg.ns))
     ns = js.ns[:n]
     window = (ns >= paused) & (ns < stop)
@@ -393,12 +421,14 @@ def test_a_trainer_in_the_browser_trains_the_2011_learner(tmp_path):
     on = float((np.abs(q - g) <= 0.1).all(axis=1).mean())
     still = float((np.abs(rest - g) <= 0.1).all(axis=1).mean())
     each = (np.abs(q - g) <= 0.1).mean(axis=0)
-    print(f"\non target (both joints) {on:.3f} (elbow {each[0]:.3f}, wrist {each[1]:.3f}) vs a still arm "
-          f"{still:.3f} over {window.sum() / 200:.0f} s with learning paused, after {len(rounds)} round(s) of "
-          f"training (the trainer's counts: {', '.join(f'{r:.2f}' for r in rounds)}); presses +{plus} -{minus} "
-          f"(slips {trainer['slips']}); wall {wall:.0f} s, session {summary['t']:.0f} s, overruns "
-          f"{summary['overruns']} (the URL after {t_url:.0f} s, the recording read in {t_load:.0f} s); the trainer "
-          f"saw {fps:.1f} frames/s and reacted in {lag_ms[1]:.0f} ms "
-          f"(10-90 %: {lag_ms[0]:.0f}-{lag_ms[2]:.0f} ms, wall)")
+    print(
+        f"\non target (both joints) {on:.3f} (elbow {each[0]:.3f}, wrist {each[1]:.3f}) vs a still arm "
+        f"{still:.3f} over {window.sum() / 200:.0f} s with learning paused, after {len(rounds)} round(s) of "
+        f"training (the trainer's counts: {', '.join(f'{r:.2f}' for r in rounds)}); presses +{plus} -{minus} "
+        f"(slips {trainer['slips']}); wall {wall:.0f} s, session {summary['t']:.0f} s, overruns "
+        f"{summary['overruns']} (the URL after {t_url:.0f} s, the recording read in {t_load:.0f} s); the trainer "
+        f"saw {fps:.1f} frames/s and reacted in {lag_ms[1]:.0f} ms "
+        f"(10-90 %: {lag_ms[0]:.0f}-{lag_ms[2]:.0f} ms, wall)"
+    )
     assert window.sum() >= (EVAL_S - 1) * 200
     assert on > still + MARGIN, (on, still)

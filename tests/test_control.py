@@ -71,8 +71,10 @@ def _drive(subject, seconds=240.0):
         arm.step([subject.control(mav[0] - mav[1]), subject.hand_control(mav[2] - mav[3]), 0.0])
         if subject.t - last_cue_t > 3.0:  # judge after reaction and movement
             settled += 1
-            on += (abs(arm.position[0] - ELBOW_ENDPOINTS[st.cue[0]]) < 0.1
-                   and abs(arm.position[1] - HAND_ENDPOINTS[st.cue[1]]) < 0.1)
+            on += (
+                abs(arm.position[0] - ELBOW_ENDPOINTS[st.cue[0]]) < 0.1
+                and abs(arm.position[1] - HAND_ENDPOINTS[st.cue[1]]) < 0.1
+            )
     return on / settled
 
 
@@ -121,4 +123,3 @@ def test_trainer_is_sparse_delayed_and_mostly_right():
     assert np.diff(ks).min() * 0.005 >= 0.4  # refractory
     right = [(r < 0) == off for k, r, off in presses if (k % 2000) > 400]  # well after each switch
     assert 0.75 < np.mean(right) < 0.99  # sometimes inconsistent
-

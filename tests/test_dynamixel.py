@@ -82,8 +82,9 @@ def test_protocol_2_gates_both_limits_the_servo_does_not():
 def test_protocol_2_cropping_reaches_the_limits_and_never_passes_them():
     clock, dt = ManualClock(), 0.01
     with VirtualDynamixelBus(2, ids=[1, 2], positions=[2100, 1100], clock=clock) as vb:
-        with DynamixelBus(vb.port, 2.0, [1, 2], limits=[(1000, 2200)] * 2, counts_per_s_per_unit=X_CPS,
-                          horizon_s=dt) as bus:
+        with DynamixelBus(
+            vb.port, 2.0, [1, 2], limits=[(1000, 2200)] * 2, counts_per_s_per_unit=X_CPS, horizon_s=dt
+        ) as bus:
             seen = _run(bus, clock, [200, -200], 60, dt)
             assert seen[:, 0].max() <= 2200 and seen[:, 1].min() >= 1000
             assert seen[-1, 0] >= 2195 and seen[-1, 1] <= 1005  # it got there (to within the rounding)
@@ -97,14 +98,20 @@ def test_protocol_1_joint_mode_never_passes_a_limit(model):
     clock = ManualClock()
     full = 1023 if model == "ax12" else 4095
     lo, hi = (300, 700) if model == "ax12" else (1200, 2800)
-    with VirtualDynamixelBus(1, ids=[3, 4], positions=[512, 600] if model == "ax12" else [2000, 1500], model=model,
-                             clock=clock) as vb:
+    with VirtualDynamixelBus(
+        1, ids=[3, 4], positions=[512, 600] if model == "ax12" else [2000, 1500], model=model, clock=clock
+    ) as vb:
         assert vb.value(3, "cw_limit") == 0 and vb.value(3, "ccw_limit") == full
         with DynamixelBus(vb.port, 1.0, [3, 4], limits=[(lo, hi)] * 2) as bus:
 
             @settings(max_examples=25, deadline=None)
-            @given(st.lists(st.tuples(st.floats(-5000, 5000), st.floats(-5000, 5000), st.floats(0, 0.3)),
-                            min_size=1, max_size=12))
+            @given(
+                st.lists(
+                    st.tuples(st.floats(-5000, 5000), st.floats(-5000, 5000), st.floats(0, 0.3)),
+                    min_size=1,
+                    max_size=12,
+                )
+            )
             def check(stream):
                 for v0, v1, dt in stream:
                     bus.write_velocities([v0, v1])
@@ -246,8 +253,13 @@ def test_open_faults_name_the_servo_and_bad_input_is_refused():
             bus.read_positions()
     with pytest.raises(DynamixelError, match="cannot open /nonexistent"):
         DynamixelBus("/nonexistent/ttyUSB9", 1.0, [1]).open()
-    for bad in (dict(limits=[(10, 5)]), dict(max_speed=0), dict(timeout_ms=0), dict(retries=-1),
-                dict(counts_per_s_per_unit=-1.0)):
+    for bad in (
+        dict(limits=[(10, 5)]),
+        dict(max_speed=0),
+        dict(timeout_ms=0),
+        dict(retries=-1),
+        dict(counts_per_s_per_unit=-1.0),
+    ):
         with pytest.raises(ValueError):
             DynamixelBus("/dev/null", 1.0, [1], **bad)
     with pytest.raises(ValueError, match="distinct"):

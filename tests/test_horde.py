@@ -18,8 +18,16 @@ def test_horde_equals_independent_dense_learners(seed, G, mixed):
     rng = np.random.default_rng(seed)
     gammas = [0.9, 0.5, 0.99] if mixed else [0.9]
     lams = [0.7, 0.0, 1.0] if mixed else [0.7]
-    gvfs = [GVF(f"g{i}", gammas[i % len(gammas)], lams[i % len(lams)], 0.02 + 0.01 * i,
-                "replacing" if (mixed and i % 2) else "accumulating") for i in range(G)]
+    gvfs = [
+        GVF(
+            f"g{i}",
+            gammas[i % len(gammas)],
+            lams[i % len(lams)],
+            0.02 + 0.01 * i,
+            "replacing" if (mixed and i % 2) else "accumulating",
+        )
+        for i in range(G)
+    ]
     h = Horde(N, gvfs, threshold=0.0)  # shared support outlives a column's own truncation: compare exactly
     T = 40
     X = rng.integers(0, N, size=(T, 3))
@@ -27,8 +35,16 @@ def test_horde_equals_independent_dense_learners(seed, G, mixed):
     for t in range(T - 1):
         h.update(X[t], C[t], X[t + 1])
     for i, g in enumerate(gvfs):
-        ref = td_lambda(N, X, C[:, i], [g.gamma] * (T - 1), alpha=g.alpha, lam=g.lambda_, gamma0=g.gamma,
-                        replacing=g.trace == "replacing")
+        ref = td_lambda(
+            N,
+            X,
+            C[:, i],
+            [g.gamma] * (T - 1),
+            alpha=g.alpha,
+            lam=g.lambda_,
+            gamma0=g.gamma,
+            replacing=g.trace == "replacing",
+        )
         assert np.abs(h.W[:, i] - ref[-1]).max() <= 1e-9
 
 

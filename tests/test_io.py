@@ -167,8 +167,10 @@ def test_malformed_csv_names_file_and_line(tmp_path):
 
 def test_dymnz_malformed_lines_are_skipped_and_counted(tmp_path):
     f = tmp_path / "raw.txt"
-    f.write_text("2048,2048,2048,2048,0.0,0.0,\n2049,2047,2050,2046,10.0,0.0,\n20\n2048,2048,2048,2048,0.0,4.0,\n"
-                 "2048,2048,2048,2048,20.0,0.0,\n")
+    f.write_text(
+        "2048,2048,2048,2048,0.0,0.0,\n2049,2047,2050,2046,10.0,0.0,\n20\n2048,2048,2048,2048,0.0,4.0,\n"
+        "2048,2048,2048,2048,20.0,0.0,\n"
+    )
     r = load_dymnz(f)
     assert r.n_samples == 4 and r.metadata["malformed_lines"] == [3]
     assert np.allclose(r.data[:, 4], [10, 10, 15, 20])  # zeros interpolated, held at the start
@@ -176,8 +178,7 @@ def test_dymnz_malformed_lines_are_skipped_and_counted(tmp_path):
 
 def test_recording_time_and_resample():
     t = np.array([0.0, 0.1, 0.25, 0.4])
-    r = Recording(np.array([[0.0], [1.0], [2.5], [4.0]]), ["x"], ["a.u."], ["emg"], timestamps=t,
-                  labels=[0, 0, 1, 1])
+    r = Recording(np.array([[0.0], [1.0], [2.5], [4.0]]), ["x"], ["a.u."], ["emg"], timestamps=t, labels=[0, 0, 1, 1])
     g = r.resample(10.0)
     assert g.rate == 10.0 and np.allclose(g.data[:, 0], [0, 1, 2, 3, 4])
     assert g.labels.tolist() == [0, 0, 0, 1, 1]  # held, never blended

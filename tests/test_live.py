@@ -38,8 +38,16 @@ def tracks(path):
 def test_each_preset_runs_on_its_simulated_subject(name, tmp_path):
     p = PRESETS[name]
     ctl = {"prelearning_s": 1.0} if p.family == "pilarski2013" else {}
-    r = live({"preset": name, "duration": 3.0, "input": {"kind": "simulated", "speed": 4.0}, "controller": ctl,
-              "record": {"path": str(tmp_path / "rec")}, "save": str(tmp_path / "ck.npz")})
+    r = live(
+        {
+            "preset": name,
+            "duration": 3.0,
+            "input": {"kind": "simulated", "speed": 4.0},
+            "controller": ctl,
+            "record": {"path": str(tmp_path / "rec")},
+            "save": str(tmp_path / "ck.npz"),
+        }
+    )
     assert r.ok and r.stopped_by is None
     assert r.summary["steps"] == int(3.0 * p.rate)  # the duration is session time: steps, whatever is skipped
     tr = tracks(tmp_path / "rec")
@@ -68,8 +76,9 @@ def _replication_2011(rec, seed=0):
     tr = tracks(rec)
     js = tr["/arm/joint_states"]
     names = list(js.labels)
-    O = np.column_stack([js.values[:, names.index("elbow")], js.values[:, names.index("wrist_flexion")],
-                         tr["/source/emg"].values])
+    O = np.column_stack(
+        [js.values[:, names.index("elbow")], js.values[:, names.index("wrist_flexion")], tr["/source/emg"].values]
+    )
     R = np.zeros(len(O))
     R[1:] = tr["/reward/reward"].values[1:, 0]
     ac = learner_2011(AC2011Params(), coder_2011(), seed=seed)
@@ -81,10 +90,22 @@ def _replication_2011(rec, seed=0):
 def test_2011_replay_and_replication_are_bit_for_bit(tmp_path):
     """A live run recorded, replayed through the live runtime, and the replication's learner run over the same
     recorded data: three learners, identical to the last bit."""
-    live({"preset": "pilarski2011/goal", "duration": 6.0, "input": {"kind": "simulated", "speed": 8.0, "seed": 3},
-          "record": {"path": str(tmp_path / "rec")}, "save": str(tmp_path / "a.npz")})
-    r = live({"preset": "pilarski2011/goal", "input": {"kind": "playback", "path": str(tmp_path / "rec"),
-                                                        "speed": 8.0}, "save": str(tmp_path / "b.npz")})
+    live(
+        {
+            "preset": "pilarski2011/goal",
+            "duration": 6.0,
+            "input": {"kind": "simulated", "speed": 8.0, "seed": 3},
+            "record": {"path": str(tmp_path / "rec")},
+            "save": str(tmp_path / "a.npz"),
+        }
+    )
+    r = live(
+        {
+            "preset": "pilarski2011/goal",
+            "input": {"kind": "playback", "path": str(tmp_path / "rec"), "speed": 8.0},
+            "save": str(tmp_path / "b.npz"),
+        }
+    )
     assert r.ok and r.stopped_by == "end of recording" and r.summary["steps"] == 6 * 200 + 1
     a, b = (load_learners(tmp_path / f)["actor_critic"] for f in ("a.npz", "b.npz"))
     ac, acts, tr = _replication_2011(tmp_path / "rec")
@@ -100,15 +121,29 @@ def test_2013_live_equals_the_replications_controllers_on_the_recorded_stream(tm
     wrist loop (run_controllers) over the recorded stream: the same predictions, wrist and learners, to the bit."""
     from myolearn.experiments.pilarski2013 import Config2013, predictions, run_controllers
 
-    live({"preset": "pilarski2013/w-predictive-acrl", "duration": 40.0, "input": {"kind": "simulated", "speed": 8.0},
-          "controller": {"prelearning_s": 5.0}, "record": {"path": str(tmp_path / "rec")},
-          "save": str(tmp_path / "ck.npz")})
+    live(
+        {
+            "preset": "pilarski2013/w-predictive-acrl",
+            "duration": 40.0,
+            "input": {"kind": "simulated", "speed": 8.0},
+            "controller": {"prelearning_s": 5.0},
+            "record": {"path": str(tmp_path / "rec")},
+            "save": str(tmp_path / "ck.npz"),
+        }
+    )
     tr = tracks(tmp_path / "rec")
     js = tr["/arm/joint_states"]
     e, h, w = (list(js.labels).index(j) for j in ("elbow", "hand", "wrist"))
     emg = tr["/source/emg"].values
-    s = {"elbow": js.values[:, e], "hand": js.values[:, h], "d_elbow": js.velocity[:, e], "d_hand": js.velocity[:, h],
-         "ch12": emg[:, 0], "ch34": emg[:, 1], "target": tr["/task/targets"].values[:, 0]}
+    s = {
+        "elbow": js.values[:, e],
+        "hand": js.values[:, h],
+        "d_elbow": js.velocity[:, e],
+        "d_hand": js.velocity[:, h],
+        "ch12": emg[:, 0],
+        "ch34": emg[:, 1],
+        "target": tr["/task/targets"].values[:, 0],
+    }
     order = np.arange(len(s["elbow"]))
     cfg = Config2013()
     P, horde = predictions(cfg, s, order)
@@ -124,13 +159,20 @@ def test_2013_live_equals_the_replications_controllers_on_the_recorded_stream(tm
 def test_vasan_predictions_equal_the_replications_learner_on_the_recording(tmp_path):
     from myolearn.experiments.presets.vasan2017 import VasanParams, coder_vasan, horde_vasan
 
-    live({"preset": "vasan2017/lfd", "duration": 8.0, "input": {"kind": "simulated", "speed": 8.0},
-          "record": {"path": str(tmp_path / "rec")}})
+    live(
+        {
+            "preset": "vasan2017/lfd",
+            "duration": 8.0,
+            "input": {"kind": "simulated", "speed": 8.0},
+            "record": {"path": str(tmp_path / "rec")},
+        }
+    )
     tr = tracks(tmp_path / "rec")
     js = tr["/arm/joint_states"]
     e = list(js.labels).index("elbow")
-    X_in = np.column_stack([js.values[:, e], js.velocity[:, e], tr["/source/class"].values[:, 0],
-                            tr["/source/emg"].values[:, 0]])
+    X_in = np.column_stack(
+        [js.values[:, e], js.velocity[:, e], tr["/source/class"].values[:, 0], tr["/source/emg"].values[:, 0]]
+    )
     coder = coder_vasan(VasanParams())  # the replication's coder: the elbow over [0, 1.6] rad
     horde = horde_vasan(VasanParams(), coder)
     C = tr["/task/targets"].values
@@ -140,8 +182,14 @@ def test_vasan_predictions_equal_the_replications_learner_on_the_recording(tmp_p
 
 
 def test_playback_ends_the_run_and_a_corrupted_segment_is_named(tmp_path):
-    live({"preset": "pilarski2011/goal", "duration": 3.0, "input": {"kind": "simulated", "speed": 8.0},
-          "record": {"path": str(tmp_path / "rec")}})
+    live(
+        {
+            "preset": "pilarski2011/goal",
+            "duration": 3.0,
+            "input": {"kind": "simulated", "speed": 8.0},
+            "record": {"path": str(tmp_path / "rec")},
+        }
+    )
     seg = sorted((tmp_path / "rec").glob("segment_00001/*.mcap"))[0]
     data = bytearray(seg.read_bytes())
     data[len(data) // 2] ^= 0xFF
@@ -159,25 +207,43 @@ def test_playback_ends_the_run_and_a_corrupted_segment_is_named(tmp_path):
 
 
 def test_a_checkpoint_of_another_kind_is_refused_before_anything_moves(tmp_path):
-    live({"preset": "vasan2017/lfd", "duration": 0.5, "input": {"kind": "simulated", "speed": 4.0},
-          "save": str(tmp_path / "v.npz")})
+    live(
+        {
+            "preset": "vasan2017/lfd",
+            "duration": 0.5,
+            "input": {"kind": "simulated", "speed": 4.0},
+            "save": str(tmp_path / "v.npz"),
+        }
+    )
     with pytest.raises(ConfigError) as e:
-        build_session(load_live_config({**QUIET, "preset": "pilarski2011/goal",
-                                        "controller": {"checkpoint": str(tmp_path / "v.npz")}}))
+        build_session(
+            load_live_config(
+                {**QUIET, "preset": "pilarski2011/goal", "controller": {"checkpoint": str(tmp_path / "v.npz")}}
+            )
+        )
     msg = str(e.value)
     assert "controller.checkpoint" in msg and "v.npz" in msg and "Horde" in msg and "ActorCritic" in msg
 
 
 def _cli(*args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "myolearn.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
+    return subprocess.Popen(
+        [sys.executable, "-m", "myolearn.cli", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw
+    )
 
 
 @pytest.mark.slow
 def test_sigterm_stops_safely(tmp_path):
     cfg = tmp_path / "c.json"
-    cfg.write_text(json.dumps({**QUIET, "preset": "pilarski2011/goal", "record": {"path": str(tmp_path / "rec")},
-                               "save": str(tmp_path / "ac.npz")}))
+    cfg.write_text(
+        json.dumps(
+            {
+                **QUIET,
+                "preset": "pilarski2011/goal",
+                "record": {"path": str(tmp_path / "rec")},
+                "save": str(tmp_path / "ac.npz"),
+            }
+        )
+    )
     p = _cli("live", "--config", str(cfg))
     deadline = time.monotonic() + 90
     while not (tmp_path / "rec" / "segment_00001").exists():  # the loop has recorded a second
@@ -227,9 +293,17 @@ def test_an_lsl_source_gone_silent_stops_the_run_by_the_watchdog(tmp_path):
 
     th = threading.Thread(target=push, daemon=True)
     th.start()
-    r = run_live({"preset": "pilarski2011/goal", "input": {"kind": "lsl", "name": name},
-                  "console": {"enabled": False}, "loop": {"watchdog_periods": 1000, "stall_timeout": 0.5},
-                  "record": {"path": str(tmp_path / "rec")}, "save": str(tmp_path / "ac.npz")}, echo=lambda s: None)
+    r = run_live(
+        {
+            "preset": "pilarski2011/goal",
+            "input": {"kind": "lsl", "name": name},
+            "console": {"enabled": False},
+            "loop": {"watchdog_periods": 1000, "stall_timeout": 0.5},
+            "record": {"path": str(tmp_path / "rec")},
+            "save": str(tmp_path / "ac.npz"),
+        },
+        echo=lambda s: None,
+    )
     stop.set()
     assert r.stopped_by == "stall" and not r.ok
     tr = tracks(tmp_path / "rec")
@@ -263,9 +337,15 @@ def test_key_presses_from_an_lsl_button_box_reach_the_learner(tmp_path):
 
     th = threading.Thread(target=press, daemon=True)
     th.start()
-    r = live({"preset": "pilarski2011/human", "duration": 6.0,
-              "reward": {"kind": "human", "markers": {"name": name, "type": None}},
-              "record": {"path": str(tmp_path / "rec")}}, hooks=[Ready()])
+    r = live(
+        {
+            "preset": "pilarski2011/human",
+            "duration": 6.0,
+            "reward": {"kind": "human", "markers": {"name": name, "type": None}},
+            "record": {"path": str(tmp_path / "rec")},
+        },
+        hooks=[Ready()],
+    )
     th.join()
     tr = tracks(tmp_path / "rec")
     presses = [p for _, text in tr["/reward/presses"].events() for p in text.split("; ")]
@@ -312,12 +392,22 @@ def test_calibration_then_reuse_by_name(tmp_path):
             elif text == "calibration: rest":
                 level["v"] = np.full(4, 0.05)
 
-    base = {"preset": "pilarski2011/goal", "input": {"kind": "lsl", "name": name, "emg": {"tau": 0.3}},
-            "loop": {"watchdog_periods": 1000, "stall_timeout": 5.0}, "console": {"enabled": False}}
+    base = {
+        "preset": "pilarski2011/goal",
+        "input": {"kind": "lsl", "name": name, "emg": {"tau": 0.3}},
+        "loop": {"watchdog_periods": 1000, "stall_timeout": 5.0},
+        "console": {"enabled": False},
+    }
     folder = tmp_path / "cal"
-    r = run_live({**base, "duration": 12.0, "calibration": {"name": "alice", "rest_s": 2.0, "contraction_s": 2.0,
-                                                            "folder": str(folder)}},
-                 hooks=[Person()], echo=lambda s: None)
+    r = run_live(
+        {
+            **base,
+            "duration": 12.0,
+            "calibration": {"name": "alice", "rest_s": 2.0, "contraction_s": 2.0, "folder": str(folder)},
+        },
+        hooks=[Person()],
+        echo=lambda s: None,
+    )
     stop.set()
     assert r.ok
     doc = json.loads((folder / "alice.json").read_text())
@@ -330,8 +420,18 @@ def test_calibration_then_reuse_by_name(tmp_path):
 
 
 def test_cli_live_runs_a_preset_and_exits_0(tmp_path):
-    p = _cli("live", "--preset", "pilarski2013/direct-w-reactive", "--duration", "2", "--speed", "4",
-             "--no-console", "--record", str(tmp_path / "rec"))
+    p = _cli(
+        "live",
+        "--preset",
+        "pilarski2013/direct-w-reactive",
+        "--duration",
+        "2",
+        "--speed",
+        "4",
+        "--no-console",
+        "--record",
+        str(tmp_path / "rec"),
+    )
     out, err = p.communicate(timeout=120)
     assert p.returncode == 0, err
     s = json.loads(out)
@@ -347,13 +447,28 @@ def test_a_full_disk_stops_the_run_with_a_clear_error_and_the_closed_segments_st
     mnt.mkdir()
     out.mkdir()
     cfg = out / "c.json"
-    cfg.write_text(json.dumps({**QUIET, "preset": "pilarski2011/goal", "duration": 120.0,
-                               "input": {"kind": "simulated", "speed": 5.0}, "record": {"path": str(mnt / "s")},
-                               "save": str(out / "ac.npz")}))
-    cmd = ('mount -t tmpfs -o size=1m tmpfs "$1" && "$2" -m myolearn.cli live --config "$3" > "$4/out.json" '
-           '2> "$4/err.txt"; echo $? > "$4/rc"; cp -a "$1/s" "$4"/')
-    p = subprocess.run([*small_tmpfs, cmd, "sh", str(mnt), sys.executable, str(cfg), str(out)],
-                       capture_output=True, text=True, timeout=600)
+    cfg.write_text(
+        json.dumps(
+            {
+                **QUIET,
+                "preset": "pilarski2011/goal",
+                "duration": 120.0,
+                "input": {"kind": "simulated", "speed": 5.0},
+                "record": {"path": str(mnt / "s")},
+                "save": str(out / "ac.npz"),
+            }
+        )
+    )
+    cmd = (
+        'mount -t tmpfs -o size=1m tmpfs "$1" && "$2" -m myolearn.cli live --config "$3" > "$4/out.json" '
+        '2> "$4/err.txt"; echo $? > "$4/rc"; cp -a "$1/s" "$4"/'
+    )
+    p = subprocess.run(
+        [*small_tmpfs, cmd, "sh", str(mnt), sys.executable, str(cfg), str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr
     err = (out / "err.txt").read_text()
     assert (out / "rc").read_text().strip() == "1", err
@@ -382,9 +497,15 @@ def test_vasan_live_with_a_camera_in_its_own_process_records_classes_and_frames(
     for o in truth:
         w.write(np.ascontiguousarray(r.render(int(o))[:, :, ::-1]))  # OpenCV writes BGR
     w.release()
-    res = live({"preset": "vasan2017/lfd", "duration": 6.0, "input": {"kind": "simulated", "speed": 2.0},
-                "camera": {"path": str(video), "speed": 2.0, "loop": False},
-                "record": {"path": str(tmp_path / "rec")}})
+    res = live(
+        {
+            "preset": "vasan2017/lfd",
+            "duration": 6.0,
+            "input": {"kind": "simulated", "speed": 2.0},
+            "camera": {"path": str(video), "speed": 2.0, "loop": False},
+            "record": {"path": str(tmp_path / "rec")},
+        }
+    )
     tr = tracks(tmp_path / "rec")
     frames = tr["/source/frame"]
     assert res.ok and tr["/source/frame"].kind == "image" and 60 <= len(frames.ns) <= len(truth)
@@ -405,10 +526,22 @@ def test_a_real_arm_on_a_dynamixel_bus_runs_the_2011_learner(tmp_path):
     from myolearn.arms.virtual_dynamixel import VirtualDynamixelBus
 
     with VirtualDynamixelBus(1, ids=[2, 4], positions=[512, 512], limits=[(0, 1023), (0, 1023)]) as vb:
-        r = live({**ON_A_VIRTUAL_BUS, "preset": "pilarski2011/goal", "rate": 50.0, "duration": 2.0,
-                  "arm": {"kind": "dynamixel", "profile": "smart_arm", "port": vb.port,
-                          "joints": {"elbow": 2, "wrist_flexion": 4},
-                          "limits": {"elbow": [300, 700], "wrist_flexion": [300, 700]}, "timeout_ms": 20.0}})
+        r = live(
+            {
+                **ON_A_VIRTUAL_BUS,
+                "preset": "pilarski2011/goal",
+                "rate": 50.0,
+                "duration": 2.0,
+                "arm": {
+                    "kind": "dynamixel",
+                    "profile": "smart_arm",
+                    "port": vb.port,
+                    "joints": {"elbow": 2, "wrist_flexion": 4},
+                    "limits": {"elbow": [300, 700], "wrist_flexion": [300, 700]},
+                    "timeout_ms": 20.0,
+                },
+            }
+        )
         assert r.ok and r.summary["steps"] == 100
         goals = [v for _, _, _, _, v in vb.writes(2, "goal_position")]
         assert len(goals) >= 100 and all(300 <= g <= 700 for g in goals)  # the bus, not the servo, kept the limits
@@ -437,11 +570,24 @@ def test_a_servo_that_stops_answering_stops_the_run_safely(tmp_path):
         with pytest.raises(DynamixelError) as e:
             # 30 Hz, 20 ms per try, 3 tries: a dead servo is found within 60 ms, under 3 periods (100 ms), and a
             # loaded host's late answer is not taken for a dead servo
-            live({**ON_A_VIRTUAL_BUS, "preset": "pilarski2011/goal", "rate": 30.0, "duration": 20.0,
-                  "arm": {"kind": "dynamixel", "profile": "smart_arm", "port": vb.port,
-                          "joints": {"elbow": 2, "wrist_flexion": 4}, "timeout_ms": 20.0},
-                  "record": {"path": str(tmp_path / "rec")}, "save": str(tmp_path / "ac.npz")},
-                 hooks=[_DropAt(vb, 4, 40)])
+            live(
+                {
+                    **ON_A_VIRTUAL_BUS,
+                    "preset": "pilarski2011/goal",
+                    "rate": 30.0,
+                    "duration": 20.0,
+                    "arm": {
+                        "kind": "dynamixel",
+                        "profile": "smart_arm",
+                        "port": vb.port,
+                        "joints": {"elbow": 2, "wrist_flexion": 4},
+                        "timeout_ms": 20.0,
+                    },
+                    "record": {"path": str(tmp_path / "rec")},
+                    "save": str(tmp_path / "ac.npz"),
+                },
+                hooks=[_DropAt(vb, 4, 40)],
+            )
         assert "servo 4" in str(e.value) and "wrist_flexion" in str(e.value) and vb.port in str(e.value)
         w2 = vb.writes(2)
         torque_off = [seq for seq, _, _, f, v in w2 if f == "torque" and v == 0]
@@ -464,11 +610,31 @@ def test_cli_a_servo_fault_exits_1_naming_the_servo(tmp_path):
     from myolearn.arms.virtual_dynamixel import VirtualDynamixelBus
 
     with VirtualDynamixelBus(1, ids=[2, 4], positions=[512, 512]) as vb:
-        p = _cli("live", "--preset", "pilarski2011/goal", "--no-console", "--record", str(tmp_path / "rec"),
-                 "--config", str(_write(tmp_path / "c.json", {
-                     "rate": 30.0, "loop": ON_A_VIRTUAL_BUS["loop"],
-                     "arm": {"kind": "dynamixel", "profile": "smart_arm", "port": vb.port,
-                             "joints": {"elbow": 2, "wrist_flexion": 4}, "timeout_ms": 20.0}})))
+        p = _cli(
+            "live",
+            "--preset",
+            "pilarski2011/goal",
+            "--no-console",
+            "--record",
+            str(tmp_path / "rec"),
+            "--config",
+            str(
+                _write(
+                    tmp_path / "c.json",
+                    {
+                        "rate": 30.0,
+                        "loop": ON_A_VIRTUAL_BUS["loop"],
+                        "arm": {
+                            "kind": "dynamixel",
+                            "profile": "smart_arm",
+                            "port": vb.port,
+                            "joints": {"elbow": 2, "wrist_flexion": 4},
+                            "timeout_ms": 20.0,
+                        },
+                    },
+                )
+            ),
+        )
         deadline = time.monotonic() + 90
         while not (tmp_path / "rec" / "segment_00001").exists():
             assert p.poll() is None, p.communicate()[1]
@@ -495,23 +661,39 @@ def test_an_xdf_recording_drives_a_live_session(tmp_path):
     emg = np.full((n, 4), 0.01)
     emg[400:, 0] = 0.8  # the second half: channel 0 (biceps) active
     emg *= np.where(np.arange(n) % 2, 1.0, -1.0)[:, None]  # a signal whose rectified level is the value
-    data = b"".join([b"XDF:", _chunk(1, b'<?xml version="1.0"?><info><version>1.0</version></info>'),
-                     _header(1, "Myo", "EMG", 4, rate, "float32", [(f"e{i}", "a.u.", "EMG") for i in range(4)]),
-                     _samples(1, "float32", emg[:400], t[:400]), _samples(1, "float32", emg[400:], t[400:]),
-                     _footer(1, t[0], t[-1], n)])
+    data = b"".join(
+        [
+            b"XDF:",
+            _chunk(1, b'<?xml version="1.0"?><info><version>1.0</version></info>'),
+            _header(1, "Myo", "EMG", 4, rate, "float32", [(f"e{i}", "a.u.", "EMG") for i in range(4)]),
+            _samples(1, "float32", emg[:400], t[:400]),
+            _samples(1, "float32", emg[400:], t[400:]),
+            _footer(1, t[0], t[-1], n),
+        ]
+    )
     path = tmp_path / "s.xdf"
     path.write_bytes(data)
-    r = live({"preset": "pilarski2011/goal", "input": {"kind": "xdf", "path": str(path), "speed": 4.0,
-                                                      "emg": {"tau": 0.2}},
-              "record": {"path": str(tmp_path / "rec")}})
+    r = live(
+        {
+            "preset": "pilarski2011/goal",
+            "input": {"kind": "xdf", "path": str(path), "speed": 4.0, "emg": {"tau": 0.2}},
+            "record": {"path": str(tmp_path / "rec")},
+        }
+    )
     assert r.ok and r.stopped_by == "end of recording" and r.summary["steps"] == n + 1
     s1 = tracks(tmp_path / "rec")["/source/emg"].values[:, 0]
     assert abs(s1[390]) < 0.02 and s1[-1] == pytest.approx(0.8 - 0.01, abs=0.01)  # s1 = BI - TRI, rest then active
 
 
 def test_cli_playback_ends_with_exit_0_and_a_folder_that_is_no_recording_exits_2(tmp_path):
-    live({"preset": "pilarski2011/goal", "duration": 1.0, "input": {"kind": "simulated", "speed": 4.0},
-          "record": {"path": str(tmp_path / "rec")}})
+    live(
+        {
+            "preset": "pilarski2011/goal",
+            "duration": 1.0,
+            "input": {"kind": "simulated", "speed": 4.0},
+            "record": {"path": str(tmp_path / "rec")},
+        }
+    )
     p = _cli("live", "--input", str(tmp_path / "rec"), "--speed", "4", "--no-console")
     out, err = p.communicate(timeout=120)
     assert p.returncode == 0, err
@@ -541,10 +723,22 @@ class _Ask(Coach):
 def test_the_consoles_requests_pause_save_mark_and_stage_reach_the_session(tmp_path):
     """Pause stops learning (the weights stay), save writes a checkpoint while the loop runs on (a forked
     writer), mark and the stage switch are recorded; a request the reward cannot take is refused, counted."""
-    hooks = [_Ask(100, ("stage", "elbow"), ("mark", "first"), ("save", None)), _Ask(200, ("pause", None)),
-             _Ask(300, ("press", 1.0)), _Ask(350, ("stage", "shoulder"))]
-    r = live({"preset": "pilarski2011/goal", "duration": 2.0, "input": {"kind": "simulated", "speed": 4.0},
-              "record": {"path": str(tmp_path / "rec")}, "save": str(tmp_path / "ac.npz")}, hooks=hooks)
+    hooks = [
+        _Ask(100, ("stage", "elbow"), ("mark", "first"), ("save", None)),
+        _Ask(200, ("pause", None)),
+        _Ask(300, ("press", 1.0)),
+        _Ask(350, ("stage", "shoulder")),
+    ]
+    r = live(
+        {
+            "preset": "pilarski2011/goal",
+            "duration": 2.0,
+            "input": {"kind": "simulated", "speed": 4.0},
+            "record": {"path": str(tmp_path / "rec")},
+            "save": str(tmp_path / "ac.npz"),
+        },
+        hooks=hooks,
+    )
     assert r.ok and r.summary["steps"] == 400
     events = [e for _, e in tracks(tmp_path / "rec")["/session/events"].events()]
     assert "stage: elbow" in events and "mark: first" in events and "learning paused" in events

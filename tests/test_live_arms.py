@@ -66,8 +66,11 @@ def test_simulated_commands_in_either_unit():
 big = st.floats(-1e6, 1e6)
 
 
-@given(st.sampled_from(["smart_arm", "arm2013", "bento"]), st.booleans(),
-       st.lists(st.lists(big, min_size=5, max_size=5), min_size=1, max_size=150))
+@given(
+    st.sampled_from(["smart_arm", "arm2013", "bento"]),
+    st.booleans(),
+    st.lists(st.lists(big, min_size=5, max_size=5), min_size=1, max_size=150),
+)
 def test_no_command_stream_drives_a_simulated_joint_past_its_limits(model, native, stream):
     arm = SimulatedArm(model, 0.01)
     n, lim = len(arm.joints), arm.limits
@@ -101,16 +104,21 @@ def test_smart_arm_subset_on_a_protocol_1_bus():
             assert vb.value(2, "goal_position") == 853 and vb.value(4, "goal_position") == 171  # +-100 degrees
             clock.advance(0.1)  # 1023 units = 11.89 rad/s: 0.1 s is 232.6 counts
             s = arm.read()
-            assert s.position[1] == pytest.approx((512 - round(1023 * AX12_UNIT * 0.1 / SMART_ARM.rad_per_count)
-                                                   - 512) * SMART_ARM.rad_per_count)
+            assert s.position[1] == pytest.approx(
+                (512 - round(1023 * AX12_UNIT * 0.1 / SMART_ARM.rad_per_count) - 512) * SMART_ARM.rad_per_count
+            )
             assert s.velocity == pytest.approx([1023 * AX12_UNIT, -1023 * AX12_UNIT])
             clock.advance(1.0)
             assert arm.read().position == pytest.approx(SMART_ARM.from_counts([853, 171]))  # at the limits, no further
             assert arm.command([300, 0], "ax12").tolist() == [0, 0]  # at the limit: nothing further
             arm.stop()
             d = arm.describe()
-            assert (d["port"], d["protocol"], d["ids"], d["joints"]) == (vb.port, 1.0, [2, 4], ["elbow",
-                                                                                               "wrist_flexion"])
+            assert (d["port"], d["protocol"], d["ids"], d["joints"]) == (
+                vb.port,
+                1.0,
+                [2, 4],
+                ["elbow", "wrist_flexion"],
+            )
             assert d["held_joints"] == {"shoulder_rotation": 0.0, "wrist_rotation": 0.0, "hand": 0.5}
             assert len(d["kinematics"]) == 6
         assert vb.value(2, "torque") == 0 and vb.value(4, "torque") == 0
@@ -119,8 +127,9 @@ def test_smart_arm_subset_on_a_protocol_1_bus():
 
 def test_bento_on_protocol_1_mx_servos():
     clock = ManualClock()
-    with VirtualDynamixelBus(1, ids=[1, 2, 3, 4, 5], positions=[2048, 2048 + 512, 2048, 2048, 2048], model="mx",
-                             clock=clock) as vb:
+    with VirtualDynamixelBus(
+        1, ids=[1, 2, 3, 4, 5], positions=[2048, 2048 + 512, 2048, 2048, 2048], model="mx", clock=clock
+    ) as vb:
         with DynamixelArm("bento", vb.port, timeout_ms=50) as arm:
             assert arm.read().position[1] == pytest.approx(math.pi / 4)  # 512 counts of 360/4096 degrees
             before = dict(vb.requests)

@@ -42,11 +42,19 @@ BASES = {
     "loop": {},
     "task": {},
 }
-PRESET_OF = {"reward[error]": "pilarski2013/direct-w-reactive",
-             "controller[pilarski2013]": "pilarski2013/w-predictive-acrl", "controller[vasan2017]": "vasan2017/lfd",
-             "reward[none]": "vasan2017/lfd", "reward[human]": "pilarski2011/human"}
-NUM, INT, BOOL, STR = "input should be a valid number", "input should be a valid integer", \
-    "input should be a valid boolean", "input should be a valid string"
+PRESET_OF = {
+    "reward[error]": "pilarski2013/direct-w-reactive",
+    "controller[pilarski2013]": "pilarski2013/w-predictive-acrl",
+    "controller[vasan2017]": "vasan2017/lfd",
+    "reward[none]": "vasan2017/lfd",
+    "reward[human]": "pilarski2011/human",
+}
+NUM, INT, BOOL, STR = (
+    "input should be a valid number",
+    "input should be a valid integer",
+    "input should be a valid boolean",
+    "input should be a valid string",
+)
 GT0, GE0 = "greater than 0", "greater than or equal to 0"
 
 # (field path as the walk names it, bad value, the key named in the error, what the error says)
@@ -158,8 +166,12 @@ TABLE = [
     ("controller[pilarski2013].learn", 1, "controller.learn", BOOL),
     ("controller[pilarski2013].seed", "0", "controller.seed", INT),
     ("controller[pilarski2013].prelearning_s", -1.0, "controller.prelearning_s", GE0),
-    ("controller[pilarski2013].predictions.lambda_p", 1.001, "controller.predictions.lambda_p",
-     "less than or equal to 1"),
+    (
+        "controller[pilarski2013].predictions.lambda_p",
+        1.001,
+        "controller.predictions.lambda_p",
+        "less than or equal to 1",
+    ),
     ("controller[pilarski2013].predictions.gamma_p", 1.0, "controller.predictions.gamma_p", "less than 1"),
     ("controller[pilarski2013].predictions.alpha_p", 0.0, "controller.predictions.alpha_p", GT0),
     ("controller[pilarski2013].acrl.alpha_v", -0.1, "controller.acrl.alpha_v", GT0),
@@ -273,26 +285,38 @@ def test_the_table_covers_every_field():
     assert not missing, f"fields without a check in TABLE: {missing}"
 
 
-@pytest.mark.parametrize("cfg,key,fragment", [
-    ({"learner": {"lern": False}}, "learner", "unknown key (known:"),
-    ({"controller": {"lern": False}}, "controller.lern", "unknown key (known: checkpoint, kind, learn, learner, "
-                                                         "seed, stage)"),
-    ({"input": {"kind": "lsl", "type": "EMG", "emgg": {}}}, "input.emgg", "unknown key"),
-    ({"arm": {"kind": "dynamixel", "profile": "bento", "port": "/dev/x", "id": [1]}}, "arm.id", "unknown key"),
-    ({"input": {"kind": "lsl"}}, "input", "exactly one of 'name' and 'type'"),
-    ({"input": {"kind": "playback"}}, "input.path", "is missing"),
-    ({"input": {"path": "."}}, "input.path", "unknown key (known: kind, minutes, seed, speed)"),
-    ({"arm": {}}, "arm.kind", "is missing"),
-    ({"arm": {"kind": "dynamixel", "port": "/dev/x"}}, "arm.profile", "is missing"),
-    ({"preset": "pilarski2013/w-predictive-acrl", "reward": {"kind": "goal"}}, "reward", "takes a 'error' reward"),
-    ({"preset": "vasan2017/lfd", "reward": {"kind": "human"}}, "reward", "takes a 'none' reward"),
-    ({"input": {"kind": "simulated", "speed": 10}, "arm": {"kind": "dynamixel", "profile": "smart_arm",
-                                                           "port": "/dev/x"}}, "arm", "runs in real time"),
-    ({"calibration": {}}, "calibration", "needs raw EMG"),
-    ({"input": {"kind": "simulated", "speed": 100}}, "loop", "more than the loop's 10,000"),
-    ({"loop": {"realtime": True, "spin": True}}, "loop", "'realtime' and 'spin'"),
-    ({"duration": float("nan")}, "duration", "finite number"),
-])
+@pytest.mark.parametrize(
+    "cfg,key,fragment",
+    [
+        ({"learner": {"lern": False}}, "learner", "unknown key (known:"),
+        (
+            {"controller": {"lern": False}},
+            "controller.lern",
+            "unknown key (known: checkpoint, kind, learn, learner, seed, stage)",
+        ),
+        ({"input": {"kind": "lsl", "type": "EMG", "emgg": {}}}, "input.emgg", "unknown key"),
+        ({"arm": {"kind": "dynamixel", "profile": "bento", "port": "/dev/x", "id": [1]}}, "arm.id", "unknown key"),
+        ({"input": {"kind": "lsl"}}, "input", "exactly one of 'name' and 'type'"),
+        ({"input": {"kind": "playback"}}, "input.path", "is missing"),
+        ({"input": {"path": "."}}, "input.path", "unknown key (known: kind, minutes, seed, speed)"),
+        ({"arm": {}}, "arm.kind", "is missing"),
+        ({"arm": {"kind": "dynamixel", "port": "/dev/x"}}, "arm.profile", "is missing"),
+        ({"preset": "pilarski2013/w-predictive-acrl", "reward": {"kind": "goal"}}, "reward", "takes a 'error' reward"),
+        ({"preset": "vasan2017/lfd", "reward": {"kind": "human"}}, "reward", "takes a 'none' reward"),
+        (
+            {
+                "input": {"kind": "simulated", "speed": 10},
+                "arm": {"kind": "dynamixel", "profile": "smart_arm", "port": "/dev/x"},
+            },
+            "arm",
+            "runs in real time",
+        ),
+        ({"calibration": {}}, "calibration", "needs raw EMG"),
+        ({"input": {"kind": "simulated", "speed": 100}}, "loop", "more than the loop's 10,000"),
+        ({"loop": {"realtime": True, "spin": True}}, "loop", "'realtime' and 'spin'"),
+        ({"duration": float("nan")}, "duration", "finite number"),
+    ],
+)
 def test_cross_field_and_structure_errors(cfg, key, fragment):
     with pytest.raises(ConfigError) as e:
         load_live_config(cfg)
@@ -302,16 +326,25 @@ def test_cross_field_and_structure_errors(cfg, key, fragment):
 def test_defaults_are_the_presets_and_the_papers():
     c = load_live_config({})
     assert c.preset == "pilarski2011/goal" and c.reward.kind == "goal" and c.controller.kind == "pilarski2011"
-    assert (c.controller.learner.alpha_v, c.controller.learner.alpha_w, c.controller.learner.gamma,
-            c.controller.learner.lambda_, c.controller.learner.sigma_c) == (0.1, 0.01, 0.99, 0.3, 1023.0)
+    assert (
+        c.controller.learner.alpha_v,
+        c.controller.learner.alpha_w,
+        c.controller.learner.gamma,
+        c.controller.learner.lambda_,
+        c.controller.learner.sigma_c,
+    ) == (0.1, 0.01, 0.99, 0.3, 1023.0)
     h = load_live_config({"preset": "pilarski2011/human"})
     assert h.reward.kind == "human" and (h.reward.decay, h.reward.press) == (0.01, 0.5)  # the paper's trace, +-0.5
     t = load_live_config({"preset": "pilarski2013/eh-predictive-acrl"})
     assert t.controller.prelearning_s == pytest.approx(1.7 * 60) and t.reward.kind == "error"
     assert (t.controller.predictions.lambda_p, t.controller.predictions.gamma_p) == (0.999, 0.97)
     v = load_live_config({"preset": "vasan2017/lfd"})
-    assert (v.controller.learner.gamma, v.controller.learner.lambda_, v.controller.learner.tilings,
-            v.controller.learner.memory) == (0.99, 0.7, 32, 8192)
+    assert (
+        v.controller.learner.gamma,
+        v.controller.learner.lambda_,
+        v.controller.learner.tilings,
+        v.controller.learner.memory,
+    ) == (0.99, 0.7, 32, 8192)
 
 
 def test_a_json_list_or_broken_json_is_one_line(tmp_path):
@@ -331,9 +364,13 @@ def _cli(*args):
 def test_cli_errors_exit_2_with_one_line_and_no_traceback(tmp_path):
     bad = tmp_path / "c.json"
     bad.write_text(json.dumps({"learner": {"lern": False}}))
-    for args in (("live", "--config", str(bad)), ("live", "--preset", "nope"), ("live", "--input", "/no/such"),
-                 ("live", "--config", str(tmp_path / "missing.json")),
-                 ("live", "--host", "0.0.0.0", "--duration", "1")):  # the console off loopback needs a token
+    for args in (
+        ("live", "--config", str(bad)),
+        ("live", "--preset", "nope"),
+        ("live", "--input", "/no/such"),
+        ("live", "--config", str(tmp_path / "missing.json")),
+        ("live", "--host", "0.0.0.0", "--duration", "1"),
+    ):  # the console off loopback needs a token
         r = _cli(*args)
         assert r.returncode == 2, (args, r.stderr)
         assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
@@ -342,9 +379,16 @@ def test_cli_errors_exit_2_with_one_line_and_no_traceback(tmp_path):
 def test_list_presets_and_schema():
     r = _cli("live", "--list-presets")
     assert r.returncode == 0
-    assert r.stdout.split() == ["pilarski2011/goal", "pilarski2011/human", "pilarski2013/direct-w-reactive",
-                                "pilarski2013/direct-w-predictive", "pilarski2013/full-reactive-acrl",
-                                "pilarski2013/eh-predictive-acrl", "pilarski2013/w-predictive-acrl", "vasan2017/lfd"]
+    assert r.stdout.split() == [
+        "pilarski2011/goal",
+        "pilarski2011/human",
+        "pilarski2013/direct-w-reactive",
+        "pilarski2013/direct-w-predictive",
+        "pilarski2013/full-reactive-acrl",
+        "pilarski2013/eh-predictive-acrl",
+        "pilarski2013/w-predictive-acrl",
+        "vasan2017/lfd",
+    ]
     s = json.loads(_cli("schema", "live").stdout)
     assert s["additionalProperties"] is False and "preset" in s["properties"]
     assert s["properties"]["rate"]["anyOf"][0]["maximum"] == 1000

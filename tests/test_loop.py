@@ -96,8 +96,14 @@ def test_watchdog_stops_on_long_overrun():
 def test_watchdog_stops_on_stalled_input():
     reasons = []
     clock = FakeClock()
-    loop = FixedRateLoop(100.0, lambda k: loop.feed() if k < 20 else None, clock=clock, sleep=clock.sleep,
-                         stall_timeout=0.1, on_stop=reasons.append)
+    loop = FixedRateLoop(
+        100.0,
+        lambda k: loop.feed() if k < 20 else None,
+        clock=clock,
+        sleep=clock.sleep,
+        stall_timeout=0.1,
+        on_stop=reasons.append,
+    )
     stats = loop.run(steps=1000)
     assert reasons == ["stall"]
     assert 29 <= stats.steps <= 31  # fed until step 19 (0.19 s); 0.1 s later it stops
@@ -105,8 +111,8 @@ def test_watchdog_stops_on_stalled_input():
 
 # On a clock whose every value is a multiple of 2**-20 s (128 Hz: a period of 2**-7 s), every time the loop
 # computes is exact, so the watchdog's edges can be tested exactly: "more than" the limit stops, the limit does not.
-P = 2.0 ** -7  # the period at 128 Hz (s)
-EPS = 2.0 ** -20  # far below a period, exact on the clock
+P = 2.0**-7  # the period at 128 Hz (s)
+EPS = 2.0**-20  # far below a period, exact on the clock
 
 
 @pytest.mark.parametrize("periods", [1.0, 2.5, 3.0])
@@ -114,8 +120,9 @@ EPS = 2.0 ** -20  # far below a period, exact on the clock
 def test_watchdog_overrun_boundary_is_exact(periods, delta):
     """Step 5 ends ``periods`` periods (+ delta) after its next deadline: only beyond the limit does it stop."""
     reasons = []
-    loop, clock = make(128.0, lambda k: (periods + 1) * P + delta if k == 5 else 0.0, watchdog_periods=periods,
-                       on_stop=reasons.append)
+    loop, clock = make(
+        128.0, lambda k: (periods + 1) * P + delta if k == 5 else 0.0, watchdog_periods=periods, on_stop=reasons.append
+    )
     stats = loop.run(steps=20)
     if delta > 0:
         assert stats.stopped_by == "overrun" and reasons == ["overrun"] and stats.steps == 6
@@ -131,14 +138,19 @@ def test_an_overrun_is_a_step_that_ends_after_the_next_deadline(delta):
     assert stats.overruns == (1 if delta > 0 else 0) and stats.steps == 10 and stats.stopped_by is None
 
 
-@pytest.mark.parametrize(("timeout", "steps"), [(10 * P - EPS, 29), (10 * P, 30), (10 * P + EPS, 30),
-                                                (11 * P, 31)])
+@pytest.mark.parametrize(("timeout", "steps"), [(10 * P - EPS, 29), (10 * P, 30), (10 * P + EPS, 30), (11 * P, 31)])
 def test_stall_timeout_boundary_is_exact(timeout, steps):
     """Fed in steps 0-19 (the last at 19 periods): step k runs while (k - 19) periods <= the timeout."""
     reasons = []
     clock = FakeClock()
-    loop = FixedRateLoop(128.0, lambda k: loop.feed() if k < 20 else None, clock=clock, sleep=clock.sleep,
-                         stall_timeout=timeout, on_stop=reasons.append)
+    loop = FixedRateLoop(
+        128.0,
+        lambda k: loop.feed() if k < 20 else None,
+        clock=clock,
+        sleep=clock.sleep,
+        stall_timeout=timeout,
+        on_stop=reasons.append,
+    )
     stats = loop.run(steps=1000)
     assert reasons == ["stall"] and stats.stopped_by == "stall" and stats.steps == steps
 
@@ -149,9 +161,12 @@ def test_stall_timer_starts_with_the_run_when_never_fed():
     assert stats.stopped_by == "stall" and stats.steps == 11  # steps 0-10: 10 periods after the start is not more
 
 
-@given(st.lists(st.integers(0, 7), min_size=1, max_size=2000),
-       st.dictionaries(st.integers(0, 1999), st.integers(8, 8 * 36), max_size=6),
-       st.integers(1, 8 * 32), st.sampled_from(["skip", "catch_up"]))
+@given(
+    st.lists(st.integers(0, 7), min_size=1, max_size=2000),
+    st.dictionaries(st.integers(0, 1999), st.integers(8, 8 * 36), max_size=6),
+    st.integers(1, 8 * 32),
+    st.sampled_from(["skip", "catch_up"]),
+)
 def test_watchdog_stops_at_the_first_step_beyond_its_limit(base, spikes, limit, policy):
     """Up to 2000 periods; costs and the limit in eighths of a period (exact). The documented schedule
     gives each step's deadline; the loop must stop at the first step that ends more than the limit past
@@ -159,8 +174,9 @@ def test_watchdog_stops_at_the_first_step_beyond_its_limit(base, spikes, limit, 
     costs = [spikes.get(i, c) for i, c in enumerate(base)]
     eighth = P / 8
     reasons = []
-    loop, clock = make(128.0, lambda k: costs[k] * eighth, overrun=policy, watchdog_periods=limit / 8,
-                       on_stop=reasons.append)
+    loop, clock = make(
+        128.0, lambda k: costs[k] * eighth, overrun=policy, watchdog_periods=limit / 8, on_stop=reasons.append
+    )
     stats = loop.run(steps=len(costs))
     # the schedule, in eighths of a period from the start: step i starts at max(its deadline, the last end)
     end, k, stop = 0, 0, None
@@ -249,20 +265,26 @@ def test_stop_and_validation():
         FixedRateLoop(10.0, lambda k: None, realtime=True, rt_priority=0)
 
 
-@pytest.mark.parametrize(("kw", "message"), [
-    ({"rate": 0.0}, "rate must be in (0, 10000] Hz, got 0.0"),
-    ({"rate": 10_000.5}, "rate must be in (0, 10000] Hz, got 10000.5"),
-    ({"overrun": "burst"}, "overrun must be 'skip' or 'catch_up', got 'burst'"),
-    ({"watchdog_periods": 0}, "watchdog_periods must be > 0, got 0"),
-    ({"watchdog_periods": -1.5}, "watchdog_periods must be > 0, got -1.5"),
-    ({"rt_priority": 0}, "rt_priority must be in 1-99, got 0"),
-    ({"rt_priority": 100}, "rt_priority must be in 1-99, got 100"),
-    ({"realtime": "yes"}, "realtime must be True, False or 'auto', got 'yes'"),
-    ({"spin": -0.001}, "spin must be >= 0 s, got -0.001"),
-    ({"realtime": True, "spin": 0.01}, "spin=0.01 s never sleeps at 100.0 Hz, and the kernel stops a SCHED_FIFO "
-                                       "thread that never sleeps for 50 ms of every second: use realtime=False to "
-                                       "spin, or a spin shorter than the period"),
-])
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"rate": 0.0}, "rate must be in (0, 10000] Hz, got 0.0"),
+        ({"rate": 10_000.5}, "rate must be in (0, 10000] Hz, got 10000.5"),
+        ({"overrun": "burst"}, "overrun must be 'skip' or 'catch_up', got 'burst'"),
+        ({"watchdog_periods": 0}, "watchdog_periods must be > 0, got 0"),
+        ({"watchdog_periods": -1.5}, "watchdog_periods must be > 0, got -1.5"),
+        ({"rt_priority": 0}, "rt_priority must be in 1-99, got 0"),
+        ({"rt_priority": 100}, "rt_priority must be in 1-99, got 100"),
+        ({"realtime": "yes"}, "realtime must be True, False or 'auto', got 'yes'"),
+        ({"spin": -0.001}, "spin must be >= 0 s, got -0.001"),
+        (
+            {"realtime": True, "spin": 0.01},
+            "spin=0.01 s never sleeps at 100.0 Hz, and the kernel stops a SCHED_FIFO "
+            "thread that never sleeps for 50 ms of every second: use realtime=False to "
+            "spin, or a spin shorter than the period",
+        ),
+    ],
+)
 def test_each_bad_argument_is_refused_with_its_value(kw, message):
     kw = {"rate": 100.0, **kw}
     with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
@@ -270,8 +292,14 @@ def test_each_bad_argument_is_refused_with_its_value(kw, message):
 
 
 def test_the_edges_of_the_arguments_are_accepted():
-    for kw in ({"rate": 10_000}, {"rate": 1e-3}, {"rt_priority": 1}, {"rt_priority": 99},
-               {"watchdog_periods": 1e-9}, {"spin": 0.0}):
+    for kw in (
+        {"rate": 10_000},
+        {"rate": 1e-3},
+        {"rt_priority": 1},
+        {"rt_priority": 99},
+        {"watchdog_periods": 1e-9},
+        {"spin": 0.0},
+    ):
         loop = FixedRateLoop(kw.pop("rate", 100.0), lambda k: None, **kw)
         assert loop.spin >= 0 and 1 <= loop.rt_priority <= 99
     auto = FixedRateLoop(100.0, lambda k: None, realtime="auto", spin=0.01)  # "auto" never asks FIFO of a spin
@@ -401,8 +429,9 @@ def test_a_spinning_loop_uses_its_core_and_a_sleeping_one_does_not():
         calls.update(sleep=0, clock=0)
         cpu0 = time.thread_time()
         # (a loaded host may hold the thread for periods: the watchdog is not what this test is about)
-        stats = FixedRateLoop(200.0, lambda k: None, spin=spin, clock=clock, sleep=sleep,
-                              watchdog_periods=1e6).run(steps=60)
+        stats = FixedRateLoop(200.0, lambda k: None, spin=spin, clock=clock, sleep=sleep, watchdog_periods=1e6).run(
+            steps=60
+        )
         used = time.thread_time() - cpu0
         assert stats.steps == 60 and stats.stopped_by is None
         assert 0 <= stats.cpu_time <= used  # measured inside the run: never more than the test saw
@@ -466,8 +495,9 @@ def test_a_stopped_process_is_seen_as_a_late_wait(spin):
     at once, it would land at that step's end) and its 60 ms are the stop's length.
     """
     pid = os.getpid()
-    proc = subprocess.Popen(["sh", "-c", f"read go; sleep 0.01; kill -STOP {pid}; sleep 0.06; kill -CONT {pid}"],
-                            stdin=subprocess.PIPE)
+    proc = subprocess.Popen(
+        ["sh", "-c", f"read go; sleep 0.01; kill -STOP {pid}; sleep 0.06; kill -CONT {pid}"], stdin=subprocess.PIPE
+    )
     after = []
 
     def step(k):

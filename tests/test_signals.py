@@ -60,8 +60,8 @@ def test_chunked_equals_whole(chunks):
     f, s = emg_prefilter(FS, 3), Smoother(3)
     parts_f, parts_s, i = [], [], 0
     for c in chunks:
-        parts_f.append(f(x[i:i + c]))
-        parts_s.append(s(x[i:i + c]))
+        parts_f.append(f(x[i : i + c]))
+        parts_s.append(s(x[i : i + c]))
         i += c
     assert np.allclose(np.concatenate(parts_f), whole_f, atol=1e-12)
     assert np.allclose(np.concatenate(parts_s), whole_s, atol=1e-12)

@@ -39,12 +39,24 @@ from myolearn.experiments.sweep_table import (
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the 2013 comparison, tiny: one trial at 10 Hz, 0.2 min + 1 min (and no other reading run beside it)
-TINY = {"trials": 1, "rate": 10.0, "prelearning_min": 0.2, "learning_min": 1.0, "offline_passes": 0.2,
-        "last_steps": 100, "bin_steps": 20,
-        **({"readings": []} if "readings" in EXPERIMENTS["pilarski2013"].config.model_fields else {})}
+TINY = {
+    "trials": 1,
+    "rate": 10.0,
+    "prelearning_min": 0.2,
+    "learning_min": 1.0,
+    "offline_passes": 0.2,
+    "last_steps": 100,
+    "bin_steps": 20,
+    **({"readings": []} if "readings" in EXPERIMENTS["pilarski2013"].config.model_fields else {}),
+}
 #: four runs: lambda_p at two values, two seeds
-FOUR = {"experiment": "pilarski2013", "name": "four tiny runs", "config": TINY, "grid": {"lambda_p": [0.9, 0.999]},
-        "seeds": 2}
+FOUR = {
+    "experiment": "pilarski2013",
+    "name": "four tiny runs",
+    "config": TINY,
+    "grid": {"lambda_p": [0.9, 0.999]},
+    "seeds": 2,
+}
 #: a folder that does not exist: a run splicing real EMG from it validates, then fails when it reads its data
 NO_DATA = "/nonexistent/myolearn-sweep-test"
 WAIT_S = 600.0  # generous: a loaded 2-core host
@@ -62,8 +74,9 @@ def _sweep_cmd(spec_file: Path, out: Path, *flags: str) -> list[str]:
 def _start(spec: dict, tmp: Path, out: Path, *flags: str) -> subprocess.Popen:
     f = tmp / f"{out.name}.json"
     f.write_text(json.dumps(spec))
-    return subprocess.Popen(_sweep_cmd(f, out, *flags), cwd=tmp, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    return subprocess.Popen(
+        _sweep_cmd(f, out, *flags), cwd=tmp, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
 
 
 def _finish(proc: subprocess.Popen) -> tuple[int, str, str]:
@@ -79,8 +92,9 @@ def _wait_for(cond, what: str, timeout: float = WAIT_S, proc: subprocess.Popen |
         if v:
             return v
         if proc is not None and proc.poll() is not None:
-            raise AssertionError(f"the sweep ended (status {proc.returncode}) before {what}: "
-                                 f"{proc.stderr.read() if proc.stderr else ''}")
+            raise AssertionError(
+                f"the sweep ended (status {proc.returncode}) before {what}: {proc.stderr.read() if proc.stderr else ''}"
+            )
         time.sleep(0.05)
     raise AssertionError(f"timed out waiting for {what}")
 
@@ -108,23 +122,34 @@ def _alive(pid: int) -> bool:
 
 # ---------------------------------------------------------------------------- the spec and its plan
 def test_plan_expands_grid_draws_and_seeds_in_order():
-    spec = _spec(grid={"lambda_p": [0.9, 0.99, 0.999], "hold_steps": [1, 5]},
-                 random={"draws": 2, "seed": 4, "params": {"alpha_p": {"log_uniform": [0.03, 1.0]},
-                                                           "lambda_w": {"uniform": [0.1, 0.2]}}},
-                 seeds=[0, 7])
+    spec = _spec(
+        grid={"lambda_p": [0.9, 0.99, 0.999], "hold_steps": [1, 5]},
+        random={
+            "draws": 2,
+            "seed": 4,
+            "params": {"alpha_p": {"log_uniform": [0.03, 1.0]}, "lambda_w": {"uniform": [0.1, 0.2]}},
+        },
+        seeds=[0, 7],
+    )
     p = plan(spec)
     assert len(p.runs) == 3 * 2 * 2 * 2  # grid x draws x seeds
     assert p.parameters == ["lambda_p", "hold_steps", "alpha_p", "lambda_w", "seed"]
     # the grid's last key is the fastest, then the draws, then the seeds
     assert [(r.params["lambda_p"], r.params["hold_steps"]) for r in p.runs[::4]] == [
-        (0.9, 1), (0.9, 5), (0.99, 1), (0.99, 5), (0.999, 1), (0.999, 5)]
+        (0.9, 1),
+        (0.9, 5),
+        (0.99, 1),
+        (0.99, 5),
+        (0.999, 1),
+        (0.999, 5),
+    ]
     assert [r.params["seed"] for r in p.runs[:4]] == [0, 7, 0, 7]
     # draw k: numpy's generator seeded [seed, k], the parameters in sorted order; the same at every grid point
     for k in range(2):
         rng = np.random.default_rng([4, k])
         alpha = math.exp(rng.uniform(math.log(0.03), math.log(1.0)))
         lam = rng.uniform(0.1, 0.2)
-        for r in p.runs[2 * k::4] + p.runs[2 * k + 1::4]:
+        for r in p.runs[2 * k :: 4] + p.runs[2 * k + 1 :: 4]:
             assert r.params["alpha_p"] == pytest.approx(alpha, rel=1e-12)
             assert r.params["lambda_w"] == pytest.approx(lam, rel=1e-12)
     # each configuration: the quick protocol, the fixed changes, the swept values
@@ -138,8 +163,13 @@ def test_plan_expands_grid_draws_and_seeds_in_order():
 
 
 @settings(max_examples=60, deadline=None)
-@given(lo=st.floats(-1e3, 1e3), width=st.floats(0, 1e3), ilo=st.integers(-50, 50), iw=st.integers(0, 3),
-       seed=st.integers(0, 2**31))
+@given(
+    lo=st.floats(-1e3, 1e3),
+    width=st.floats(0, 1e3),
+    ilo=st.integers(-50, 50),
+    iw=st.integers(0, 3),
+    seed=st.integers(0, 2**31),
+)
 def test_draws_stay_in_their_ranges(lo, width, ilo, iw, seed):
     rng = np.random.default_rng(seed)
     u = Draw(uniform=(lo, lo + width)).sample(rng)
@@ -151,29 +181,38 @@ def test_draws_stay_in_their_ranges(lo, width, ilo, iw, seed):
     assert ints == set(range(ilo, ilo + iw + 1))  # inclusive: 200 draws of at most 4 values hit each
 
 
-@pytest.mark.parametrize(("spec", "names"), [
-    (_spec(grid={"lambda_q": [0.9]}), ["grid.lambda_q", "unknown parameter 'lambda_q'", "lambda_p"]),
-    (_spec(grid={"lambda_p": ["high"]}), ["grid.lambda_p", '"high"', "run 0"]),
-    (_spec(grid={"lambda_p": [0.9, 1.5]}), ["grid.lambda_p", "1.5", "run 1", "less than or equal to 1"]),
-    (_spec(grid={"hold_steps": [2.5]}), ["grid.hold_steps", "2.5"]),
-    (_spec(grid={"lambda_p": []}), ["grid.lambda_p", "empty"]),
-    (_spec(grid={"lambda_p": [0.9]}, seeds=[]), ["seeds", "empty"]),
-    (_spec(seeds=[1, 1]), ["seeds", "repeated"]),
-    (_spec(random={"draws": 2, "params": {"alpha_p": {"log_uniform": [0.0, 1.0]}}}),
-     ["random.params.alpha_p", "log_uniform", "> 0"]),
-    (_spec(random={"draws": 2, "params": {"alpha_p": {"uniform": [0.1, 0.3], "integer": [1, 2]}}}),
-     ["random.params.alpha_p", "exactly one"]),
-    (_spec(random={"draws": 0, "params": {"alpha_p": {"uniform": [0.1, 0.3]}}}), ["random.draws"]),
-    (_spec(grid={"lambda_p": [0.9]}, random={"draws": 1, "params": {"lambda_p": {"uniform": [0.1, 0.3]}}}),
-     ["random.params.lambda_p", "swept twice", "grid.lambda_p"]),
-    ({**_spec(grid={"trials": [1, 2]})}, ["config.trials", "fixed and swept"]),
-    (_spec(config={**TINY, "learning_min": 0.5}), ["config.learning_min", "greater than or equal to 1"]),
-    (_spec(config={**TINY, "no_such_key": 1}), ["config.no_such_key", "unknown parameter"]),
-    (_spec(config={**TINY, "emg": "spliced"}), ["config.data", "spliced"]),  # not swept: the fixed config's error
-    (_spec(participants=[1, 2]), ["participants", "no 'participant' field"]),
-    ({**_spec(), "experiment": "pilarski2099"}, ["experiment", "pilarski2099", "pilarski2013"]),
-    ({**_spec(), "grids": {"lambda_p": [0.9]}}, ["grids"]),
-])
+@pytest.mark.parametrize(
+    ("spec", "names"),
+    [
+        (_spec(grid={"lambda_q": [0.9]}), ["grid.lambda_q", "unknown parameter 'lambda_q'", "lambda_p"]),
+        (_spec(grid={"lambda_p": ["high"]}), ["grid.lambda_p", '"high"', "run 0"]),
+        (_spec(grid={"lambda_p": [0.9, 1.5]}), ["grid.lambda_p", "1.5", "run 1", "less than or equal to 1"]),
+        (_spec(grid={"hold_steps": [2.5]}), ["grid.hold_steps", "2.5"]),
+        (_spec(grid={"lambda_p": []}), ["grid.lambda_p", "empty"]),
+        (_spec(grid={"lambda_p": [0.9]}, seeds=[]), ["seeds", "empty"]),
+        (_spec(seeds=[1, 1]), ["seeds", "repeated"]),
+        (
+            _spec(random={"draws": 2, "params": {"alpha_p": {"log_uniform": [0.0, 1.0]}}}),
+            ["random.params.alpha_p", "log_uniform", "> 0"],
+        ),
+        (
+            _spec(random={"draws": 2, "params": {"alpha_p": {"uniform": [0.1, 0.3], "integer": [1, 2]}}}),
+            ["random.params.alpha_p", "exactly one"],
+        ),
+        (_spec(random={"draws": 0, "params": {"alpha_p": {"uniform": [0.1, 0.3]}}}), ["random.draws"]),
+        (
+            _spec(grid={"lambda_p": [0.9]}, random={"draws": 1, "params": {"lambda_p": {"uniform": [0.1, 0.3]}}}),
+            ["random.params.lambda_p", "swept twice", "grid.lambda_p"],
+        ),
+        ({**_spec(grid={"trials": [1, 2]})}, ["config.trials", "fixed and swept"]),
+        (_spec(config={**TINY, "learning_min": 0.5}), ["config.learning_min", "greater than or equal to 1"]),
+        (_spec(config={**TINY, "no_such_key": 1}), ["config.no_such_key", "unknown parameter"]),
+        (_spec(config={**TINY, "emg": "spliced"}), ["config.data", "spliced"]),  # not swept: the fixed config's error
+        (_spec(participants=[1, 2]), ["participants", "no 'participant' field"]),
+        ({**_spec(), "experiment": "pilarski2099"}, ["experiment", "pilarski2099", "pilarski2013"]),
+        ({**_spec(), "grids": {"lambda_p": [0.9]}}, ["grids"]),
+    ],
+)
 def test_spec_errors_name_the_key_before_anything_runs(tmp_path, spec, names):
     out = tmp_path / "never"
     from myolearn.experiments.sweep_run import run_sweep
@@ -187,8 +226,9 @@ def test_spec_errors_name_the_key_before_anything_runs(tmp_path, spec, names):
 
 def test_spec_files_yaml_and_json(tmp_path):
     y = tmp_path / "s.yaml"
-    y.write_text("experiment: pilarski2013\nconfig: {trials: 1}\ngrid:\n  alpha_mu: [5e-3, 1e-2]\n  emg: [synthetic]\n"
-                 "seeds: 2\n")
+    y.write_text(
+        "experiment: pilarski2013\nconfig: {trials: 1}\ngrid:\n  alpha_mu: [5e-3, 1e-2]\n  emg: [synthetic]\nseeds: 2\n"
+    )
     p = plan(y)
     assert [r.config["alpha_mu"] for r in p.runs] == [0.005, 0.005, 0.01, 0.01]  # YAML 1.2: 5e-3 is a number
     j = tmp_path / "s.json"
@@ -222,8 +262,11 @@ def test_shipped_specs_plan_or_name_the_field_they_need():
         try:
             p = plan(f)
         except SpecError as e:
-            missing = [n for n in [*spec.config, *spec.grid, *(spec.random.params if spec.random else {})]
-                       if n.split(".")[0] not in fields]
+            missing = [
+                n
+                for n in [*spec.config, *spec.grid, *(spec.random.params if spec.random else {})]
+                if n.split(".")[0] not in fields
+            ]
             assert missing, f"{f.name}: {e}"
             assert f"unknown parameter '{missing[0]}'" in str(e)
             assert missing[0] in f.read_text().split("\nexperiment:")[0]  # its header names the field
@@ -235,18 +278,33 @@ def test_shipped_specs_plan_or_name_the_field_they_need():
 
 # ---------------------------------------------------------------------------- the table
 def test_metrics_flatten_into_typed_columns_that_pandas_and_duckdb_read(tmp_path):
-    metrics = {"online": {"A": {"last_median": 1.5, "ci": [0.5, 2.5], "curve": list(range(20))}},
-               "joints": ["elbow", "wrist"], "n": 3, "checkpoints": {"x": 1},
-               "claims": [{"claim": "A beats B!", "held": True, "values": {"a": 2, "b": [1.0, 2.0]}},
-                          {"claim": "A beats B", "held": False, "values": {}}]}
+    metrics = {
+        "online": {"A": {"last_median": 1.5, "ci": [0.5, 2.5], "curve": list(range(20))}},
+        "joints": ["elbow", "wrist"],
+        "n": 3,
+        "checkpoints": {"x": 1},
+        "claims": [
+            {"claim": "A beats B!", "held": True, "values": {"a": 2, "b": [1.0, 2.0]}},
+            {"claim": "A beats B", "held": False, "values": {}},
+        ],
+    }
     cols, texts = flatten_metrics(metrics)
-    assert cols == {"metrics.online.A.last_median": 1.5, "metrics.online.A.ci[0]": 0.5,
-                    "metrics.online.A.ci[1]": 2.5, "metrics.n": 3, "claims.a_beats_b": True,
-                    "claims.a_beats_b.a": 2, "claims.a_beats_b.b[0]": 1.0, "claims.a_beats_b.b[1]": 2.0,
-                    "claims.a_beats_b_2": False}
+    assert cols == {
+        "metrics.online.A.last_median": 1.5,
+        "metrics.online.A.ci[0]": 0.5,
+        "metrics.online.A.ci[1]": 2.5,
+        "metrics.n": 3,
+        "claims.a_beats_b": True,
+        "claims.a_beats_b.a": 2,
+        "claims.a_beats_b.b[0]": 1.0,
+        "claims.a_beats_b.b[1]": 2.0,
+        "claims.a_beats_b_2": False,
+    }
     assert texts == {"a_beats_b": "A beats B!", "a_beats_b_2": "A beats B"}
-    rows = [{"index": i, "run_id": f"r{i}", "status": "ok", "params.x": x, "params.name": nm, "metrics.m": m}
-            for i, (x, nm, m) in enumerate([(1, "a", 1.0), (2.5, "b", None), (3, "a", 4)])]
+    rows = [
+        {"index": i, "run_id": f"r{i}", "status": "ok", "params.x": x, "params.name": nm, "metrics.m": m}
+        for i, (x, nm, m) in enumerate([(1, "a", 1.0), (2.5, "b", None), (3, "a", 4)])
+    ]
     rows.append({"index": 3, "run_id": "r3", "status": "failed", "error": "boom", "params.x": 4, "params.name": "b"})
     t = build_table(rows, {"experiment": "e"})
     types = {f.name: str(f.type) for f in t.schema}
@@ -265,15 +323,26 @@ def test_metrics_flatten_into_typed_columns_that_pandas_and_duckdb_read(tmp_path
     if importlib.util.find_spec("duckdb"):
         import duckdb
 
-        got = duckdb.sql(f"SELECT \"params.name\", avg(\"metrics.m\"), count(*) FROM '{path}' "
-                         f"GROUP BY 1 ORDER BY 1").fetchall()
+        got = duckdb.sql(
+            f'SELECT "params.name", avg("metrics.m"), count(*) FROM \'{path}\' GROUP BY 1 ORDER BY 1'
+        ).fetchall()
         assert got == [("a", 2.5, 2), ("b", None, 2)]
 
 
 def test_sensitivity_mean_and_spread_over_seeds():
-    rows = [{"params.a": a, "params.b": b, "params.seed": s, "metrics.m": m}
-            for a, b, s, m in [(1, 0, 0, 1.0), (1, 0, 1, 3.0), (1, 1, 0, 5.0), (1, 1, 1, 5.0),
-                               (2, 0, 0, 2.0), (2, 0, 1, float("nan")), (2, 1, 0, 0.0), (2, 1, 1, 4.0)]]
+    rows = [
+        {"params.a": a, "params.b": b, "params.seed": s, "metrics.m": m}
+        for a, b, s, m in [
+            (1, 0, 0, 1.0),
+            (1, 0, 1, 3.0),
+            (1, 1, 0, 5.0),
+            (1, 1, 1, 5.0),
+            (2, 0, 0, 2.0),
+            (2, 0, 1, float("nan")),
+            (2, 1, 0, 0.0),
+            (2, 1, 1, 4.0),
+        ]
+    ]
     s = sensitivity(rows, "a", "metrics.m", ["b"])
     assert s[1] == {"n": 4, "mean": 3.5, "seed_sd": pytest.approx((1.0 + 0.0) / 2)}  # sd of (1,3) and (5,5)
     assert s[2] == {"n": 3, "mean": 2.0, "seed_sd": pytest.approx(2.0)}  # NaN left out; (2) alone; sd of (0,4)
@@ -333,8 +402,9 @@ def test_a_killed_sweep_restarted_finishes_with_every_row_once(pool_sweep):
         col = f"metrics.online.{last}.last_median"
         assert t.column(col).to_pylist()[r.index] == pytest.approx(metrics["online"][last]["last_median"])
         claims = [c["held"] for c in metrics["claims"]]
-        got = [t.column(n).to_pylist()[r.index] for n in t.column_names if n.startswith("claims.") and
-               n.count(".") == 1]
+        got = [
+            t.column(n).to_pylist()[r.index] for n in t.column_names if n.startswith("claims.") and n.count(".") == 1
+        ]
         assert got == claims
     # the progress while it ran: each worker's run and how long it has run; at the end, done
     assert any(w["running_s"] is not None and w["running_s"] >= 0 for w in seen["workers"])
@@ -348,9 +418,23 @@ def test_the_run_folder_is_what_replicate_writes(pool_sweep, tmp_path):
     out = pool_sweep[0]
     run = sorted((out / "runs").iterdir())[0]
     again = tmp_path / "again"
-    r = subprocess.run([sys.executable, "-m", "myolearn.cli", "replicate", "pilarski2013", "--config",
-                        str(run / "config.json"), "--out", str(again), "--no-progress"], capture_output=True,
-                       text=True, timeout=WAIT_S)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "myolearn.cli",
+            "replicate",
+            "pilarski2013",
+            "--config",
+            str(run / "config.json"),
+            "--out",
+            str(again),
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=WAIT_S,
+    )
     assert r.returncode == 0, r.stderr
     files = sorted(str(p.relative_to(run)) for p in run.rglob("*"))
     assert files == sorted(str(p.relative_to(again)) for p in again.rglob("*"))
@@ -369,8 +453,9 @@ def test_the_report_draws_each_metric_against_each_parameter(pool_sweep):
     import pandas as pd
 
     df = pd.read_parquet(out / "results.parquet")
-    cols = [c for c in df.columns if c.startswith("metrics.online.") and c.endswith(".last_mean")
-            and df[c].nunique() > 1]
+    cols = [
+        c for c in df.columns if c.startswith("metrics.online.") and c.endswith(".last_mean") and df[c].nunique() > 1
+    ]
     assert len(figs) == len(cols) >= 1
     summary = json.loads((page.parent / "metrics.json").read_text())
     for c in cols:  # the means: pandas' groupby over the table
@@ -474,8 +559,14 @@ def test_on_a_terminal_one_bar_and_a_line_per_worker(tmp_path):
     ids = [r.run_id for r in plan(spec).runs]
     master, slave = pty.openpty()
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 160, 0, 0))  # a terminal's 40 x 160
-    proc = subprocess.Popen(_sweep_cmd(f, tmp_path / "tty", "--workers", "2"), cwd=tmp_path, stdin=slave,
-                            stdout=slave, stderr=slave, close_fds=True)
+    proc = subprocess.Popen(
+        _sweep_cmd(f, tmp_path / "tty", "--workers", "2"),
+        cwd=tmp_path,
+        stdin=slave,
+        stdout=slave,
+        stderr=slave,
+        close_fds=True,
+    )
     os.close(slave)
     chunks = []
     while True:

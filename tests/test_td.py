@@ -30,10 +30,17 @@ def streams(draw):
 @given(streams(), lams, st.booleans(), st.booleans())
 def test_td_matches_dense(stream, lam, replacing, with_gamma):
     X, C, G = stream
-    td = TDLambda(N, alpha=0.05, gamma=0.9, lambda_=lam, trace="replacing" if replacing else "accumulating",
-                  trace_decay="gamma_lambda" if with_gamma else "lambda")
-    ref = td_lambda(N, X, C, G, alpha=0.05, lam=lam, gamma0=0.9, replacing=replacing, decay_uses_gamma=with_gamma,
-                    threshold=THR)
+    td = TDLambda(
+        N,
+        alpha=0.05,
+        gamma=0.9,
+        lambda_=lam,
+        trace="replacing" if replacing else "accumulating",
+        trace_decay="gamma_lambda" if with_gamma else "lambda",
+    )
+    ref = td_lambda(
+        N, X, C, G, alpha=0.05, lam=lam, gamma0=0.9, replacing=replacing, decay_uses_gamma=with_gamma, threshold=THR
+    )
     for t in range(len(X) - 1):
         td.update(np.array(X[t]), C[t], np.array(X[t + 1]), gamma=G[t])
         assert np.abs(td.w - ref[t]).max() <= 1e-9
@@ -65,8 +72,9 @@ def test_constant_cumulant_converges_to_c_over_one_minus_gamma(cls):
         assert learner.normalized_prediction(tc.indices([u])) == pytest.approx(2.0, rel=0.02)
 
 
-@pytest.mark.parametrize("cls,kw", [(TDLambda, {"trace": "accumulating"}), (TDLambda, {"trace": "replacing"}),
-                                    (TrueOnlineTDLambda, {})])
+@pytest.mark.parametrize(
+    "cls,kw", [(TDLambda, {"trace": "accumulating"}), (TDLambda, {"trace": "replacing"}), (TrueOnlineTDLambda, {})]
+)
 def test_random_walk_true_values(cls, kw):
     """Sutton and Barto's 5-state random walk: V(i) = i / 6, terminating with gamma = 0."""
     learner = cls(6, alpha=0.02, gamma=1.0, lambda_=0.8, **kw)

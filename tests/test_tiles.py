@@ -20,8 +20,9 @@ def pilarski2011():
 
 
 def vasan():
-    return TileCoder([(0, 1), (-1, 1), (0, 3), (-1, 1)], [Tiling((0, 1, 2, 3), 10, 32)],
-                     integer_inputs={2: 3}, memory_size=8192)
+    return TileCoder(
+        [(0, 1), (-1, 1), (0, 3), (-1, 1)], [Tiling((0, 1, 2, 3), 10, 32)], integer_inputs={2: 3}, memory_size=8192
+    )
 
 
 def test_pilarski2011_feature_counts():
@@ -161,12 +162,21 @@ def test_hash_identical_across_processes():
     import myolearn
 
     src = str(Path(myolearn.__file__).resolve().parents[1])
-    code = ("import myolearn; from myolearn.features import TileCoder, Tiling;"
-            "tc=TileCoder([(0,1)]*4,[Tiling((0,1,2,3),10,32)],memory_size=8192);"
-            "print(myolearn.__file__); print(tc.indices([0.1,0.5,0.9,0.3]).tolist())")
-    outs = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                           env={"PYTHONHASHSEED": str(seed), "PATH": "", "PYTHONPATH": src}).stdout
-            for seed in (1, 2)}
+    code = (
+        "import myolearn; from myolearn.features import TileCoder, Tiling;"
+        "tc=TileCoder([(0,1)]*4,[Tiling((0,1,2,3),10,32)],memory_size=8192);"
+        "print(myolearn.__file__); print(tc.indices([0.1,0.5,0.9,0.3]).tolist())"
+    )
+    outs = {
+        subprocess.run(
+            [sys.executable, "-c", code],
+            capture_output=True,
+            text=True,
+            check=True,
+            env={"PYTHONHASHSEED": str(seed), "PATH": "", "PYTHONPATH": src},
+        ).stdout
+        for seed in (1, 2)
+    }
     assert len(outs) == 1
     where, indices = outs.pop().strip().splitlines()
     assert Path(where).resolve() == Path(myolearn.__file__).resolve()

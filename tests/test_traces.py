@@ -15,8 +15,12 @@ decay = st.one_of(st.just(0.0), st.just(1.0), st.floats(0.05, 0.999))
 streams = st.lists(st.lists(st.integers(0, N - 1), min_size=1, max_size=6), min_size=1, max_size=60)
 
 
-@given(streams, st.lists(decay, min_size=3, max_size=3),
-       st.lists(st.floats(-50, 50), min_size=3, max_size=3), st.lists(st.booleans(), min_size=3, max_size=3))
+@given(
+    streams,
+    st.lists(decay, min_size=3, max_size=3),
+    st.lists(st.floats(-50, 50), min_size=3, max_size=3),
+    st.lists(st.booleans(), min_size=3, max_size=3),
+)
 def test_step_matches_dense(xs, decays, scales, replacing):
     kinds = [REPLACING if r else ACCUMULATING for r in replacing]
     sp = SparseTrace(N, 3, capacity=2)  # small capacity: exercises growth
@@ -45,8 +49,21 @@ def test_step_apply_matches_dense(xs, d0, d1, s1, replacing, G):
     e = np.zeros((N, 2))
     Wd = np.zeros((N, G))
     for x in xs:
-        step_apply(sp.idx, sp.val, sp.scale, sp.n, sp.pos, np.array(x, dtype=np.int64), decays, scales, kinds,
-                   W, group, ad, 1e-8)
+        step_apply(
+            sp.idx,
+            sp.val,
+            sp.scale,
+            sp.n,
+            sp.pos,
+            np.array(x, dtype=np.int64),
+            decays,
+            scales,
+            kinds,
+            W,
+            group,
+            ad,
+            1e-8,
+        )
         e = e * decays + dense(x, N)[:, None] * scales
         if replacing:
             e[:, 0] = np.minimum(e[:, 0], 1.0)

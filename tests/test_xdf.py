@@ -34,12 +34,15 @@ def _chunk(tag: int, content: bytes) -> bytes:
 
 
 def _header(sid: int, name: str, type_: str, n: int, rate: float, fmt: str, channels=()) -> bytes:
-    chans = "".join(f"<channel><label>{lab}</label><unit>{unit}</unit><type>{kind}</type></channel>"
-                    for lab, unit, kind in channels)
-    xml = (f'<?xml version="1.0"?><info><name>{name}</name><type>{type_}</type><channel_count>{n}</channel_count>'
-           f"<nominal_srate>{rate}</nominal_srate><channel_format>{fmt}</channel_format>"
-           f"<source_id>src{sid}</source_id><created_at>100.0</created_at>"
-           f"<desc>{f'<channels>{chans}</channels>' if chans else ''}</desc></info>")
+    chans = "".join(
+        f"<channel><label>{lab}</label><unit>{unit}</unit><type>{kind}</type></channel>" for lab, unit, kind in channels
+    )
+    xml = (
+        f'<?xml version="1.0"?><info><name>{name}</name><type>{type_}</type><channel_count>{n}</channel_count>'
+        f"<nominal_srate>{rate}</nominal_srate><channel_format>{fmt}</channel_format>"
+        f"<source_id>src{sid}</source_id><created_at>100.0</created_at>"
+        f"<desc>{f'<channels>{chans}</channels>' if chans else ''}</desc></info>"
+    )
     return _chunk(2, struct.pack("<I", sid) + xml.encode())
 
 
@@ -62,8 +65,10 @@ def _offset(sid: int, collected: float, offset: float) -> bytes:
 
 
 def _footer(sid: int, first: float, last: float, count: int) -> bytes:
-    xml = (f'<?xml version="1.0"?><info><first_timestamp>{first}</first_timestamp><last_timestamp>{last}'
-           f"</last_timestamp><sample_count>{count}</sample_count></info>")
+    xml = (
+        f'<?xml version="1.0"?><info><first_timestamp>{first}</first_timestamp><last_timestamp>{last}'
+        f"</last_timestamp><sample_count>{count}</sample_count></info>"
+    )
     return _chunk(6, struct.pack("<I", sid) + xml.encode())
 
 
@@ -78,18 +83,34 @@ OFFSET = -0.25  # the EMG computer's clock, measured against the recorder's
 
 def _file() -> bytes:
     emg_stamps = [*EMG_T[:20], EMG_T[20], *[None] * 9]  # the second chunk: one stamp, the rest deduced
-    return b"".join([
-        b"XDF:", _chunk(1, b'<?xml version="1.0"?><info><version>1.0</version></info>'),
-        _header(1, "Myo EMG", "EMG", 3, 200, "float32",
-                [("flexor", "microvolts", "EMG"), ("extensor", "microvolts", "EMG"), ("grip", "N", "Force")]),
-        _header(2, "Grip", "Force", 1, 50, "int16"),  # no channel descriptions
-        _header(7, "Cues", "Markers", 1, 0, "string"),
-        _offset(1, 999.0, OFFSET), _samples(1, "float32", EMG[:20], emg_stamps[:20]),
-        _samples(7, "string", MARKS[:2], MARKS_T[:2]), _samples(2, "int16", FORCE, FORCE_T),
-        _offset(1, 1004.0, OFFSET), _samples(1, "float32", EMG[20:], emg_stamps[20:]),
-        _samples(7, "string", MARKS[2:], MARKS_T[2:]), _offset(1, 1009.0, OFFSET),
-        _footer(1, EMG_T[0], EMG_T[-1], 30), _footer(2, FORCE_T[0], FORCE_T[-1], 8), _footer(7, 999.75, 1000.125, 3),
-    ])
+    return b"".join(
+        [
+            b"XDF:",
+            _chunk(1, b'<?xml version="1.0"?><info><version>1.0</version></info>'),
+            _header(
+                1,
+                "Myo EMG",
+                "EMG",
+                3,
+                200,
+                "float32",
+                [("flexor", "microvolts", "EMG"), ("extensor", "microvolts", "EMG"), ("grip", "N", "Force")],
+            ),
+            _header(2, "Grip", "Force", 1, 50, "int16"),  # no channel descriptions
+            _header(7, "Cues", "Markers", 1, 0, "string"),
+            _offset(1, 999.0, OFFSET),
+            _samples(1, "float32", EMG[:20], emg_stamps[:20]),
+            _samples(7, "string", MARKS[:2], MARKS_T[:2]),
+            _samples(2, "int16", FORCE, FORCE_T),
+            _offset(1, 1004.0, OFFSET),
+            _samples(1, "float32", EMG[20:], emg_stamps[20:]),
+            _samples(7, "string", MARKS[2:], MARKS_T[2:]),
+            _offset(1, 1009.0, OFFSET),
+            _footer(1, EMG_T[0], EMG_T[-1], 30),
+            _footer(2, FORCE_T[0], FORCE_T[-1], 8),
+            _footer(7, 999.75, 1000.125, 3),
+        ]
+    )
 
 
 @pytest.fixture
@@ -140,19 +161,29 @@ def test_a_gzipped_file_reads_the_same(xdf, tmp_path):
 
 def test_a_multi_channel_marker_stream_keeps_every_channel(tmp_path):
     p = tmp_path / "m.xdf"
-    p.write_bytes(b"XDF:" + _chunk(1, b"<info><version>1.0</version></info>") + _header(3, "Keys", "Markers", 2,
-                  0, "string") + _samples(3, "string", [("a", "b,c")], [5.0]))
+    p.write_bytes(
+        b"XDF:"
+        + _chunk(1, b"<info><version>1.0</version></info>")
+        + _header(3, "Keys", "Markers", 2, 0, "string")
+        + _samples(3, "string", [("a", "b,c")], [5.0])
+    )
     assert list(load_xdf(p)["Keys"].extras["events"]) == ['["a", "b,c"]']
 
 
-@pytest.mark.parametrize("cut, problem", [
-    (lambda b: b[: len(b) - 40], "truncated: chunk 1[0-9] \\(StreamFooter\\)"),  # inside the last footer
-    (lambda b: b[: b.index("flex \u00e9".encode()) + 2], "truncated: chunk 7 \\(Samples\\)"),  # inside a samples chunk
-    (lambda b: b[:4] + b"\x01", "truncated: chunk 1 at byte 4 ends in its header"),
-    (lambda b: b[:4] + b"\x03" + b[5:], "chunk 1 at byte 4: a length of 3 bytes .* garbled"),
-    (lambda b: b"<?xml version='1.0'?><info/>", "not an XDF file"),
-    (lambda b: b"", "not an XDF file"),
-])
+@pytest.mark.parametrize(
+    "cut, problem",
+    [
+        (lambda b: b[: len(b) - 40], "truncated: chunk 1[0-9] \\(StreamFooter\\)"),  # inside the last footer
+        (
+            lambda b: b[: b.index("flex \u00e9".encode()) + 2],
+            "truncated: chunk 7 \\(Samples\\)",
+        ),  # inside a samples chunk
+        (lambda b: b[:4] + b"\x01", "truncated: chunk 1 at byte 4 ends in its header"),
+        (lambda b: b[:4] + b"\x03" + b[5:], "chunk 1 at byte 4: a length of 3 bytes .* garbled"),
+        (lambda b: b"<?xml version='1.0'?><info/>", "not an XDF file"),
+        (lambda b: b"", "not an XDF file"),
+    ],
+)
 def test_a_truncated_or_foreign_file_is_an_error_naming_it(tmp_path, cut, problem):
     """pyxdf itself reads past a cut silently (it logs and returns what it got): the chunks are walked first."""
     p = tmp_path / "bad.xdf"
@@ -169,8 +200,10 @@ def test_the_chunk_walk_counts_what_was_written(xdf):
 
 
 # ---------------------------------------------------------------------------- tracks: sample-and-hold
-@given(st.lists(st.integers(-10**12, 10**12), min_size=1, max_size=40),
-       st.lists(st.integers(-2 * 10**12, 2 * 10**12), min_size=1, max_size=20))
+@given(
+    st.lists(st.integers(-(10**12), 10**12), min_size=1, max_size=40),
+    st.lists(st.integers(-2 * 10**12, 2 * 10**12), min_size=1, max_size=20),
+)
 def test_a_track_holds_the_last_sample_at_or_before_each_time(stamps, queries):
     ns = np.sort(np.array(stamps, dtype=np.int64))
     tr = Track(ns, np.arange(len(ns), dtype=np.float64)[:, None], ("x",))

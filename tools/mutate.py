@@ -65,22 +65,43 @@ class Group:
 
 _LOOP = "myolearn.runtime.loop.xǁFixedRateLoopǁ"
 GROUPS: dict[str, Group] = {
-    "checkpoint": Group(("src/myolearn/runtime/checkpoint.py",),
-                        ("tests/test_checkpoint.py", "tests/test_checkpoint_errors.py")),
+    "checkpoint": Group(
+        ("src/myolearn/runtime/checkpoint.py",), ("tests/test_checkpoint.py", "tests/test_checkpoint_errors.py")
+    ),
     "dynamixel": Group(("src/myolearn/arms/dynamixel.py",), ("tests/test_dynamixel.py", "tests/test_live_arms.py")),
-    "loop": Group(("src/myolearn/runtime/loop.py",), ("tests/test_loop.py",),
-                  functions=tuple(f"{_LOOP}{f}__mutmut_*" for f in ("__init__", "feed", "stop", "_halt", "_steps"))),
-    "recorder": Group(("src/myolearn/io/rosbag/writer.py", "src/myolearn/io/rosbag/recorder.py"),
-                      ("tests/test_bag.py",)),
-    "config": Group(("src/myolearn/runtime/live/config.py", "src/myolearn/experiments/live.py"),
-                    ("tests/test_live_config.py",), tool="config"),
+    "loop": Group(
+        ("src/myolearn/runtime/loop.py",),
+        ("tests/test_loop.py",),
+        functions=tuple(f"{_LOOP}{f}__mutmut_*" for f in ("__init__", "feed", "stop", "_halt", "_steps")),
+    ),
+    "recorder": Group(
+        ("src/myolearn/io/rosbag/writer.py", "src/myolearn/io/rosbag/recorder.py"), ("tests/test_bag.py",)
+    ),
+    "config": Group(
+        ("src/myolearn/runtime/live/config.py", "src/myolearn/experiments/live.py"),
+        ("tests/test_live_config.py",),
+        tool="config",
+    ),
 }
 
 try:  # mutmut's own reading of its exit codes (3.x)
     from mutmut.stats import status_by_exit_code as STATUS
 except ImportError:  # mutmut not installed: --list still works, and run_mutmut_group says what is missing
-    STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped", 36: "timeout",
-              -24: "timeout", 24: "timeout", 152: "timeout", 255: "timeout", -11: "segfault", -9: "segfault"}
+    STATUS = {
+        1: "killed",
+        3: "killed",
+        0: "survived",
+        5: "no tests",
+        33: "no tests",
+        34: "skipped",
+        36: "timeout",
+        -24: "timeout",
+        24: "timeout",
+        152: "timeout",
+        255: "timeout",
+        -11: "segfault",
+        -9: "segfault",
+    }
 
 
 def _stage(workdir: Path, group: Group) -> None:
@@ -91,10 +112,23 @@ def _stage(workdir: Path, group: Group) -> None:
     for d in ("src", "tests"):
         shutil.copytree(REPO / d, workdir / d, ignore=ignore)
     shutil.copy2(REPO / "pyproject.toml", workdir / "pyproject.toml")
-    lines = ["[mutmut]", "source_paths = src", "only_mutate =", *[f"    {m}" for m in group.modules],
-             "pytest_add_cli_args_test_selection =", *[f"    {t}" for t in group.tests],
-             "pytest_add_cli_args =", "    -p", "    no:cacheprovider", "    -x", "    -q",
-             "use_git_change_detection = false", "timeout_multiplier = 5.0", "timeout_constant = 20.0", ""]
+    lines = [
+        "[mutmut]",
+        "source_paths = src",
+        "only_mutate =",
+        *[f"    {m}" for m in group.modules],
+        "pytest_add_cli_args_test_selection =",
+        *[f"    {t}" for t in group.tests],
+        "pytest_add_cli_args =",
+        "    -p",
+        "    no:cacheprovider",
+        "    -x",
+        "    -q",
+        "use_git_change_detection = false",
+        "timeout_multiplier = 5.0",
+        "timeout_constant = 20.0",
+        "",
+    ]
     (workdir / "setup.cfg").write_text("\n".join(lines))
     # made now, so that it is on the path when Python starts (a folder missing then is never looked in again):
     # mutmut fills it, and the tree's own src (an editable install's path) comes after it
@@ -117,8 +151,13 @@ def _mutmut_env(workdir: Path) -> dict[str, str]:
 
 
 def _mutmut(args: list[str], workdir: Path, log) -> int:
-    p = subprocess.run([sys.executable, "-m", "mutmut", *args], cwd=workdir, env=_mutmut_env(workdir), stdout=log,
-                       stderr=subprocess.STDOUT)
+    p = subprocess.run(
+        [sys.executable, "-m", "mutmut", *args],
+        cwd=workdir,
+        env=_mutmut_env(workdir),
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
     return p.returncode
 
 
@@ -134,13 +173,17 @@ def _results(workdir: Path, group: Group) -> dict[str, dict[str, str]]:
     for module in group.modules:
         meta = workdir / "mutants" / (module + ".meta")
         codes = json.loads(meta.read_text())["exit_code_by_key"] if meta.exists() else {}
-        out[module] = {k: STATUS.get(v, "suspicious" if v is not None else "not checked")
-                       for k, v in codes.items() if _matches(k, group)}
+        out[module] = {
+            k: STATUS.get(v, "suspicious" if v is not None else "not checked")
+            for k, v in codes.items()
+            if _matches(k, group)
+        }
     return out
 
 
-def run_mutmut_group(name: str, group: Group, workdir: Path, jobs: int) -> tuple[dict[str, dict[str, str]],
-                                                                                 dict[str, str]]:
+def run_mutmut_group(
+    name: str, group: Group, workdir: Path, jobs: int
+) -> tuple[dict[str, dict[str, str]], dict[str, str]]:
     """Run mutmut over one group in its own copy: each module's statuses, and each survivor's diff."""
     try:
         import mutmut  # noqa: F401
@@ -156,9 +199,13 @@ def run_mutmut_group(name: str, group: Group, workdir: Path, jobs: int) -> tuple
     for statuses in results.values():
         for mutant, status in statuses.items():
             if status != "killed":
-                p = subprocess.run([sys.executable, "-m", "mutmut", "show", mutant], cwd=workdir,
-                                   env=_mutmut_env(workdir),
-                                   capture_output=True, text=True)
+                p = subprocess.run(
+                    [sys.executable, "-m", "mutmut", "show", mutant],
+                    cwd=workdir,
+                    env=_mutmut_env(workdir),
+                    capture_output=True,
+                    text=True,
+                )
                 diffs[mutant] = p.stdout.strip() or p.stderr.strip()
     return results, diffs
 
@@ -190,22 +237,27 @@ def main(argv: list[str] | None = None) -> int:
         if group.tool == "mutmut":
             results, diffs = run_mutmut_group(name, group, args.workdir / name, args.jobs)
         else:
-            results, diffs = run_config_group(REPO, group.modules, group.tests, args.workdir / name, args.jobs,
-                                              _env_for=_env)
+            results, diffs = run_config_group(
+                REPO, group.modules, group.tests, args.workdir / name, args.jobs, _env_for=_env
+            )
         for module, statuses in results.items():
             c = _counts(statuses)
             table.append((name, module, c))
-            print(f"  {module}: " + ", ".join(f"{k} {v}" for k, v in c.items() if v or k in ("mutants", "killed",
-                                                                                            "survived", "timeout")),
-                  flush=True)
+            print(
+                f"  {module}: "
+                + ", ".join(f"{k} {v}" for k, v in c.items() if v or k in ("mutants", "killed", "survived", "timeout")),
+                flush=True,
+            )
         survivors.update(diffs)
         print(f"  ({time.monotonic() - t0:.0f} s)", flush=True)
     print("\n== counts per module")
     print(f"{'module':52s} {'mutants':>7s} {'killed':>6s} {'survived':>8s} {'timeout':>7s} {'no tests':>8s} other")
     for _, module, c in table:
         other = c["other"]
-        print(f"{module:52s} {c['mutants']:7d} {c['killed']:6d} {c['survived']:8d} {c['timeout']:7d} "
-              f"{c['no tests']:8d} {other}")
+        print(
+            f"{module:52s} {c['mutants']:7d} {c['killed']:6d} {c['survived']:8d} {c['timeout']:7d} "
+            f"{c['no tests']:8d} {other}"
+        )
     print(f"\n== survivors and mutants no test reached ({len(survivors)})")
     for mutant, diff in sorted(survivors.items()):
         print(f"\n-- {mutant}\n{diff}")

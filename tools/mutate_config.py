@@ -38,8 +38,18 @@ __all__ = ["ConfigMutant", "config_mutants", "run_config_group"]
 
 SCOPES = {"src/myolearn/experiments/live.py": "LiveConfig"}  # module -> the one class mutated (else all)
 _BOUND = {"gt": "ge", "ge": "gt", "lt": "le", "le": "lt"}
-_CMP = {"<": "<=", "<=": "<", ">": ">=", ">=": ">", "==": "!=", "!=": "==", "is": "is not", "is not": "is",
-        "in": "not in", "not in": "in"}
+_CMP = {
+    "<": "<=",
+    "<=": "<",
+    ">": ">=",
+    ">=": ">",
+    "==": "!=",
+    "!=": "==",
+    "is": "is not",
+    "is not": "is",
+    "in": "not in",
+    "not in": "in",
+}
 _VALIDATORS = ("field_validator", "model_validator")
 
 
@@ -55,7 +65,7 @@ class ConfigMutant:
 
 def _offset(lines: list[bytes], line: int, col: int) -> int:
     """A (1-based line, byte column) position as an offset into the module's bytes."""
-    return sum(len(x) for x in lines[:line - 1]) + col
+    return sum(len(x) for x in lines[: line - 1]) + col
 
 
 def _ops_between(src: bytes, start: int, end: int) -> list[tuple[int, int, str]]:
@@ -69,9 +79,20 @@ def _ops_between(src: bytes, start: int, end: int) -> list[tuple[int, int, str]]
     for part in (b"(" + gap).split(b"\n")[:-1]:
         line_starts.append(line_starts[-1] + len(part) + 1)
     for t in toks:
-        if t.type in (tokenize.OP, tokenize.NAME) and t.string in ("<", "<=", ">", ">=", "==", "!=", "is", "in",
-                                                                   "not", "and", "or"):
-            pos = line_starts[t.start[0] - 1] + len(t.line.encode()[:t.start[1]]) - 1 + start
+        if t.type in (tokenize.OP, tokenize.NAME) and t.string in (
+            "<",
+            "<=",
+            ">",
+            ">=",
+            "==",
+            "!=",
+            "is",
+            "in",
+            "not",
+            "and",
+            "or",
+        ):
+            pos = line_starts[t.start[0] - 1] + len(t.line.encode()[: t.start[1]]) - 1 + start
             out.append((pos, len(t.string.encode()), t.string))
     return out
 
@@ -83,8 +104,9 @@ def _in_scope(tree: ast.Module, module: str) -> list[ast.AST]:
     return [n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == cls]
 
 
-def config_mutants(repo: Path, modules: tuple[str, ...] = ("src/myolearn/runtime/live/config.py",
-                                                          "src/myolearn/experiments/live.py")) -> list[ConfigMutant]:
+def config_mutants(
+    repo: Path, modules: tuple[str, ...] = ("src/myolearn/runtime/live/config.py", "src/myolearn/experiments/live.py")
+) -> list[ConfigMutant]:
     """Every mutant of the configuration modules (see the module docstring), in source order."""
     out: list[ConfigMutant] = []
     for module in modules:
@@ -99,14 +121,26 @@ def config_mutants(repo: Path, modules: tuple[str, ...] = ("src/myolearn/runtime
                     for kw in node.keywords:
                         at = _offset(lines, kw.lineno, kw.col_offset)
                         if kw.arg in _BOUND:
-                            edits.append((kw.lineno, "bound", f"{kw.arg} -> {_BOUND[kw.arg]}",
-                                          [(at, len(kw.arg), _BOUND[kw.arg].encode())]))
+                            edits.append(
+                                (
+                                    kw.lineno,
+                                    "bound",
+                                    f"{kw.arg} -> {_BOUND[kw.arg]}",
+                                    [(at, len(kw.arg), _BOUND[kw.arg].encode())],
+                                )
+                            )
                         elif kw.arg in ("min_length", "max_length") and isinstance(kw.value, ast.Constant):
                             v = kw.value.value + (-1 if kw.arg == "min_length" else 1)
                             vat = _offset(lines, kw.value.lineno, kw.value.col_offset)
                             vlen = _offset(lines, kw.value.end_lineno, kw.value.end_col_offset) - vat
-                            edits.append((kw.lineno, "bound", f"{kw.arg} {kw.value.value} -> {v}",
-                                          [(vat, vlen, str(v).encode())]))
+                            edits.append(
+                                (
+                                    kw.lineno,
+                                    "bound",
+                                    f"{kw.arg} {kw.value.value} -> {v}",
+                                    [(vat, vlen, str(v).encode())],
+                                )
+                            )
                 elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                     for d in node.decorator_list:
                         f = d.func if isinstance(d, ast.Call) else d
@@ -128,8 +162,14 @@ def config_mutants(repo: Path, modules: tuple[str, ...] = ("src/myolearn/runtime
                                 if new is None:
                                     continue
                                 span = (toks[0][0], toks[-1][0] + toks[-1][1] - toks[0][0])
-                                edits.append((sub.lineno, "compare", f"{old} -> {new} ({type(op).__name__})",
-                                              [(span[0], span[1], new.encode())]))
+                                edits.append(
+                                    (
+                                        sub.lineno,
+                                        "compare",
+                                        f"{old} -> {new} ({type(op).__name__})",
+                                        [(span[0], span[1], new.encode())],
+                                    )
+                                )
                         elif isinstance(sub, ast.BoolOp):
                             gaps = []
                             for x, y in zip(sub.values, sub.values[1:], strict=False):
@@ -138,8 +178,9 @@ def config_mutants(repo: Path, modules: tuple[str, ...] = ("src/myolearn/runtime
                                 gaps += [t for t in _ops_between(src, a, b) if t[2] in ("and", "or")][:1]
                             old = "and" if isinstance(sub.op, ast.And) else "or"
                             new = "or" if old == "and" else "and"
-                            edits.append((sub.lineno, "boolop", f"{old} -> {new}",
-                                          [(p, n, new.encode()) for p, n, _ in gaps]))
+                            edits.append(
+                                (sub.lineno, "boolop", f"{old} -> {new}", [(p, n, new.encode()) for p, n, _ in gaps])
+                            )
                         elif isinstance(sub, ast.Raise):
                             a = _offset(lines, sub.lineno, sub.col_offset)
                             b = _offset(lines, sub.end_lineno, sub.end_col_offset)
@@ -150,7 +191,7 @@ def config_mutants(repo: Path, modules: tuple[str, ...] = ("src/myolearn/runtime
                 continue
             mutated = bytearray(src)
             for at, n, new in sorted(parts, reverse=True):
-                mutated[at:at + n] = new
+                mutated[at : at + n] = new
             n = seen[(line, kind)] = seen.get((line, kind), 0) + 1
             name = f"{module.removeprefix('src/myolearn/')}:{line}:{kind}:{n}"
             out.append(ConfigMutant(name, module, f"line {line}: {what}", mutated.decode()))
@@ -169,8 +210,14 @@ def _copy_tree(repo: Path, dest: Path) -> None:
 def _pytest(job: Path, tests: tuple[str, ...], env: dict[str, str], timeout: float) -> str:
     """'killed', 'survived' or 'timeout': the group's tests in ``job``'s copy."""
     try:
-        p = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests], cwd=job,
-                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=timeout)
+        p = subprocess.run(
+            [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests],
+            cwd=job,
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            timeout=timeout,
+        )
     except subprocess.TimeoutExpired:
         return "timeout"
     return "survived" if p.returncode == 0 else "killed"
@@ -179,8 +226,9 @@ def _pytest(job: Path, tests: tuple[str, ...], env: dict[str, str], timeout: flo
 Env = Callable[[Path, Path], dict[str, str]]
 
 
-def run_config_group(repo: Path, modules: tuple[str, ...], tests: tuple[str, ...], workdir: Path, jobs: int,
-                     _env_for: Env) -> tuple[dict[str, dict[str, str]], dict[str, str]]:
+def run_config_group(
+    repo: Path, modules: tuple[str, ...], tests: tuple[str, ...], workdir: Path, jobs: int, _env_for: Env
+) -> tuple[dict[str, dict[str, str]], dict[str, str]]:
     """Run every config mutant: each module's statuses by mutant name, and each survivor's diff."""
     mutants = config_mutants(repo, modules)
     copies: Queue[Path] = Queue()

@@ -57,8 +57,12 @@ class ConfigModel(BaseModel):
         return data
 
 
-def load_config(model: type[M], source: str | os.PathLike | Mapping[str, Any] | BaseModel, *,
-                overrides: Mapping[str, Any] | None = None) -> M:
+def load_config(
+    model: type[M],
+    source: str | os.PathLike | Mapping[str, Any] | BaseModel,
+    *,
+    overrides: Mapping[str, Any] | None = None,
+) -> M:
     """Read ``source`` (a JSON file, a mapping or a model) into ``model``, or raise :class:`ConfigError`.
 
     ``overrides`` are set on top by dotted key (``{"input.kind": "lsl"}``)
@@ -79,8 +83,9 @@ def load_config(model: type[M], source: str | os.PathLike | Mapping[str, Any] | 
         except (json.JSONDecodeError, UnicodeDecodeError) as e:
             raise ConfigError(f"{p}: not valid JSON ({e})") from e
     if not isinstance(data, dict):
-        raise ConfigError(f"{where + ': ' if where else ''}the configuration must be a JSON object, "
-                          f"not a JSON {_json_kind(data)}")
+        raise ConfigError(
+            f"{where + ': ' if where else ''}the configuration must be a JSON object, not a JSON {_json_kind(data)}"
+        )
     for key, value in (overrides or {}).items():
         node = data
         *head, last = key.split(".")
@@ -130,8 +135,9 @@ def config_error(model: type[BaseModel], err: ValidationError, where: str = "") 
         msg = f"must be a JSON object, not a JSON {_json_kind(value)}"
     else:
         msg = e["msg"][0].lower() + e["msg"][1:]
-        if isinstance(value, (str, int, float, bool, type(None), list)) and (not isinstance(value, list)
-                                                                              or kind.endswith("_type")):
+        if isinstance(value, (str, int, float, bool, type(None), list)) and (
+            not isinstance(value, list) or kind.endswith("_type")
+        ):
             msg += f", got {json.dumps(value)[:80]}"
     prefix = f"{where}: " if where else ""
     if not path:
@@ -145,8 +151,15 @@ def _type_like(kind: str) -> bool:
 
 
 def _json_kind(v: Any) -> str:
-    return {dict: "object", list: "array", str: "string", bool: "boolean", int: "number", float: "number",
-            type(None): "null"}.get(type(v), type(v).__name__)
+    return {
+        dict: "object",
+        list: "array",
+        str: "string",
+        bool: "boolean",
+        int: "number",
+        float: "number",
+        type(None): "null",
+    }.get(type(v), type(v).__name__)
 
 
 def _walk(model: type[BaseModel], loc: tuple[Any, ...]) -> tuple[str, type[BaseModel] | None]:

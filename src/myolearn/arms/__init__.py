@@ -16,6 +16,23 @@ from .models import (
 from .profiles import BENTO_ARM, BENTO_ARM_MX2, PROFILES, SMART_ARM, DynamixelProfile, get_profile
 from .servo import JointSpec, ServoModel
 
-__all__ = ["Arm", "SmartArm", "ThreeJointArm", "BentoArm", "JointSpec", "ServoModel", "smart_arm_fk",
-           "chain_points", "SMART_ARM_LINKS", "AX12_RAD_PER_S_PER_UNIT", "MX_RAD_PER_COUNT", "MX_RAD_PER_S_PER_UNIT",
-           "DynamixelProfile", "SMART_ARM", "BENTO_ARM", "BENTO_ARM_MX2", "PROFILES", "get_profile"]
+__all__ = [
+    "Arm",
+    "SmartArm",
+    "ThreeJointArm",
+    "BentoArm",
+    "JointSpec",
+    "ServoModel",
+    "smart_arm_fk",
+    "chain_points",
+    "SMART_ARM_LINKS",
+    "AX12_RAD_PER_S_PER_UNIT",
+    "MX_RAD_PER_COUNT",
+    "MX_RAD_PER_S_PER_UNIT",
+    "DynamixelProfile",
+    "SMART_ARM",
+    "BENTO_ARM",
+    "BENTO_ARM_MX2",
+    "PROFILES",
+    "get_profile",
+]

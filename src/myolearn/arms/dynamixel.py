@@ -59,8 +59,14 @@ import numpy as np
 __all__ = ["DynamixelBus", "DynamixelError", "SDK_TIMEOUT_MS"]
 
 _AX = {"torque": 24, "goal_position": 30, "moving_speed": 32, "present_position": 36, "present_speed": 38}
-_X = {"operating_mode": 11, "torque": 64, "goal_velocity": 104, "goal_position": 116, "present_velocity": 128,
-      "present_position": 132}
+_X = {
+    "operating_mode": 11,
+    "torque": 64,
+    "goal_velocity": 104,
+    "goal_position": 116,
+    "present_velocity": 128,
+    "present_position": 132,
+}
 
 #: the SDK's own status-packet wait beyond the transmit time: 2 * LATENCY_TIMER (16 ms) + 2 ms
 SDK_TIMEOUT_MS = 34.0
@@ -72,8 +78,9 @@ class DynamixelError(RuntimeError):
     Attributes: ``sid`` (servo id or None), ``joint`` (its name or None), ``port``, ``what`` (the transaction).
     """
 
-    def __init__(self, message: str, sid: int | None = None, joint: str | None = None, port: str = "",
-                 what: str = "") -> None:
+    def __init__(
+        self, message: str, sid: int | None = None, joint: str | None = None, port: str = "", what: str = ""
+    ) -> None:
         super().__init__(message)
         self.sid, self.joint, self.port, self.what = sid, joint, port, what
 
@@ -111,11 +118,22 @@ class DynamixelBus:
     recover_speed : Protocol 1.0 moving speed (units) bringing back a joint found outside its limits.
     """
 
-    def __init__(self, port: str, protocol: float, ids: Sequence[int], *, baudrate: int = 1_000_000,
-                 limits: Sequence[tuple[int, int]] | None = None, max_speed: int = 1023,
-                 names: Sequence[str] | None = None, retries: int = 2, timeout_ms: float = SDK_TIMEOUT_MS,
-                 counts_per_s_per_unit: float | None = None, horizon_s: float = 0.02,
-                 recover_speed: int = 20) -> None:
+    def __init__(
+        self,
+        port: str,
+        protocol: float,
+        ids: Sequence[int],
+        *,
+        baudrate: int = 1_000_000,
+        limits: Sequence[tuple[int, int]] | None = None,
+        max_speed: int = 1023,
+        names: Sequence[str] | None = None,
+        retries: int = 2,
+        timeout_ms: float = SDK_TIMEOUT_MS,
+        counts_per_s_per_unit: float | None = None,
+        horizon_s: float = 0.02,
+        recover_speed: int = 20,
+    ) -> None:
         if protocol not in (1, 1.0, 2, 2.0):
             raise ValueError(f"protocol must be 1.0 or 2.0, got {protocol}")
         self.port_name, self.protocol, self.ids = port, float(protocol), [int(i) for i in ids]
@@ -126,14 +144,19 @@ class DynamixelBus:
             raise ValueError(f"one name per servo: {len(self.ids)} ids but names {self.names}")
         full = 1023 if self.protocol == 1.0 else 4095
         self.limits = np.array(limits if limits is not None else [(0, full)] * len(self.ids), dtype=np.int64)
-        if (self.limits.shape != (len(self.ids), 2) or (self.limits[:, 0] >= self.limits[:, 1]).any()
-                or (self.limits < 0).any() or (self.protocol == 1.0 and (self.limits > 4095).any())):
+        if (
+            self.limits.shape != (len(self.ids), 2)
+            or (self.limits[:, 0] >= self.limits[:, 1]).any()
+            or (self.limits < 0).any()
+            or (self.protocol == 1.0 and (self.limits > 4095).any())
+        ):
             raise ValueError(f"limits must be one (low, high) count pair per servo with 0 <= low < high, got {limits}")
         if not 1 <= int(max_speed) <= 1023:
             raise ValueError(f"max_speed must be in 1..1023 speed units, got {max_speed}")
         if not timeout_ms > 0 or retries < 0 or not horizon_s > 0:
-            raise ValueError(f"timeout_ms and horizon_s must be > 0 and retries >= 0, "
-                             f"got {timeout_ms}, {horizon_s}, {retries}")
+            raise ValueError(
+                f"timeout_ms and horizon_s must be > 0 and retries >= 0, got {timeout_ms}, {horizon_s}, {retries}"
+            )
         if counts_per_s_per_unit is not None and not counts_per_s_per_unit > 0:
             raise ValueError(f"counts_per_s_per_unit must be > 0, got {counts_per_s_per_unit}")
         self.max_speed, self.baudrate = int(max_speed), int(baudrate)
@@ -182,8 +205,9 @@ class DynamixelBus:
             raise DynamixelError(f"cannot open {self.port_name}", port=self.port_name, what="open")
         if not port.setBaudRate(self.baudrate):
             port.closePort()
-            raise DynamixelError(f"cannot set {self.baudrate} baud on {self.port_name}", port=self.port_name,
-                                 what="baud rate")
+            raise DynamixelError(
+                f"cannot set {self.baudrate} baud on {self.port_name}", port=self.port_name, what="baud rate"
+            )
         self._port = port
         self.faulted = None
         for i in self.ids:
@@ -264,9 +288,14 @@ class DynamixelBus:
         else:
             msg = f"the servo reported {self._pk.getRxPacketError(err)}"
         name = self._name(sid)
-        error = DynamixelError(f"servo {sid} ({name}) on {self.port_name}: {what} failed: {msg}; the other servos "
-                               "were given zero velocity and every servo's torque switched off",
-                               sid=sid, joint=name, port=self.port_name, what=what)
+        error = DynamixelError(
+            f"servo {sid} ({name}) on {self.port_name}: {what} failed: {msg}; the other servos "
+            "were given zero velocity and every servo's torque switched off",
+            sid=sid,
+            joint=name,
+            port=self.port_name,
+            what=what,
+        )
         self.faulted = error
         try:
             self._safe_stop(skip=sid)
@@ -347,8 +376,9 @@ class DynamixelBus:
         """What :meth:`write_velocities` sends for ``velocity`` (units) with the joints at ``positions`` (counts)."""
         v = np.asarray(velocity, dtype=np.float64)
         if v.shape != (len(self.ids),) or not np.isfinite(v).all():
-            raise ValueError(f"velocity must be {len(self.ids)} finite numbers (one per servo "
-                             f"{self.ids}), got {velocity!r}")
+            raise ValueError(
+                f"velocity must be {len(self.ids)} finite numbers (one per servo {self.ids}), got {velocity!r}"
+            )
         v = np.clip(np.round(v), -self.max_speed, self.max_speed).astype(np.int64)
         lo, hi = self.limits[:, 0], self.limits[:, 1]
         pos = np.asarray(positions, dtype=np.int64)

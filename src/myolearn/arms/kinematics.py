@@ -67,11 +67,22 @@ __all__ = ["chain_points", "rotation", "SMART_ARM_LINKS", "smart_arm_chain", "ar
 SMART_ARM_LINKS = (0.163, 0.128, 0.095)  # upper arm, forearm, hand (m)
 
 
-def _entry(name: str, kind: str, translation: Sequence[float], axis: Sequence[float] | None = None,
-           joint: str | None = None, gripper: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    return {"name": name, "type": kind, "joint": joint if kind != "fixed" else None,
-            "translation": [float(t) for t in translation], "axis": None if axis is None else [float(a) for a in axis],
-            "gripper": None if gripper is None else dict(gripper)}
+def _entry(
+    name: str,
+    kind: str,
+    translation: Sequence[float],
+    axis: Sequence[float] | None = None,
+    joint: str | None = None,
+    gripper: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    return {
+        "name": name,
+        "type": kind,
+        "joint": joint if kind != "fixed" else None,
+        "translation": [float(t) for t in translation],
+        "axis": None if axis is None else [float(a) for a in axis],
+        "gripper": None if gripper is None else dict(gripper),
+    }
 
 
 def rotation(axis: Sequence[float], angle: float) -> np.ndarray:
@@ -82,8 +93,9 @@ def rotation(axis: Sequence[float], angle: float) -> np.ndarray:
     return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * (K @ K)
 
 
-def chain_points(chain: Sequence[Mapping[str, Any]], joints: Sequence[str], q: Sequence[float],
-                 fingers: bool = False) -> np.ndarray:
+def chain_points(
+    chain: Sequence[Mapping[str, Any]], joints: Sequence[str], q: Sequence[float], fingers: bool = False
+) -> np.ndarray:
     """Points (m) of every entry of ``chain`` for joint values ``q`` (in ``joints``' order): (n_entries, 3).
 
     With ``fingers``, the two finger tips of the (last) gripper follow: (n_entries + 2, 3).
@@ -116,8 +128,14 @@ def chain_points(chain: Sequence[Mapping[str, Any]], joints: Sequence[str], q: S
 
 
 def _gripper(closed: float, open_: float, length: float, width: tuple[float, float], direction, spread) -> dict:
-    return {"closed": float(closed), "open": float(open_), "length": float(length), "width": [float(w) for w in width],
-            "direction": [float(x) for x in direction], "spread": [float(x) for x in spread]}
+    return {
+        "closed": float(closed),
+        "open": float(open_),
+        "length": float(length),
+        "width": [float(w) for w in width],
+        "direction": [float(x) for x in direction],
+        "spread": [float(x) for x in spread],
+    }
 
 
 def smart_arm_chain(links: Sequence[float] = SMART_ARM_LINKS) -> list[dict[str, Any]]:
@@ -129,8 +147,13 @@ def smart_arm_chain(links: Sequence[float] = SMART_ARM_LINKS) -> list[dict[str, 
         _entry("elbow", "revolute", (0, 0, l1), (0, 1, 0), "elbow"),
         _entry("wrist_rotation", "revolute", (0, 0, l2), (0, 0, 1), "wrist_rotation"),
         _entry("wrist_flexion", "revolute", (0, 0, 0), (0, 1, 0), "wrist_flexion"),
-        _entry("hand", "gripper", (0, 0, palm), joint="hand",
-               gripper=_gripper(0.0, 1.0, l3 - palm, (0.0, 0.06), (0, 0, 1), (1, 0, 0))),
+        _entry(
+            "hand",
+            "gripper",
+            (0, 0, palm),
+            joint="hand",
+            gripper=_gripper(0.0, 1.0, l3 - palm, (0.0, 0.06), (0, 0, 1), (1, 0, 0)),
+        ),
         _entry("tip", "fixed", (0, 0, l3 - palm)),
     ]
 
@@ -142,8 +165,13 @@ def arm2013_chain() -> list[dict[str, Any]]:
         _entry("shoulder", "fixed", (0, 0.098, 0.100)),
         _entry("elbow", "revolute", (0, 0, -0.105), (0, -1, 0), "elbow"),
         _entry("wrist", "revolute", (0, 0, -0.05595), (0, 0, -1), "wrist"),
-        _entry("hand", "gripper", (0, 0, -0.028), joint="hand",
-               gripper=_gripper(0.0, 1.0, 0.030, (0.0, 0.04), (0, 0, -1), (0, 1, 0))),
+        _entry(
+            "hand",
+            "gripper",
+            (0, 0, -0.028),
+            joint="hand",
+            gripper=_gripper(0.0, 1.0, 0.030, (0.0, 0.04), (0, 0, -1), (0, 1, 0)),
+        ),
         _entry("tip", "fixed", (0, 0, -0.02975)),
     ]
 
@@ -158,8 +186,13 @@ def bento_chain() -> list[dict[str, Any]]:
         _entry("elbow", "revolute", (0.029, 0, -0.12503), (0, -1, 0), "elbow"),
         _entry("wrist_rotation", "revolute", (0.15123, 0, 0.00225), (1, 0, 0), "wrist_rotation"),
         _entry("wrist_flexion", "revolute", (0.0438, 0, -0.00065), (0, -1, 0), "wrist_flexion"),
-        _entry("hand", "gripper", (0.0843, 0, -0.00073), joint="hand",
-               gripper=_gripper(-0.15, 1.1428, 0.1052, (0.0, 0.08), (1, 0, 0), (0, 1, 0))),
+        _entry(
+            "hand",
+            "gripper",
+            (0.0843, 0, -0.00073),
+            joint="hand",
+            gripper=_gripper(-0.15, 1.1428, 0.1052, (0.0, 0.08), (1, 0, 0), (0, 1, 0)),
+        ),
         _entry("tip", "fixed", (0.1052, -0.00092, 0)),
     ]
 

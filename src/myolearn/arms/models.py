@@ -55,8 +55,17 @@ from .profiles import (
 )
 from .servo import JointSpec, ServoModel
 
-__all__ = ["Arm", "SmartArm", "ThreeJointArm", "BentoArm", "AX12_RAD_PER_S_PER_UNIT", "MX_RAD_PER_COUNT",
-           "MX_RAD_PER_S_PER_UNIT", "SMART_ARM_LINKS", "smart_arm_fk"]
+__all__ = [
+    "Arm",
+    "SmartArm",
+    "ThreeJointArm",
+    "BentoArm",
+    "AX12_RAD_PER_S_PER_UNIT",
+    "MX_RAD_PER_COUNT",
+    "MX_RAD_PER_S_PER_UNIT",
+    "SMART_ARM_LINKS",
+    "smart_arm_fk",
+]
 
 
 class Arm:
@@ -250,9 +259,18 @@ class BentoArm(Arm):
     native_unit = BENTO_ARM.native_unit
     _COUNT_LIMITS = BENTO_ARM.count_limits
     _NAMES = BENTO_ARM.joints
-    joints = tuple(JointSpec(n, float(lo), float(hi), BENTO_ARM.max_speed * BENTO_ARM.rad_s_per_unit, tau=0.03,
-                             delay=0.01, rest=float(np.clip(0.0, lo, hi)))
-                   for n, (lo, hi) in zip(_NAMES, BENTO_ARM.limits_rad(), strict=True))
+    joints = tuple(
+        JointSpec(
+            n,
+            float(lo),
+            float(hi),
+            BENTO_ARM.max_speed * BENTO_ARM.rad_s_per_unit,
+            tau=0.03,
+            delay=0.01,
+            rest=float(np.clip(0.0, lo, hi)),
+        )
+        for n, (lo, hi) in zip(_NAMES, BENTO_ARM.limits_rad(), strict=True)
+    )
     chain = tuple(bento_chain())
 
     def __init__(self, dt: float = 1 / 200) -> None:

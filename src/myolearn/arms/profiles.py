@@ -69,9 +69,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DynamixelProfile", "SMART_ARM", "BENTO_ARM", "BENTO_ARM_MX2", "PROFILES", "get_profile",
-           "RPM", "AX12_RAD_PER_COUNT", "MX_RAD_PER_COUNT", "AX12_RAD_PER_S_PER_UNIT", "MX_RAD_PER_S_PER_UNIT",
-           "MX2_RAD_PER_S_PER_UNIT"]
+__all__ = [
+    "DynamixelProfile",
+    "SMART_ARM",
+    "BENTO_ARM",
+    "BENTO_ARM_MX2",
+    "PROFILES",
+    "get_profile",
+    "RPM",
+    "AX12_RAD_PER_COUNT",
+    "MX_RAD_PER_COUNT",
+    "AX12_RAD_PER_S_PER_UNIT",
+    "MX_RAD_PER_S_PER_UNIT",
+    "MX2_RAD_PER_S_PER_UNIT",
+]
 
 RPM = 2 * math.pi / 60  # rad/s per rpm
 AX12_RAD_PER_COUNT = math.radians(300 / 1024)  # AX-12 position count (rad)
@@ -132,8 +143,9 @@ class DynamixelProfile:
         try:
             return self.joints.index(joint)
         except ValueError:
-            raise KeyError(f"profile {self.name!r} has no joint {joint!r}; "
-                           f"its joints are {list(self.joints)}") from None
+            raise KeyError(
+                f"profile {self.name!r} has no joint {joint!r}; its joints are {list(self.joints)}"
+            ) from None
 
     @property
     def counts_per_s_per_unit(self) -> float:
@@ -168,11 +180,20 @@ class DynamixelProfile:
 
     def describe(self) -> dict:
         """JSON description."""
-        return {"name": self.name, "servo": self.servo, "protocol": self.protocol, "joints": list(self.joints),
-                "ids": list(self.ids), "count_limits": [list(c) for c in self.count_limits],
-                "zero_count": self.zero_count, "rad_per_count": self.rad_per_count,
-                "rad_s_per_unit": self.rad_s_per_unit, "max_speed": self.max_speed, "baudrate": self.baudrate,
-                "native_unit": self.native_unit}
+        return {
+            "name": self.name,
+            "servo": self.servo,
+            "protocol": self.protocol,
+            "joints": list(self.joints),
+            "ids": list(self.ids),
+            "count_limits": [list(c) for c in self.count_limits],
+            "zero_count": self.zero_count,
+            "rad_per_count": self.rad_per_count,
+            "rad_s_per_unit": self.rad_s_per_unit,
+            "max_speed": self.max_speed,
+            "baudrate": self.baudrate,
+            "native_unit": self.native_unit,
+        }
 
 
 def _inside(lo_rad: float, hi_rad: float, zero: float, per: float) -> tuple[int, int]:
@@ -184,23 +205,54 @@ _SMART_RAD = ((-2.618, 2.618), (-1.745, 1.745), (-2.618, 2.618), (-1.745, 1.745)
 _NAMES = ("shoulder_rotation", "elbow", "wrist_rotation", "wrist_flexion", "hand")
 
 SMART_ARM = DynamixelProfile(
-    name="smart_arm", servo="AX-12", protocol=1.0, joints=_NAMES, ids=(1, 2, 3, 4, 5),
-    count_limits=tuple((max(lo, 0), min(hi, 1023)) for lo, hi in
-                       (_inside(a, b, 512, AX12_RAD_PER_COUNT) for a, b in _SMART_RAD)),
-    zero_count=512, rad_per_count=AX12_RAD_PER_COUNT, rad_s_per_unit=AX12_RAD_PER_S_PER_UNIT, max_speed=1023,
-    full_range=1023, baudrate=1_000_000, native_unit="ax12")
+    name="smart_arm",
+    servo="AX-12",
+    protocol=1.0,
+    joints=_NAMES,
+    ids=(1, 2, 3, 4, 5),
+    count_limits=tuple(
+        (max(lo, 0), min(hi, 1023)) for lo, hi in (_inside(a, b, 512, AX12_RAD_PER_COUNT) for a, b in _SMART_RAD)
+    ),
+    zero_count=512,
+    rad_per_count=AX12_RAD_PER_COUNT,
+    rad_s_per_unit=AX12_RAD_PER_S_PER_UNIT,
+    max_speed=1023,
+    full_range=1023,
+    baudrate=1_000_000,
+    native_unit="ax12",
+)
 
 BENTO_ARM = DynamixelProfile(
-    name="bento", servo="MX-28/MX-64/MX-106 (Protocol 1.0)", protocol=1.0, joints=_NAMES, ids=(1, 2, 3, 4, 5),
+    name="bento",
+    servo="MX-28/MX-64/MX-106 (Protocol 1.0)",
+    protocol=1.0,
+    joints=_NAMES,
+    ids=(1, 2, 3, 4, 5),
     count_limits=((1028, 3073), (1650, 2700), (1028, 3073), (790, 3328), (1900, 2800)),
-    zero_count=2048, rad_per_count=MX_RAD_PER_COUNT, rad_s_per_unit=MX_RAD_PER_S_PER_UNIT, max_speed=300,
-    full_range=4095, baudrate=1_000_000, native_unit="mx")
+    zero_count=2048,
+    rad_per_count=MX_RAD_PER_COUNT,
+    rad_s_per_unit=MX_RAD_PER_S_PER_UNIT,
+    max_speed=300,
+    full_range=4095,
+    baudrate=1_000_000,
+    native_unit="mx",
+)
 
 BENTO_ARM_MX2 = DynamixelProfile(
-    name="bento_mx2", servo="MX-28/MX-64/MX-106 (2.0 firmware)", protocol=2.0, joints=_NAMES, ids=BENTO_ARM.ids,
-    count_limits=BENTO_ARM.count_limits, zero_count=2048, rad_per_count=MX_RAD_PER_COUNT,
-    rad_s_per_unit=MX2_RAD_PER_S_PER_UNIT, max_speed=int(300 * MX_RAD_PER_S_PER_UNIT / MX2_RAD_PER_S_PER_UNIT),
-    full_range=4095, baudrate=1_000_000, native_unit="mx2")
+    name="bento_mx2",
+    servo="MX-28/MX-64/MX-106 (2.0 firmware)",
+    protocol=2.0,
+    joints=_NAMES,
+    ids=BENTO_ARM.ids,
+    count_limits=BENTO_ARM.count_limits,
+    zero_count=2048,
+    rad_per_count=MX_RAD_PER_COUNT,
+    rad_s_per_unit=MX2_RAD_PER_S_PER_UNIT,
+    max_speed=int(300 * MX_RAD_PER_S_PER_UNIT / MX2_RAD_PER_S_PER_UNIT),
+    full_range=4095,
+    baudrate=1_000_000,
+    native_unit="mx2",
+)
 
 PROFILES: dict[str, DynamixelProfile] = {p.name: p for p in (SMART_ARM, BENTO_ARM, BENTO_ARM_MX2)}
 
@@ -215,5 +267,7 @@ def get_profile(name: str, protocol: float | None = None) -> DynamixelProfile:
     for q in PROFILES.values():
         if q.joints == p.joints and q.count_limits == p.count_limits and q.protocol == float(protocol):
             return q
-    raise ValueError(f"profile {name!r} has no Protocol {float(protocol)} variant "
-                     f"(profiles: {', '.join(f'{k} ({v.protocol})' for k, v in PROFILES.items())})")
+    raise ValueError(
+        f"profile {name!r} has no Protocol {float(protocol)} variant "
+        f"(profiles: {', '.join(f'{k} ({v.protocol})' for k, v in PROFILES.items())})"
+    )

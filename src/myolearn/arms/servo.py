@@ -31,8 +31,9 @@ __all__ = ["JointSpec", "ServoModel", "servo_update", "servo_step"]
 
 
 @njit(cache=True)
-def servo_update(position: float, velocity: float, delayed: float, k: float, vmax: float, low: float, high: float,
-                 dt: float) -> tuple[float, float]:
+def servo_update(
+    position: float, velocity: float, delayed: float, k: float, vmax: float, low: float, high: float, dt: float
+) -> tuple[float, float]:
     """One joint over one ``dt``: its velocity lags towards the (delayed) command by ``k = 1 - exp(-dt/tau)``,
     is limited to ``+-vmax``, moves the position, which stays in ``[low, high]`` (a velocity pushing out is
     zeroed there). Returns (position, velocity) in rad and rad/s."""
@@ -63,8 +64,9 @@ def servo_step(queue, head, lag_steps, command, position, velocity, k, vmax, low
     for j in range(n):
         queue[head, j] = command[j]
     for j in range(n):
-        position[j], velocity[j] = servo_update(position[j], velocity[j], queue[(head - lag_steps[j]) % L, j], k[j],
-                                                vmax[j], low[j], high[j], dt)
+        position[j], velocity[j] = servo_update(
+            position[j], velocity[j], queue[(head - lag_steps[j]) % L, j], k[j], vmax[j], low[j], high[j], dt
+        )
     return (head + 1) % L
 
 
@@ -142,7 +144,8 @@ class ServoModel:
             j = int(np.flatnonzero(~np.isfinite(c))[0])
             raise ValueError(f"command for joint {self.joints[j].name!r} is not finite ({c[j]!r})")
         p, v = self.position.copy(), self.velocity.copy()  # new arrays each step, as callers may hold the last
-        self._head = servo_step(self._queue, self._head, self.lag_steps, c, p, v, self.k, self.vmax, self.low,
-                                self.high, self.dt)
+        self._head = servo_step(
+            self._queue, self._head, self.lag_steps, c, p, v, self.k, self.vmax, self.low, self.high, self.dt
+        )
         self.position, self.velocity = p, v
         return p

@@ -48,16 +48,37 @@ import tty
 __all__ = ["VirtualDynamixelBus", "ManualClock", "AX12", "XSERIES", "MODELS"]
 
 # control-table addresses used here: (address, size)
-AX12 = {"model": (0, 2), "id": (3, 1), "cw_limit": (6, 2), "ccw_limit": (8, 2), "torque": (24, 1),
-        "goal_position": (30, 2), "moving_speed": (32, 2), "present_position": (36, 2), "present_speed": (38, 2)}
-XSERIES = {"model": (0, 2), "id": (7, 1), "operating_mode": (11, 1), "max_position": (48, 4), "min_position": (52, 4),
-           "torque": (64, 1), "goal_velocity": (104, 4), "goal_position": (116, 4), "present_velocity": (128, 4),
-           "present_position": (132, 4)}
+AX12 = {
+    "model": (0, 2),
+    "id": (3, 1),
+    "cw_limit": (6, 2),
+    "ccw_limit": (8, 2),
+    "torque": (24, 1),
+    "goal_position": (30, 2),
+    "moving_speed": (32, 2),
+    "present_position": (36, 2),
+    "present_speed": (38, 2),
+}
+XSERIES = {
+    "model": (0, 2),
+    "id": (7, 1),
+    "operating_mode": (11, 1),
+    "max_position": (48, 4),
+    "min_position": (52, 4),
+    "torque": (64, 1),
+    "goal_velocity": (104, 4),
+    "goal_position": (116, 4),
+    "present_velocity": (128, 4),
+    "present_position": (132, 4),
+}
 _SIGNED = {"goal_velocity", "present_velocity", "goal_position", "present_position"}  # signed in the 2.0 table
 
 #: servo models: protocol, model number, largest count, degrees per count, rpm per speed unit
-MODELS = {"ax12": (1, 12, 1023, 300 / 1024, 0.111), "mx": (1, 29, 4095, 360 / 4096, 0.114),
-          "x": (2, 1020, 4095, 360 / 4096, 0.229)}
+MODELS = {
+    "ax12": (1, 12, 1023, 300 / 1024, 0.111),
+    "mx": (1, 29, 4095, 360 / 4096, 0.114),
+    "x": (2, 1020, 4095, 360 / 4096, 0.229),
+}
 
 
 class ManualClock:
@@ -106,11 +127,11 @@ class _Servo:
 
     def _get(self, name: str, signed: bool = False) -> int:
         a, n = self.spec[name]
-        return int.from_bytes(self.table[a:a + n], "little", signed=signed)
+        return int.from_bytes(self.table[a : a + n], "little", signed=signed)
 
     def _set(self, name: str, value: int, signed: bool = False) -> None:
         a, n = self.spec[name]
-        self.table[a:a + n] = int(value).to_bytes(n, "little", signed=signed)
+        self.table[a : a + n] = int(value).to_bytes(n, "little", signed=signed)
 
     def advance(self) -> None:
         now = self.clock()
@@ -158,7 +179,7 @@ def _stuff(params: bytes) -> bytes:
     out, i = bytearray(), 0
     while i < len(params):
         out.append(params[i])
-        if i >= 2 and params[i - 2:i + 1] == b"\xff\xff\xfd":
+        if i >= 2 and params[i - 2 : i + 1] == b"\xff\xff\xfd":
             out.append(0xFD)
         i += 1
     return bytes(out)
@@ -243,7 +264,7 @@ class _Engine:
             end = i + 4 + length
             if len(buf) < end:
                 return None, buf
-            body = bytes(buf[i + 2:end - 1])
+            body = bytes(buf[i + 2 : end - 1])
             if (~sum(body)) & 0xFF != buf[end - 1]:
                 return None, buf[end:]  # bad checksum: ignored, as a servo does
             return (sid, body[2], body[3:]), buf[end:]
@@ -256,9 +277,9 @@ class _Engine:
         if len(buf) < end:
             return None, buf
         crc = buf[end - 2] | buf[end - 1] << 8
-        if _crc16(bytes(buf[i:end - 2])) != crc:
+        if _crc16(bytes(buf[i : end - 2])) != crc:
             return None, buf[end:]
-        return (sid, buf[i + 7], _unstuff(bytes(buf[i + 8:end - 2]))), buf[end:]
+        return (sid, buf[i + 7], _unstuff(bytes(buf[i + 8 : end - 2]))), buf[end:]
 
     def _status(self, sid: int, params: bytes, error: int = 0) -> bytes:
         self.packets += 1
@@ -302,10 +323,10 @@ class _Engine:
                     a, n = params[0], params[1]
                 else:
                     a, n = params[0] | params[1] << 8, params[2] | params[3] << 8
-                out = self._status(t, bytes(s.table[a:a + n]))
+                out = self._status(t, bytes(s.table[a : a + n]))
             elif instr == 0x03:  # WRITE
                 a, data = (params[0], params[1:]) if self.protocol == 1 else (params[0] | params[1] << 8, params[2:])
-                s.table[a:a + len(data)] = data
+                s.table[a : a + len(data)] = data
                 self.log.append((len(self.log), self.clock(), t, a, bytes(data)))
                 out = self._status(t, b"")
             else:
@@ -326,14 +347,15 @@ class VirtualDynamixelBus:
     clock : the servos' time in seconds (default :func:`time.monotonic`; see :class:`ManualClock`).
     """
 
-    def __init__(self, protocol: int, ids, positions=None, limits=None, model: str | None = None,
-                 clock=None) -> None:
+    def __init__(self, protocol: int, ids, positions=None, limits=None, model: str | None = None, clock=None) -> None:
         if protocol not in (1, 2):
             raise ValueError(f"protocol must be 1 or 2, got {protocol}")
         model = model or ("ax12" if protocol == 1 else "x")
         if model not in MODELS or MODELS[model][0] != protocol:
-            raise ValueError(f"model {model!r} does not speak protocol {protocol} "
-                             f"(models: {', '.join(f'{k} ({v[0]})' for k, v in MODELS.items())})")
+            raise ValueError(
+                f"model {model!r} does not speak protocol {protocol} "
+                f"(models: {', '.join(f'{k} ({v[0]})' for k, v in MODELS.items())})"
+            )
         self.protocol, self.model, self.ids = protocol, model, list(ids)
         self.clock = clock or time.monotonic
         full = MODELS[model][2]
@@ -347,8 +369,9 @@ class VirtualDynamixelBus:
         ctx = multiprocessing.get_context("fork")
         self._conn, child = ctx.Pipe()
         self._lock = threading.Lock()
-        self._proc = ctx.Process(target=engine.serve, args=(master, child), daemon=True,
-                                 name=f"virtual-dynamixel-{self.port}")
+        self._proc = ctx.Process(
+            target=engine.serve, args=(master, child), daemon=True, name=f"virtual-dynamixel-{self.port}"
+        )
         self._proc.start()
         os.close(master)  # the servo process has it
         child.close()
@@ -399,7 +422,7 @@ class VirtualDynamixelBus:
                 continue
             for field, (fa, n) in spec.items():
                 if (name is None or field == name) and a <= fa and fa + n <= a + len(data):
-                    v = int.from_bytes(data[fa - a:fa - a + n], "little", signed=self._signed(field))
+                    v = int.from_bytes(data[fa - a : fa - a + n], "little", signed=self._signed(field))
                     out.append((seq, t, s, field, v))
         return out
 

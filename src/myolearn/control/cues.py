@@ -46,8 +46,13 @@ class CueSchedule:
     first : the first activity (default: the first drawn at random).
     """
 
-    def __init__(self, activities: Sequence[str], interval: float | tuple[float, float] = 10.0,
-                 seed: int | np.random.Generator = 0, first: str | None = None) -> None:
+    def __init__(
+        self,
+        activities: Sequence[str],
+        interval: float | tuple[float, float] = 10.0,
+        seed: int | np.random.Generator = 0,
+        first: str | None = None,
+    ) -> None:
         self.activities = tuple(str(a) for a in activities)
         if len(self.activities) < 2 or len(set(self.activities)) != len(self.activities):
             raise ValueError(f"a cue schedule needs at least two distinct activities, got {self.activities}")

@@ -57,8 +57,14 @@ class Demonstrator:
         hand's open fraction) and ``object`` (T,) class 1-3 hold the whole demonstration.
     """
 
-    def __init__(self, rate: float, minutes: float, seed: int, elbow: tuple[float, float] = (0.2, 1.3),
-                 control: ProportionalControl = ELBOW_CONTROL_VASAN) -> None:
+    def __init__(
+        self,
+        rate: float,
+        minutes: float,
+        seed: int,
+        elbow: tuple[float, float] = (0.2, 1.3),
+        control: ProportionalControl = ELBOW_CONTROL_VASAN,
+    ) -> None:
         rng = np.random.default_rng(seed)
         self.rate, self.dt = float(rate), 1.0 / float(rate)
         self.rest, self.up = (float(e) for e in elbow)
@@ -75,10 +81,12 @@ class Demonstrator:
                 amp = rng.uniform(0.9, 1.1)
                 top = self.rest + (self.up - self.rest) * amp
                 g = float(np.clip(grip * rng.uniform(0.85, 1.15), 0, 1))
-                for dur, e0, e1 in ((rng.uniform(0.8, 1.6), self.rest, self.rest),  # reach, rest
-                                    (rng.uniform(1.6, 2.4), self.rest, top),  # grasp and lift
-                                    (rng.uniform(0.7, 1.3), top, top),  # examine
-                                    (rng.uniform(1.6, 2.4), top, self.rest)):  # extend, drop
+                for dur, e0, e1 in (
+                    (rng.uniform(0.8, 1.6), self.rest, self.rest),  # reach, rest
+                    (rng.uniform(1.6, 2.4), self.rest, top),  # grasp and lift
+                    (rng.uniform(0.7, 1.3), top, top),  # examine
+                    (rng.uniform(1.6, 2.4), top, self.rest),
+                ):  # extend, drop
                     qe.append(_smooth(e0, e1, int(dur * self.rate)))
                     grips.append(np.full(len(qe[-1]), g))  # (a phase shorter than a step is one sample)
             qe = np.concatenate(qe)[:per_object]
@@ -86,8 +94,9 @@ class Demonstrator:
             lift = (qe - self.rest) / (self.up - self.rest)
             hand = 1.0 - (1.0 - g) * np.clip(lift / 0.15, 0.0, 1.0)
             noise = 0.02 * rng.standard_normal((2, per_object))
-            parts.append((qe, np.stack([rot * lift + noise[0], flx * lift + noise[1], hand], axis=1),
-                          np.full(per_object, obj)))
+            parts.append(
+                (qe, np.stack([rot * lift + noise[0], flx * lift + noise[1], hand], axis=1), np.full(per_object, obj))
+            )
         self.intent = np.concatenate([p[0] for p in parts])
         self.targets = np.concatenate([p[1] for p in parts])
         self.object = np.concatenate([p[2] for p in parts]).astype(np.int64)
@@ -109,8 +118,11 @@ class Demonstrator:
         t = self.k % self.T
         pc = self.control
         v_star = self.intent_v[t] + 4.0 * (self.intent[t] - elbow)
-        dd = 0.0 if abs(v_star) < 0.03 else np.sign(v_star) * (pc.threshold + min(abs(v_star), pc.max_velocity)
-                                                               / pc.gain)
+        dd = (
+            0.0
+            if abs(v_star) < 0.03
+            else np.sign(v_star) * (pc.threshold + min(abs(v_star), pc.max_velocity) / pc.gain)
+        )
         act = np.array([max(dd, 0.0), max(-dd, 0.0)]) + 0.03
         x = self._emg.samples(act, self._per)
         self._mav = 0.9 * self._mav + 0.1 * np.abs(x).mean(axis=0) / MAV_SCALE  # ~100 ms, as MAV windows

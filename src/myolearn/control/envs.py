@@ -97,8 +97,14 @@ class SmartArmEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, session=None, reward: str = "goal", trace_decay: float = 0.01, episode_steps: int = 20_000,
-                 session_seconds: float = 120.0) -> None:
+    def __init__(
+        self,
+        session=None,
+        reward: str = "goal",
+        trace_decay: float = 0.01,
+        episode_steps: int = 20_000,
+        session_seconds: float = 120.0,
+    ) -> None:
         if reward not in ("goal", "human"):
             raise ValueError(f"reward must be 'goal' or 'human', got {reward!r}")
         if not 0.0 <= trace_decay < 1.0:
@@ -270,11 +276,15 @@ class WristEnv(gym.Env):
         if a.shape != (1,) or not np.isfinite(a).all():
             raise ValueError(f"action must be one finite wrist velocity, got {action!r}")
         v_user, st = self.user_step()
-        self.arm.step([v_user[0], v_user[1], float(np.clip(a[0], self.action_space.low[0],
-                                                         self.action_space.high[0]))])
+        self.arm.step([v_user[0], v_user[1], float(np.clip(a[0], self.action_space.low[0], self.action_space.high[0]))])
         p = self.arm.servo.position
         wt = self.target(p[0], p[1])
         r = self._err(p[2], wt)
         self._t += 1
-        return self._obs(), float(r), False, self._t >= self.episode_steps, {
-            "wrist_target": wt, "cue": st.cue, "new_cue": st.new_cue}
+        return (
+            self._obs(),
+            float(r),
+            False,
+            self._t >= self.episode_steps,
+            {"wrist_target": wt, "cue": st.cue, "new_cue": st.new_cue},
+        )

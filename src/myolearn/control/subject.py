@@ -58,8 +58,9 @@ MAV_SCALE = float(np.sqrt(2 / np.pi))  # E|n| for unit Gaussian noise
 class SyntheticEMG:
     """Amplitude-modulated band-limited noise (see the module docstring)."""
 
-    def __init__(self, n_channels: int = 4, rate: float = 1000.0, seed: int = 0, sigma_0: float = 0.02,
-                 eta: float = 0.1) -> None:
+    def __init__(
+        self, n_channels: int = 4, rate: float = 1000.0, seed: int = 0, sigma_0: float = 0.02, eta: float = 0.1
+    ) -> None:
         self.n_channels, self.rate = int(n_channels), float(rate)
         self.rng = np.random.default_rng(seed)
         self.sigma_0, self.eta = float(sigma_0), float(eta)
@@ -116,8 +117,7 @@ class SplicedEMG:
         return out
 
     @classmethod
-    def from_myo_session(cls, folder, channels: dict[int, tuple[int, int]] | None = None,
-                         seed: int = 0) -> SplicedEMG:
+    def from_myo_session(cls, folder, channels: dict[int, tuple[int, int]] | None = None, seed: int = 0) -> SplicedEMG:
         """Pools from a myo_readings session folder.
 
         ``channels`` maps each subject channel to (gesture file, Myo electrode);
@@ -157,10 +157,20 @@ class Subject2013:
     Ch1/Ch2 and Ch3/Ch4 pairs).
     """
 
-    def __init__(self, dt: float = 1 / 30, emg=None, seed: int = 0, control: ProportionalControl | None = None,
-                 hand_control: ProportionalControl | None = None, cue_interval=(5.0, 15.0),
-                 reaction_median: float = 0.35, visual_delay: float = 0.15, kp: float = 4.0,
-                 motor_noise: float = 0.1, co_contraction: float = 0.03) -> None:
+    def __init__(
+        self,
+        dt: float = 1 / 30,
+        emg=None,
+        seed: int = 0,
+        control: ProportionalControl | None = None,
+        hand_control: ProportionalControl | None = None,
+        cue_interval=(5.0, 15.0),
+        reaction_median: float = 0.35,
+        visual_delay: float = 0.15,
+        kp: float = 4.0,
+        motor_noise: float = 0.1,
+        co_contraction: float = 0.03,
+    ) -> None:
         self.dt = float(dt)
         self.rng = np.random.default_rng(seed)
         self.emg = emg if emg is not None else SyntheticEMG(4, 1000.0, seed=seed + 1)
@@ -220,8 +230,16 @@ class Subject2013:
         return SubjectStep(self.emg.samples(act, max(n, 1)), act, self.cue, new)
 
 
-def session_2011(duration: float = 300.0, dt: float = 0.005, emg_rate: float = 2000.0, seed: int = 0,
-                 emg=None, interval: float = 10.0, tau: float = 0.05, mains: float = 60.0) -> Recording:
+def session_2011(
+    duration: float = 300.0,
+    dt: float = 0.005,
+    emg_rate: float = 2000.0,
+    seed: int = 0,
+    emg=None,
+    interval: float = 10.0,
+    tau: float = 0.05,
+    mains: float = 60.0,
+) -> Recording:
     """A 2011-style session: reach/relax/retract every ``interval`` s with 4-channel EMG.
 
     The activities follow a :class:`~myolearn.control.cues.CueSchedule`
@@ -241,7 +259,7 @@ def session_2011(duration: float = 300.0, dt: float = 0.005, emg_rate: float = 2
     acts = np.empty(n_raw, dtype=np.int64)
     bounds = [int(round(s * emg.rate)) for s in starts] + [n_raw]
     for k, i in enumerate(index):
-        acts[bounds[k]:bounds[k + 1]] = i
+        acts[bounds[k] : bounds[k + 1]] = i
     raw = np.empty((n_raw, 4))
     block = max(1, int(emg.rate * 0.05))
     for s in range(0, n_raw, block):
@@ -251,13 +269,18 @@ def session_2011(duration: float = 300.0, dt: float = 0.005, emg_rate: float = 2
     filt = emg_prefilter(emg.rate, 4, mains=mains)(raw)
     smooth = Smoother(4, tau=tau)(filt)
     step = int(round(dt * emg.rate))
-    sm = smooth[step - 1::step] / MAV_SCALE
-    act = acts[step - 1::step]
+    sm = smooth[step - 1 :: step] / MAV_SCALE
+    act = acts[step - 1 :: step]
     diff = differential(sm, [(0, 1), (2, 3)])  # s1 = BI - TRI, s2 = WF - WE
     tgt = np.array([ACTIVITIES_2011[names[k]][0] for k in act])
     data = np.hstack([diff, sm, tgt])
     labels = np.array([{"relax": 0, "reach": 1, "retract": 2}[names[k]] for k in act])
-    return Recording(data, ["s1", "s2", "bi", "tri", "wf", "we", "elbow_target", "wrist_target"],
-                     ["a.u."] * 6 + ["rad", "rad"], ["emg"] * 6 + ["angle", "angle"], rate=1.0 / dt,
-                     labels=labels, metadata={"source": "simulated 2011 subject", "seed": seed,
-                                              "emg": type(emg).__name__, "emg_rate": emg.rate})
+    return Recording(
+        data,
+        ["s1", "s2", "bi", "tri", "wf", "we", "elbow_target", "wrist_target"],
+        ["a.u."] * 6 + ["rad", "rad"],
+        ["emg"] * 6 + ["angle", "angle"],
+        rate=1.0 / dt,
+        labels=labels,
+        metadata={"source": "simulated 2011 subject", "seed": seed, "emg": type(emg).__name__, "emg_rate": emg.rate},
+    )

@@ -30,8 +30,7 @@ __all__ = ["WristTarget", "ELBOW_ENDPOINTS", "HAND_ENDPOINTS", "ACTIVITIES_2011"
 
 ELBOW_ENDPOINTS = {"extended": 0.035, "bent": 1.545}  # the 2013 arm's elbow limits (rad)
 HAND_ENDPOINTS = {"closed": 0.0, "open": 1.0}
-WRIST_TABLE = {("extended", "open"): -1.4, ("extended", "closed"): 0.0,
-               ("bent", "open"): 1.4, ("bent", "closed"): 0.7}
+WRIST_TABLE = {("extended", "open"): -1.4, ("extended", "closed"): 0.0, ("bent", "open"): 1.4, ("bent", "closed"): 0.7}
 
 #: name -> (elbow target, wrist target) in rad, and the active muscles (BI, TRI, WF, WE)
 ACTIVITIES_2011 = {

@@ -36,16 +36,43 @@ __all__ = ["WristActuator", "run_wrist"]
 class WristActuator:
     """The simulated wrist actuator's constants (the 2013 arm's wrist joint by default)."""
 
-    def __init__(self, dt: float = 1 / 30, delay: float = 1 / 30, tau: float = 0.05, v_max: float = 3.0,
-                 low: float = -1.824, high: float = 1.824, gain: float = 10.0) -> None:
+    def __init__(
+        self,
+        dt: float = 1 / 30,
+        delay: float = 1 / 30,
+        tau: float = 0.05,
+        v_max: float = 3.0,
+        low: float = -1.824,
+        high: float = 1.824,
+        gain: float = 10.0,
+    ) -> None:
         self.dt, self.v_max, self.low, self.high, self.gain = float(dt), float(v_max), float(low), float(high), gain
         self.delay_steps = int(round(delay / dt))
         self.k = 1.0 - np.exp(-dt / tau) if tau > 0 else 1.0
 
 
 @njit(cache=True)
-def _wrist_loop(O, w_col, target, goal, mode, learn, p, start, k, v_max, low, high, dt, gain,
-                state, queue, out_theta, out_reward, out_cmd):
+def _wrist_loop(
+    O,
+    w_col,
+    target,
+    goal,
+    mode,
+    learn,
+    p,
+    start,
+    k,
+    v_max,
+    low,
+    high,
+    dt,
+    gain,
+    state,
+    queue,
+    out_theta,
+    out_reward,
+    out_cmd,
+):
     """Steps ``start..T-1``; ``state = [theta, velocity, last reward, queue head]`` and the
     command delay line ``queue`` persist across calls, so a stopped run resumes exactly."""
     T = O.shape[0]
@@ -83,9 +110,18 @@ def _wrist_loop(O, w_col, target, goal, mode, learn, p, start, k, v_max, low, hi
     return -1, 0
 
 
-def run_wrist(O: np.ndarray, target: np.ndarray, mode: np.ndarray, *, goal: np.ndarray | None = None,
-              learner: ActorCritic | None = None, w_col: int = -1, learn: bool = True,
-              actuator: WristActuator | None = None, theta0: float = 0.0) -> dict[str, np.ndarray]:
+def run_wrist(
+    O: np.ndarray,
+    target: np.ndarray,
+    mode: np.ndarray,
+    *,
+    goal: np.ndarray | None = None,
+    learner: ActorCritic | None = None,
+    w_col: int = -1,
+    learn: bool = True,
+    actuator: WristActuator | None = None,
+    theta0: float = 0.0,
+) -> dict[str, np.ndarray]:
     """Run a wrist controller over a stream.
 
     Parameters
@@ -120,13 +156,32 @@ def run_wrist(O: np.ndarray, target: np.ndarray, mode: np.ndarray, *, goal: np.n
     start = 0
     while True:
         p = learner.kernel_args if learner is not None else _dummy_args()
-        t, s = _wrist_loop(O, int(w_col), np.ascontiguousarray(target, float), goal, mode, bool(learn), p, start,
-                           a.k, a.v_max, a.low, a.high, a.dt, float(a.gain), state, queue,
-                           out["theta"], out["reward"], out["command"])
+        t, s = _wrist_loop(
+            O,
+            int(w_col),
+            np.ascontiguousarray(target, float),
+            goal,
+            mode,
+            bool(learn),
+            p,
+            start,
+            a.k,
+            a.v_max,
+            a.low,
+            a.high,
+            a.dt,
+            float(a.gain),
+            state,
+            queue,
+            out["theta"],
+            out["reward"],
+            out["command"],
+        )
         if s == 0:
             return out
         learner.handle_status(s, O[t], f"at step {t}", row=t)  # grows the trace, or raises naming the step
         start = t
+
 
 _DUMMY = None
 
@@ -137,6 +192,13 @@ def _dummy_args():
     if _DUMMY is None:
         from ..features import TileCoder, Tiling
 
-        _DUMMY = ActorCritic(TileCoder([(0, 1)], [Tiling((0,), 2, 1)]), 1, alpha_v=0.0, alpha_mu=0.0,
-                             gamma=0.0, lambda_v=0.0, lambda_w=0.0)
+        _DUMMY = ActorCritic(
+            TileCoder([(0, 1)], [Tiling((0,), 2, 1)]),
+            1,
+            alpha_v=0.0,
+            alpha_mu=0.0,
+            gamma=0.0,
+            lambda_v=0.0,
+            lambda_w=0.0,
+        )
     return _DUMMY.kernel_args

@@ -23,8 +23,21 @@ class DenseActorCritic:
     ``(a - mu) x``, the sigma update ``[(a - mu)^2 / sigma^2 - 1] x``, sigma's exponent capped at 700, the
     gradients of the drawn (unclipped) action and the clipped one returned."""
 
-    def __init__(self, tiles: TileCoder, n_actions: int, *, alpha_v: float, alpha_w: float, gamma: float,
-                 lambda_: float, sigma_c: float, sigma_min: float, low: float, high: float, seed: int = 0) -> None:
+    def __init__(
+        self,
+        tiles: TileCoder,
+        n_actions: int,
+        *,
+        alpha_v: float,
+        alpha_w: float,
+        gamma: float,
+        lambda_: float,
+        sigma_c: float,
+        sigma_min: float,
+        low: float,
+        high: float,
+        seed: int = 0,
+    ) -> None:
         n = tiles.n_features
         self.tiles, self.A = tiles, n_actions
         self.v = np.zeros(n)

@@ -88,8 +88,18 @@ def _rate(fn: Callable[[], int]) -> float:
 
 
 def _dense_2011(tiles: TileCoder, O: np.ndarray) -> DenseActorCritic:
-    dense = DenseActorCritic(tiles, 2, alpha_v=0.1 / 101, alpha_w=0.01 / 101, gamma=0.99, lambda_=0.3,
-                             sigma_c=1023.0, sigma_min=1.0, low=-1023.0, high=1023.0)
+    dense = DenseActorCritic(
+        tiles,
+        2,
+        alpha_v=0.1 / 101,
+        alpha_w=0.01 / 101,
+        gamma=0.99,
+        lambda_=0.3,
+        sigma_c=1023.0,
+        sigma_min=1.0,
+        low=-1023.0,
+        high=1023.0,
+    )
     dense.start(O[0])
     return dense
 
@@ -134,10 +144,22 @@ def bench_ac_step(repeats: int, steps: int, baseline_steps: int) -> Figure:
         base.append(_dense_rate(dense, O, R, baseline_steps))
     med, lo, hi = _summary(ours)
     bmed = float(np.median(base))
-    return Figure("ac2011_step", "steps/s", med, lo, hi, target=100_000,
-                  baseline={"name": "dense numpy Algorithm 1 (same configuration)", "median": bmed},
-                  ratio=med / bmed, details={"features": tiles.n_features, "active": tiles.n_active,
-                                             "api": "ActorCritic.step(reward, obs)", "steps_per_repeat": steps})
+    return Figure(
+        "ac2011_step",
+        "steps/s",
+        med,
+        lo,
+        hi,
+        target=100_000,
+        baseline={"name": "dense numpy Algorithm 1 (same configuration)", "median": bmed},
+        ratio=med / bmed,
+        details={
+            "features": tiles.n_features,
+            "active": tiles.n_active,
+            "api": "ActorCritic.step(reward, obs)",
+            "steps_per_repeat": steps,
+        },
+    )
 
 
 def bench_ac_run(repeats: int, steps: int, baseline_steps: int, prefault: bool = True) -> Figure:
@@ -157,11 +179,17 @@ def bench_ac_run(repeats: int, steps: int, baseline_steps: int, prefault: bool =
         base.append(_dense_rate(dense, O, R, baseline_steps))
     med, lo, hi = _summary(ours)
     bmed = float(np.median(base))
-    return Figure("ac2011_run" if prefault else "ac2011_run_fresh_lazy", "steps/s", med, lo, hi,
-                  target=300_000 if prefault else None,
-                  baseline={"name": "dense numpy Algorithm 1 (same configuration)", "median": bmed},
-                  ratio=med / bmed, details={"api": "ActorCritic.run(observations, rewards)",
-                                             "prefault": prefault, "steps_per_repeat": steps})
+    return Figure(
+        "ac2011_run" if prefault else "ac2011_run_fresh_lazy",
+        "steps/s",
+        med,
+        lo,
+        hi,
+        target=300_000 if prefault else None,
+        baseline={"name": "dense numpy Algorithm 1 (same configuration)", "median": bmed},
+        ratio=med / bmed,
+        details={"api": "ActorCritic.run(observations, rewards)", "prefault": prefault, "steps_per_repeat": steps},
+    )
 
 
 def bench_feature_invariance(repeats: int, steps: int, prefault: bool = True) -> Figure:
@@ -181,14 +209,34 @@ def bench_feature_invariance(repeats: int, steps: int, prefault: bool = True) ->
             out.append(1e6 / _rate(lambda: len(ac.run(O, R))))
     ratios = [b / a for a, b in zip(t_small, t_large, strict=True)]
     med, lo, hi = _summary(ratios)
-    return Figure("step_cost_1e7_over_1e4" + ("" if prefault else "_fresh_lazy"), "ratio", med, lo, hi,
-                  target=1.2 if prefault else None, higher_is_better=False,
-                  details={"us_per_step_1e4": float(np.median(t_small)), "prefault": prefault,
-                           "us_per_step_1e7": float(np.median(t_large)), "steps_per_repeat": steps})
+    return Figure(
+        "step_cost_1e7_over_1e4" + ("" if prefault else "_fresh_lazy"),
+        "ratio",
+        med,
+        lo,
+        hi,
+        target=1.2 if prefault else None,
+        higher_is_better=False,
+        details={
+            "us_per_step_1e4": float(np.median(t_small)),
+            "prefault": prefault,
+            "us_per_step_1e7": float(np.median(t_large)),
+            "steps_per_repeat": steps,
+        },
+    )
 
 
-def _horde_figure(name: str, tiles: TileCoder, n_gvfs: int, gamma: float, lambda_: float, repeats: int,
-                  steps: int, target: float, baseline_learners: int = 10) -> Figure:
+def _horde_figure(
+    name: str,
+    tiles: TileCoder,
+    n_gvfs: int,
+    gamma: float,
+    lambda_: float,
+    repeats: int,
+    steps: int,
+    target: float,
+    baseline_learners: int = 10,
+) -> Figure:
     O = smooth_stream(steps + 1)
     X = tiles.indices_batch(O)
     m = tiles.n_active
@@ -196,8 +244,9 @@ def _horde_figure(name: str, tiles: TileCoder, n_gvfs: int, gamma: float, lambda
     gvfs = [GVF(f"g{i}", gamma, lambda_, 0.1 / m) for i in range(n_gvfs)]
     warm = Horde(tiles.n_features, gvfs[:1])
     warm.update(X[0], C[0, :1], X[1])
-    base_learners = [TDLambda(tiles.n_features, alpha=0.1 / m, gamma=gamma, lambda_=lambda_)
-                     for _ in range(baseline_learners)]
+    base_learners = [
+        TDLambda(tiles.n_features, alpha=0.1 / m, gamma=gamma, lambda_=lambda_) for _ in range(baseline_learners)
+    ]
     base_learners[0].update(X[0], 0.0, X[1])
     ours, base = [], []
     base_steps = max(200, steps // 20)
@@ -221,13 +270,30 @@ def _horde_figure(name: str, tiles: TileCoder, n_gvfs: int, gamma: float, lambda
         base.append(_rate(bloop) * baseline_learners / n_gvfs)  # independent learners: linear in their number
     med, lo, hi = _summary(ours)
     bmed = float(np.median(base))
-    return Figure(name, "steps/s", med, lo, hi, target=target,
-                  baseline={"name": f"{n_gvfs} independent TDLambda learners in a Python loop "
-                                    f"(measured with {baseline_learners}, scaled)", "median": bmed},
-                  ratio=med / bmed,
-                  details={"gvfs": n_gvfs, "features": tiles.n_features, "active": m, "gamma": gamma,
-                           "lambda": lambda_, "trace_rows_at_end": len(h.trace), "prefault": True,
-                           "api": "Horde.update(x, c, x_next)"})
+    return Figure(
+        name,
+        "steps/s",
+        med,
+        lo,
+        hi,
+        target=target,
+        baseline={
+            "name": f"{n_gvfs} independent TDLambda learners in a Python loop "
+            f"(measured with {baseline_learners}, scaled)",
+            "median": bmed,
+        },
+        ratio=med / bmed,
+        details={
+            "gvfs": n_gvfs,
+            "features": tiles.n_features,
+            "active": m,
+            "gamma": gamma,
+            "lambda": lambda_,
+            "trace_rows_at_end": len(h.trace),
+            "prefault": True,
+            "api": "Horde.update(x, c, x_next)",
+        },
+    )
 
 
 def bench_horde_100(repeats: int, steps: int) -> Figure:
@@ -235,8 +301,7 @@ def bench_horde_100(repeats: int, steps: int) -> Figure:
 
 
 def bench_horde_1000(repeats: int, steps: int) -> Figure:
-    return _horde_figure("horde_1000gvf_100k", pilarski2011_tiles(100_000), 1000, 0.99, 0.7, repeats,
-                         steps, 5_000)
+    return _horde_figure("horde_1000gvf_100k", pilarski2011_tiles(100_000), 1000, 0.99, 0.7, repeats, steps, 5_000)
 
 
 _MEM_SCRIPT = """
@@ -263,14 +328,27 @@ print(json.dumps({"peak_rss": int(hwm[1]) * 1024, "weights": weights}))
 
 
 def bench_memory(kind: str, steps: int) -> Figure:
-    out = subprocess.run([sys.executable, "-c", _MEM_SCRIPT, kind, str(steps)], capture_output=True, text=True,
-                         check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", _MEM_SCRIPT, kind, str(steps)], capture_output=True, text=True, check=True
+    )
     r = json.loads(out.stdout.strip().splitlines()[-1])
     limit = 1.2 * r["weights"] + 100e6
     peak = float(r["peak_rss"])
-    return Figure(f"memory_{kind}", "bytes", peak, peak, peak, target=limit, higher_is_better=False,
-                  details={"weight_bytes": r["weights"], "limit": "1.2 x weight bytes + 100 MB",
-                           "peak_over_weights": peak / r["weights"], "steps": steps})
+    return Figure(
+        f"memory_{kind}",
+        "bytes",
+        peak,
+        peak,
+        peak,
+        target=limit,
+        higher_is_better=False,
+        details={
+            "weight_bytes": r["weights"],
+            "limit": "1.2 x weight bytes + 100 MB",
+            "peak_over_weights": peak / r["weights"],
+            "steps": steps,
+        },
+    )
 
 
 # ---------------------------------------------------------------------------- driver
@@ -288,8 +366,10 @@ def run_benchmarks(quick: bool = False, only: list[str] | None = None, progress:
         ("horde_1000gvf_100k", lambda: bench_horde_1000(rep, s // 20)),
         ("loop200hz_p99_jitter_idle", lambda: _loop().bench_loop(3.0 if quick else 20.0, busy=False)),
         ("loop200hz_p99_jitter_busy", lambda: _loop().bench_loop(3.0 if quick else 20.0, busy=True)),
-        ("recording_200hz_camera_30fps_overruns",
-         lambda: _loop().bench_recording(3.0 if quick else 20.0, 2 if quick else 5)),
+        (
+            "recording_200hz_camera_30fps_overruns",
+            lambda: _loop().bench_recording(3.0 if quick else 20.0, 2 if quick else 5),
+        ),
         ("memory_ac2011", lambda: bench_memory("ac2011", s)),
         ("memory_horde100", lambda: bench_memory("horde100", s // 5)),
         *_live_plan(quick),
@@ -303,6 +383,7 @@ def run_benchmarks(quick: bool = False, only: list[str] | None = None, progress:
     figures = []
     try:
         from tqdm import tqdm
+
         it = tqdm(plan, desc="bench", unit="figure", disable=not progress)
     except ImportError:  # pragma: no cover
         it = plan
@@ -345,9 +426,12 @@ def _live_plan(quick: bool) -> list[tuple[str, Callable[[], Figure]]]:
 
         return bench_console(3.0 if quick else 20.0, 2 if quick else 3)
 
-    return [*((f"live_{n.replace('/', '_')}_p99_lateness", preset(n)) for n in PRESETS),
-            ("live_press_latency_200hz", press), ("live_soak_rss_growth", soak),
-            ("console_200hz_p99_lateness_delta", console)]
+    return [
+        *((f"live_{n.replace('/', '_')}_p99_lateness", preset(n)) for n in PRESETS),
+        ("live_press_latency_200hz", press),
+        ("live_soak_rss_growth", soak),
+        ("console_200hz_p99_lateness_delta", console),
+    ]
 
 
 def _sweep_plan(quick: bool) -> list[tuple[str, Callable[[], Figure]]]:

@@ -37,8 +37,15 @@ from .bench import Figure
 __all__ = ["bench_console", "CHROMIUM", "CHROMIUM_ARGS"]
 
 CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+CHROMIUM_ARGS = [
+    "--headless=new",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
 _PRESET = "pilarski2011/human"
 
 
@@ -62,10 +69,18 @@ def _run(seconds: float, cpu: int | None, hooks: list) -> dict[str, Any]:
         warnings.simplefilter("ignore", RuntimeWarning)
         r = run_live(cfg, hooks=hooks, echo=lambda s: None)
     s = r.summary
-    return {"p99_ms": s["lateness_p99_ms"], "p50_ms": s["lateness_p50_ms"], "max_ms": s["lateness_max_ms"],
-            "overruns": s["overruns"], "late_wait_overruns": s["late_wait_overruns"], "missed": s["missed"],
-            "steps": s["steps"], "realtime": s["realtime"], "cpu_fraction": s["cpu_fraction"],
-            "stopped_by": r.stopped_by}
+    return {
+        "p99_ms": s["lateness_p99_ms"],
+        "p50_ms": s["lateness_p50_ms"],
+        "max_ms": s["lateness_max_ms"],
+        "overruns": s["overruns"],
+        "late_wait_overruns": s["late_wait_overruns"],
+        "missed": s["missed"],
+        "steps": s["steps"],
+        "realtime": s["realtime"],
+        "cpu_fraction": s["cpu_fraction"],
+        "stopped_by": r.stopped_by,
+    }
 
 
 def _children(pid: int) -> dict[int, list[int]]:
@@ -143,8 +158,9 @@ class _Pages:
             self._pw.stop()
 
 
-def _console_run(pages: _Pages, seconds: float, cpu: int | None, others: list[int] | None,
-                 freeze: bool = False) -> dict[str, Any]:
+def _console_run(
+    pages: _Pages, seconds: float, cpu: int | None, others: list[int] | None, freeze: bool = False
+) -> dict[str, Any]:
     """One run with the console and two pages (``freeze``: the second page's renderer stopped meanwhile)."""
     from ..web import ConsoleHook
 
@@ -168,12 +184,16 @@ def _console_run(pages: _Pages, seconds: float, cpu: int | None, others: list[in
         hook.close()
     server = stats.get("server") or {}
     clients = sorted(server.get("clients", []) + server.get("closed_clients", []), key=lambda c: c["id"])
-    out.update(pages=[{k: c[k] for k in ("sent_frames", "dropped_frames", "dropped_notes", "queued")}
-                      for c in clients],
-               frames=server.get("frames"), dropped_frames=server.get("dropped_frames"),
-               dropped_notes=server.get("dropped_notes"), refused=server.get("bad_total"),
-               ws_refused=server.get("ws_refused"), rows_dropped=stats.get("rows_dropped"),
-               messages_dropped=stats.get("messages_dropped"))
+    out.update(
+        pages=[{k: c[k] for k in ("sent_frames", "dropped_frames", "dropped_notes", "queued")} for c in clients],
+        frames=server.get("frames"),
+        dropped_frames=server.get("dropped_frames"),
+        dropped_notes=server.get("dropped_notes"),
+        refused=server.get("bad_total"),
+        ws_refused=server.get("ws_refused"),
+        rows_dropped=stats.get("rows_dropped"),
+        messages_dropped=stats.get("messages_dropped"),
+    )
     if not freeze:  # both pages drew what they got
         out["page_frames"] = [p.evaluate("() => window.__console.frames") for p, _ in opened]
     else:
@@ -199,21 +219,36 @@ def bench_console(seconds: float, repeats: int) -> Figure:
     a = np.array([r["p99_ms"] for r in with_console])
     b = np.array([r["p99_ms"] for r in without])
     diff = a - b
-    return Figure("console_200hz_p99_lateness_delta", "ms", float(np.median(a) - np.median(b)), float(diff.min()),
-                  float(diff.max()), target=0.2, higher_is_better=False,
-                  baseline={"name": "the same run without the console (p99 lateness, ms, median)",
-                            "median": float(np.median(b))},
-                  details={"preset": _PRESET, "rate_hz": 200.0, "seconds": seconds, "repeats": repeats,
-                           "loop": _loop(cpu), "console_and_chromium_cpus": others,
-                           "median_is": "median p99 with the console and two pages - median p99 without",
-                           "min_is": "the smallest difference of an interleaved pair",
-                           "max_is": "the largest difference of an interleaved pair",
-                           "p99_ms_with_console": a.tolist(), "p99_ms_without": b.tolist(),
-                           "overruns_with_console": [r["overruns"] for r in with_console],
-                           "overruns_without": [r["overruns"] for r in without],
-                           "late_wait_overruns_with_console": [r["late_wait_overruns"] for r in with_console],
-                           "late_wait_overruns_without": [r["late_wait_overruns"] for r in without],
-                           "dropped_frames": [r["dropped_frames"] for r in with_console],
-                           "refused": [r["refused"] for r in with_console],
-                           "runs_with_console": with_console, "runs_without": without, "frozen": frozen,
-                           "when": time.strftime("%Y-%m-%d %H:%M:%S")})
+    return Figure(
+        "console_200hz_p99_lateness_delta",
+        "ms",
+        float(np.median(a) - np.median(b)),
+        float(diff.min()),
+        float(diff.max()),
+        target=0.2,
+        higher_is_better=False,
+        baseline={"name": "the same run without the console (p99 lateness, ms, median)", "median": float(np.median(b))},
+        details={
+            "preset": _PRESET,
+            "rate_hz": 200.0,
+            "seconds": seconds,
+            "repeats": repeats,
+            "loop": _loop(cpu),
+            "console_and_chromium_cpus": others,
+            "median_is": "median p99 with the console and two pages - median p99 without",
+            "min_is": "the smallest difference of an interleaved pair",
+            "max_is": "the largest difference of an interleaved pair",
+            "p99_ms_with_console": a.tolist(),
+            "p99_ms_without": b.tolist(),
+            "overruns_with_console": [r["overruns"] for r in with_console],
+            "overruns_without": [r["overruns"] for r in without],
+            "late_wait_overruns_with_console": [r["late_wait_overruns"] for r in with_console],
+            "late_wait_overruns_without": [r["late_wait_overruns"] for r in without],
+            "dropped_frames": [r["dropped_frames"] for r in with_console],
+            "refused": [r["refused"] for r in with_console],
+            "runs_with_console": with_console,
+            "runs_without": without,
+            "frozen": frozen,
+            "when": time.strftime("%Y-%m-%d %H:%M:%S"),
+        },
+    )

@@ -63,18 +63,40 @@ def bench_preset(name: str, seconds: float) -> Figure:
     """One preset at its rate with recording on (see the module docstring)."""
     p = PRESETS[name]
     with tempfile.TemporaryDirectory(prefix="myolearn-bench-") as tmp:
-        cfg = {"preset": name, "duration": seconds, "console": {"enabled": False}, "loop": _lab_loop(p.rate),
-               "record": {"path": str(Path(tmp) / "rec")}}
+        cfg = {
+            "preset": name,
+            "duration": seconds,
+            "console": {"enabled": False},
+            "loop": _lab_loop(p.rate),
+            "record": {"path": str(Path(tmp) / "rec")},
+        }
         r = _quiet_run(cfg)
         s = r.summary
         size = sum(f.stat().st_size for f in (Path(tmp) / "rec").rglob("*") if f.is_file())
-    return Figure(f"live_{name.replace('/', '_')}_p99_lateness", "ms", s["lateness_p99_ms"], s["lateness_p50_ms"],
-                  s["lateness_max_ms"], target=1.0, higher_is_better=False,
-                  details={"preset": name, "rate_hz": p.rate, "seconds": seconds, "steps": s["steps"],
-                           "overruns": s["overruns"], "late_wait_overruns": s["late_wait_overruns"],
-                           "missed": s["missed"], "cpu_fraction": s["cpu_fraction"], "realtime": s["realtime"],
-                           "stopped_by": r.stopped_by, "recorded_bytes": size,
-                           "min_is": "p50 lateness", "loop": cfg["loop"]})
+    return Figure(
+        f"live_{name.replace('/', '_')}_p99_lateness",
+        "ms",
+        s["lateness_p99_ms"],
+        s["lateness_p50_ms"],
+        s["lateness_max_ms"],
+        target=1.0,
+        higher_is_better=False,
+        details={
+            "preset": name,
+            "rate_hz": p.rate,
+            "seconds": seconds,
+            "steps": s["steps"],
+            "overruns": s["overruns"],
+            "late_wait_overruns": s["late_wait_overruns"],
+            "missed": s["missed"],
+            "cpu_fraction": s["cpu_fraction"],
+            "realtime": s["realtime"],
+            "stopped_by": r.stopped_by,
+            "recorded_bytes": size,
+            "min_is": "p50 lateness",
+            "loop": cfg["loop"],
+        },
+    )
 
 
 def bench_press_latency(presses: int) -> Figure:
@@ -102,18 +124,35 @@ def bench_press_latency(presses: int) -> Figure:
     th = threading.Thread(target=press, daemon=True)
     th.start()
     seconds = 2.0 + presses * 0.1 + 2.0
-    cfg = {"preset": "pilarski2011/human", "duration": seconds, "console": {"enabled": False},
-           "loop": _lab_loop(200.0), "reward": {"kind": "human", "markers": {"name": name, "type": None}}}
+    cfg = {
+        "preset": "pilarski2011/human",
+        "duration": seconds,
+        "console": {"enabled": False},
+        "loop": _lab_loop(200.0),
+        "reward": {"kind": "human", "markers": {"name": name, "type": None}},
+    }
     r = _quiet_run(cfg, hooks=[Ready()])
     th.join()
     nan = float("nan")
     lat = r.summary.get("press_latency_ms", {})
     n = lat.get("n", 0)
-    return Figure("live_press_latency_200hz", "ms", lat.get("median", nan), lat.get("min", nan), lat.get("max", nan),
-                  target=5.0, higher_is_better=False,
-                  details={"presses_sent": presses, "presses_received": n, "period_ms": 5.0,
-                           "overruns": r.summary["overruns"], "late_wait_overruns": r.summary["late_wait_overruns"],
-                           "max_is": "the largest latency; the target is one period"})
+    return Figure(
+        "live_press_latency_200hz",
+        "ms",
+        lat.get("median", nan),
+        lat.get("min", nan),
+        lat.get("max", nan),
+        target=5.0,
+        higher_is_better=False,
+        details={
+            "presses_sent": presses,
+            "presses_received": n,
+            "period_ms": 5.0,
+            "overruns": r.summary["overruns"],
+            "late_wait_overruns": r.summary["late_wait_overruns"],
+            "max_is": "the largest latency; the target is one period",
+        },
+    )
 
 
 _SOAK = r"""
@@ -142,8 +181,12 @@ print(json.dumps({"summary": r.summary, "rss": rss}, default=str))
 
 def bench_soak(seconds: float) -> Figure:
     """Resident memory growth after the first minute of a long Direct W-Predictive session (module docstring)."""
-    p = subprocess.run([sys.executable, "-c", _SOAK, str(seconds), json.dumps(_lab_loop(30.0))],
-                       capture_output=True, text=True, timeout=seconds * 3 + 300)
+    p = subprocess.run(
+        [sys.executable, "-c", _SOAK, str(seconds), json.dumps(_lab_loop(30.0))],
+        capture_output=True,
+        text=True,
+        timeout=seconds * 3 + 300,
+    )
     if p.returncode != 0:
         raise RuntimeError(f"the soak run failed: {p.stderr.strip()[-2000:]}")
     out = json.loads(p.stdout.strip().splitlines()[-1])
@@ -153,11 +196,27 @@ def bench_soak(seconds: float) -> Figure:
     growth = float(after[-1] - after[0]) if len(after) > 1 else float("nan")
     peak = float(after.max() - after[0]) if len(after) > 1 else float("nan")
     s = out["summary"]
-    return Figure("live_soak_rss_growth", "MB", growth, float(after.min() - after[0]), peak, target=5.0,
-                  higher_is_better=False,
-                  details={"preset": "pilarski2013/direct-w-predictive", "seconds": seconds, "settle_s": settle,
-                           "rss_start_mb": float(rss[0]), "rss_after_settle_mb": float(after[0]),
-                           "rss_end_mb": float(rss[-1]), "steps": s["steps"], "overruns": s["overruns"],
-                           "late_wait_overruns": s["late_wait_overruns"], "missed": s["missed"],
-                           "lateness_p99_ms": s["lateness_p99_ms"], "stopped_by": s["stopped_by"],
-                           "median_is": "growth from the end of the settling minute to the end; max: its peak"})
+    return Figure(
+        "live_soak_rss_growth",
+        "MB",
+        growth,
+        float(after.min() - after[0]),
+        peak,
+        target=5.0,
+        higher_is_better=False,
+        details={
+            "preset": "pilarski2013/direct-w-predictive",
+            "seconds": seconds,
+            "settle_s": settle,
+            "rss_start_mb": float(rss[0]),
+            "rss_after_settle_mb": float(after[0]),
+            "rss_end_mb": float(rss[-1]),
+            "steps": s["steps"],
+            "overruns": s["overruns"],
+            "late_wait_overruns": s["late_wait_overruns"],
+            "missed": s["missed"],
+            "lateness_p99_ms": s["lateness_p99_ms"],
+            "stopped_by": s["stopped_by"],
+            "median_is": "growth from the end of the settling minute to the end; max: its peak",
+        },
+    )

@@ -59,18 +59,32 @@ def bench_loop(seconds: float, busy: bool) -> Figure:
         if spinner is not None:
             spinner.terminate()
     s = stats.summary()
-    return Figure("loop200hz_p99_jitter_" + ("busy" if busy else "idle"), "ms", s["lateness_p99_ms"],
-                  float(np.min(stats.lateness)) * 1e3, s["lateness_max_ms"], target=None if busy else 1.0,
-                  higher_is_better=False,
-                  details={"steps": stats.steps, "overruns": stats.overruns, "missed": stats.missed,
-                           "late_waits": stats.late_waits, "late_wait_overruns": stats.late_wait_overruns,
-                           "watchdog_stop": stats.stopped_by, "latency_p50_ms": s["latency_p50_ms"],
-                           "latency_p99_ms": s["latency_p99_ms"], "latency_max_ms": s["latency_max_ms"],
-                           "other_core": "busy" if busy else "idle"})
+    return Figure(
+        "loop200hz_p99_jitter_" + ("busy" if busy else "idle"),
+        "ms",
+        s["lateness_p99_ms"],
+        float(np.min(stats.lateness)) * 1e3,
+        s["lateness_max_ms"],
+        target=None if busy else 1.0,
+        higher_is_better=False,
+        details={
+            "steps": stats.steps,
+            "overruns": stats.overruns,
+            "missed": stats.missed,
+            "late_waits": stats.late_waits,
+            "late_wait_overruns": stats.late_wait_overruns,
+            "watchdog_stop": stats.stopped_by,
+            "latency_p50_ms": s["latency_p50_ms"],
+            "latency_p99_ms": s["latency_p99_ms"],
+            "latency_max_ms": s["latency_max_ms"],
+            "other_core": "busy" if busy else "idle",
+        },
+    )
 
 
-def _recording_run(setup: tuple, folder: Path | None, seconds: float, realtime: bool,
-                   pinned: bool, spin: float = 0.0) -> dict[str, Any]:
+def _recording_run(
+    setup: tuple, folder: Path | None, seconds: float, realtime: bool, pinned: bool, spin: float = 0.0
+) -> dict[str, Any]:
     """One 200 Hz run of the 2011 learner and the Smart Arm, recording its streams and a camera into
     ``folder`` (None: no recording).
 
@@ -87,12 +101,17 @@ def _recording_run(setup: tuple, folder: Path | None, seconds: float, realtime: 
     pin = pinned and len(cpus) >= 2
     rec = None
     if folder is not None:
-        rec = Recorder(folder, metadata={"bench": "recording"}, writer="process",
-                       writer_cpus=cpus[:-1] if pin else None)
-        for topic, kind, labels in (("/emg", "array", ["s1", "s2"]), ("/targets", "array", ["elbow", "wrist"]),
-                                    ("/arm/joint_states", "joint_state", None),
-                                    ("/command", "array", ["e", "w"]), ("/reward", "array", ["r"]),
-                                    ("/camera", "image", None)):
+        rec = Recorder(
+            folder, metadata={"bench": "recording"}, writer="process", writer_cpus=cpus[:-1] if pin else None
+        )
+        for topic, kind, labels in (
+            ("/emg", "array", ["s1", "s2"]),
+            ("/targets", "array", ["elbow", "wrist"]),
+            ("/arm/joint_states", "joint_state", None),
+            ("/command", "array", ["e", "w"]),
+            ("/reward", "array", ["r"]),
+            ("/camera", "image", None),
+        ):
             rec.add_stream(topic, kind, labels)
         rec.image("/camera", 0.0, frame)  # warm the writer
         rec.flush()
@@ -120,23 +139,35 @@ def _recording_run(setup: tuple, folder: Path | None, seconds: float, realtime: 
     w0 = _process_faults_and_cpu(rec.writer_pid) if rec is not None else None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # realtime refused: reported in the details
-        stats = FixedRateLoop(200.0, step, watchdog_periods=20, realtime=realtime,
-                              cpu=cpus[-1] if pin else None, spin=spin).run(duration=seconds)
+        stats = FixedRateLoop(
+            200.0, step, watchdog_periods=20, realtime=realtime, cpu=cpus[-1] if pin else None, spin=spin
+        ).run(duration=seconds)
     steal = _steal_seconds() - steal0
     sm = stats.summary()
-    out = {"overruns": stats.overruns, "steps": stats.steps, "realtime": stats.realtime, "pinned": pin,
-           "spin_ms": spin * 1e3, "loop_cpu_fraction": round(stats.cpu_fraction, 3),
-           "late_waits": stats.late_waits, "late_wait_overruns": stats.late_wait_overruns,
-           "vm_steal_s": round(steal, 3) if steal == steal else None,
-           "lateness_p99_ms": sm["lateness_p99_ms"], "lateness_max_ms": sm["lateness_max_ms"],
-           "latency_p99_ms": sm["latency_p99_ms"], "latency_max_ms": sm["latency_max_ms"],
-           "watchdog_stop": stats.stopped_by}
+    out = {
+        "overruns": stats.overruns,
+        "steps": stats.steps,
+        "realtime": stats.realtime,
+        "pinned": pin,
+        "spin_ms": spin * 1e3,
+        "loop_cpu_fraction": round(stats.cpu_fraction, 3),
+        "late_waits": stats.late_waits,
+        "late_wait_overruns": stats.late_wait_overruns,
+        "vm_steal_s": round(steal, 3) if steal == steal else None,
+        "lateness_p99_ms": sm["lateness_p99_ms"],
+        "lateness_max_ms": sm["lateness_max_ms"],
+        "latency_p99_ms": sm["latency_p99_ms"],
+        "latency_max_ms": sm["latency_max_ms"],
+        "watchdog_stop": stats.stopped_by,
+    }
     if rec is not None:
         rec.flush()
         w1 = _process_faults_and_cpu(rec.writer_pid)
         if w0 is not None and w1 is not None:
-            out.update(writer_faults_per_s=round((w1[0] - w0[0]) / stats.wall_time),
-                       writer_cpu_fraction=round((w1[1] - w0[1]) / stats.wall_time, 3))
+            out.update(
+                writer_faults_per_s=round((w1[0] - w0[0]) / stats.wall_time),
+                writer_cpu_fraction=round((w1[1] - w0[1]) / stats.wall_time, 3),
+            )
         rec.close()
         size = sum(f.stat().st_size for f in folder.rglob("*.mcap"))
         out.update(frames=frames, messages_written=rec.messages, buffer_waits=rec.waits, MB_per_s=size / 1e6 / seconds)
@@ -194,9 +225,12 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
     from ..arms import SmartArm
     from ..io.rosbag import Playback
 
-    setup = (pilarski2011_learner(pilarski2011_tiles(), prefault=True),  # real time: no page faults in steps
-             SmartArm(dt=0.005), smooth_stream(int(seconds * 200) + 2),
-             np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8))
+    setup = (
+        pilarski2011_learner(pilarski2011_tiles(), prefault=True),  # real time: no page faults in steps
+        SmartArm(dt=0.005),
+        smooth_stream(int(seconds * 200) + 2),
+        np.random.default_rng(0).integers(0, 255, (480, 640, 3), dtype=np.uint8),
+    )
     spin = 0.0035  # of the 5 ms period: the loop's CPU stays under the kernel's 95 % limit for SCHED_FIFO
     labs, bases, sleeping = [], [], []
     recorded: list[tuple[Path, dict[str, Any]]] = []  # read back after all runs
@@ -216,18 +250,29 @@ def bench_recording(seconds: float, repeats: int) -> Figure:
             r["messages_read_back"] = sum(1 for _ in Playback(folder))
     n = [float(r["overruns"]) for r in labs]
     b = float(np.median([r["overruns"] for r in bases]))
-    return Figure("recording_200hz_camera_30fps_overruns", "overruns", float(np.median(n)), min(n), max(n),
-                  target=0.0, higher_is_better=False,
-                  baseline={"name": "the same loop without recording (overruns)", "median": b},
-                  details={"runs": labs, "without_recording": bases, "sleeping_loop": sleeping,
-                           "defaults": default,
-                           "overruns_per_run": [r["overruns"] for r in labs],
-                           "overruns_per_run_without_recording": [r["overruns"] for r in bases],
-                           "overruns_per_run_sleeping_loop": [r["overruns"] for r in sleeping],
-                           "late_wait_overruns_per_run": [r["late_wait_overruns"] for r in labs],
-                           "late_wait_overruns_per_run_sleeping_loop": [r["late_wait_overruns"] for r in sleeping],
-                           "vm_steal_s_per_run": [r["vm_steal_s"] for r in labs],
-                           "writer_faults_per_s_per_run": [r.get("writer_faults_per_s") for r in labs]})
+    return Figure(
+        "recording_200hz_camera_30fps_overruns",
+        "overruns",
+        float(np.median(n)),
+        min(n),
+        max(n),
+        target=0.0,
+        higher_is_better=False,
+        baseline={"name": "the same loop without recording (overruns)", "median": b},
+        details={
+            "runs": labs,
+            "without_recording": bases,
+            "sleeping_loop": sleeping,
+            "defaults": default,
+            "overruns_per_run": [r["overruns"] for r in labs],
+            "overruns_per_run_without_recording": [r["overruns"] for r in bases],
+            "overruns_per_run_sleeping_loop": [r["overruns"] for r in sleeping],
+            "late_wait_overruns_per_run": [r["late_wait_overruns"] for r in labs],
+            "late_wait_overruns_per_run_sleeping_loop": [r["late_wait_overruns"] for r in sleeping],
+            "vm_steal_s_per_run": [r["vm_steal_s"] for r in labs],
+            "writer_faults_per_s_per_run": [r.get("writer_faults_per_s") for r in labs],
+        },
+    )
 
 
 def _spin(seconds: float) -> None:

@@ -41,8 +41,13 @@ __all__ = ["bench_sweep", "sweep_plan", "short_spec", "SHORT", "TARGET"]
 #: a short 2013 run: the quick protocol (8 min of learning at 30 Hz, 1.5 offline passes) with one trial
 SHORT: dict[str, Any] = {"trials": 1}
 #: a minute of learning (the quick figures' runs and Ray's warm-up)
-_TINY: dict[str, Any] = {"learning_min": 1.0, "prelearning_min": 0.2, "offline_passes": 0.2, "last_steps": 300,
-                         "bin_steps": 50}
+_TINY: dict[str, Any] = {
+    "learning_min": 1.0,
+    "prelearning_min": 0.2,
+    "offline_passes": 0.2,
+    "last_steps": 300,
+    "bin_steps": 50,
+}
 #: two workers' wall time over one's, at most (the issue's target on 2 cores)
 TARGET = 0.55
 
@@ -55,8 +60,13 @@ def short_spec(runs: int, config: dict[str, Any] | None = None) -> dict[str, Any
     cfg = dict(SHORT if config is None else config)
     if "readings" in EXPERIMENTS["pilarski2013"].config.model_fields:
         cfg.setdefault("readings", [])
-    return {"experiment": "pilarski2013", "name": f"bench: {runs} short runs", "base": "quick", "config": cfg,
-            "seeds": runs}
+    return {
+        "experiment": "pilarski2013",
+        "name": f"bench: {runs} short runs",
+        "base": "quick",
+        "config": cfg,
+        "seeds": runs,
+    }
 
 
 def _timed(spec: dict[str, Any], root: Path, name: str, workers: int, ray: str | None) -> tuple[Any, float]:
@@ -71,13 +81,15 @@ def _timed(spec: dict[str, Any], root: Path, name: str, workers: int, ray: str |
     errors = [r["error"] for r in rows if r["status"] != "ok"]
     shutil.rmtree(out, ignore_errors=True)
     if errors:
-        raise RuntimeError(f"bench_sweep: {len(errors)} of the {res.total} runs failed on {res.backend}, the first: "
-                           f"{errors[0]}")
+        raise RuntimeError(
+            f"bench_sweep: {len(errors)} of the {res.total} runs failed on {res.backend}, the first: {errors[0]}"
+        )
     return res, runs_s
 
 
-def bench_sweep(backend: Literal["pool", "ray"] = "pool", runs: int = 8, repeats: int = 1,
-                config: dict[str, Any] | None = None) -> Figure:
+def bench_sweep(
+    backend: Literal["pool", "ray"] = "pool", runs: int = 8, repeats: int = 1, config: dict[str, Any] | None = None
+) -> Figure:
     """Two workers' wall time over one worker's for ``runs`` short 2013 runs (see the module docstring)."""
     if runs < 2 or repeats < 1:
         raise ValueError(f"bench_sweep: runs must be >= 2 and repeats >= 1, got {runs} and {repeats}")
@@ -120,17 +132,32 @@ def bench_sweep(backend: Literal["pool", "ray"] = "pool", runs: int = 8, repeats
             ray.shutdown()
     ratios = [b / a for a, b in zip(one, two, strict=True)]
     two_w = [v for k, v in peaks.items() if k.startswith("2w/")]
-    return Figure(f"sweep_2013_{runs}runs_2workers_over_1_{backend}", "ratio", statistics.median(ratios),
-                  min(ratios), max(ratios), target=TARGET, higher_is_better=False,
-                  details={"backend": "local pool" if backend == "pool" else "Ray, a local cluster of 2 CPUs",
-                           "runs": runs, "repeats": repeats, "config": spec["config"], "base": "quick",
-                           "one_worker_s": one, "two_workers_s": two,
-                           "runs_own_s": run_s, "cpus": os.cpu_count(),
-                           "peak_rss_mb_per_worker": peaks,
-                           "peak_rss_mb_max": max(two_w) if two_w else None,
-                           "load_average_1_5_15": list(load) if load else None,
-                           "timed": "run_sweep's wall time, worker start included" if backend == "pool" else
-                           "run_sweep's wall time on a running cluster whose workers ran a warm-up sweep"})
+    return Figure(
+        f"sweep_2013_{runs}runs_2workers_over_1_{backend}",
+        "ratio",
+        statistics.median(ratios),
+        min(ratios),
+        max(ratios),
+        target=TARGET,
+        higher_is_better=False,
+        details={
+            "backend": "local pool" if backend == "pool" else "Ray, a local cluster of 2 CPUs",
+            "runs": runs,
+            "repeats": repeats,
+            "config": spec["config"],
+            "base": "quick",
+            "one_worker_s": one,
+            "two_workers_s": two,
+            "runs_own_s": run_s,
+            "cpus": os.cpu_count(),
+            "peak_rss_mb_per_worker": peaks,
+            "peak_rss_mb_max": max(two_w) if two_w else None,
+            "load_average_1_5_15": list(load) if load else None,
+            "timed": "run_sweep's wall time, worker start included"
+            if backend == "pool"
+            else "run_sweep's wall time on a running cluster whose workers ran a warm-up sweep",
+        },
+    )
 
 
 def sweep_plan(quick: bool) -> list[tuple[str, Callable[[], Figure]]]:
@@ -139,7 +166,8 @@ def sweep_plan(quick: bool) -> list[tuple[str, Callable[[], Figure]]]:
     runs = 4 if quick else 8
     config = {**SHORT, **_TINY} if quick else None
     plan: list[tuple[str, Callable[[], Figure]]] = [
-        (f"sweep_2013_{runs}runs_2workers_over_1_pool", lambda: bench_sweep("pool", runs, config=config))]
+        (f"sweep_2013_{runs}runs_2workers_over_1_pool", lambda: bench_sweep("pool", runs, config=config))
+    ]
     if importlib.util.find_spec("ray") is not None:
         plan.append((f"sweep_2013_{runs}runs_2workers_over_1_ray", lambda: bench_sweep("ray", runs, config=config)))
     return plan

@@ -50,8 +50,9 @@ __all__ = ["LiveConfig", "load_live_config", "build_session", "run_live", "PRESE
 
 PRESET_NAMES = tuple(PRESETS)
 PresetName = Literal[PRESET_NAMES]  # type: ignore[valid-type]
-ControllerOptions = Annotated[Controller2011Options | Controller2013Options | ControllerVasanOptions,
-                              Field(discriminator="kind")]
+ControllerOptions = Annotated[
+    Controller2011Options | Controller2013Options | ControllerVasanOptions, Field(discriminator="kind")
+]
 _REWARDS = {"pilarski2011": ("goal", "human"), "pilarski2013": ("error",), "vasan2017": ("none",)}
 
 
@@ -64,8 +65,9 @@ class LiveConfig(ConfigModel):
 
     preset: PresetName = "pilarski2011/goal"
     duration: float | None = Field(None, gt=0, description="s of session time; None: until stopped")
-    rate: float | None = Field(None, ge=30, le=1000, description="Hz; None: the preset's (2011: 200, 2013: 30, "
-                                                                 "Vasan: 100)")
+    rate: float | None = Field(
+        None, ge=30, le=1000, description="Hz; None: the preset's (2011: 200, 2013: 30, Vasan: 100)"
+    )
     input: InputConfig = SimulatedInput()
     camera: CameraConfig | None = None
     arm: ArmConfig = SimulatedArmConfig()
@@ -115,8 +117,9 @@ class LiveConfig(ConfigModel):
     def _reward_family(cls, v, info: ValidationInfo):
         p = PRESETS.get(info.data.get("preset", ""))
         if p is not None and v is not None and v.kind not in _REWARDS[p.family]:
-            raise ValueError(f"the preset {p.name} takes a {' or '.join(map(repr, _REWARDS[p.family]))} reward, "
-                             f"not {v.kind!r}")
+            raise ValueError(
+                f"the preset {p.name} takes a {' or '.join(map(repr, _REWARDS[p.family]))} reward, not {v.kind!r}"
+            )
         return v
 
     @field_validator("arm")
@@ -145,8 +148,10 @@ class LiveConfig(ConfigModel):
         if rate * speed > 10_000:
             raise ValueError(f"rate x speed = {rate * speed:g} steps/s is more than the loop's 10,000")
         if v.realtime is True and v.spin_seconds >= 1.0 / (rate * speed):
-            raise ValueError("'realtime' and 'spin': the kernel stops a SCHED_FIFO loop that never sleeps for 50 ms "
-                             "of every second; spin with \"realtime\": false, or for part of the period")
+            raise ValueError(
+                "'realtime' and 'spin': the kernel stops a SCHED_FIFO loop that never sleeps for 50 ms "
+                'of every second; spin with "realtime": false, or for part of the period'
+            )
         return v
 
     @property
@@ -175,7 +180,7 @@ def _checkpoint_learners(cfg: LiveConfig, p: Preset) -> dict[str, Any]:
 
     try:
         if len(fresh) == 1:  # a file of one learner fits whatever it was named
-            (name, learner), = fresh.items()
+            ((name, learner),) = fresh.items()
             got = {name: load_compatible(path, learner)}
         else:
             got = load_compatible(path, fresh)
@@ -186,9 +191,11 @@ def _checkpoint_learners(cfg: LiveConfig, p: Preset) -> dict[str, Any]:
     for name, coder in saved.items():  # a Horde does not hold its coder: the checkpoint says which it learned on
         if name in mine and coder != mine[name]:
             diff = sorted(k for k in set(coder) | set(mine[name]) if coder.get(k) != mine[name].get(k))
-            raise ConfigError(f"config key 'controller.checkpoint': checkpoint {path}: the {name} learned over "
-                              f"another tile coding than the preset {p.name}'s (differing: {', '.join(diff)})",
-                              "controller.checkpoint")
+            raise ConfigError(
+                f"config key 'controller.checkpoint': checkpoint {path}: the {name} learned over "
+                f"another tile coding than the preset {p.name}'s (differing: {', '.join(diff)})",
+                "controller.checkpoint",
+            )
     return got
 
 
@@ -197,10 +204,18 @@ def _emg_options(emg, p: Preset, rate: float | None) -> dict[str, Any]:
     constant at ``rate`` (None: the source's own rate, known once it is connected)."""
     pairs = emg.pairs if emg.pairs is not None else p.pairs
     if len(pairs) != len(p.emg):
-        raise ConfigError(f"config key 'input.emg.pairs': the preset {p.name} reads {len(p.emg)} EMG feature(s) "
-                          f"({', '.join(p.emg)}), not {len(pairs)}", "input.emg.pairs")
-    out: dict[str, Any] = {"pairs": pairs, "tau": emg.tau, "scale": emg.scale, "prefilter": emg.prefilter,
-                           "mains": emg.mains}
+        raise ConfigError(
+            f"config key 'input.emg.pairs': the preset {p.name} reads {len(p.emg)} EMG feature(s) "
+            f"({', '.join(p.emg)}), not {len(pairs)}",
+            "input.emg.pairs",
+        )
+    out: dict[str, Any] = {
+        "pairs": pairs,
+        "tau": emg.tau,
+        "scale": emg.scale,
+        "prefilter": emg.prefilter,
+        "mains": emg.mains,
+    }
     if emg.time_constant:
         if rate is None:
             out["time_constant"] = emg.time_constant
@@ -231,12 +246,16 @@ def build_input(cfg: LiveConfig, p: Preset):
             if topic_.startswith("/source/"):
                 from ..runtime.live.base import StreamSpec
 
-                specs[topic_[len("/source/"):]] = StreamSpec(d["name"], tuple(d["labels"]), tuple(d["units"]),
-                                                             d["kind"], d.get("description", ""))
+                specs[topic_[len("/source/") :]] = StreamSpec(
+                    d["name"], tuple(d["labels"]), tuple(d["units"]), d["kind"], d.get("description", "")
+                )
         wanted = dict(inp.topics) or {name: f"/source/{name}" for name in specs}
         if not wanted and inp.emg is None:
-            raise ConfigError("config key 'input.topics': the recording is not a myolearn session; name the topics "
-                              "to play ({\"emg\": \"/my/topic\"})", "input.topics")
+            raise ConfigError(
+                "config key 'input.topics': the recording is not a myolearn session; name the topics "
+                'to play ({"emg": "/my/topic"})',
+                "input.topics",
+            )
         topics = list(wanted.values()) + ([inp.emg_topic] if inp.emg_topic else [])
         try:
             tracks = pb.load(topics)
@@ -244,8 +263,10 @@ def build_input(cfg: LiveConfig, p: Preset):
             raise ConfigError(f"config key 'input.path': {e}", "input.path") from None
         missing = [t for t in topics if t not in tracks]
         if missing:
-            raise ConfigError(f"config key 'input.topics': the recording {inp.path} has no {missing} "
-                              f"(it has {sorted(pb.load())})", "input.topics")
+            raise ConfigError(
+                f"config key 'input.topics': the recording {inp.path} has no {missing} (it has {sorted(pb.load())})",
+                "input.topics",
+            )
         mine = {name: tracks[t] for name, t in wanted.items()}
         raw = pipeline = None
         if inp.emg is not None:
@@ -257,9 +278,15 @@ def build_input(cfg: LiveConfig, p: Preset):
             rate = (len(tr.ns) - 1) / max((tr.ns[-1] - tr.ns[0]) / 1e9, 1e-9)
             raw = tr
             pipeline = EMGPipeline(tr.values.shape[1], rate, **_emg_options(inp.emg, p, rate))
-        return PlaybackSource(mine, specs, loop=inp.loop, raw_emg=raw, pipeline=pipeline, emg_labels=p.emg,
-                              info={"recording": str(inp.path), "skipped": len(pb.skipped),
-                                    "corrupt": len(getattr(pb, "corrupt", []))})
+        return PlaybackSource(
+            mine,
+            specs,
+            loop=inp.loop,
+            raw_emg=raw,
+            pipeline=pipeline,
+            emg_labels=p.emg,
+            info={"recording": str(inp.path), "skipped": len(pb.skipped), "corrupt": len(getattr(pb, "corrupt", []))},
+        )
     if inp.kind == "xdf":
         from ..io import RecordingError
         from ..io.rosbag import Track
@@ -274,14 +301,22 @@ def build_input(cfg: LiveConfig, p: Preset):
         emg = [n for n, r in recs.items() if str(r.metadata.get("type", "")).upper() == "EMG"]
         name = inp.stream or (emg[0] if emg else None)
         if name not in recs or recs[name].data.shape[1] == 0:
-            raise ConfigError(f"config key 'input.stream': no EMG stream {name or ''!r} in {inp.path} (its streams: "
-                              f"{sorted(recs)})", "input.stream")
+            raise ConfigError(
+                f"config key 'input.stream': no EMG stream {name or ''!r} in {inp.path} (its streams: {sorted(recs)})",
+                "input.stream",
+            )
         rec = recs[name]
         tr = Track.from_recording(name, rec, int(round(rec.metadata["time_origin_s"] * 1e9)))
         rate = rec.rate or (len(tr.ns) - 1) / max((tr.ns[-1] - tr.ns[0]) / 1e9, 1e-9)
         pipeline = EMGPipeline(tr.values.shape[1], rate, **_emg_options(inp.emg, p, rate))
-        return PlaybackSource({}, loop=inp.loop, raw_emg=tr, pipeline=pipeline, emg_labels=p.emg,
-                              info={"xdf": str(inp.path), "stream": name})
+        return PlaybackSource(
+            {},
+            loop=inp.loop,
+            raw_emg=tr,
+            pipeline=pipeline,
+            emg_labels=p.emg,
+            info={"xdf": str(inp.path), "stream": name},
+        )
     raise AssertionError(inp.kind)  # pragma: no cover - the config's union has no other kinds
 
 
@@ -292,8 +327,15 @@ def build_arm(cfg: LiveConfig, p: Preset, rate: float):
     if a.kind == "simulated":
         return SimulatedArm(a.model or p.arm, dt=1.0 / rate)
     try:
-        return DynamixelArm(a.profile, a.port, joints=a.joints, limits=a.limits, baudrate=a.baudrate,
-                            timeout_ms=a.timeout_ms, retries=a.retries)
+        return DynamixelArm(
+            a.profile,
+            a.port,
+            joints=a.joints,
+            limits=a.limits,
+            baudrate=a.baudrate,
+            timeout_ms=a.timeout_ms,
+            retries=a.retries,
+        )
     except (ValueError, KeyError) as e:  # a joint the profile lacks, limits outside its range
         raise ConfigError(f"config key 'arm': {e}", "arm") from None
 
@@ -316,9 +358,15 @@ def build_session(cfg: LiveConfig, *, hooks: list | None = None, echo=print):
 
         c = cfg.camera
         is_recording = c.path is not None and (c.path.is_dir() or c.path.suffix == ".bag")
-        camera = CameraSource(source=c.device if c.device is not None else c.path,
-                              topic=c.topic if is_recording else None, speed=c.speed, loop=c.loop,
-                              classifier=c.calibration, record_frames=c.record, lazy=True)
+        camera = CameraSource(
+            source=c.device if c.device is not None else c.path,
+            topic=c.topic if is_recording else None,
+            speed=c.speed,
+            loop=c.loop,
+            classifier=c.calibration,
+            record_frames=c.record,
+            lazy=True,
+        )
         source = MergedSource([source, camera])
     arm = build_arm(cfg, p, rate)
     calibration = None
@@ -329,8 +377,15 @@ def build_session(cfg: LiveConfig, *, hooks: list | None = None, echo=print):
     if cfg.record is not None:
         cpu = cfg.loop.cpu
         others = None if cpu is None else sorted(os.sched_getaffinity(0) - {cpu}) or None
-        all_hooks.append(RecordHook(cfg.record.path, metadata=meta, cpus=others, durable=cfg.record.durable,
-                                    segment_seconds=cfg.record.segment_seconds))
+        all_hooks.append(
+            RecordHook(
+                cfg.record.path,
+                metadata=meta,
+                cpus=others,
+                durable=cfg.record.durable,
+                segment_seconds=cfg.record.segment_seconds,
+            )
+        )
     if cfg.publish is not None:
         all_hooks.append(PublishHook(cfg.publish.name, cfg.publish.type, cfg.publish.topics))
     markers = getattr(cfg.reward, "markers", None)
@@ -338,10 +393,28 @@ def build_session(cfg: LiveConfig, *, hooks: list | None = None, echo=print):
         all_hooks.append(MarkersHook(markers.name, markers.type, markers.timeout))
     all_hooks += list(hooks or [])
     loop = cfg.loop
-    return Session(source, arm, controller, reward, task, all_hooks, rate=rate, speed=cfg.speed,
-                   duration=cfg.duration, save=cfg.save, metadata=meta, calibration=calibration, echo=echo,
-                   loop={"realtime": loop.realtime, "cpu": loop.cpu, "spin": loop.spin_seconds,
-                         "watchdog_periods": loop.watchdog_periods, "stall_timeout": loop.stall_timeout})
+    return Session(
+        source,
+        arm,
+        controller,
+        reward,
+        task,
+        all_hooks,
+        rate=rate,
+        speed=cfg.speed,
+        duration=cfg.duration,
+        save=cfg.save,
+        metadata=meta,
+        calibration=calibration,
+        echo=echo,
+        loop={
+            "realtime": loop.realtime,
+            "cpu": loop.cpu,
+            "spin": loop.spin_seconds,
+            "watchdog_periods": loop.watchdog_periods,
+            "stall_timeout": loop.stall_timeout,
+        },
+    )
 
 
 def _calibration(cfg: LiveConfig, source):

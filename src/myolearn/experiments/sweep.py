@@ -64,8 +64,19 @@ from pydantic import Field, ValidationError, model_validator
 
 from ..config import ConfigError, ConfigModel, config_error
 
-__all__ = ["SpecError", "SweepSpec", "Draw", "RandomSpec", "PlannedRun", "Plan", "load_spec", "plan",
-           "PLAN_FILE", "PARTICIPANT_FIELD", "SEED_FIELD"]
+__all__ = [
+    "SpecError",
+    "SweepSpec",
+    "Draw",
+    "RandomSpec",
+    "PlannedRun",
+    "Plan",
+    "load_spec",
+    "plan",
+    "PLAN_FILE",
+    "PARTICIPANT_FIELD",
+    "SEED_FIELD",
+]
 
 #: the sweep folder's record of its spec and plan
 PLAN_FILE = "sweep.json"
@@ -96,8 +107,10 @@ class Draw(ConfigModel):
     def _one(self) -> Draw:
         given = [k for k in ("uniform", "log_uniform", "integer", "choice") if getattr(self, k) is not None]
         if len(given) != 1:
-            raise ValueError("give exactly one of uniform, log_uniform, integer, choice"
-                             + (f" (got {', '.join(given)})" if given else ""))
+            raise ValueError(
+                "give exactly one of uniform, log_uniform, integer, choice"
+                + (f" (got {', '.join(given)})" if given else "")
+            )
         lo_hi = self.uniform or self.log_uniform or self.integer
         if lo_hi is not None and not lo_hi[0] <= lo_hi[1]:
             raise ValueError(f"{given[0]}: the low end {lo_hi[0]} is above the high end {lo_hi[1]}")
@@ -178,9 +191,13 @@ class Plan:
 
     def to_json(self) -> dict[str, Any]:
         """What ``sweep.json`` holds: the spec, the parameters and each run's id, values and configuration."""
-        return {"format": 1, "source": self.source, "spec": self.spec.to_json(), "parameters": self.parameters,
-                "runs": [{"index": r.index, "run_id": r.run_id, "params": r.params, "config": r.config}
-                         for r in self.runs]}
+        return {
+            "format": 1,
+            "source": self.source,
+            "spec": self.spec.to_json(),
+            "parameters": self.parameters,
+            "runs": [{"index": r.index, "run_id": r.run_id, "params": r.params, "config": r.config} for r in self.runs],
+        }
 
 
 def _short(v: Any) -> str:
@@ -215,8 +232,10 @@ def load_spec(source: str | os.PathLike | Mapping[str, Any]) -> tuple[SweepSpec,
             data = json.loads(text) if p.suffix.lower() == ".json" else _yaml_load(text)
         except Exception as e:  # noqa: BLE001 - json's and ruamel's errors alike: one line naming the file
             first = str(e).strip().splitlines()
-            raise SpecError(f"{p}: not valid {'JSON' if p.suffix.lower() == '.json' else 'YAML'} "
-                            f"({type(e).__name__}: {' '.join(first[:6])})") from None
+            raise SpecError(
+                f"{p}: not valid {'JSON' if p.suffix.lower() == '.json' else 'YAML'} "
+                f"({type(e).__name__}: {' '.join(first[:6])})"
+            ) from None
     if not isinstance(data, dict):
         raise SpecError(f"{where}: a sweep spec is a mapping (experiment, grid, ...), not {type(data).__name__}")
     try:
@@ -243,14 +262,20 @@ def plan(source: str | os.PathLike | Mapping[str, Any] | SweepSpec) -> Plan:
     else:
         spec, where = load_spec(source)
     if spec.experiment not in EXPERIMENTS:
-        raise SpecError(f"{where}: key 'experiment': unknown experiment {spec.experiment!r}; choose one of "
-                        f"{', '.join(EXPERIMENTS)}", "experiment")
+        raise SpecError(
+            f"{where}: key 'experiment': unknown experiment {spec.experiment!r}; choose one of "
+            f"{', '.join(EXPERIMENTS)}",
+            "experiment",
+        )
     model = EXPERIMENTS[spec.experiment].config
     known = sorted(k for k in model.model_fields if k != "experiment")
 
     def unknown(key: str, name: str) -> SpecError:
-        return SpecError(f"{where}: key '{key}': unknown parameter {name!r} of {spec.experiment}'s configuration "
-                         f"(known: {', '.join(known)})", key)
+        return SpecError(
+            f"{where}: key '{key}': unknown parameter {name!r} of {spec.experiment}'s configuration "
+            f"(known: {', '.join(known)})",
+            key,
+        )
 
     # the names: each known to the model, each swept once
     swept: dict[str, str] = {}  # parameter -> the spec's key that sweeps it
@@ -268,8 +293,9 @@ def plan(source: str | os.PathLike | Mapping[str, Any] | SweepSpec) -> Plan:
     for name, values in spec.grid.items():
         claim(name, f"grid.{name}")
         if not values:
-            raise SpecError(f"{where}: key 'grid.{name}': an empty list of values (a grid needs at least one)",
-                            f"grid.{name}")
+            raise SpecError(
+                f"{where}: key 'grid.{name}': an empty list of values (a grid needs at least one)", f"grid.{name}"
+            )
     if spec.random is not None:
         if not spec.random.params:
             raise SpecError(f"{where}: key 'random.params': no parameters to draw", "random.params")
@@ -284,17 +310,20 @@ def plan(source: str | os.PathLike | Mapping[str, Any] | SweepSpec) -> Plan:
     participants: list[Any] = [None]
     if spec.participants is not None:
         if PARTICIPANT_FIELD not in known:
-            raise SpecError(f"{where}: key 'participants': {spec.experiment}'s configuration has no "
-                            f"{PARTICIPANT_FIELD!r} field yet (issue 12 adds it); remove 'participants'",
-                            "participants")
+            raise SpecError(
+                f"{where}: key 'participants': {spec.experiment}'s configuration has no "
+                f"{PARTICIPANT_FIELD!r} field yet (issue 12 adds it); remove 'participants'",
+                "participants",
+            )
         if not spec.participants:
             raise SpecError(f"{where}: key 'participants': an empty list", "participants")
         participants = list(spec.participants)
         claim(PARTICIPANT_FIELD, "participants")
     for name in spec.config:
         if name in swept:
-            raise SpecError(f"{where}: key 'config.{name}': {name!r} is fixed and swept (by '{swept[name]}')",
-                            f"config.{name}")
+            raise SpecError(
+                f"{where}: key 'config.{name}': {name!r} is fixed and swept (by '{swept[name]}')", f"config.{name}"
+            )
 
     # the base: validated with the fixed changes (their errors named as the spec's config keys), unless the
     # refused key is one the runs set (emg fixed to 'spliced' needs the data each run sweeps): each run checks it
@@ -331,8 +360,15 @@ def plan(source: str | os.PathLike | Mapping[str, Any] | SweepSpec) -> Plan:
     return Plan(spec, where, runs, parameters)
 
 
-def _validate(model: Any, base: dict[str, Any], spec: SweepSpec, params: dict[str, Any], swept: dict[str, str],
-              where: str, index: int) -> dict[str, Any]:
+def _validate(
+    model: Any,
+    base: dict[str, Any],
+    spec: SweepSpec,
+    params: dict[str, Any],
+    swept: dict[str, str],
+    where: str,
+    index: int,
+) -> dict[str, Any]:
     """One run's configuration as JSON, or a :class:`SpecError` naming the spec's key that set the bad value."""
     try:
         return model.load(base, overrides={**spec.config, **params}).to_json()
@@ -341,8 +377,9 @@ def _validate(model: Any, base: dict[str, Any], spec: SweepSpec, params: dict[st
         key = e.key or ""
 
         def owner(names: Any) -> str | None:  # the swept or fixed name that set the refused key (dotted or not)
-            return next((n for n in names if key == n or key.startswith((f"{n}.", f"{n}["))
-                         or n.startswith(f"{key}.")), None)
+            return next(
+                (n for n in names if key == n or key.startswith((f"{n}.", f"{n}[")) or n.startswith(f"{key}.")), None
+            )
 
         name = owner(params)
         fixed = owner(spec.config)

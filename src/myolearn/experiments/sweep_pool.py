@@ -38,8 +38,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["execute", "LocalPool", "RayPool", "Done", "Lost", "WORKER_MARKER", "TMP_PREFIX", "ONE_THREAD",
-           "peak_rss_bytes", "ray_environment"]
+__all__ = [
+    "execute",
+    "LocalPool",
+    "RayPool",
+    "Done",
+    "Lost",
+    "WORKER_MARKER",
+    "TMP_PREFIX",
+    "ONE_THREAD",
+    "peak_rss_bytes",
+    "ray_environment",
+]
 
 #: the file in a running attempt's folder naming its worker (``{"pid", "attempt", "run_id", "host"}``)
 WORKER_MARKER = ".worker.json"
@@ -107,8 +117,9 @@ def execute(task: dict[str, Any]) -> dict[str, Any]:
         shutil.rmtree(tmp)
     tmp.mkdir(parents=True)
     host = socket.gethostname()
-    (tmp / WORKER_MARKER).write_text(json.dumps({"pid": os.getpid(), "attempt": attempt, "run_id": run_id,
-                                                 "host": host}))
+    (tmp / WORKER_MARKER).write_text(
+        json.dumps({"pid": os.getpid(), "attempt": attempt, "run_id": run_id, "host": host})
+    )
     _reset_peak_rss()
     t0 = time.perf_counter()
     metrics, error, tb = None, None, None
@@ -137,10 +148,19 @@ def execute(task: dict[str, Any]) -> dict[str, Any]:
         (final / "error.txt").write_text(tb or "")
         folder = f"failed/{run_id}-a{attempt}"
     rss = peak_rss_bytes()
-    return {"run_id": run_id, "status": "ok" if error is None else "failed", "error": error, "traceback": tb,
-            "metrics": metrics, "seconds": seconds, "pid": os.getpid(), "host": host,
-            "worker": task.get("worker") or f"{host}:{os.getpid()}",
-            "peak_rss_mb": None if rss is None else rss / 1e6, "folder": folder}
+    return {
+        "run_id": run_id,
+        "status": "ok" if error is None else "failed",
+        "error": error,
+        "traceback": tb,
+        "metrics": metrics,
+        "seconds": seconds,
+        "pid": os.getpid(),
+        "host": host,
+        "worker": task.get("worker") or f"{host}:{os.getpid()}",
+        "peak_rss_mb": None if rss is None else rss / 1e6,
+        "folder": folder,
+    }
 
 
 def _die_with_parent(parent: int) -> None:
@@ -216,8 +236,11 @@ class LocalPool:
         self._started += 1
         name = f"worker {self._started}"
         parent, child = self._ctx.Pipe()
-        p = self._ctx.Process(target=_worker_main, args=(child, os.getpid(), self._experiment, name),
-                              name=f"myolearn-sweep-{self._started}")
+        p = self._ctx.Process(
+            target=_worker_main,
+            args=(child, os.getpid(), self._experiment, name),
+            name=f"myolearn-sweep-{self._started}",
+        )
         unset = {k: v for k, v in ONE_THREAD.items() if k not in os.environ}
         os.environ.update(unset)  # the child's environment: one thread per worker, as Ray gives its tasks
         try:
@@ -244,8 +267,16 @@ class LocalPool:
 
     def states(self) -> list[dict[str, Any]]:
         """Each worker: its name, pid, and the run it is on (None: idle) since when (monotonic s)."""
-        return [{"worker": w.name, "pid": w.process.pid, "run_id": w.task["run_id"] if w.task else None,
-                 "attempt": w.task["attempt"] if w.task else None, "since": w.since} for w in self._workers]
+        return [
+            {
+                "worker": w.name,
+                "pid": w.process.pid,
+                "run_id": w.task["run_id"] if w.task else None,
+                "attempt": w.task["attempt"] if w.task else None,
+                "since": w.since,
+            }
+            for w in self._workers
+        ]
 
     def wait(self, timeout: float) -> list[Done | Lost]:
         """The tasks that finished, or whose worker died, within ``timeout`` s (a dead worker is replaced)."""
@@ -316,8 +347,12 @@ class RayPool:
         self._own = not ray.is_initialized()
         if self._own:
             if local:
-                ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
-                         configure_logging=False)
+                ray.init(
+                    num_cpus=workers or os.cpu_count() or 1,
+                    include_dashboard=False,
+                    log_to_driver=False,
+                    configure_logging=False,
+                )
             else:
                 ray.init(address=address, log_to_driver=False, configure_logging=False)
         n = workers or int(ray.cluster_resources().get("CPU", 1))
@@ -337,10 +372,14 @@ class RayPool:
         self._inflight[self._fn.remote(task)] = (task, time.monotonic())
 
     def states(self) -> list[dict[str, Any]]:
-        out = [{"worker": f"ray task {k + 1}", "pid": None, "run_id": t["run_id"], "attempt": t["attempt"],
-                "since": since} for k, (t, since) in enumerate(self._inflight.values())]
-        out += [{"worker": f"ray slot {len(out) + k + 1}", "pid": None, "run_id": None, "attempt": None,
-                 "since": 0.0} for k in range(self.free())]
+        out = [
+            {"worker": f"ray task {k + 1}", "pid": None, "run_id": t["run_id"], "attempt": t["attempt"], "since": since}
+            for k, (t, since) in enumerate(self._inflight.values())
+        ]
+        out += [
+            {"worker": f"ray slot {len(out) + k + 1}", "pid": None, "run_id": None, "attempt": None, "since": 0.0}
+            for k in range(self.free())
+        ]
         return out
 
     def wait(self, timeout: float) -> list[Done | Lost]:
@@ -357,9 +396,18 @@ class RayPool:
             try:
                 events.append(Done(task, ray.get(ref)))
             except ray.exceptions.RayTaskError as e:  # execute itself failed (the sweep folder, say): recorded
-                events.append(Done(task, {"run_id": task["run_id"], "status": "failed", "metrics": None,
-                                          "error": f"the task failed: {str(e).strip().splitlines()[-1]}",
-                                          "folder": None}))
+                events.append(
+                    Done(
+                        task,
+                        {
+                            "run_id": task["run_id"],
+                            "status": "failed",
+                            "metrics": None,
+                            "error": f"the task failed: {str(e).strip().splitlines()[-1]}",
+                            "folder": None,
+                        },
+                    )
+                )
             except ray.exceptions.RayError as e:  # the worker or its node was lost: retried
                 lines = str(e).strip().splitlines()
                 events.append(Lost(task, f"Ray {type(e).__name__}: {lines[0] if lines else ''}"[:300]))

@@ -106,13 +106,29 @@ def _metric_figure(rows: list[dict[str, Any]], metric: str, studied: list[str], 
                 continue
             xs = [pos[v] for v in s]
             label = "mean over seeds (bars: spread over seeds)" if line is None else f"{others[0]} = {line}"
-            ax.errorbar(xs, [d["mean"] for d in s.values()], yerr=[d["seed_sd"] for d in s.values()], marker="o",
-                        ms=4, capsize=3, lw=1.2, label=label, zorder=2)
+            ax.errorbar(
+                xs,
+                [d["mean"] for d in s.values()],
+                yerr=[d["seed_sd"] for d in s.values()],
+                marker="o",
+                ms=4,
+                capsize=3,
+                lw=1.2,
+                label=label,
+                zorder=2,
+            )
         ax.set_xlabel(p)
         ax.set_ylabel(metric.removeprefix("metrics."), fontsize=8)
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=min(4, len(labels)), fontsize=7,
-               frameon=False)
+    fig.legend(
+        handles,
+        labels,
+        loc="upper center",
+        bbox_to_anchor=(0.5, 0.0),
+        ncol=min(4, len(labels)),
+        fontsize=7,
+        frameon=False,
+    )
     fig.suptitle(metric.removeprefix("metrics."), fontsize=9)
     fig.tight_layout()
     return fig
@@ -125,8 +141,9 @@ def _claims_figure(rows: list[dict[str, Any]], claims: list[str], studied: list[
         values = _order([r[col] for r in rows])
         pos, _ = _axis(ax, values)
         for c in claims:
-            ys = [np.mean([bool(r[c]) for r in rows if r[col] == v and r.get(c) is not None] or [np.nan])
-                  for v in values]
+            ys = [
+                np.mean([bool(r[c]) for r in rows if r[col] == v and r.get(c) is not None] or [np.nan]) for v in values
+            ]
             ax.plot([pos[v] for v in values], ys, marker="o", ms=4, lw=1.2, label=c.removeprefix("claims."))
         ax.set_ylim(-0.05, 1.05)
         ax.set_xlabel(p)
@@ -145,8 +162,9 @@ def _heatmap(rows: list[dict[str, Any]], claims: list[str], a: str, b: str, plt:
         grid = np.full((len(vb), len(va)), np.nan)
         for i, y in enumerate(vb):
             for j, x in enumerate(va):
-                held = [bool(r[c]) for r in rows if r[f"params.{a}"] == x and r[f"params.{b}"] == y
-                        and r.get(c) is not None]
+                held = [
+                    bool(r[c]) for r in rows if r[f"params.{a}"] == x and r[f"params.{b}"] == y and r.get(c) is not None
+                ]
                 if held:
                     grid[i, j] = np.mean(held)
         im = ax.imshow(grid, origin="lower", vmin=0, vmax=1, cmap="viridis", aspect="auto")
@@ -178,23 +196,55 @@ def write_report(folder: str | os.PathLike, metrics: list[str] | None = None) ->
     studied = [p for p in params if p != "seed" and len({json.dumps(r[f"params.{p}"]) for r in ok}) > 1]
     patterns = metrics or meta.get("spec", {}).get("report", {}).get("metrics") or ["*"]
     want_claims = metrics is None or "claims" in patterns
-    chosen = [n for n in table.column_names if n.startswith("metrics.")
-              and any(fnmatch.fnmatchcase(n.removeprefix("metrics."), pat) for pat in patterns)
-              and sum(_num(r.get(n)) for r in ok) > 0 and len({r.get(n) for r in ok}) > 1]
+    chosen = [
+        n
+        for n in table.column_names
+        if n.startswith("metrics.")
+        and any(fnmatch.fnmatchcase(n.removeprefix("metrics."), pat) for pat in patterns)
+        and sum(_num(r.get(n)) for r in ok) > 0
+        and len({r.get(n) for r in ok}) > 1
+    ]
     claims = [n for n in table.column_names if n.startswith("claims.") and n.count(".") == 1] if want_claims else []
     name = meta.get("name") or meta.get("experiment", "")
-    rep = Report(f"Sweep: {name}", folder / "report", paper=(
-        f"{len(rows)} runs of {meta.get('experiment')} from {meta.get('source')}, over "
-        f"{', '.join(params) or 'nothing'}; {len(ok)} finished, {len(rows) - len(ok)} failed. The table: "
-        f"{folder / 'results.parquet'} (pandas.read_parquet, polars.read_parquet, duckdb: SELECT * FROM 'file')."))
-    rep.table("Runs", [{"runs": len(rows), "ok": len(ok), "failed": len(rows) - len(ok),
-                        "retried (worker lost)": sum(bool(r["retried"]) for r in rows),
-                        "run time, total (s)": sum(r["seconds"] or 0.0 for r in rows),
-                        "peak memory of a worker (MB)": max((r["peak_rss_mb"] or 0.0 for r in rows), default=0.0)}])
-    rep.table("Failed runs", [{"run": r["run_id"], **{p: r[f"params.{p}"] for p in params}, "error": r["error"]}
-                              for r in rows if r["status"] != "ok"])
-    summary: dict[str, Any] = {"runs": len(rows), "ok": len(ok), "parameters": params, "varying": studied,
-                               "metrics": chosen, "claims": meta.get("claims", {}), "sensitivity": {}}
+    rep = Report(
+        f"Sweep: {name}",
+        folder / "report",
+        paper=(
+            f"{len(rows)} runs of {meta.get('experiment')} from {meta.get('source')}, over "
+            f"{', '.join(params) or 'nothing'}; {len(ok)} finished, {len(rows) - len(ok)} failed. The table: "
+            f"{folder / 'results.parquet'} (pandas.read_parquet, polars.read_parquet, duckdb: SELECT * FROM 'file')."
+        ),
+    )
+    rep.table(
+        "Runs",
+        [
+            {
+                "runs": len(rows),
+                "ok": len(ok),
+                "failed": len(rows) - len(ok),
+                "retried (worker lost)": sum(bool(r["retried"]) for r in rows),
+                "run time, total (s)": sum(r["seconds"] or 0.0 for r in rows),
+                "peak memory of a worker (MB)": max((r["peak_rss_mb"] or 0.0 for r in rows), default=0.0),
+            }
+        ],
+    )
+    rep.table(
+        "Failed runs",
+        [
+            {"run": r["run_id"], **{p: r[f"params.{p}"] for p in params}, "error": r["error"]}
+            for r in rows
+            if r["status"] != "ok"
+        ],
+    )
+    summary: dict[str, Any] = {
+        "runs": len(rows),
+        "ok": len(ok),
+        "parameters": params,
+        "varying": studied,
+        "metrics": chosen,
+        "claims": meta.get("claims", {}),
+        "sensitivity": {},
+    }
     for p in studied:
         others = [o for o in studied if o != p]
         per = {m: sensitivity(ok, p, m, others) for m in chosen}
@@ -212,20 +262,32 @@ def write_report(folder: str | os.PathLike, metrics: list[str] | None = None) ->
         rep.table(f"By {p} (metric: mean +/- spread over seeds; claims: runs holding it)", table_rows)
     if studied:
         if claims:
-            rep.figure(_claims_figure(ok, claims, studied, plt), "claims",
-                       "The fraction of runs holding each claim, against each parameter.")
+            rep.figure(
+                _claims_figure(ok, claims, studied, plt),
+                "claims",
+                "The fraction of runs holding each claim, against each parameter.",
+            )
         if len(studied) >= 2 and claims:
             a, b = studied[:2]
-            rep.figure(_heatmap(ok, claims, a, b, plt), _file(f"heatmap_{a}_{b}"),
-                       f"Each claim held (fraction of runs) over {a} and {b}, the other parameters and seeds pooled.")
+            rep.figure(
+                _heatmap(ok, claims, a, b, plt),
+                _file(f"heatmap_{a}_{b}"),
+                f"Each claim held (fraction of runs) over {a} and {b}, the other parameters and seeds pooled.",
+            )
         for m in chosen[:MAX_FIGURES]:
-            rep.figure(_metric_figure(ok, m, studied, plt), _file(f"sens_{m.removeprefix('metrics.')}"),
-                       f"{m.removeprefix('metrics.')} against each parameter: every run (grey), the mean over seeds "
-                       "and the spread over seeds (bars: one standard deviation among seeds of one configuration).")
-    notes = [f"{len(chosen)} metrics chosen; figures for the first {min(len(chosen), MAX_FIGURES)}."
-             if len(chosen) > MAX_FIGURES else f"{len(chosen)} metrics drawn.",
-             "Only runs that finished are drawn; a failed run's row keeps its error.",
-             "Claims' texts: " + "; ".join(f"{k}: {v}" for k, v in meta.get("claims", {}).items())]
+            rep.figure(
+                _metric_figure(ok, m, studied, plt),
+                _file(f"sens_{m.removeprefix('metrics.')}"),
+                f"{m.removeprefix('metrics.')} against each parameter: every run (grey), the mean over seeds "
+                "and the spread over seeds (bars: one standard deviation among seeds of one configuration).",
+            )
+    notes = [
+        f"{len(chosen)} metrics chosen; figures for the first {min(len(chosen), MAX_FIGURES)}."
+        if len(chosen) > MAX_FIGURES
+        else f"{len(chosen)} metrics drawn.",
+        "Only runs that finished are drawn; a failed run's row keeps its error.",
+        "Claims' texts: " + "; ".join(f"{k}: {v}" for k, v in meta.get("claims", {}).items()),
+    ]
     if not studied:
         notes.append("No parameter other than the seed varies: nothing to draw against.")
     return rep.write(summary, meta.get("spec", {}), notes)

@@ -77,12 +77,16 @@ def _prepare(out: Path, p: Plan) -> None:
         old_ids = [r["run_id"] for r in old.get("runs", [])]
         new_ids = [r.run_id for r in p.runs]
         if old_ids != new_ids:
-            i = next((k for k, (a, b) in enumerate(zip(old_ids, new_ids, strict=False)) if a != b),
-                     min(len(old_ids), len(new_ids)))
+            i = next(
+                (k for k, (a, b) in enumerate(zip(old_ids, new_ids, strict=False)) if a != b),
+                min(len(old_ids), len(new_ids)),
+            )
             there = old["runs"][i]["params"] if i < len(old_ids) else "no run"
             here = p.runs[i].params if i < len(new_ids) else "no run"
-            raise SpecError(f"{out} holds another sweep ({old.get('source')}, {len(old_ids)} runs): its run {i} is "
-                            f"{there}, this spec's is {here}; sweep into a new folder (--out)")
+            raise SpecError(
+                f"{out} holds another sweep ({old.get('source')}, {len(old_ids)} runs): its run {i} is "
+                f"{there}, this spec's is {here}; sweep into a new folder (--out)"
+            )
     elif out.is_dir() and any(out.iterdir()):
         raise FileExistsError(f"{out}: not empty and not a sweep folder (no {PLAN_FILE}); choose another --out")
     out.mkdir(parents=True, exist_ok=True)
@@ -102,8 +106,9 @@ class _Progress:
         if self.tty:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, initial=done, desc="sweep", unit="run", position=0, smoothing=0,
-                            dynamic_ncols=True)
+            self.bar = tqdm(
+                total=total, initial=done, desc="sweep", unit="run", position=0, smoothing=0, dynamic_ncols=True
+            )
             self.lines = [tqdm(total=0, position=i + 1, bar_format="{desc}", leave=False) for i in range(slots)]
 
     def eta(self) -> float | None:
@@ -123,8 +128,10 @@ class _Progress:
                 text = f"  {s['worker']}{pid}: idle"
             else:
                 again = " (retry)" if s["attempt"] and s["attempt"] > 1 else ""
-                text = (f"  {s['worker']}{pid}: {s['run_id']}{again} {describe.get(s['run_id'], '')}, "
-                        f"{now - s['since']:.0f} s")
+                text = (
+                    f"  {s['worker']}{pid}: {s['run_id']}{again} {describe.get(s['run_id'], '')}, "
+                    f"{now - s['since']:.0f} s"
+                )
             line.set_description_str(text[:160])
 
     def finished(self, row: dict[str, Any]) -> None:
@@ -137,8 +144,9 @@ class _Progress:
             left = "" if eta is None else f", about {eta:.0f} s left"
             what = "ok" if row["status"] == "ok" else f"FAILED ({row['error']})"
             again = " after a retry" if row["attempts"] > 1 else ""
-            self.echo(f"sweep: {self.done}/{self.total}  {row['run_id']} {what}{again} in "
-                      f"{row['seconds'] or 0:.1f} s{left}")
+            self.echo(
+                f"sweep: {self.done}/{self.total}  {row['run_id']} {what}{again} in {row['seconds'] or 0:.1f} s{left}"
+            )
 
     def note(self, text: str) -> None:
         if self.bar is not None:
@@ -154,12 +162,25 @@ class _Progress:
 
 
 def _lost_row(run: PlannedRun, first: str, second: str) -> dict[str, Any]:
-    return {"run_id": run.run_id, "status": "failed", "metrics": None, "folder": None,
-            "error": f"the worker was lost on both attempts: {first}; then {second}"}
+    return {
+        "run_id": run.run_id,
+        "status": "failed",
+        "metrics": None,
+        "folder": None,
+        "error": f"the worker was lost on both attempts: {first}; then {second}",
+    }
 
 
-def run_sweep(source: Any, out: str | os.PathLike, *, workers: int | None = None, ray: str | None = None,
-              progress: bool = True, retry_failed: bool = False, echo: Callable[[str], Any] = print) -> SweepResult:
+def run_sweep(
+    source: Any,
+    out: str | os.PathLike,
+    *,
+    workers: int | None = None,
+    ray: str | None = None,
+    progress: bool = True,
+    retry_failed: bool = False,
+    echo: Callable[[str], Any] = print,
+) -> SweepResult:
     """Run the sweep ``source`` (a spec file, a mapping, a :class:`~myolearn.experiments.sweep.SweepSpec`) into
     the folder ``out``: on a local pool of ``workers`` processes, or on Ray (``ray``: ``"local"`` or a cluster's
     address; ``workers`` then bounds the tasks at once, and sizes a local cluster). See the module docstring.
@@ -174,8 +195,13 @@ def run_sweep(source: Any, out: str | os.PathLike, *, workers: int | None = None
     p = plan(source)
     out = Path(out)
     _prepare(out, p)
-    meta = {"experiment": p.spec.experiment, "name": p.spec.name, "source": p.source, "parameters": p.parameters,
-            "spec": p.spec.to_json()}
+    meta = {
+        "experiment": p.spec.experiment,
+        "name": p.spec.name,
+        "source": p.source,
+        "parameters": p.parameters,
+        "spec": p.spec.to_json(),
+    }
     rows = read_rows(out)
     if retry_failed:
         for rid in [k for k, r in rows.items() if r["status"] != "ok"]:
@@ -202,8 +228,15 @@ def run_sweep(source: Any, out: str | os.PathLike, *, workers: int | None = None
             while queue or pool.free() < pool.slots:
                 while queue and pool.free() > 0:
                     r, attempt = queue.popleft()
-                    pool.submit({"dir": str(out.resolve()), "run_id": r.run_id, "experiment": p.spec.experiment,
-                                 "config": r.config, "attempt": attempt})
+                    pool.submit(
+                        {
+                            "dir": str(out.resolve()),
+                            "run_id": r.run_id,
+                            "experiment": p.spec.experiment,
+                            "config": r.config,
+                            "attempt": attempt,
+                        }
+                    )
                 for ev in pool.wait(0.5):
                     r, attempt = planned[ev.task["run_id"]], int(ev.task["attempt"])
                     if isinstance(ev, Lost):
@@ -219,8 +252,9 @@ def run_sweep(source: Any, out: str | os.PathLike, *, workers: int | None = None
                     else:
                         assert isinstance(ev, Done)
                         result = ev.result
-                    row = make_row(r.index, r.run_id, r.params, result, attempts=attempt,
-                                   retry_reason=first_loss.get(r.run_id))
+                    row = make_row(
+                        r.index, r.run_id, r.params, result, attempts=attempt, retry_reason=first_loss.get(r.run_id)
+                    )
                     write_row(out, row)
                     rows[r.run_id] = row
                     ran += 1
@@ -245,30 +279,59 @@ def run_sweep(source: Any, out: str | os.PathLike, *, workers: int | None = None
     return SweepResult(out, table, len(p.runs), ran, len(p.runs) - len(todo), failed, retried, seconds, backend, peaks)
 
 
-def _status(out: Path, p: Plan, rows: dict[str, dict[str, Any]], states: list[dict[str, Any]], bar: Any,
-            backend: str, elapsed: float) -> None:
+def _status(
+    out: Path,
+    p: Plan,
+    rows: dict[str, dict[str, Any]],
+    states: list[dict[str, Any]],
+    bar: Any,
+    backend: str,
+    elapsed: float,
+) -> None:
     """``status.json``: runs done of the total, failed, retried, each worker's run, the time left (s)."""
     now = time.monotonic()
-    _atomic_json(out / STATUS_FILE, {
-        "total": len(p.runs), "done": len(rows), "failed": sum(r["status"] != "ok" for r in rows.values()),
-        "retried": sum(r["attempts"] > 1 for r in rows.values()), "backend": backend, "elapsed_s": elapsed,
-        "eta_s": None if bar is None else bar.eta(), "finished": bar is None, "updated": time.time(),
-        "workers": [{**s, "since": None, "running_s": now - s["since"] if s["run_id"] else None} for s in states]})
+    _atomic_json(
+        out / STATUS_FILE,
+        {
+            "total": len(p.runs),
+            "done": len(rows),
+            "failed": sum(r["status"] != "ok" for r in rows.values()),
+            "retried": sum(r["attempts"] > 1 for r in rows.values()),
+            "backend": backend,
+            "elapsed_s": elapsed,
+            "eta_s": None if bar is None else bar.eta(),
+            "finished": bar is None,
+            "updated": time.time(),
+            "workers": [{**s, "since": None, "running_s": now - s["since"] if s["run_id"] else None} for s in states],
+        },
+    )
 
 
 # ---------------------------------------------------------------------------- the command line
 def build_parser() -> argparse.ArgumentParser:
     """``myolearn sweep SPEC ...`` and ``myolearn sweep report DIR ...``."""
     ap = argparse.ArgumentParser(
-        prog="myolearn sweep", description="Run a parameter study over a replication's configuration (a YAML or "
-        "JSON spec), or `myolearn sweep report DIR` for its sensitivity plots and summary page.")
+        prog="myolearn sweep",
+        description="Run a parameter study over a replication's configuration (a YAML or "
+        "JSON spec), or `myolearn sweep report DIR` for its sensitivity plots and summary page.",
+    )
     ap.add_argument("spec", metavar="SPEC", help="the sweep spec (.yaml, .yml or .json)")
-    ap.add_argument("--out", metavar="DIR", help="the sweep folder (default runs/sweep-<spec name>); the same "
-                                                 "command again resumes it")
-    ap.add_argument("--workers", type=int, metavar="N", help="local worker processes (default 1); with --ray, "
-                                                             "tasks at once (default: the cluster's CPUs)")
-    ap.add_argument("--ray", metavar="ADDRESS", help="run on Ray: 'local' (a cluster on this machine) or a "
-                                                    "cluster's address (pip install 'myolearn[ray]')")
+    ap.add_argument(
+        "--out",
+        metavar="DIR",
+        help="the sweep folder (default runs/sweep-<spec name>); the same command again resumes it",
+    )
+    ap.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="local worker processes (default 1); with --ray, tasks at once (default: the cluster's CPUs)",
+    )
+    ap.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        help="run on Ray: 'local' (a cluster on this machine) or a cluster's address (pip install 'myolearn[ray]')",
+    )
     ap.add_argument("--retry-failed", action="store_true", help="run the runs that failed before again")
     ap.add_argument("--plan", action="store_true", help="validate the spec and list its runs; run nothing")
     ap.add_argument("--no-progress", action="store_true", help="no progress display")
@@ -276,11 +339,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def build_report_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="myolearn sweep report", description="Sensitivity plots (each metric "
-                                 "against each parameter, the spread over seeds) and a summary page of a sweep.")
+    ap = argparse.ArgumentParser(
+        prog="myolearn sweep report",
+        description="Sensitivity plots (each metric "
+        "against each parameter, the spread over seeds) and a summary page of a sweep.",
+    )
     ap.add_argument("folder", metavar="DIR", help="the sweep folder")
-    ap.add_argument("--metrics", action="append", metavar="PATTERN", help="only these metrics (fnmatch over "
-                    "the column names without 'metrics.', or 'claims'); repeatable; default: the spec's")
+    ap.add_argument(
+        "--metrics",
+        action="append",
+        metavar="PATTERN",
+        help="only these metrics (fnmatch over "
+        "the column names without 'metrics.', or 'claims'); repeatable; default: the spec's",
+    )
     return ap
 
 
@@ -318,8 +389,15 @@ def _main(argv: list[str]) -> int:
                 print(f"  {r.run_id}  {r.describe()}")
             return 0
         out = a.out or os.path.join("runs", f"sweep-{Path(a.spec).stem}")
-        res = run_sweep(a.spec, out, workers=a.workers, ray=a.ray, progress=not a.no_progress,
-                        echo=lambda s: print(s, file=sys.stderr, flush=True), retry_failed=a.retry_failed)
+        res = run_sweep(
+            a.spec,
+            out,
+            workers=a.workers,
+            ray=a.ray,
+            progress=not a.no_progress,
+            echo=lambda s: print(s, file=sys.stderr, flush=True),
+            retry_failed=a.retry_failed,
+        )
     except (SpecError, FileExistsError, FileNotFoundError, ValueError, RuntimeError) as e:
         print(f"myolearn sweep: error: {e}", file=sys.stderr)
         return 2
@@ -327,8 +405,10 @@ def _main(argv: list[str]) -> int:
         print("myolearn sweep: interrupted (the same command resumes it)", file=sys.stderr)
         return 130
     peak = f"; peak memory per worker {max(res.peak_rss_mb.values()):.0f} MB" if res.peak_rss_mb else ""
-    print(f"sweep: {res.total} runs ({res.skipped} done before, {res.ran} now, {res.failed} failed, {res.retried} "
-          f"retried) in {res.seconds:.0f} s on {res.backend}{peak}\ntable: {res.table}")
+    print(
+        f"sweep: {res.total} runs ({res.skipped} done before, {res.ran} now, {res.failed} failed, {res.retried} "
+        f"retried) in {res.seconds:.0f} s on {res.backend}{peak}\ntable: {res.table}"
+    )
     return 1 if res.failed else 0
 
 
@@ -337,9 +417,13 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     ``ArgumentParser.add_subparsers`` returned): everything after ``sweep`` goes to :func:`main`, which parses
     ``SPEC ...`` or ``report DIR ...`` itself (``myolearn sweep --help`` shows its flags). Returns the parser."""
     sp = subparsers.add_parser(
-        "sweep", help="a parameter study over a replication's configuration (a YAML or JSON spec), locally or on "
-        "Ray; `sweep report DIR` for its plots", add_help=False, prefix_chars="\0",
-        description="myolearn sweep SPEC [--out DIR] [--workers N] [--ray ADDRESS] ...; myolearn sweep report DIR")
+        "sweep",
+        help="a parameter study over a replication's configuration (a YAML or JSON spec), locally or on "
+        "Ray; `sweep report DIR` for its plots",
+        add_help=False,
+        prefix_chars="\0",
+        description="myolearn sweep SPEC [--out DIR] [--workers N] [--ray ADDRESS] ...; myolearn sweep report DIR",
+    )
     sp.add_argument("sweep_args", nargs=argparse.REMAINDER, help="SPEC and its flags, or report DIR")
     sp.set_defaults(func=lambda args: main(args.sweep_args))
     return sp

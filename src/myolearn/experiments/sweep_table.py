@@ -38,8 +38,22 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-__all__ = ["make_row", "flatten_metrics", "claim_slug", "write_row", "read_rows", "build_table", "write_table",
-           "read_table", "content", "RUN_COLUMNS", "PROVENANCE", "MAX_LIST", "TABLE_FILE", "ROWS_FOLDER"]
+__all__ = [
+    "make_row",
+    "flatten_metrics",
+    "claim_slug",
+    "write_row",
+    "read_rows",
+    "build_table",
+    "write_table",
+    "read_table",
+    "content",
+    "RUN_COLUMNS",
+    "PROVENANCE",
+    "MAX_LIST",
+    "TABLE_FILE",
+    "ROWS_FOLDER",
+]
 
 #: the table's file in the sweep folder
 TABLE_FILE = "results.parquet"
@@ -51,8 +65,21 @@ MAX_LIST = 8
 PROVENANCE = "metrics.provenance."
 #: the columns that say how a run ran (where, how long, how much memory), not what it gave
 RUN_COLUMNS = ("attempts", "retried", "retry_reason", "seconds", "worker", "host", "pid", "peak_rss_mb")
-_HEAD = ("index", "run_id", "status", "error", "attempts", "retried", "retry_reason", "seconds", "worker", "host",
-         "pid", "peak_rss_mb", "folder")
+_HEAD = (
+    "index",
+    "run_id",
+    "status",
+    "error",
+    "attempts",
+    "retried",
+    "retry_reason",
+    "seconds",
+    "worker",
+    "host",
+    "pid",
+    "peak_rss_mb",
+    "folder",
+)
 
 
 def claim_slug(text: str, taken: Iterable[str] = ()) -> str:
@@ -102,16 +129,32 @@ def flatten_metrics(metrics: Mapping[str, Any]) -> tuple[dict[str, Any], dict[st
     return out, texts
 
 
-def make_row(index: int, run_id: str, params: Mapping[str, Any], result: Mapping[str, Any], *, attempts: int = 1,
-             retry_reason: str | None = None) -> dict[str, Any]:
+def make_row(
+    index: int,
+    run_id: str,
+    params: Mapping[str, Any],
+    result: Mapping[str, Any],
+    *,
+    attempts: int = 1,
+    retry_reason: str | None = None,
+) -> dict[str, Any]:
     """The row of one run from its worker's ``result`` (:func:`myolearn.experiments.sweep_pool.execute`)."""
     metrics = result.get("metrics")
     cols, texts = flatten_metrics(metrics) if metrics else ({}, {})
     row: dict[str, Any] = {
-        "index": index, "run_id": run_id, "status": result["status"], "error": result.get("error"),
-        "attempts": attempts, "retried": attempts > 1, "retry_reason": retry_reason,
-        "seconds": result.get("seconds"), "worker": result.get("worker"), "host": result.get("host"),
-        "pid": result.get("pid"), "peak_rss_mb": result.get("peak_rss_mb"), "folder": result.get("folder"),
+        "index": index,
+        "run_id": run_id,
+        "status": result["status"],
+        "error": result.get("error"),
+        "attempts": attempts,
+        "retried": attempts > 1,
+        "retry_reason": retry_reason,
+        "seconds": result.get("seconds"),
+        "worker": result.get("worker"),
+        "host": result.get("host"),
+        "pid": result.get("pid"),
+        "peak_rss_mb": result.get("peak_rss_mb"),
+        "folder": result.get("folder"),
     }
     row.update({f"params.{k}": v for k, v in params.items()})
     row.update(cols)
@@ -194,8 +237,9 @@ def build_table(rows: Iterable[Mapping[str, Any]], meta: Mapping[str, Any] | Non
     return pa.Table.from_arrays(arrays, schema=schema)
 
 
-def write_table(folder: str | os.PathLike, rows: Iterable[Mapping[str, Any]],
-                meta: Mapping[str, Any] | None = None) -> Path:
+def write_table(
+    folder: str | os.PathLike, rows: Iterable[Mapping[str, Any]], meta: Mapping[str, Any] | None = None
+) -> Path:
     """Write ``folder/results.parquet`` from ``rows``, atomically; returns its path."""
     import pyarrow.parquet as pq
 

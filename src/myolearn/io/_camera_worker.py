@@ -35,8 +35,15 @@ from pydantic import Field, model_validator
 from ..config import ConfigModel, load_config
 from .processes import lower_priority
 
-__all__ = ["CameraError", "ColourCalibration", "calibration_of", "classifier_from", "save_calibration",
-           "load_calibration", "fit_rendered"]
+__all__ = [
+    "CameraError",
+    "ColourCalibration",
+    "calibration_of",
+    "classifier_from",
+    "save_calibration",
+    "load_calibration",
+    "fit_rendered",
+]
 
 _SEQ = struct.Struct("<Q")  # the seqlock's counter, at 0
 _HEAD = struct.Struct("<qddqdqqdqqqqqd")  # the header's fields, at 8 (see above)
@@ -74,8 +81,13 @@ def calibration_of(clf: Any) -> dict[str, Any]:
     """A calibrated ``ColourClassifier``'s calibration as a (validated) JSON object."""
     if not getattr(clf, "bins", None):
         raise ValueError("the classifier is not calibrated (no hue bins): call fit() first")
-    d = {"n_bins": clf.n_bins, "min_saturation": clf.min_saturation, "min_value": clf.min_value,
-         "min_fraction": clf.min_fraction, "bins": {str(int(c)): [int(v) for v in b] for c, b in clf.bins.items()}}
+    d = {
+        "n_bins": clf.n_bins,
+        "min_saturation": clf.min_saturation,
+        "min_value": clf.min_value,
+        "min_fraction": clf.min_fraction,
+        "bins": {str(int(c)): [int(v) for v in b] for c, b in clf.bins.items()},
+    }
     return load_config(ColourCalibration, d).to_json()
 
 
@@ -143,8 +155,11 @@ class _Video:
         cv2, cfg = self.cv2, self.cfg
         cap = cv2.VideoCapture(cfg["source"], cv2.CAP_V4L2) if self.device else cv2.VideoCapture(cfg["source"])
         if self.device:
-            for prop, key in ((cv2.CAP_PROP_FRAME_WIDTH, "width"), (cv2.CAP_PROP_FRAME_HEIGHT, "height"),
-                              (cv2.CAP_PROP_FPS, "fps")):
+            for prop, key in (
+                (cv2.CAP_PROP_FRAME_WIDTH, "width"),
+                (cv2.CAP_PROP_FRAME_HEIGHT, "height"),
+                (cv2.CAP_PROP_FPS, "fps"),
+            ):
                 if cfg[key] is not None:
                     cap.set(prop, cfg[key])
             cap.set(cv2.CAP_PROP_BUFFERSIZE, 1)  # the freshest frame, not a queue of old ones
@@ -233,14 +248,19 @@ class _Bag:
             if bgr is None:
                 raise CameraError(f"{where}: cannot decode the compressed frame (format {msg.format!r})")
             return bgr, (data.tobytes() if data[:2].tobytes() == b"\xff\xd8" else None)  # a JPEG passes through
-        ch, code = {"rgb8": (3, cv2.COLOR_RGB2BGR), "bgr8": (3, None), "rgba8": (4, cv2.COLOR_RGBA2BGR),
-                    "bgra8": (4, cv2.COLOR_BGRA2BGR), "mono8": (1, cv2.COLOR_GRAY2BGR)}.get(msg.encoding, (0, 0))
+        ch, code = {
+            "rgb8": (3, cv2.COLOR_RGB2BGR),
+            "bgr8": (3, None),
+            "rgba8": (4, cv2.COLOR_RGBA2BGR),
+            "bgra8": (4, cv2.COLOR_BGRA2BGR),
+            "mono8": (1, cv2.COLOR_GRAY2BGR),
+        }.get(msg.encoding, (0, 0))
         h, w, step = int(msg.height), int(msg.width), int(msg.step)
         if not ch:
             raise CameraError(f"{where}: unsupported image encoding {msg.encoding!r}")
         if data.size < h * step or step < w * ch:
             raise CameraError(f"{where}: {data.size} bytes for a {w} x {h} {msg.encoding} frame of step {step}")
-        img = data[:h * step].reshape(h, step)[:, :w * ch].reshape(h, w, ch)
+        img = data[: h * step].reshape(h, step)[:, : w * ch].reshape(h, w, ch)
         return (np.ascontiguousarray(img) if code is None else cv2.cvtColor(img, code)), None
 
 
@@ -285,17 +305,27 @@ def _run(cfg: dict[str, Any], rx: int, back: int) -> None:
     finally:
         os.close(fd)
     _HEAD.pack_into(mm, 8, -1, math.nan, math.nan, 0, 0.0, 0, 0, math.nan, w, h, 0, 0, 0, 0.0)
-    info = {"fps": src.fps if src.fps > 0 else None, "frames": src.frames, "width": w, "height": h,
-            "calibration": calibration_of(clf), "shm_bytes": _HEADER_BYTES + 2 * slot, "slot_bytes": slot,
-            "topic": getattr(src, "topic", None)}
+    info = {
+        "fps": src.fps if src.fps > 0 else None,
+        "frames": src.frames,
+        "width": w,
+        "height": h,
+        "calibration": calibration_of(clf),
+        "shm_bytes": _HEADER_BYTES + 2 * slot,
+        "slot_bytes": slot,
+        "topic": getattr(src, "topic", None),
+    }
     _send(back, b"R", json.dumps(info).encode())
     params = [cv2.IMWRITE_JPEG_QUALITY, cfg["jpeg_quality"]]
     seq, cur, published, skipped, oversize = 0, 1, 0, 0, 0
     t0, pos0, cpu0 = time.monotonic(), pos, time.process_time()  # CPU from here on: per frame, no start-up
     while True:
         t_dec = time.monotonic()
-        small = bgr if cw is None or bgr.shape[1] <= cw else cv2.resize(
-            bgr, (cw, max(1, round(bgr.shape[0] * cw / bgr.shape[1]))), interpolation=cv2.INTER_AREA)
+        small = (
+            bgr
+            if cw is None or bgr.shape[1] <= cw
+            else cv2.resize(bgr, (cw, max(1, round(bgr.shape[0] * cw / bgr.shape[1]))), interpolation=cv2.INTER_AREA)
+        )
         det = clf(cv2.cvtColor(small, cv2.COLOR_BGR2RGB))
         data = jpeg if jpeg is not None else cv2.imencode(".jpg", bgr, params)[1]
         n = len(data)
@@ -303,19 +333,37 @@ def _run(cfg: dict[str, Any], rx: int, back: int) -> None:
             n, oversize = 0, oversize + 1
         else:
             cur = 1 - cur
-            mm[_HEADER_BYTES + cur * slot:_HEADER_BYTES + cur * slot + n] = data
+            mm[_HEADER_BYTES + cur * slot : _HEADER_BYTES + cur * slot + n] = data
         published += 1
-        head = _HEAD.pack(k, t_dec, time.monotonic(), det.label, det.confidence, n, cur, pos, bgr.shape[1],
-                          bgr.shape[0], published, skipped, oversize, time.process_time() - cpu0)
+        head = _HEAD.pack(
+            k,
+            t_dec,
+            time.monotonic(),
+            det.label,
+            det.confidence,
+            n,
+            cur,
+            pos,
+            bgr.shape[1],
+            bgr.shape[0],
+            published,
+            skipped,
+            oversize,
+            time.process_time() - cpu0,
+        )
         _SEQ.pack_into(mm, 0, seq + 1)  # odd while the header is written: a copy of 112 bytes
-        mm[8:8 + _HEAD.size] = head
+        mm[8 : 8 + _HEAD.size] = head
         seq += 2
         _SEQ.pack_into(mm, 0, seq)
         while True:  # the next frame when it is due; with keep_pace, one over a period late is skipped undecoded
             pos = src.advance()
             if pos is None:
-                stats = {"published": published, "skipped": skipped, "oversize": oversize,
-                         "cpu_s": time.process_time() - cpu0}
+                stats = {
+                    "published": published,
+                    "skipped": skipped,
+                    "oversize": oversize,
+                    "cpu_s": time.process_time() - cpu0,
+                }
                 return _send(back, b"D", json.dumps(stats).encode())
             k += 1
             wait = t0 + (pos - pos0) / speed - time.monotonic() if paced else 0.0

@@ -54,8 +54,16 @@ from ._camera_worker import (
     save_calibration,
 )
 
-__all__ = ["CameraProcess", "CameraError", "ColourCalibration", "calibration_of",
-           "classifier_from", "save_calibration", "load_calibration", "fit_rendered"]
+__all__ = [
+    "CameraProcess",
+    "CameraError",
+    "ColourCalibration",
+    "calibration_of",
+    "classifier_from",
+    "save_calibration",
+    "load_calibration",
+    "fit_rendered",
+]
 
 
 def _kind(source: int | str | os.PathLike) -> tuple[str, int | str, str]:
@@ -99,11 +107,25 @@ class CameraProcess:
     :class:`CameraError` otherwise). Use as a context manager, or call :meth:`close`.
     """
 
-    def __init__(self, source: int | str | os.PathLike, *, topic: str | None = None, speed: float | None = 1.0,
-                 loop: bool = False, keep_pace: bool = True, classifier: Any = None, calibration_seed: int = 101,
-                 jpeg_quality: int = 90, classify_width: int | None = 160, fps: float | None = None,
-                 width: int | None = None, height: int | None = None, priority: str | int = 10,
-                 cpus: list[int] | None = None, start_timeout: float = 60.0) -> None:
+    def __init__(
+        self,
+        source: int | str | os.PathLike,
+        *,
+        topic: str | None = None,
+        speed: float | None = 1.0,
+        loop: bool = False,
+        keep_pace: bool = True,
+        classifier: Any = None,
+        calibration_seed: int = 101,
+        jpeg_quality: int = 90,
+        classify_width: int | None = 160,
+        fps: float | None = None,
+        width: int | None = None,
+        height: int | None = None,
+        priority: str | int = 10,
+        cpus: list[int] | None = None,
+        start_timeout: float = 60.0,
+    ) -> None:
         self.kind, opened, self.name = _kind(source)
         if speed is not None and not (isinstance(speed, (int, float)) and 0 < speed < math.inf):
             raise ValueError(f"speed must be a positive number or None (as fast as possible), got {speed!r}")
@@ -115,10 +137,20 @@ class CameraProcess:
             raise ValueError(f"priority must be 'idle' or a nice increment 0-19, got {priority!r}")
         if topic is not None and self.kind != "recording":
             raise ValueError(f"topic is for recordings; {self.name} is a {self.kind}")
-        calib = None if classifier is None else calibration_of(classifier) if hasattr(classifier, "fit") else \
-            load_config(ColourCalibration, classifier).to_json()
-        self.settings = {"speed": speed, "loop": bool(loop), "keep_pace": bool(keep_pace),
-                         "jpeg_quality": jpeg_quality, "classify_width": classify_width}
+        calib = (
+            None
+            if classifier is None
+            else calibration_of(classifier)
+            if hasattr(classifier, "fit")
+            else load_config(ColourCalibration, classifier).to_json()
+        )
+        self.settings = {
+            "speed": speed,
+            "loop": bool(loop),
+            "keep_pace": bool(keep_pace),
+            "jpeg_quality": jpeg_quality,
+            "classify_width": classify_width,
+        }
         base = Path("/dev/shm") if Path("/dev/shm").is_dir() else Path(tempfile.gettempdir())
         self._shm = base / f"myolearn-camera-{os.getpid()}-{time.monotonic_ns()}"
         self._fd = os.open(self._shm, os.O_CREAT | os.O_EXCL | os.O_RDWR, 0o600)
@@ -134,17 +166,35 @@ class CameraProcess:
         self._ready, self._exited = threading.Event(), threading.Event()
         rx, self._tx = os.pipe()
         self._back, back_tx = os.pipe()
-        spec = dict(self.settings, kind=self.kind, source=opened, name=self.name, topic=topic, calibration=calib,
-                    seed=int(calibration_seed), fps=fps, width=width, height=height, priority=priority,
-                    cpus=None if cpus is None else sorted(int(c) for c in cpus), shm=str(self._shm), rx=rx,
-                    back=back_tx)
+        spec = dict(
+            self.settings,
+            kind=self.kind,
+            source=opened,
+            name=self.name,
+            topic=topic,
+            calibration=calib,
+            seed=int(calibration_seed),
+            fps=fps,
+            width=width,
+            height=height,
+            priority=priority,
+            cpus=None if cpus is None else sorted(int(c) for c in cpus),
+            shm=str(self._shm),
+            rx=rx,
+            back=back_tx,
+        )
         env = dict(os.environ)  # frame-sized buffers kept on the heap, not mapped afresh for each frame
         env.setdefault("MALLOC_MMAP_THRESHOLD_", str(16 << 20))
         env.setdefault("MALLOC_TRIM_THRESHOLD_", str(64 << 20))
         code = "import sys; from myolearn.io._camera_worker import _camera_main; _camera_main(sys.argv[1])"
         try:
-            self._proc = subprocess.Popen([sys.executable, "-c", code, json.dumps(spec)], pass_fds=(rx, back_tx),
-                                          stdin=subprocess.DEVNULL, start_new_session=True, env=env)
+            self._proc = subprocess.Popen(
+                [sys.executable, "-c", code, json.dumps(spec)],
+                pass_fds=(rx, back_tx),
+                stdin=subprocess.DEVNULL,
+                start_new_session=True,
+                env=env,
+            )
         except BaseException:
             for f in (self._tx, self._back, self._fd):
                 os.close(f)
@@ -159,10 +209,13 @@ class CameraProcess:
             if not self._ready.wait(start_timeout):
                 raise CameraError(f"the camera process for {self.name} did not start within {start_timeout:g} s")
             if not self.info:
-                raise CameraError(self._error or f"the camera process for {self.name} ended before its first "
-                                                 f"frame (exit code {self.exit_code})")
-            self._mm = mmap.mmap(self._fd, self.info["shm_bytes"], flags=mmap.MAP_SHARED | getattr(
-                mmap, "MAP_POPULATE", 0))
+                raise CameraError(
+                    self._error
+                    or f"the camera process for {self.name} ended before its first frame (exit code {self.exit_code})"
+                )
+            self._mm = mmap.mmap(
+                self._fd, self.info["shm_bytes"], flags=mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0)
+            )
         except BaseException:
             self.close()
             raise
@@ -175,8 +228,8 @@ class CameraProcess:
         while chunk := _read(self._back):
             buf += chunk
             while len(buf) >= 5 and len(buf) >= 5 + (n := int.from_bytes(buf[1:5], "little")):
-                tag, body = bytes(buf[:1]), bytes(buf[5:5 + n])
-                del buf[:5 + n]
+                tag, body = bytes(buf[:1]), bytes(buf[5 : 5 + n])
+                del buf[: 5 + n]
                 if tag == b"R":
                     self.info = json.loads(body)
                     self._ready.set()
@@ -186,8 +239,10 @@ class CameraProcess:
                     self.final, self.ended = json.loads(body), True
         self.exit_code = self._proc.wait()
         if not self.ended and not self._closing:
-            self._dead = (f"the camera process of {self.name} (pid {self._proc.pid}) ended "
-                          f"(exit code {self.exit_code}){': ' + self._error if self._error else ''}")
+            self._dead = (
+                f"the camera process of {self.name} (pid {self._proc.pid}) ended "
+                f"(exit code {self.exit_code}){': ' + self._error if self._error else ''}"
+            )
         self._exited.set()
         self._ready.set()
 
@@ -257,7 +312,7 @@ class CameraProcess:
 
         def read(mm: mmap.mmap, h: tuple) -> tuple[int, float, bytes] | bool:
             o = _HEADER_BYTES + h[6] * slot
-            return h[0] >= 0 and h[5] > 0 and (h[0], h[1], mm[o:o + h[5]])  # False: no frame, or too large
+            return h[0] >= 0 and h[5] > 0 and (h[0], h[1], mm[o : o + h[5]])  # False: no frame, or too large
 
         got = self._consistent(read)
         if got is not None:
@@ -274,15 +329,32 @@ class CameraProcess:
         h = None if self._mm is None or self._dead else self._consistent(lambda mm, h: h)
         if h is None:
             return dict(self.final or {}, torn=self.torn)
-        return {"frame_no": h[0], "published": h[10], "skipped": h[11], "oversize": h[12], "cpu_s": h[13],
-                "cpu_per_frame_s": h[13] / h[10] if h[10] else None, "torn": self.torn}
+        return {
+            "frame_no": h[0],
+            "published": h[10],
+            "skipped": h[11],
+            "oversize": h[12],
+            "cpu_s": h[13],
+            "cpu_per_frame_s": h[13] / h[10] if h[10] else None,
+            "torn": self.torn,
+        }
 
     def describe(self) -> dict[str, Any]:
         """JSON facts: the source, its rate and size, the settings, the classifier's calibration, counters."""
         i = self.info
-        return {"source": self.kind, "name": self.name, "topic": i.get("topic"), "fps": i.get("fps"),
-                "frames": i.get("frames"), "width": i.get("width"), "height": i.get("height"), **self.settings,
-                "calibration": i.get("calibration"), "pid": self.pid, **self.stats()}
+        return {
+            "source": self.kind,
+            "name": self.name,
+            "topic": i.get("topic"),
+            "fps": i.get("fps"),
+            "frames": i.get("frames"),
+            "width": i.get("width"),
+            "height": i.get("height"),
+            **self.settings,
+            "calibration": i.get("calibration"),
+            "pid": self.pid,
+            **self.stats(),
+        }
 
     def close(self, timeout: float = 10.0) -> None:
         """Stop the process (its pipe closed; killed after ``timeout`` s) and release the memory (idempotent)."""

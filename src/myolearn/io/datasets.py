@@ -20,12 +20,33 @@ import numpy as np
 
 from .recording import Recording, RecordingError
 
-__all__ = ["data_root", "load_dymnz", "load_myo_readings", "load_myo_session", "load_ninapro", "load_mythesis",
-           "load_jhu_ntx", "load_libemg_onesubject", "load_libemg_stream", "load_libemg_reference",
-           "load_bento_log", "load_csv", "LIBEMG_CLASSES", "MYO_GESTURES"]
+__all__ = [
+    "data_root",
+    "load_dymnz",
+    "load_myo_readings",
+    "load_myo_session",
+    "load_ninapro",
+    "load_mythesis",
+    "load_jhu_ntx",
+    "load_libemg_onesubject",
+    "load_libemg_stream",
+    "load_libemg_reference",
+    "load_bento_log",
+    "load_csv",
+    "LIBEMG_CLASSES",
+    "MYO_GESTURES",
+]
 
-MYO_GESTURES = {0: "rest", 1: "flexion", 2: "extension", 3: "radial deviation", 4: "ulnar deviation",
-                5: "pronation", 6: "supination", 7: "fist"}
+MYO_GESTURES = {
+    0: "rest",
+    1: "flexion",
+    2: "extension",
+    3: "radial deviation",
+    4: "ulnar deviation",
+    5: "pronation",
+    6: "supination",
+    7: "fist",
+}
 #: LibEMG's OneSubjectMyoDataset classes, in the order of its C_<k> file names
 LIBEMG_CLASSES = {0: "hand close", 1: "hand open", 2: "no motion", 3: "wrist extension", 4: "wrist flexion"}
 
@@ -105,12 +126,24 @@ def load_dymnz(path: str | Path, spike_deg: float = 60.0) -> Recording:
         d[:, j] = a
         filled[name], spikes[name] = int(missing.sum()), int(spike.sum())
     return Recording(
-        d, ["ch1_pronator_teres", "ch2_supinator", "ch3_fcr", "ch4_ecu", "flex_ext", "pro_sup"],
-        ["adc"] * 4 + ["deg", "deg"], ["emg"] * 4 + ["angle", "angle"], rate=460.0,
-        metadata={"file": str(p), "dataset": "dymnz_wrist", "malformed_lines": bad, "zero_readings_filled": filled,
-                  "spikes_dropped": spikes, "rate_note": "about 460 Hz (authors' estimate; no timestamps)",
-                  "pattern": {"1": "fixed amplitude and interval", "2": "variable interval",
-                              "3": "variable amplitude and interval"}.get(p.stem.rsplit("_", 1)[-1])},
+        d,
+        ["ch1_pronator_teres", "ch2_supinator", "ch3_fcr", "ch4_ecu", "flex_ext", "pro_sup"],
+        ["adc"] * 4 + ["deg", "deg"],
+        ["emg"] * 4 + ["angle", "angle"],
+        rate=460.0,
+        metadata={
+            "file": str(p),
+            "dataset": "dymnz_wrist",
+            "malformed_lines": bad,
+            "zero_readings_filled": filled,
+            "spikes_dropped": spikes,
+            "rate_note": "about 460 Hz (authors' estimate; no timestamps)",
+            "pattern": {
+                "1": "fixed amplitude and interval",
+                "2": "variable interval",
+                "3": "variable amplitude and interval",
+            }.get(p.stem.rsplit("_", 1)[-1]),
+        },
     )
 
 
@@ -133,10 +166,20 @@ def load_myo_readings(path: str | Path) -> Recording:
         row = int(np.flatnonzero(~np.isin(labels, list(MYO_GESTURES)))[0]) + 1
         raise RecordingError(p, f"label outside 0-7: {labels[row - 1]}", row)
     session = p.parent.name
-    return Recording(emg.astype(np.float64), [f"emg{i + 1}" for i in range(8)], ["a.u."] * 8, ["emg"] * 8,
-                     rate=200.0, labels=labels,
-                     metadata={"file": str(p), "dataset": "myo_readings", "session": session,
-                               "gesture": MYO_GESTURES.get(int(p.stem)) if p.stem.isdigit() else None})
+    return Recording(
+        emg.astype(np.float64),
+        [f"emg{i + 1}" for i in range(8)],
+        ["a.u."] * 8,
+        ["emg"] * 8,
+        rate=200.0,
+        labels=labels,
+        metadata={
+            "file": str(p),
+            "dataset": "myo_readings",
+            "session": session,
+            "gesture": MYO_GESTURES.get(int(p.stem)) if p.stem.isdigit() else None,
+        },
+    )
 
 
 def load_myo_session(folder: str | Path, gestures=range(8)) -> Recording:
@@ -183,14 +226,23 @@ def load_ninapro(path: str | Path) -> Recording:
     if emg.shape[0] != glove.shape[0]:
         raise RecordingError(p, f"emg has {emg.shape[0]} rows but glove {glove.shape[0]}")
     data = np.hstack([emg, glove])
-    extras = {k: np.asarray(m[k]).ravel().astype(np.int64) for k in ("stimulus", "repetition", "rerepetition")
-              if k in m}
-    return Recording(data, [f"emg{i + 1}" for i in range(emg.shape[1])] + [f"glove{i + 1}" for i in range(22)],
-                     ["a.u."] * emg.shape[1] + ["counts"] * glove.shape[1],
-                     ["emg"] * emg.shape[1] + ["glove"] * glove.shape[1], rate=100.0,
-                     labels=np.asarray(m["restimulus"]).ravel(), extras=extras,
-                     metadata={"file": str(p), "dataset": "ninapro_db1",
-                               "subject": int(m["subject"].ravel()[0]) if "subject" in m else None})
+    extras = {
+        k: np.asarray(m[k]).ravel().astype(np.int64) for k in ("stimulus", "repetition", "rerepetition") if k in m
+    }
+    return Recording(
+        data,
+        [f"emg{i + 1}" for i in range(emg.shape[1])] + [f"glove{i + 1}" for i in range(22)],
+        ["a.u."] * emg.shape[1] + ["counts"] * glove.shape[1],
+        ["emg"] * emg.shape[1] + ["glove"] * glove.shape[1],
+        rate=100.0,
+        labels=np.asarray(m["restimulus"]).ravel(),
+        extras=extras,
+        metadata={
+            "file": str(p),
+            "dataset": "ninapro_db1",
+            "subject": int(m["subject"].ravel()[0]) if "subject" in m else None,
+        },
+    )
 
 
 def load_mythesis(path: str | Path) -> Recording:
@@ -215,12 +267,21 @@ def load_mythesis(path: str | Path) -> Recording:
         raise RecordingError(p, f"emg should have 8 channels, got shape {emg.shape}")
     n = min(len(force), emg.shape[0])
     scale = "divided by 128" if np.abs(emg).max() <= 1.0 else "int8 counts"
-    return Recording(np.hstack([emg[:n], force[:n, None]]), [f"emg{i + 1}" for i in range(8)] + ["force"],
-                     ["a.u."] * 8 + ["a.u."], ["emg"] * 8 + ["force"], rate=1.0 / ts,
-                     metadata={"file": str(p), "dataset": "mythesis_force", "emg_scale": scale,
-                               "force_range": [float(force.min()), float(force.max())],
-                               "Ts_in_file": "Ts" in m,
-                               "trimmed_to": n})
+    return Recording(
+        np.hstack([emg[:n], force[:n, None]]),
+        [f"emg{i + 1}" for i in range(8)] + ["force"],
+        ["a.u."] * 8 + ["a.u."],
+        ["emg"] * 8 + ["force"],
+        rate=1.0 / ts,
+        metadata={
+            "file": str(p),
+            "dataset": "mythesis_force",
+            "emg_scale": scale,
+            "force_range": [float(force.min()), float(force.max())],
+            "Ts_in_file": "Ts" in m,
+            "trimmed_to": n,
+        },
+    )
 
 
 # ---------------------------------------------------------------------------- JHU NTX
@@ -279,12 +340,21 @@ def load_jhu_ntx(folder: str | Path) -> Recording:
     keep = (et >= lo) & (et <= hi)
     t = et[keep]
     angles = np.stack([np.interp(t, mt, mv[:, j]) for j in range(mv.shape[1])], axis=1)
-    return Recording(np.hstack([ev[keep], angles]), [f"emg{i + 1}" for i in range(8)] + names,
-                     ["a.u."] * 8 + ["deg"] * len(names), ["emg"] * 8 + ["angle"] * len(names),
-                     rate=float((len(t) - 1) / (t[-1] - t[0])), timestamps=t - t[0],
-                     metadata={"file": [str(emg_f[0]), str(mp_f[0])], "dataset": "jhu_ntx2023",
-                               "overlap_s": float(hi - lo), "clock_note": "EMG time read as a 12-hour clock",
-                               "tracker_rate_hz": float((len(mt) - 1) / (mt[-1] - mt[0]))})
+    return Recording(
+        np.hstack([ev[keep], angles]),
+        [f"emg{i + 1}" for i in range(8)] + names,
+        ["a.u."] * 8 + ["deg"] * len(names),
+        ["emg"] * 8 + ["angle"] * len(names),
+        rate=float((len(t) - 1) / (t[-1] - t[0])),
+        timestamps=t - t[0],
+        metadata={
+            "file": [str(emg_f[0]), str(mp_f[0])],
+            "dataset": "jhu_ntx2023",
+            "overlap_s": float(hi - lo),
+            "clock_note": "EMG time read as a 12-hour clock",
+            "tracker_rate_hz": float((len(mt) - 1) / (mt[-1] - mt[0])),
+        },
+    )
 
 
 # ---------------------------------------------------------------------------- LibEMG
@@ -323,7 +393,7 @@ def load_libemg_reference(root: str | Path) -> tuple[Recording, dict[str, np.nda
     """LibEMG's feature test data: the Myo recording and its MATLAB feature values (``matlab_*.csv``)."""
     d = _need(root)
     rec = load_csv(d / "emg_data_myo.csv", rate=200.0, header=False, kind="emg")
-    feats = {f.stem[len("matlab_"):]: np.loadtxt(f, delimiter=",", ndmin=2) for f in sorted(d.glob("matlab_*.csv"))}
+    feats = {f.stem[len("matlab_") :]: np.loadtxt(f, delimiter=",", ndmin=2) for f in sorted(d.glob("matlab_*.csv"))}
     return rec, feats
 
 
@@ -349,9 +419,16 @@ def load_bento_log(path: str | Path, rate: float = 300.0) -> Recording:
 
 
 # ---------------------------------------------------------------------------- generic
-def load_csv(path: str | Path, rate: float | None = None, *, header: bool | None = None,
-             time_column: str | None = None, label_column: str | None = None, kind: str = "emg",
-             delimiter: str = ",") -> Recording:
+def load_csv(
+    path: str | Path,
+    rate: float | None = None,
+    *,
+    header: bool | None = None,
+    time_column: str | None = None,
+    label_column: str | None = None,
+    kind: str = "emg",
+    delimiter: str = ",",
+) -> Recording:
     """A numeric CSV: one column per channel, optional header, time and label columns.
 
     Parameters
@@ -409,5 +486,13 @@ def load_csv(path: str | Path, rate: float | None = None, *, header: bool | None
         raise ValueError(f"{p}: give the sample rate (no time column)")
     if rate is None and len(ts) > 1:
         rate = float((len(ts) - 1) / (ts[-1] - ts[0]))
-    return Recording(values[:, keep], [names[j] for j in keep], ["a.u."] * len(keep), [kind] * len(keep),
-                     rate=rate, timestamps=ts, labels=labels, metadata={"file": str(p)})
+    return Recording(
+        values[:, keep],
+        [names[j] for j in keep],
+        ["a.u."] * len(keep),
+        [kind] * len(keep),
+        rate=rate,
+        timestamps=ts,
+        labels=labels,
+        metadata={"file": str(p)},
+    )

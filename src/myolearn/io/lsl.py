@@ -99,11 +99,13 @@ class LSLInput:
 class LSLOutput:
     """Publish a labelled stream (predictions, commands) on LSL."""
 
-    def __init__(self, name: str, type: str, labels: Sequence[str], rate: float = 0.0,
-                 source_id: str | None = None) -> None:
+    def __init__(
+        self, name: str, type: str, labels: Sequence[str], rate: float = 0.0, source_id: str | None = None
+    ) -> None:
         pylsl = _pylsl()
-        info = pylsl.StreamInfo(name, type, len(labels), float(rate), pylsl.cf_double64,
-                                source_id or f"myolearn-{name}")
+        info = pylsl.StreamInfo(
+            name, type, len(labels), float(rate), pylsl.cf_double64, source_id or f"myolearn-{name}"
+        )
         chans = info.desc().append_child("channels")
         for lab in labels:
             chans.append_child("channel").append_child_value("label", str(lab))

@@ -119,9 +119,17 @@ class Recording:
 
     def select(self, names: Sequence[str]) -> Recording:
         cols = [self.index(n) for n in names]
-        return Recording(self.data[:, cols], [self.channels[i] for i in cols], [self.units[i] for i in cols],
-                         [self.kinds[i] for i in cols], self.rate, self.timestamps, self.labels, dict(self.extras),
-                         dict(self.metadata))
+        return Recording(
+            self.data[:, cols],
+            [self.channels[i] for i in cols],
+            [self.units[i] for i in cols],
+            [self.kinds[i] for i in cols],
+            self.rate,
+            self.timestamps,
+            self.labels,
+            dict(self.extras),
+            dict(self.metadata),
+        )
 
     def slice(self, start: float = 0.0, stop: float | None = None) -> Recording:
         """Samples with start <= time < stop (seconds)."""
@@ -134,9 +142,17 @@ class Recording:
         if self.timestamps is not None:
             ts = self.timestamps[keep]
             ts = ts - ts[0] if len(ts) else ts
-        return Recording(self.data[keep], self.channels, self.units, self.kinds, self.rate, ts,
-                         None if self.labels is None else self.labels[keep],
-                         {k: np.asarray(v)[keep] for k, v in self.extras.items()}, dict(self.metadata))
+        return Recording(
+            self.data[keep],
+            self.channels,
+            self.units,
+            self.kinds,
+            self.rate,
+            ts,
+            None if self.labels is None else self.labels[keep],
+            {k: np.asarray(v)[keep] for k, v in self.extras.items()},
+            dict(self.metadata),
+        )
 
     def resample(self, rate: float) -> Recording:
         """The recording on a regular grid at ``rate`` Hz.
@@ -154,9 +170,17 @@ class Recording:
         hold = np.clip(np.searchsorted(t, new_t, side="right") - 1, 0, len(t) - 1)
         meta = dict(self.metadata)
         meta["resampled_from"] = self.rate if self.timestamps is None else "timestamps"
-        return Recording(data, self.channels, self.units, self.kinds, float(rate), None,
-                         None if self.labels is None else self.labels[hold],
-                         {k: np.asarray(v)[hold] for k, v in self.extras.items()}, meta)
+        return Recording(
+            data,
+            self.channels,
+            self.units,
+            self.kinds,
+            float(rate),
+            None,
+            None if self.labels is None else self.labels[hold],
+            {k: np.asarray(v)[hold] for k, v in self.extras.items()},
+            meta,
+        )
 
     @staticmethod
     def concatenate(parts: Sequence[Recording]) -> Recording:
@@ -168,8 +192,11 @@ class Recording:
             if p.channels != first.channels or p.rate != first.rate:
                 raise ValueError("recordings to concatenate must have the same channels and rate")
         labels = None if any(p.labels is None for p in parts) else np.concatenate([p.labels for p in parts])
-        extras = {k: np.concatenate([np.asarray(p.extras[k]) for p in parts]) for k in first.extras
-                  if all(k in p.extras for p in parts)}
+        extras = {
+            k: np.concatenate([np.asarray(p.extras[k]) for p in parts])
+            for k in first.extras
+            if all(k in p.extras for p in parts)
+        }
         ts = None
         if all(p.timestamps is not None for p in parts):
             off, chunks = 0.0, []
@@ -179,5 +206,14 @@ class Recording:
             ts = np.concatenate(chunks)
         meta = dict(first.metadata)
         meta["parts"] = [p.metadata.get("file") for p in parts]
-        return Recording(np.concatenate([p.data for p in parts]), first.channels, first.units, first.kinds,
-                         first.rate, ts, labels, extras, meta)
+        return Recording(
+            np.concatenate([p.data for p in parts]),
+            first.channels,
+            first.units,
+            first.kinds,
+            first.rate,
+            ts,
+            labels,
+            extras,
+            meta,
+        )

@@ -47,8 +47,9 @@ _TAGS = {1: "FileHeader", 2: "StreamHeader", 3: "Samples", 4: "ClockOffset", 5: 
 
 
 def _open(path: Path):
-    return gzip.open(path, "rb") if path.suffix == ".xdfz" or path.suffixes[-2:] == [".xdf", ".gz"] else \
-        open(path, "rb")
+    return (
+        gzip.open(path, "rb") if path.suffix == ".xdfz" or path.suffixes[-2:] == [".xdf", ".gz"] else open(path, "rb")
+    )
 
 
 def check_xdf(path: str | os.PathLike) -> int:
@@ -68,8 +69,11 @@ def check_xdf(path: str | os.PathLike) -> int:
                     return count
                 nbytes = head[0]
                 if nbytes not in (1, 4, 8):
-                    raise RecordingError(path, f"chunk {count + 1} at byte {offset}: a length of {nbytes} bytes "
-                                               f"(XDF allows 1, 4 or 8): garbled")
+                    raise RecordingError(
+                        path,
+                        f"chunk {count + 1} at byte {offset}: a length of {nbytes} bytes "
+                        f"(XDF allows 1, 4 or 8): garbled",
+                    )
                 raw = f.read(nbytes)
                 body = f.read(2) if len(raw) == nbytes else b""
                 if len(body) < 2:
@@ -77,13 +81,17 @@ def check_xdf(path: str | os.PathLike) -> int:
                 length = int.from_bytes(raw, "little")
                 tag = struct.unpack("<H", body)[0]
                 if length < 2 or tag not in _TAGS:
-                    raise RecordingError(path, f"chunk {count + 1} at byte {offset}: tag {tag}, length {length}: "
-                                               f"garbled")
+                    raise RecordingError(
+                        path, f"chunk {count + 1} at byte {offset}: tag {tag}, length {length}: garbled"
+                    )
                 rest = length - 2
                 got = len(f.read(rest))  # gzip streams cannot seek cheaply: read through
                 if got < rest:
-                    raise RecordingError(path, f"truncated: chunk {count + 1} ({_TAGS[tag]}) at byte {offset} "
-                                               f"needs {length} bytes, the file ends after {got + 2}")
+                    raise RecordingError(
+                        path,
+                        f"truncated: chunk {count + 1} ({_TAGS[tag]}) at byte {offset} "
+                        f"needs {length} bytes, the file ends after {got + 2}",
+                    )
                 count += 1
                 offset += 1 + nbytes + length
     except (OSError, EOFError, gzip.BadGzipFile) as e:
@@ -110,8 +118,9 @@ def _channels(info: dict, n: int) -> list[dict]:
     return [got[i] if i < len(got) and isinstance(got[i], dict) else {} for i in range(n)]
 
 
-def load_xdf(path: str | os.PathLike, *, synchronize_clocks: bool = True,
-             dejitter: bool = False) -> dict[str, Recording]:
+def load_xdf(
+    path: str | os.PathLike, *, synchronize_clocks: bool = True, dejitter: bool = False
+) -> dict[str, Recording]:
     """Every stream of an XDF file as a :class:`~myolearn.io.Recording`, by stream name (see the module).
 
     ``synchronize_clocks``: apply the file's ClockOffset measurements (so
@@ -125,8 +134,7 @@ def load_xdf(path: str | os.PathLike, *, synchronize_clocks: bool = True,
     path = Path(path)
     check_xdf(path)
     try:
-        streams, header = pyxdf.load_xdf(str(path), synchronize_clocks=synchronize_clocks,
-                                         dejitter_timestamps=dejitter)
+        streams, header = pyxdf.load_xdf(str(path), synchronize_clocks=synchronize_clocks, dejitter_timestamps=dejitter)
     except Exception as e:
         raise RecordingError(path, f"pyxdf cannot read it: {type(e).__name__}: {e}") from e
     firsts = [float(s["time_stamps"][0]) for s in streams if len(s["time_stamps"])]
@@ -147,10 +155,20 @@ def _recording(path: Path, s: dict, info: dict, name: str, origin: float, header
     rate = float(_text(info, "nominal_srate", "0") or 0)
     stype = _text(info, "type", "")
     stamps = np.asarray(s["time_stamps"], dtype=np.float64)
-    meta = {"file": str(path), "format": "xdf", "stream_id": info.get("stream_id"), "name": name, "type": stype,
-            "source_id": _text(info, "source_id"), "hostname": _text(info, "hostname"), "channel_format": fmt,
-            "nominal_srate": rate, "effective_srate": info.get("effective_srate"), "time_origin_s": origin,
-            "clock_offsets": len(s.get("clock_times", []))}
+    meta = {
+        "file": str(path),
+        "format": "xdf",
+        "stream_id": info.get("stream_id"),
+        "name": name,
+        "type": stype,
+        "source_id": _text(info, "source_id"),
+        "hostname": _text(info, "hostname"),
+        "channel_format": fmt,
+        "nominal_srate": rate,
+        "effective_srate": info.get("effective_srate"),
+        "time_origin_s": origin,
+        "clock_offsets": len(s.get("clock_times", [])),
+    }
     if header is not None:
         meta["file_version"] = _text(header.get("info", {}), "version")
     ts = stamps - origin

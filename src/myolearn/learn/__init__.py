@@ -8,5 +8,19 @@ from .returns import discounted_returns
 from .td import TDLambda, TrueOnlineTDLambda
 from .traces import ACCUMULATING, PRUNE_THRESHOLD, REPLACING, TRACE_DECAYS, SparseTrace
 
-__all__ = ["ActorCritic", "ac_step", "discounted_returns", "GVF", "Horde", "TDLambda", "TrueOnlineTDLambda",
-           "SparseTrace", "Learner", "LEARNERS", "ACCUMULATING", "REPLACING", "PRUNE_THRESHOLD", "TRACE_DECAYS"]
+__all__ = [
+    "ActorCritic",
+    "ac_step",
+    "discounted_returns",
+    "GVF",
+    "Horde",
+    "TDLambda",
+    "TrueOnlineTDLambda",
+    "SparseTrace",
+    "Learner",
+    "LEARNERS",
+    "ACCUMULATING",
+    "REPLACING",
+    "PRUNE_THRESHOLD",
+    "TRACE_DECAYS",
+]

@@ -42,5 +42,5 @@ def make_resident(a: np.ndarray) -> None:
     """
     if not a.flags.c_contiguous:
         raise ValueError("make_resident needs a C-contiguous array")
-    pages = a.reshape(-1).view(np.uint8)[::mmap.PAGESIZE]  # a view: a byte of every page
+    pages = a.reshape(-1).view(np.uint8)[:: mmap.PAGESIZE]  # a view: a byte of every page
     np.bitwise_or(pages, 0, out=pages)  # a write (an assignment of a view to itself is skipped)

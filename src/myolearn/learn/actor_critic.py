@@ -109,8 +109,21 @@ class ActorCritic(Learner):
     ``clip_counts`` int64 (n_inputs,): inputs clipped by the tile coder.
     """
 
-    STATE_KEYS = ("W_rows", "W_vals", "trace_idx", "trace_val", "trace_scale", "x", "mu", "sigma", "a_raw",
-                  "istate", "v", "rng", "clip_counts")
+    STATE_KEYS = (
+        "W_rows",
+        "W_vals",
+        "trace_idx",
+        "trace_val",
+        "trace_scale",
+        "x",
+        "mu",
+        "sigma",
+        "a_raw",
+        "istate",
+        "v",
+        "rng",
+        "clip_counts",
+    )
 
     def __init__(
         self,
@@ -143,14 +156,18 @@ class ActorCritic(Learner):
         self.n_actions = A
         self.alpha_v = check_positive("alpha_v", alpha_v, allow_zero=True)
         self.alpha_mu = check_positive("alpha_mu", alpha_mu, allow_zero=True)
-        self.alpha_sigma = self.alpha_mu if alpha_sigma is None else check_positive(
-            "alpha_sigma", alpha_sigma, allow_zero=True)
+        self.alpha_sigma = (
+            self.alpha_mu if alpha_sigma is None else check_positive("alpha_sigma", alpha_sigma, allow_zero=True)
+        )
         self.gamma = check_fraction("gamma", gamma)
         self.lambda_v = check_fraction("lambda_v", lambda_v)
         self.lambda_w = check_fraction("lambda_w", lambda_w)
-        for name, val, allowed in (("critic_trace", critic_trace, TRACE_KINDS), ("mean_update", mean_update,
-                                   MEAN_UPDATES), ("sigma_update", sigma_update, SIGMA_UPDATES),
-                                   ("trace_decay", trace_decay, TRACE_DECAYS)):
+        for name, val, allowed in (
+            ("critic_trace", critic_trace, TRACE_KINDS),
+            ("mean_update", mean_update, MEAN_UPDATES),
+            ("sigma_update", sigma_update, SIGMA_UPDATES),
+            ("trace_decay", trace_decay, TRACE_DECAYS),
+        ):
             if val not in allowed:
                 raise ValueError(f"{name} must be one of {sorted(allowed)}, got {val!r}")
         self.critic_trace, self.mean_update, self.sigma_update = critic_trace, mean_update, sigma_update
@@ -159,8 +176,11 @@ class ActorCritic(Learner):
         self.sigma_min = check_positive("sigma_min", sigma_min, allow_zero=True)
         self.action_low = np.broadcast_to(np.asarray(action_low, dtype=np.float64), (A,)).copy()
         self.action_high = np.broadcast_to(np.asarray(action_high, dtype=np.float64), (A,)).copy()
-        if np.isnan(self.action_low).any() or np.isnan(self.action_high).any() or (
-                self.action_low > self.action_high).any():
+        if (
+            np.isnan(self.action_low).any()
+            or np.isnan(self.action_high).any()
+            or (self.action_low > self.action_high).any()
+        ):
             raise ValueError(f"action range must have low <= high, got {self.action_low} and {self.action_high}")
         self.hold_steps = int(hold_steps)
         if self.hold_steps < 1:
@@ -196,12 +216,36 @@ class ActorCritic(Learner):
         t = self.trace
         self._args = (
             *self.tiles.kernel_args,
-            self.W, self._x, self._xn, self._mu, self._sigma, self._a_raw, self._a,
-            self.action_low, self.action_high, self._istate, self._fstate, self._rng,
-            t.idx, t.val, t.scale, t.n, t.pos, self._decays, self._alphas, self._kinds, self._scales, self._ad,
+            self.W,
+            self._x,
+            self._xn,
+            self._mu,
+            self._sigma,
+            self._a_raw,
+            self._a,
+            self.action_low,
+            self.action_high,
+            self._istate,
+            self._fstate,
+            self._rng,
+            t.idx,
+            t.val,
+            t.scale,
+            t.n,
+            t.pos,
+            self._decays,
+            self._alphas,
+            self._kinds,
+            self._scales,
+            self._ad,
             self._cols,
-            self.gamma, float(np.log(self.sigma_c)), self.sigma_min, self.hold_steps,
-            MEAN_UPDATES[self.mean_update], SIGMA_UPDATES[self.sigma_update], t.threshold,
+            self.gamma,
+            float(np.log(self.sigma_c)),
+            self.sigma_min,
+            self.hold_steps,
+            MEAN_UPDATES[self.mean_update],
+            SIGMA_UPDATES[self.sigma_update],
+            t.threshold,
         )
         assert len(self._args) == len(K.AC_ARG_NAMES)
         self._packed = K.make_ac_args(*self._args)
@@ -337,13 +381,25 @@ class ActorCritic(Learner):
     # ------------------------------------------------------------------ state
     def params(self) -> dict[str, Any]:
         return {
-            "tiles": self.tiles.config(), "n_actions": self.n_actions, "alpha_v": self.alpha_v,
-            "alpha_mu": self.alpha_mu, "alpha_sigma": self.alpha_sigma, "gamma": self.gamma,
-            "lambda_v": self.lambda_v, "lambda_w": self.lambda_w, "critic_trace": self.critic_trace,
-            "mean_update": self.mean_update, "sigma_update": self.sigma_update, "sigma_c": self.sigma_c,
-            "sigma_min": self.sigma_min, "action_low": self.action_low.tolist(),
-            "action_high": self.action_high.tolist(), "hold_steps": self.hold_steps,
-            "trace_decay": self.trace_decay, "seed": self.seed, "threshold": self.trace.threshold,
+            "tiles": self.tiles.config(),
+            "n_actions": self.n_actions,
+            "alpha_v": self.alpha_v,
+            "alpha_mu": self.alpha_mu,
+            "alpha_sigma": self.alpha_sigma,
+            "gamma": self.gamma,
+            "lambda_v": self.lambda_v,
+            "lambda_w": self.lambda_w,
+            "critic_trace": self.critic_trace,
+            "mean_update": self.mean_update,
+            "sigma_update": self.sigma_update,
+            "sigma_c": self.sigma_c,
+            "sigma_min": self.sigma_min,
+            "action_low": self.action_low.tolist(),
+            "action_high": self.action_high.tolist(),
+            "hold_steps": self.hold_steps,
+            "trace_decay": self.trace_decay,
+            "seed": self.seed,
+            "threshold": self.trace.threshold,
             "prefault": self.prefault,
         }
 
@@ -354,10 +410,18 @@ class ActorCritic(Learner):
 
     def get_state(self) -> dict[str, np.ndarray]:
         """The state (see the class docstring): only the touched weight rows are copied."""
-        return {**self._weights_state(self.W), **self.trace.get_state("trace"), "x": self._x.copy(),
-                "mu": self._mu.copy(), "sigma": self._sigma.copy(), "a_raw": self._a_raw.copy(),
-                "istate": self._istate.copy(), "v": self._fstate[:1].copy(),
-                "rng": self._rng.copy(), "clip_counts": self.tiles.clip_counts.copy()}
+        return {
+            **self._weights_state(self.W),
+            **self.trace.get_state("trace"),
+            "x": self._x.copy(),
+            "mu": self._mu.copy(),
+            "sigma": self._sigma.copy(),
+            "a_raw": self._a_raw.copy(),
+            "istate": self._istate.copy(),
+            "v": self._fstate[:1].copy(),
+            "rng": self._rng.copy(),
+            "clip_counts": self.tiles.clip_counts.copy(),
+        }
 
     def set_state(self, state: Mapping[str, np.ndarray]) -> None:
         """Restore a state from :meth:`get_state` (validated first; on error nothing changes).

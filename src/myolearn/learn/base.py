@@ -66,8 +66,13 @@ class Learner:
         raise NotImplementedError
 
     @staticmethod
-    def _require(state: Mapping[str, np.ndarray], key: str, shape: tuple | None = None,
-                 dtype: Any = np.float64, finite: bool = True) -> np.ndarray:
+    def _require(
+        state: Mapping[str, np.ndarray],
+        key: str,
+        shape: tuple | None = None,
+        dtype: Any = np.float64,
+        finite: bool = True,
+    ) -> np.ndarray:
         """Fetch ``state[key]`` as ``dtype``, checking its shape and (for floats) finiteness."""
         if key not in state:
             raise ValueError(f"state has no {key!r} entry")
@@ -146,7 +151,8 @@ def status_error(status: int, *, where: str = "") -> Exception:
     if status == K.DIVERGED:
         return FloatingPointError(
             f"the TD error or an actor gradient is not finite{at} (the learner diverged: "
-            "reduce the step sizes); the weights were left as they were before this step")
+            "reduce the step sizes); the weights were left as they were before this step"
+        )
     if status == K.BAD_INDEX:
         return IndexError(f"a feature index is outside [0, n_features){at}")
     return RuntimeError(f"learning kernel failed with status {status}{at}")
@@ -196,7 +202,7 @@ def touched_rows(W: np.ndarray) -> np.ndarray:
     step = max(1, (1 << 16) // max(k, 1))
     found = []
     for s in range(0, n, step):
-        block = bits[s:s + step]
+        block = bits[s : s + step]
         if k <= 8:  # a few columns: one pass per column is fastest
             nz = block[:, 0] != 0
             for c in range(1, k):

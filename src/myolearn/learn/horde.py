@@ -97,9 +97,15 @@ class Horde(Learner):
 
     STATE_KEYS = ("W_rows", "W_vals", "trace_idx", "trace_val", "trace_scale", "gamma_prev", "steps")
 
-    def __init__(self, n_features: int, gvfs: Sequence[GVF | Mapping[str, Any]], *,
-                 trace_decay: str = "gamma_lambda", threshold: float = PRUNE_THRESHOLD,
-                 prefault: bool = False) -> None:
+    def __init__(
+        self,
+        n_features: int,
+        gvfs: Sequence[GVF | Mapping[str, Any]],
+        *,
+        trace_decay: str = "gamma_lambda",
+        threshold: float = PRUNE_THRESHOLD,
+        prefault: bool = False,
+    ) -> None:
         gvfs = [g if isinstance(g, GVF) else GVF(**g) for g in gvfs]
         if not gvfs:
             raise ValueError("a Horde needs at least one GVF")
@@ -122,8 +128,7 @@ class Horde(Learner):
         self.n_groups = len(keys)
         self.prefault = bool(prefault)
         self.W = weight_matrix(n_features, G, self.prefault)
-        self.trace = SparseTrace(n_features, self.n_groups, capacity=1024, threshold=threshold,
-                                 prefault=self.prefault)
+        self.trace = SparseTrace(n_features, self.n_groups, capacity=1024, threshold=threshold, prefault=self.prefault)
         self.gamma = np.array([g.gamma for g in gvfs], dtype=np.float64)
         self.alpha = np.array([g.alpha for g in gvfs], dtype=np.float64)
         self.gamma_prev = self.gamma.copy()
@@ -145,9 +150,24 @@ class Horde(Learner):
     def _bind(self) -> None:
         """The kernel's trailing arguments, built once (and again when the trace grows)."""
         t = self.trace
-        self._tail = (self._lam, self.alpha, self._group, self._group_first, self._kinds,
-                      self.trace_decay == "gamma_lambda", t.idx, t.val, t.scale, t.n, t.pos, t.threshold,
-                      self._v, self._delta, self._decays, self._ones)
+        self._tail = (
+            self._lam,
+            self.alpha,
+            self._group,
+            self._group_first,
+            self._kinds,
+            self.trace_decay == "gamma_lambda",
+            t.idx,
+            t.val,
+            t.scale,
+            t.n,
+            t.pos,
+            t.threshold,
+            self._v,
+            self._delta,
+            self._decays,
+            self._ones,
+        )
 
     def _grow(self, m: int) -> None:
         self.trace.reserve(m)
@@ -219,8 +239,9 @@ class Horde(Learner):
         P = np.zeros((T, len(self.gvfs)))
         start = 0
         while True:
-            t, s = K.horde_learn_batch(self.W, X[start:], C[start:], self.gamma, self.gamma_prev,
-                                       *self._tail, P[start:])
+            t, s = K.horde_learn_batch(
+                self.W, X[start:], C[start:], self.gamma, self.gamma_prev, *self._tail, P[start:]
+            )
             done = (T - 1 - start) if t < 0 else t
             self.steps[0] += max(done, 0)
             if s == K.NEED_GROW:
@@ -233,13 +254,22 @@ class Horde(Learner):
 
     # state ---------------------------------------------------------------
     def params(self) -> dict[str, Any]:
-        return {"n_features": self.n_features, "gvfs": [asdict(g) for g in self.gvfs],
-                "trace_decay": self.trace_decay, "threshold": self.trace.threshold, "prefault": self.prefault}
+        return {
+            "n_features": self.n_features,
+            "gvfs": [asdict(g) for g in self.gvfs],
+            "trace_decay": self.trace_decay,
+            "threshold": self.trace.threshold,
+            "prefault": self.prefault,
+        }
 
     def get_state(self) -> dict[str, np.ndarray]:
         """The state (see the class docstring): only the touched weight rows are copied."""
-        return {**self._weights_state(self.W), **self.trace.get_state("trace"),
-                "gamma_prev": self.gamma_prev.copy(), "steps": self.steps.copy()}
+        return {
+            **self._weights_state(self.W),
+            **self.trace.get_state("trace"),
+            "gamma_prev": self.gamma_prev.copy(),
+            "steps": self.steps.copy(),
+        }
 
     def set_state(self, state: Mapping[str, np.ndarray]) -> None:
         """Restore a state from :meth:`get_state` (validated first; on error nothing changes).

@@ -57,11 +57,25 @@ class TDLambda(Learner):
 
     STATE_KEYS = Horde.STATE_KEYS
 
-    def __init__(self, n_features: int, *, alpha: float, gamma: float, lambda_: float,
-                 trace: str = "replacing", trace_decay: str = "gamma_lambda",
-                 threshold: float = PRUNE_THRESHOLD, prefault: bool = False) -> None:
-        self._h = Horde(n_features, [GVF("v", gamma, lambda_, alpha, trace)],
-                        trace_decay=trace_decay, threshold=threshold, prefault=prefault)
+    def __init__(
+        self,
+        n_features: int,
+        *,
+        alpha: float,
+        gamma: float,
+        lambda_: float,
+        trace: str = "replacing",
+        trace_decay: str = "gamma_lambda",
+        threshold: float = PRUNE_THRESHOLD,
+        prefault: bool = False,
+    ) -> None:
+        self._h = Horde(
+            n_features,
+            [GVF("v", gamma, lambda_, alpha, trace)],
+            trace_decay=trace_decay,
+            threshold=threshold,
+            prefault=prefault,
+        )
         self._c = np.zeros(1)
         self._g = np.zeros(1)
 
@@ -105,9 +119,16 @@ class TDLambda(Learner):
 
     def params(self) -> dict[str, Any]:
         g = self._h.gvfs[0]
-        return {"n_features": self.n_features, "alpha": g.alpha, "gamma": g.gamma, "lambda_": g.lambda_,
-                "trace": g.trace, "trace_decay": self._h.trace_decay, "threshold": self._h.trace.threshold,
-                "prefault": self._h.prefault}
+        return {
+            "n_features": self.n_features,
+            "alpha": g.alpha,
+            "gamma": g.gamma,
+            "lambda_": g.lambda_,
+            "trace": g.trace,
+            "trace_decay": self._h.trace_decay,
+            "threshold": self._h.trace.threshold,
+            "prefault": self._h.prefault,
+        }
 
     def get_state(self) -> dict[str, np.ndarray]:
         return self._h.get_state()
@@ -135,8 +156,16 @@ class TrueOnlineTDLambda(Learner):
 
     STATE_KEYS = ("W_rows", "W_vals", "trace_idx", "trace_val", "trace_scale", "gamma_prev", "v_old", "steps")
 
-    def __init__(self, n_features: int, *, alpha: float, gamma: float, lambda_: float,
-                 threshold: float = PRUNE_THRESHOLD, prefault: bool = False) -> None:
+    def __init__(
+        self,
+        n_features: int,
+        *,
+        alpha: float,
+        gamma: float,
+        lambda_: float,
+        threshold: float = PRUNE_THRESHOLD,
+        prefault: bool = False,
+    ) -> None:
         self.n_features = int(n_features)
         self.prefault = bool(prefault)
         self.alpha = check_positive("alpha", alpha)
@@ -156,8 +185,22 @@ class TrueOnlineTDLambda(Learner):
         g = self.gamma if gamma is None else float(gamma)
         t = self.trace
         while True:
-            s = K.true_online_update(self.W, x, xn, float(cumulant), g, self.gamma_prev, self.lambda_,
-                                     self.alpha, t.idx, t.val, t.n, t.pos, t.threshold, self._f)
+            s = K.true_online_update(
+                self.W,
+                x,
+                xn,
+                float(cumulant),
+                g,
+                self.gamma_prev,
+                self.lambda_,
+                self.alpha,
+                t.idx,
+                t.val,
+                t.n,
+                t.pos,
+                t.threshold,
+                self._f,
+            )
             if s == K.NEED_GROW:
                 t.reserve(len(x))
                 continue
@@ -181,13 +224,24 @@ class TrueOnlineTDLambda(Learner):
         return self.predict(x) * (1.0 - self.gamma)
 
     def params(self) -> dict[str, Any]:
-        return {"n_features": self.n_features, "alpha": self.alpha, "gamma": self.gamma,
-                "lambda_": self.lambda_, "threshold": self.trace.threshold, "prefault": self.prefault}
+        return {
+            "n_features": self.n_features,
+            "alpha": self.alpha,
+            "gamma": self.gamma,
+            "lambda_": self.lambda_,
+            "threshold": self.trace.threshold,
+            "prefault": self.prefault,
+        }
 
     def get_state(self) -> dict[str, np.ndarray]:
         """The state (see the class docstring): only the touched weight rows are copied."""
-        return {**self._weights_state(self.W), **self.trace.get_state("trace"), "gamma_prev": self.gamma_prev.copy(),
-                "v_old": self._f[:1].copy(), "steps": self.steps.copy()}
+        return {
+            **self._weights_state(self.W),
+            **self.trace.get_state("trace"),
+            "gamma_prev": self.gamma_prev.copy(),
+            "v_old": self._f[:1].copy(),
+            "steps": self.steps.copy(),
+        }
 
     def set_state(self, state: Mapping[str, np.ndarray]) -> None:
         """Restore a state from :meth:`get_state` (validated first; on error nothing changes)."""

@@ -156,8 +156,14 @@ class SparseTrace:
         Write the position array now (see :mod:`myolearn.learn._memory`).
     """
 
-    def __init__(self, n_features: int, n_columns: int = 1, capacity: int = 1024,
-                 threshold: float = PRUNE_THRESHOLD, prefault: bool = False) -> None:
+    def __init__(
+        self,
+        n_features: int,
+        n_columns: int = 1,
+        capacity: int = 1024,
+        threshold: float = PRUNE_THRESHOLD,
+        prefault: bool = False,
+    ) -> None:
         if n_features >= 2**31:
             raise ValueError(f"n_features must be < 2**31, got {n_features}")
         if threshold < 0 or not np.isfinite(threshold):
@@ -214,8 +220,15 @@ class SparseTrace:
         self.reserve(len(x))
         self.normalize()
         decay(self.idx, self.val, self.n, self.pos, np.asarray(decays, dtype=np.float64), self.threshold)
-        add(self.idx, self.val, self.n, self.pos, x, np.asarray(scales, dtype=np.float64),
-            np.asarray(kinds, dtype=np.int64))
+        add(
+            self.idx,
+            self.val,
+            self.n,
+            self.pos,
+            x,
+            np.asarray(scales, dtype=np.float64),
+            np.asarray(kinds, dtype=np.int64),
+        )
 
     def to_dense(self) -> np.ndarray:
         """The traces as a dense (n_features, K) array."""
@@ -231,8 +244,11 @@ class SparseTrace:
         Only the live rows, in order; the traces are ``val * scale``.
         """
         n = int(self.n[0])
-        return {f"{prefix}_idx": self.idx[:n].copy(), f"{prefix}_val": self.val[:n].copy(),
-                f"{prefix}_scale": self.scale.copy()}
+        return {
+            f"{prefix}_idx": self.idx[:n].copy(),
+            f"{prefix}_val": self.val[:n].copy(),
+            f"{prefix}_scale": self.scale.copy(),
+        }
 
     def set_state(self, state: dict[str, np.ndarray], prefix: str = "trace") -> None:
         """Restore rows saved by :meth:`get_state` (rebuilds ``pos``), validating them."""

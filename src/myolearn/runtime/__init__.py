@@ -12,5 +12,16 @@ from .checkpoint import (
 )
 from .loop import LATE_WAIT, FixedRateLoop, LoopStats
 
-__all__ = ["CheckpointError", "save_checkpoint", "load_checkpoint", "load_learners", "load_compatible",
-           "compatibility", "read_checkpoint", "VERSION", "FixedRateLoop", "LoopStats", "LATE_WAIT"]
+__all__ = [
+    "CheckpointError",
+    "save_checkpoint",
+    "load_checkpoint",
+    "load_learners",
+    "load_compatible",
+    "compatibility",
+    "read_checkpoint",
+    "VERSION",
+    "FixedRateLoop",
+    "LoopStats",
+    "LATE_WAIT",
+]

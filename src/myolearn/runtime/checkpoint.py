@@ -47,8 +47,19 @@ from .. import __version__
 from ..features import TileCoder
 from ..learn import LEARNERS, Learner
 
-__all__ = ["CheckpointError", "save_checkpoint", "load_checkpoint", "load_learners", "load_compatible",
-           "read_checkpoint", "compatibility", "FORMAT", "VERSION", "SUPPORTED_VERSIONS", "DEFAULT_NAME"]
+__all__ = [
+    "CheckpointError",
+    "save_checkpoint",
+    "load_checkpoint",
+    "load_learners",
+    "load_compatible",
+    "read_checkpoint",
+    "compatibility",
+    "FORMAT",
+    "VERSION",
+    "SUPPORTED_VERSIONS",
+    "DEFAULT_NAME",
+]
 
 FORMAT = "myolearn-checkpoint"
 VERSION = 2
@@ -89,8 +100,9 @@ def _named(learners: Learner | Mapping[str, Learner]) -> dict[str, Learner]:
     out = {}
     for name, learner in learners.items():
         if not isinstance(name, str) or not _NAME.fullmatch(name):
-            raise ValueError(f"learner name {name!r} must be letters, digits, '_', '.' or '-' "
-                             "(not starting with '.' or '-')")
+            raise ValueError(
+                f"learner name {name!r} must be letters, digits, '_', '.' or '-' (not starting with '.' or '-')"
+            )
         if not isinstance(learner, Learner):
             raise TypeError(f"learners[{name!r}] is a {type(learner).__name__}, not a Learner")
         out[name] = learner
@@ -98,8 +110,9 @@ def _named(learners: Learner | Mapping[str, Learner]) -> dict[str, Learner]:
 
 
 # ---------------------------------------------------------------------------- writing
-def save_checkpoint(path: os.PathLike | str, learners: Learner | Mapping[str, Learner],
-                    extra: Mapping[str, Any] | None = None) -> Path:
+def save_checkpoint(
+    path: os.PathLike | str, learners: Learner | Mapping[str, Learner], extra: Mapping[str, Any] | None = None
+) -> Path:
     """Write the learners' states to ``path`` atomically; returns the path.
 
     Parameters
@@ -131,8 +144,13 @@ def save_checkpoint(path: os.PathLike | str, learners: Learner | Mapping[str, Le
         entries[name] = {"class": type(learner).__name__, "params": learner.params(), "arrays": info}
     if extra is not None and not isinstance(extra, Mapping):
         raise TypeError(f"extra must be a mapping, got {type(extra).__name__}")
-    meta = {"format": FORMAT, "version": VERSION, "myolearn": __version__, "learners": entries,
-            "extra": dict(extra or {})}
+    meta = {
+        "format": FORMAT,
+        "version": VERSION,
+        "myolearn": __version__,
+        "learners": entries,
+        "extra": dict(extra or {}),
+    }
     try:
         meta_json = json.dumps(meta, sort_keys=True)
     except (TypeError, ValueError) as e:
@@ -171,8 +189,11 @@ def _read_archive(path: Path) -> dict[str, np.ndarray]:
     except OSError as e:
         raise CheckpointError(path, f"cannot be read ({e})") from e
     if not raw.startswith(b"PK\x03\x04"):
-        kind = "an empty file" if not raw else ("a single .npy array" if raw.startswith(b"\x93NUMPY") else
-                                                 "not a zip archive")
+        kind = (
+            "an empty file"
+            if not raw
+            else ("a single .npy array" if raw.startswith(b"\x93NUMPY") else "not a zip archive")
+        )
         raise CheckpointError(path, f"not a myolearn checkpoint ({kind}, not an .npz archive)")
     arrays: dict[str, np.ndarray] = {}
     name = None
@@ -201,8 +222,9 @@ def _malformed(path: Path, what: str) -> CheckpointError:
 def _learner_entries(path: Path, meta: dict[str, Any]) -> dict[str, dict[str, Any]]:
     """The metadata's learners as name -> {"class", "params", "arrays"}, for either version, checked."""
     if meta["version"] == 1:
-        entries = {DEFAULT_NAME: {"class": meta.get("learner"), "params": meta.get("params"),
-                                  "arrays": meta.get("arrays")}}
+        entries = {
+            DEFAULT_NAME: {"class": meta.get("learner"), "params": meta.get("params"), "arrays": meta.get("arrays")}
+        }
     else:
         entries = meta.get("learners")
         if not isinstance(entries, dict) or not entries:
@@ -213,8 +235,13 @@ def _learner_entries(path: Path, meta: dict[str, Any]) -> dict[str, dict[str, An
                 raise _malformed(path, f"learner {name!r} has no {field!r} ({kind.__name__})")
         arrays = e["arrays"]
         for key, i in arrays.items():
-            if not (isinstance(i, dict) and isinstance(i.get("dtype"), str) and isinstance(i.get("sha256"), str)
-                    and isinstance(i.get("shape"), list) and all(type(s) is int for s in i["shape"])):
+            if not (
+                isinstance(i, dict)
+                and isinstance(i.get("dtype"), str)
+                and isinstance(i.get("sha256"), str)
+                and isinstance(i.get("shape"), list)
+                and all(type(s) is int for s in i["shape"])
+            ):
                 raise _malformed(path, f"array {key!r} of learner {name!r} needs dtype, shape and sha256")
     return entries
 
@@ -243,8 +270,11 @@ def read_checkpoint(path: os.PathLike | str) -> tuple[dict[str, Any], dict[str, 
         raise CheckpointError(path, f"format is {meta.get('format')!r}, expected {FORMAT!r}")
     version = meta.get("version")
     if type(version) is not int or version not in SUPPORTED_VERSIONS:
-        raise CheckpointError(path, f"format version {version!r} is not supported (this reads versions "
-                                    f"{', '.join(map(str, SUPPORTED_VERSIONS))})")
+        raise CheckpointError(
+            path,
+            f"format version {version!r} is not supported (this reads versions "
+            f"{', '.join(map(str, SUPPORTED_VERSIONS))})",
+        )
     entries = _learner_entries(path, meta)
     entry = (lambda name, key: key) if version == 1 else (lambda name, key: f"{name}/{key}")
     listed = {entry(name, key): (name, key, info) for name, e in entries.items() for key, info in e["arrays"].items()}
@@ -256,8 +286,9 @@ def read_checkpoint(path: os.PathLike | str) -> tuple[dict[str, Any], dict[str, 
     for k, (name, key, info) in listed.items():
         a = arrays[k]
         if str(a.dtype) != info["dtype"] or list(a.shape) != info["shape"]:
-            raise CheckpointError(path, f"array {k!r} is {a.dtype}{list(a.shape)}, metadata says "
-                                        f"{info['dtype']}{info['shape']}")
+            raise CheckpointError(
+                path, f"array {k!r} is {a.dtype}{list(a.shape)}, metadata says {info['dtype']}{info['shape']}"
+            )
         _check_digest(path, k, a, info["sha256"])
         states[name][key] = a
     meta = {**meta, "learners": entries}
@@ -385,8 +416,9 @@ def _same_names(path: Path, entries: Mapping[str, Any], wanted: Mapping[str, Any
         raise CheckpointError(path, f"holds learners {sorted(entries)}, {who} {sorted(wanted)}")
 
 
-def _load(path: Path, meta: dict[str, Any], states: dict[str, dict[str, np.ndarray]],
-          into: Mapping[str, Learner] | None) -> dict[str, Learner]:
+def _load(
+    path: Path, meta: dict[str, Any], states: dict[str, dict[str, np.ndarray]], into: Mapping[str, Learner] | None
+) -> dict[str, Learner]:
     entries = meta["learners"]
     if into is None:
         out = {name: _rebuild(path, _where(entries, name), e) for name, e in entries.items()}
@@ -421,8 +453,9 @@ def load_learners(path: os.PathLike | str, into: Mapping[str, Learner] | None = 
     path = Path(path)
     if into is not None:
         if not isinstance(into, Mapping):
-            raise TypeError(f"into must be a mapping name -> Learner (for one learner: load_checkpoint), "
-                            f"got {type(into).__name__}")
+            raise TypeError(
+                f"into must be a mapping name -> Learner (for one learner: load_checkpoint), got {type(into).__name__}"
+            )
         into = _named(into)
     meta, states = read_checkpoint(path)
     return _load(path, meta, states, into)
@@ -451,8 +484,7 @@ def load_checkpoint(path: os.PathLike | str, into: Learner | None = None) -> Lea
     return _load(path, meta, states, None if into is None else {name: into})[name]
 
 
-def load_compatible(path: os.PathLike | str,
-                    expected: Learner | Mapping[str, Learner]) -> Learner | dict[str, Learner]:
+def load_compatible(path: os.PathLike | str, expected: Learner | Mapping[str, Learner]) -> Learner | dict[str, Learner]:
     """Load a checkpoint's learners if they fit where ``expected`` was built (the live runtime's check).
 
     Parameters
@@ -487,11 +519,13 @@ def load_compatible(path: os.PathLike | str,
     for name, learner in want.items():
         e = entries[name]
         try:
-            found = _differences(type(learner).__name__, json.loads(json.dumps(learner.params())), e["class"],
-                                 e["params"])
+            found = _differences(
+                type(learner).__name__, json.loads(json.dumps(learner.params())), e["class"], e["params"]
+            )
         except (KeyError, TypeError, ValueError) as err:
-            raise CheckpointError(path, f"{_where(entries, name)}parameters of {e['class']} are malformed "
-                                        f"({type(err).__name__}: {err})") from err
+            raise CheckpointError(
+                path, f"{_where(entries, name)}parameters of {e['class']} are malformed ({type(err).__name__}: {err})"
+            ) from err
         problems += [f"{_where(entries, name)}{p}" for p in found]
     if problems:
         raise CheckpointError(path, "does not fit: " + "; ".join(problems))

@@ -102,13 +102,17 @@ class LoopStats:
 
     def summary(self) -> dict[str, float | int | str | None]:
         """p50, p99 and max of latency and lateness (ms), with the counts."""
-        out: dict[str, float | int | str | None] = {"rate_hz": self.rate, "realtime": self.realtime,
-                                                    "steps": self.steps,
-                                                    "overruns": self.overruns, "missed": self.missed,
-                                                    "stopped_by": self.stopped_by,
-                                                    "cpu_fraction": round(self.cpu_fraction, 3),
-                                                    "late_waits": self.late_waits,
-                                                    "late_wait_overruns": self.late_wait_overruns}
+        out: dict[str, float | int | str | None] = {
+            "rate_hz": self.rate,
+            "realtime": self.realtime,
+            "steps": self.steps,
+            "overruns": self.overruns,
+            "missed": self.missed,
+            "stopped_by": self.stopped_by,
+            "cpu_fraction": round(self.cpu_fraction, 3),
+            "late_waits": self.late_waits,
+            "late_wait_overruns": self.late_wait_overruns,
+        }
         for name, xs in (("latency", self.latency), ("lateness", self.lateness)):
             a = np.asarray(xs) * 1e3
             for q, v in (("p50", 50), ("p99", 99)):
@@ -141,12 +145,23 @@ class FixedRateLoop:
     stats : the running (then last) run's :class:`LoopStats`, readable from inside ``step``.
     """
 
-    def __init__(self, rate: float, step: Callable[[int], bool | None], *,
-                 on_stop: Callable[[str], None] | None = None, overrun: str = "skip",
-                 watchdog_periods: float = 3.0, stall_timeout: float | None = None,
-                 clock: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep,
-                 keep: int = 1_000_000, realtime: bool | str = False, rt_priority: int = 50,
-                 cpu: int | None = None, spin: float = 0.0) -> None:
+    def __init__(
+        self,
+        rate: float,
+        step: Callable[[int], bool | None],
+        *,
+        on_stop: Callable[[str], None] | None = None,
+        overrun: str = "skip",
+        watchdog_periods: float = 3.0,
+        stall_timeout: float | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+        keep: int = 1_000_000,
+        realtime: bool | str = False,
+        rt_priority: int = 50,
+        cpu: int | None = None,
+        spin: float = 0.0,
+    ) -> None:
         if not 0 < rate <= 10_000:
             raise ValueError(f"rate must be in (0, 10000] Hz, got {rate}")
         if overrun not in ("skip", "catch_up"):
@@ -161,8 +176,9 @@ class FixedRateLoop:
             if not hasattr(os, "sched_setaffinity"):
                 raise ValueError("cpu: this platform cannot pin a thread to a CPU")
             if cpu not in os.sched_getaffinity(0):
-                raise ValueError(f"cpu must be one of the CPUs available here {sorted(os.sched_getaffinity(0))}, "
-                                 f"got {cpu}")
+                raise ValueError(
+                    f"cpu must be one of the CPUs available here {sorted(os.sched_getaffinity(0))}, got {cpu}"
+                )
         self.cpu = cpu
         spin = float(spin)
         if not spin >= 0:  # also NaN
@@ -171,9 +187,11 @@ class FixedRateLoop:
         self.rt_priority = int(rt_priority)
         self.realtime = realtime is True or (self.quiet and spin < 1.0 / float(rate))
         if self.realtime and spin >= 1.0 / float(rate):
-            raise ValueError(f"spin={spin} s never sleeps at {rate} Hz, and the kernel stops a SCHED_FIFO thread "
-                             "that never sleeps for 50 ms of every second: use realtime=False to spin, or a spin "
-                             "shorter than the period")
+            raise ValueError(
+                f"spin={spin} s never sleeps at {rate} Hz, and the kernel stops a SCHED_FIFO thread "
+                "that never sleeps for 50 ms of every second: use realtime=False to spin, or a spin "
+                "shorter than the period"
+            )
         self.spin = spin
         self.rate, self.period = float(rate), 1.0 / float(rate)
         self.step, self.on_stop, self.overrun = step, on_stop, overrun
@@ -234,8 +252,12 @@ class FixedRateLoop:
         except (AttributeError, OSError) as e:
             if self.quiet:
                 return None
-            warnings.warn(f"realtime=True: SCHED_FIFO was refused ({e}); running with the ordinary policy "
-                          "(needs root, CAP_SYS_NICE or an rtprio limit: ulimit -r)", RuntimeWarning, stacklevel=3)
+            warnings.warn(
+                f"realtime=True: SCHED_FIFO was refused ({e}); running with the ordinary policy "
+                "(needs root, CAP_SYS_NICE or an rtprio limit: ulimit -r)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
             return None
         return before
 

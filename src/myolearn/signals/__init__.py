@@ -7,6 +7,24 @@ from .filters import StreamingFilter, bandpass, emg_prefilter, highpass, lowpass
 from .proportional import ProportionalControl
 from .vision import OBJECTS, ColourClassifier, Detection, SceneRenderer
 
-__all__ = ["StreamingFilter", "notch", "highpass", "lowpass", "bandpass", "emg_prefilter", "Smoother",
-           "StreamingMAV", "windowed_mav", "differential", "Calibration", "FEATURES", "extract", "windows",
-           "ProportionalControl", "SceneRenderer", "ColourClassifier", "Detection", "OBJECTS"]
+__all__ = [
+    "StreamingFilter",
+    "notch",
+    "highpass",
+    "lowpass",
+    "bandpass",
+    "emg_prefilter",
+    "Smoother",
+    "StreamingMAV",
+    "windowed_mav",
+    "differential",
+    "Calibration",
+    "FEATURES",
+    "extract",
+    "windows",
+    "ProportionalControl",
+    "SceneRenderer",
+    "ColourClassifier",
+    "Detection",
+    "OBJECTS",
+]

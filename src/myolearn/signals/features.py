@@ -72,7 +72,13 @@ def _ssc(w):
 
 
 FEATURES: dict[str, Callable[[np.ndarray], np.ndarray]] = {
-    "MAV": _mav, "IAV": _iav, "RMS": _rms, "VAR": _var, "WL": _wl, "ZC": _zc, "SSC": _ssc,
+    "MAV": _mav,
+    "IAV": _iav,
+    "RMS": _rms,
+    "VAR": _var,
+    "WL": _wl,
+    "ZC": _zc,
+    "SSC": _ssc,
 }
 
 

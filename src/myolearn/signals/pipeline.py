@@ -53,9 +53,17 @@ class EMGPipeline:
     calibration : a :class:`Calibration` with ``low`` and ``high`` set, or None.
     """
 
-    def __init__(self, n_channels: int, rate: float, pairs: Sequence[tuple[int, int]], tau: float = 0.05,
-                 scale: Sequence[float] | None = None, prefilter: bool = False, mains: float = 60.0,
-                 calibration: Calibration | None = None) -> None:
+    def __init__(
+        self,
+        n_channels: int,
+        rate: float,
+        pairs: Sequence[tuple[int, int]],
+        tau: float = 0.05,
+        scale: Sequence[float] | None = None,
+        prefilter: bool = False,
+        mains: float = 60.0,
+        calibration: Calibration | None = None,
+    ) -> None:
         self.n_channels, self.rate = int(n_channels), float(rate)
         self.pairs = [(int(a), int(b)) for a, b in pairs]
         for a, b in self.pairs:
@@ -90,9 +98,15 @@ class EMGPipeline:
 
     def describe(self) -> dict[str, Any]:
         cal = self.calibration
-        return {"channels": self.n_channels, "rate_hz": self.rate, "pairs": [list(p) for p in self.pairs],
-                "tau": self.smoother.tau, "scale": self.scale.tolist(), "prefilter": self.filter is not None,
-                "calibration": None if cal is None else {"low": cal.low.tolist(), "high": cal.high.tolist()}}
+        return {
+            "channels": self.n_channels,
+            "rate_hz": self.rate,
+            "pairs": [list(p) for p in self.pairs],
+            "tau": self.smoother.tau,
+            "scale": self.scale.tolist(),
+            "prefilter": self.filter is not None,
+            "calibration": None if cal is None else {"low": cal.low.tolist(), "high": cal.high.tolist()},
+        }
 
 
 def calibrate(rest: np.ndarray, contractions: Mapping[int, np.ndarray], percentile: float = 95.0) -> Calibration:
@@ -120,7 +134,9 @@ def calibrate(rest: np.ndarray, contractions: Mapping[int, np.ndarray], percenti
             raise ValueError(f"contraction of channel {c}: expected (n, {n}) samples, got {x.shape}")
         high[c] = np.percentile(x[:, c], percentile)
         if not high[c] > low[c]:
-            raise ValueError(f"channel {c}: its contraction ({high[c]:.4g}) is not above its rest level "
-                             f"({low[c]:.4g}); check the electrode")
+            raise ValueError(
+                f"channel {c}: its contraction ({high[c]:.4g}) is not above its rest level "
+                f"({low[c]:.4g}); check the electrode"
+            )
     cal.low, cal.high = low, high
     return cal

@@ -50,10 +50,11 @@ class SceneRenderer:
 
     def __post_init__(self) -> None:
         self.rng = np.random.default_rng(self.seed)
-        self._yy, self._xx = np.mgrid[0:self.height, 0:self.width].astype(np.float32)
+        self._yy, self._xx = np.mgrid[0 : self.height, 0 : self.width].astype(np.float32)
 
-    def render(self, obj: int, *, lighting: float | None = None, noise: float = 6.0,
-               distractors: int | None = None) -> np.ndarray:
+    def render(
+        self, obj: int, *, lighting: float | None = None, noise: float = 6.0, distractors: int | None = None
+    ) -> np.ndarray:
         """A frame showing object ``obj`` (0-3; 0 shows only the table and distractors)."""
         if obj not in OBJECTS:
             raise ValueError(f"object must be one of {sorted(OBJECTS)}, got {obj}")
@@ -64,12 +65,24 @@ class SceneRenderer:
         img[horizon:] = _TABLE
         for _ in range(r.integers(1, 4) if distractors is None else distractors):
             c = np.array([(120, 120, 120), (235, 235, 235), (60, 150, 70)][r.integers(0, 3)], np.float32)
-            self._blob(img, c, r.uniform(0.1, 0.9) * W, r.uniform(0.5, 0.95) * H, r.uniform(0.05, 0.1) * H,
-                       square=bool(r.integers(0, 2)))
+            self._blob(
+                img,
+                c,
+                r.uniform(0.1, 0.9) * W,
+                r.uniform(0.5, 0.95) * H,
+                r.uniform(0.05, 0.1) * H,
+                square=bool(r.integers(0, 2)),
+            )
         if obj:
             size = {1: 0.22, 2: 0.15, 3: 0.09}[obj] * H * r.uniform(0.8, 1.2)
-            self._blob(img, np.array(_COLOURS[obj], np.float32), r.uniform(0.25, 0.75) * W,
-                       r.uniform(0.6, 0.8) * H, size, square=obj == 2)
+            self._blob(
+                img,
+                np.array(_COLOURS[obj], np.float32),
+                r.uniform(0.25, 0.75) * W,
+                r.uniform(0.6, 0.8) * H,
+                size,
+                square=obj == 2,
+            )
         gain = r.uniform(0.65, 1.2) if lighting is None else lighting
         grad = 1.0 + r.uniform(-0.15, 0.15) * (self._xx / W - 0.5)
         img *= (gain * grad)[:, :, None]
@@ -109,8 +122,9 @@ class ColourClassifier:
     pixels times how clearly it clears ``min_fraction``.
     """
 
-    def __init__(self, n_bins: int = 36, min_saturation: float = 0.45, min_value: float = 0.2,
-                 min_fraction: float = 0.004) -> None:
+    def __init__(
+        self, n_bins: int = 36, min_saturation: float = 0.45, min_value: float = 0.2, min_fraction: float = 0.004
+    ) -> None:
         self.n_bins = int(n_bins)
         self.min_saturation = float(min_saturation)
         self.min_value = float(min_value)
@@ -132,8 +146,10 @@ class ColourClassifier:
         if len(frames) != len(labels) or not frames:
             raise ValueError("fit needs as many labels as frames, and at least one frame")
         classes = sorted({v for v in labels if v != 0})
-        mean = {c: np.mean([self._hist(f) / f[..., 0].size for f, v in zip(frames, labels, strict=True) if v == c],
-                           axis=0) for c in classes}
+        mean = {
+            c: np.mean([self._hist(f) / f[..., 0].size for f, v in zip(frames, labels, strict=True) if v == c], axis=0)
+            for c in classes
+        }
         self.bins = {}
         for c in classes:
             others = np.max([mean[o] for o in classes if o != c], axis=0) if len(classes) > 1 else 0.0

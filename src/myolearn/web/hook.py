@@ -89,28 +89,51 @@ class ConsoleHook(Hook):
 
     name = "console"
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 0, token: str | None = None, *,
-                 origins: Sequence[str] = (), stream_hz: float = 50.0, frame_hz: float = 25.0,
-                 window_s: float = 20.0, history_s: float = 30.0, client_window_s: float = 2.0,
-                 client_queue: int = 64, message_rate: float = 60.0, message_burst: int = 120, max_bad: int = 1000,
-                 priority: str | int = 10, cpus: Sequence[int] | None = None, layout: Layout | None = None,
-                 start_timeout: float = 30.0, end_timeout: float = 2.0) -> None:
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        token: str | None = None,
+        *,
+        origins: Sequence[str] = (),
+        stream_hz: float = 50.0,
+        frame_hz: float = 25.0,
+        window_s: float = 20.0,
+        history_s: float = 30.0,
+        client_window_s: float = 2.0,
+        client_queue: int = 64,
+        message_rate: float = 60.0,
+        message_burst: int = 120,
+        max_bad: int = 1000,
+        priority: str | int = 10,
+        cpus: Sequence[int] | None = None,
+        layout: Layout | None = None,
+        start_timeout: float = 30.0,
+        end_timeout: float = 2.0,
+    ) -> None:
         if not isinstance(port, int) or not 0 <= port <= 65535:
             raise ConsoleError(f"console port must be an integer in 0-65535, got {port!r}")
         self.loopback = is_loopback(host)
         if token is None:
             if not self.loopback:
-                raise ConsoleError(f"the console binds {host!r}, which is not a loopback address: it needs a token "
-                                   "(--token T, at least 8 URL-safe characters) and refuses to start without one")
+                raise ConsoleError(
+                    f"the console binds {host!r}, which is not a loopback address: it needs a token "
+                    "(--token T, at least 8 URL-safe characters) and refuses to start without one"
+                )
             token = secrets.token_urlsafe(18)
         elif not isinstance(token, str) or not _TOKEN.fullmatch(token):
-            raise ConsoleError("console token must be 8-256 URL-safe characters (letters, digits, '-', '_', '.', "
-                               "'~')")
-        for name, v, lo, hi in (("stream_hz", stream_hz, 1, 1000), ("frame_hz", frame_hz, 1, 120),
-                                ("window_s", window_s, 1, 600), ("history_s", history_s, 1, 600),
-                                ("client_window_s", client_window_s, 0.05, 600), ("message_rate", message_rate, 1, 1e4),
-                                ("message_burst", message_burst, 1, 1e5), ("client_queue", client_queue, 2, 1e5),
-                                ("max_bad", max_bad, 1, 1e9)):
+            raise ConsoleError("console token must be 8-256 URL-safe characters (letters, digits, '-', '_', '.', '~')")
+        for name, v, lo, hi in (
+            ("stream_hz", stream_hz, 1, 1000),
+            ("frame_hz", frame_hz, 1, 120),
+            ("window_s", window_s, 1, 600),
+            ("history_s", history_s, 1, 600),
+            ("client_window_s", client_window_s, 0.05, 600),
+            ("message_rate", message_rate, 1, 1e4),
+            ("message_burst", message_burst, 1, 1e5),
+            ("client_queue", client_queue, 2, 1e5),
+            ("max_bad", max_bad, 1, 1e9),
+        ):
             if isinstance(v, bool) or not isinstance(v, int | float) or not lo <= v <= hi:
                 raise ConsoleError(f"console {name} must be a number in [{lo:g}, {hi:g}], got {v!r}")
         if priority != "idle" and not (isinstance(priority, int) and 0 <= priority <= 19):
@@ -118,13 +141,26 @@ class ConsoleHook(Hook):
         self.host, self.port, self.token = host.strip(), port, token
         self.layout = layout or Layout()
         self.start_timeout, self.end_timeout = float(start_timeout), float(end_timeout)
-        self._cfg = {"host": self.host.strip("[]"), "port": port, "token": token, "origins": list(origins),
-                     "loopback": self.loopback, "stream_hz": float(stream_hz), "frame_hz": float(frame_hz),
-                     "window_s": float(window_s), "history_s": float(history_s),
-                     "client_window_s": float(client_window_s), "client_queue": int(client_queue),
-                     "message_rate": float(message_rate), "message_burst": float(message_burst),
-                     "max_bad": int(max_bad), "priority": priority, "cpus": None if cpus is None else list(cpus),
-                     "poll_s": 0.01, "ack_every": 5}
+        self._cfg = {
+            "host": self.host.strip("[]"),
+            "port": port,
+            "token": token,
+            "origins": list(origins),
+            "loopback": self.loopback,
+            "stream_hz": float(stream_hz),
+            "frame_hz": float(frame_hz),
+            "window_s": float(window_s),
+            "history_s": float(history_s),
+            "client_window_s": float(client_window_s),
+            "client_queue": int(client_queue),
+            "message_rate": float(message_rate),
+            "message_burst": float(message_burst),
+            "max_bad": int(max_bad),
+            "priority": priority,
+            "cpus": None if cpus is None else list(cpus),
+            "poll_s": 0.01,
+            "ack_every": 5,
+        }
         self.url: str | None = None
         self._proc: subprocess.Popen | None = None
         self._region: SharedRegion | None = None
@@ -140,8 +176,15 @@ class ConsoleHook(Hook):
         self._events: tuple[str, ...] = ()
         self._cap = 0
         self._w = self._r_cache = self._cmd_r = 0
-        self.n = {"rows": 0, "rows_dropped": 0, "bad_values": 0, "messages": 0, "messages_dropped": 0,
-                  "commands": 0, "bad_commands": 0}
+        self.n = {
+            "rows": 0,
+            "rows_dropped": 0,
+            "bad_values": 0,
+            "messages": 0,
+            "messages_dropped": 0,
+            "commands": 0,
+            "bad_commands": 0,
+        }
 
     # -- the server process ---------------------------------------------------------------------------------
     @property
@@ -166,8 +209,9 @@ class ConsoleHook(Hook):
             os.set_blocking(back_rx, False)
             cfg = dict(self._cfg, shm=str(self._region.path), layout=self.layout.to_json(), back=back_tx)
             code = "from myolearn.web.server import main; main()"
-            self._proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, pass_fds=(back_tx,),
-                                          start_new_session=True)
+            self._proc = subprocess.Popen(
+                [sys.executable, "-c", code], stdin=subprocess.PIPE, pass_fds=(back_tx,), start_new_session=True
+            )
             self._send(cfg)
             got = self._wait("ready")
         except BaseException:
@@ -205,8 +249,9 @@ class ConsoleHook(Hook):
             try:
                 chunk = os.read(self._back, 1 << 16)
                 if not chunk:
-                    raise ConsoleError(f"the console's server process ended (exit code {self._proc.wait()}) "
-                                       f"before it was {kind}")
+                    raise ConsoleError(
+                        f"the console's server process ended (exit code {self._proc.wait()}) before it was {kind}"
+                    )
                 self._inbox += chunk
                 continue
             except BlockingIOError:
@@ -223,11 +268,20 @@ class ConsoleHook(Hook):
         groups = row_layout(info.streams)
         n_cols = 1 + sum(g.size for g in groups)
         ring = self._region.rows(n_cols)
-        session = {"rate": float(info.rate), "speed": float(info.speed), "stages": list(info.stages),
-                   "streams": {k: s.describe() for k, s in info.streams.items()}, "parts": info.parts,
-                   "metadata": info.metadata}
-        msg = {"type": "begin", "info": json.loads(dumps(session)), "layout": [g.describe() for g in groups],
-               "n_cols": n_cols}
+        session = {
+            "rate": float(info.rate),
+            "speed": float(info.speed),
+            "stages": list(info.stages),
+            "streams": {k: s.describe() for k, s in info.streams.items()},
+            "parts": info.parts,
+            "metadata": info.metadata,
+        }
+        msg = {
+            "type": "begin",
+            "info": json.loads(dumps(session)),
+            "layout": [g.describe() for g in groups],
+            "n_cols": n_cols,
+        }
         self._rows = None
         self._send(msg)
         self._wait("begun")
@@ -325,8 +379,12 @@ class ConsoleHook(Hook):
         self._put(MSG_STATUS, {"t": t, "status": status})
         if self._proc is not None and not self._dead_warned and self._proc.poll() is not None:
             self._dead_warned = True
-            warnings.warn(f"the console's server process has ended (exit code {self._proc.poll()}): the run goes "
-                          "on without the console", RuntimeWarning, stacklevel=2)
+            warnings.warn(
+                f"the console's server process has ended (exit code {self._proc.poll()}): the run goes "
+                "on without the console",
+                RuntimeWarning,
+                stacklevel=2,
+            )
 
     def poll(self) -> list[Command]:
         """The pages' requests since the last poll (one shared-memory read when there are none)."""

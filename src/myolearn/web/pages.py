@@ -76,9 +76,16 @@ class Client:
         self.wake.set()
 
     def describe(self) -> dict[str, Any]:
-        return {"id": self.id, "origin": self.origin, "sent_frames": self.sent_frames,
-                "dropped_frames": self.dropped_frames, "dropped_notes": self.dropped_notes,
-                "bad_messages": dict(self.bad), "queued": len(self.queue), "acked": self.acked}
+        return {
+            "id": self.id,
+            "origin": self.origin,
+            "sent_frames": self.sent_frames,
+            "dropped_frames": self.dropped_frames,
+            "dropped_notes": self.dropped_notes,
+            "bad_messages": dict(self.bad),
+            "queued": len(self.queue),
+            "acked": self.acked,
+        }
 
 
 class Console:
@@ -100,8 +107,19 @@ class Console:
         self.events: deque[dict[str, Any]] = deque(maxlen=100)
         self.ended: dict[str, Any] | None = None
         self.counts = {"plus": 0, "minus": 0}
-        self.n = {"messages": 0, "rows_read": 0, "frames": 0, "http_refused": 0, "commands": 0, "commands_dropped": 0,
-                  "events": 0, "status": 0, "bad_total": 0, "dropped_frames": 0, "dropped_notes": 0}
+        self.n = {
+            "messages": 0,
+            "rows_read": 0,
+            "frames": 0,
+            "http_refused": 0,
+            "commands": 0,
+            "commands_dropped": 0,
+            "events": 0,
+            "status": 0,
+            "bad_total": 0,
+            "dropped_frames": 0,
+            "dropped_notes": 0,
+        }
         self.ws_refused = {"token": 0, "origin": 0, "host": 0}
         self.bad: dict[str, int] = {}
         self.stopping = asyncio.Event()
@@ -133,18 +151,32 @@ class Console:
     def hello(self, client: Client) -> str:
         info = self.info
         reward = (info or {}).get("parts", {}).get("reward", {}) if info else {}
-        return json.dumps({"type": "hello", "version": 1, "client": client.id, "session": info,
-                           "layout": self.layout if info else [], "stream_hz": (info["rate"] / self.block) if info
-                           else None, "frame_hz": self.cfg["frame_hz"], "window_s": self.cfg["window_s"],
-                           "ack_every": self.cfg["ack_every"], "status": self.status, "events": list(self.events),
-                           "ended": self.ended, "counts": self.counts, "seq": self.seq,
-                           "human": bool(reward.get("human", False)), "press": float(reward.get("press", 0.5))})
+        return json.dumps(
+            {
+                "type": "hello",
+                "version": 1,
+                "client": client.id,
+                "session": info,
+                "layout": self.layout if info else [],
+                "stream_hz": (info["rate"] / self.block) if info else None,
+                "frame_hz": self.cfg["frame_hz"],
+                "window_s": self.cfg["window_s"],
+                "ack_every": self.cfg["ack_every"],
+                "status": self.status,
+                "events": list(self.events),
+                "ended": self.ended,
+                "counts": self.counts,
+                "seq": self.seq,
+                "human": bool(reward.get("human", False)),
+                "press": float(reward.get("press", 0.5)),
+            }
+        )
 
     def history_rows(self) -> np.ndarray:
         n, cap = self._hist_n, len(self.history)
         if n < cap:
             return self.history[:n].copy()
-        return np.concatenate([self.history[self._hist_at:], self.history[:self._hist_at]])
+        return np.concatenate([self.history[self._hist_at :], self.history[: self._hist_at]])
 
     def _remember(self, rows: np.ndarray) -> None:
         cap = len(self.history)
@@ -220,9 +252,20 @@ class Console:
         out = dict(self.n)
         out["dropped_frames"] = sum(c["dropped_frames"] for c in every)
         out["dropped_notes"] = sum(c["dropped_notes"] for c in every)
-        out.update({"pid": os.getpid(), "pages": len(clients), "clients": clients, "closed_clients": list(self.closed),
-                    "ws_refused": dict(self.ws_refused), "bad_messages": dict(self.bad), "seq": self.seq,
-                    "presses": dict(self.counts), "ended": self.ended is not None, "begun": self.info is not None})
+        out.update(
+            {
+                "pid": os.getpid(),
+                "pages": len(clients),
+                "clients": clients,
+                "closed_clients": list(self.closed),
+                "ws_refused": dict(self.ws_refused),
+                "bad_messages": dict(self.bad),
+                "seq": self.seq,
+                "presses": dict(self.counts),
+                "ended": self.ended is not None,
+                "begun": self.info is not None,
+            }
+        )
         return out
 
     # -- a page's messages ----------------------------------------------------------------------------------
@@ -244,8 +287,12 @@ class Console:
         info = self.info or {}
         reward = info.get("parts", {}).get("reward", {}) if info else {}
         try:
-            msg = parse_message(raw, stages=tuple(info.get("stages") or ()), human=bool(reward.get("human", False)),
-                                press=float(reward.get("press", 0.5)))
+            msg = parse_message(
+                raw,
+                stages=tuple(info.get("stages") or ()),
+                human=bool(reward.get("human", False)),
+                press=float(reward.get("press", 0.5)),
+            )
         except Refused as e:
             self.refuse(client, e.reason, e.detail)
             return
@@ -270,8 +317,7 @@ class Console:
         client.offer_note(json.dumps({"type": "ack", "id": mid, "kind": kind, "value": value}))
         if kind == "press":
             self.counts["plus" if value > 0 else "minus"] += 1
-            self.broadcast(json.dumps({"type": "pressed", "value": value, "counts": self.counts,
-                                       "client": client.id}))
+            self.broadcast(json.dumps({"type": "pressed", "value": value, "counts": self.counts, "client": client.id}))
 
     # -- connections ----------------------------------------------------------------------------------------
     def token_ok(self, given: str | None) -> bool:
@@ -294,8 +340,15 @@ class Console:
 
         headers, query = ws.headers, parse_qs(ws.scope.get("query_string", b"").decode())
         host, origin = headers.get("host"), headers.get("origin")
-        why = ("host" if not self.host_ok(host) else "token" if not self.token_ok((query.get("token") or [None])[0])
-               else "origin" if not self.origin_ok(origin, host) else None)
+        why = (
+            "host"
+            if not self.host_ok(host)
+            else "token"
+            if not self.token_ok((query.get("token") or [None])[0])
+            else "origin"
+            if not self.origin_ok(origin, host)
+            else None
+        )
         if why is not None or self.stopping.is_set():
             if why:
                 self.ws_refused[why] += 1

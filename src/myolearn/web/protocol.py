@@ -56,9 +56,24 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ColumnGroup", "row_layout", "encode_frame", "decode_frame", "Decimator", "parse_message",
-           "Refused", "TokenBucket", "jsonable", "dumps", "MAX_MESSAGE", "MAX_TEXT", "MSG_EVENT", "MSG_STATUS",
-           "MSG_END", "CMD"]
+__all__ = [
+    "ColumnGroup",
+    "row_layout",
+    "encode_frame",
+    "decode_frame",
+    "Decimator",
+    "parse_message",
+    "Refused",
+    "TokenBucket",
+    "jsonable",
+    "dumps",
+    "MAX_MESSAGE",
+    "MAX_TEXT",
+    "MSG_EVENT",
+    "MSG_STATUS",
+    "MSG_END",
+    "CMD",
+]
 
 MAX_MESSAGE = 1024  # bytes of one page message
 MAX_TEXT = 200  # characters of a mark's text
@@ -79,8 +94,14 @@ class ColumnGroup:
     size: int
 
     def describe(self) -> dict[str, Any]:
-        return {"topic": self.topic, "kind": self.kind, "labels": list(self.labels), "units": list(self.units),
-                "col": self.col - 1, "size": self.size}  # col on the wire: without the time column
+        return {
+            "topic": self.topic,
+            "kind": self.kind,
+            "labels": list(self.labels),
+            "units": list(self.units),
+            "col": self.col - 1,
+            "size": self.size,
+        }  # col on the wire: without the time column
 
 
 def row_layout(streams: Mapping[str, Any]) -> list[ColumnGroup]:
@@ -102,8 +123,11 @@ def encode_frame(seq: int, rows: np.ndarray) -> bytes:
     """A data frame from rows (time first, then the values)."""
     rows = np.asarray(rows, dtype=np.float64)
     n, c = rows.shape
-    return (_FRAME.pack(1, seq, n, c - 1) + np.ascontiguousarray(rows[:, 0]).tobytes()
-            + np.ascontiguousarray(rows[:, 1:], dtype="<f4").tobytes())
+    return (
+        _FRAME.pack(1, seq, n, c - 1)
+        + np.ascontiguousarray(rows[:, 0]).tobytes()
+        + np.ascontiguousarray(rows[:, 1:], dtype="<f4").tobytes()
+    )
 
 
 def decode_frame(data: bytes) -> tuple[int, np.ndarray, np.ndarray]:
@@ -168,8 +192,16 @@ class Refused(ValueError):
         super().__init__(f"{reason}: {detail}")
 
 
-_FIELDS = {"press": {"value"}, "pause": set(), "resume": set(), "stop": set(), "save": set(), "mark": {"text"},
-           "stage": {"name"}, "ack": {"seq"}}
+_FIELDS = {
+    "press": {"value"},
+    "pause": set(),
+    "resume": set(),
+    "stop": set(),
+    "save": set(),
+    "mark": {"text"},
+    "stage": {"name"},
+    "ack": {"seq"},
+}
 _REQUIRED = {"press": {"value"}, "stage": {"name"}, "ack": {"seq"}}
 
 
@@ -181,8 +213,9 @@ def _int(v: Any) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
-def parse_message(raw: str | bytes, *, stages: tuple[str, ...] | list[str] = (), human: bool = True,
-                  press: float = 0.5) -> dict[str, Any]:
+def parse_message(
+    raw: str | bytes, *, stages: tuple[str, ...] | list[str] = (), human: bool = True, press: float = 0.5
+) -> dict[str, Any]:
     """Validate one page message; the checked message (``type``, its fields, ``id`` if given) or :class:`Refused`.
 
     ``stages``: the session's stages (``stage`` must name one; none: refused);

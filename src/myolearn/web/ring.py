@@ -45,8 +45,19 @@ import numpy as np
 __all__ = ["Layout", "ByteRing", "RowRing", "SharedRegion", "pad8"]
 
 _LINE = 64  # bytes between control cells (one cache line each)
-_CELLS = ("rows_w", "rows_r", "msg_w", "msg_r", "cmd_w", "cmd_r", "stats_seq", "stats_len",
-          "pages", "dropped", "refused")
+_CELLS = (
+    "rows_w",
+    "rows_r",
+    "msg_w",
+    "msg_r",
+    "cmd_w",
+    "cmd_r",
+    "stats_seq",
+    "stats_len",
+    "pages",
+    "dropped",
+    "refused",
+)
 _SKIP = 0xFFFFFFFF  # a byte-ring header length meaning "the rest of the ring is unused: go to 0"
 
 
@@ -84,8 +95,12 @@ class Layout:
         return self.offsets["end"]
 
     def to_json(self) -> dict[str, int]:
-        return {"stats_bytes": self.stats_bytes, "msg_bytes": self.msg_bytes, "cmd_bytes": self.cmd_bytes,
-                "rows_bytes": self.rows_bytes}
+        return {
+            "stats_bytes": self.stats_bytes,
+            "msg_bytes": self.msg_bytes,
+            "cmd_bytes": self.cmd_bytes,
+            "rows_bytes": self.rows_bytes,
+        }
 
 
 class SharedRegion:
@@ -109,8 +124,8 @@ class SharedRegion:
             self.mm = mmap.mmap(f.fileno(), layout.total, flags=flags)
         self.bytes = np.frombuffer(self.mm, dtype=np.uint8)
         if create:
-            self.bytes[::mmap.PAGESIZE] = 0  # every page mapped for writing now, not in the loop
-        self.cells = np.frombuffer(self.mm, dtype=np.int64, count=len(_CELLS) * _LINE // 8)[::_LINE // 8]
+            self.bytes[:: mmap.PAGESIZE] = 0  # every page mapped for writing now, not in the loop
+        self.cells = np.frombuffer(self.mm, dtype=np.int64, count=len(_CELLS) * _LINE // 8)[:: _LINE // 8]
         self.index = {name: i for i, name in enumerate(_CELLS)}
         off = layout.offsets
         self.msg = ByteRing(self, off["msg"], layout.msg_bytes, "msg_w", "msg_r")
@@ -133,7 +148,7 @@ class SharedRegion:
         seq, ln = self.index["stats_seq"], self.index["stats_len"]
         o = self.layout.offsets["stats"]
         self.cells[seq] += 1  # odd: being written
-        self.bytes[o:o + len(raw)] = np.frombuffer(raw, dtype=np.uint8)
+        self.bytes[o : o + len(raw)] = np.frombuffer(raw, dtype=np.uint8)
         self.cells[ln] = len(raw)
         self.cells[seq] += 1  # even: consistent
         for name, key in (("pages", "pages"), ("dropped", "dropped_frames"), ("refused", "bad_total")):
@@ -142,8 +157,11 @@ class SharedRegion:
 
     def counts(self) -> dict[str, int]:
         """The server's three counts (pages open, frames dropped, messages refused): three reads, no parsing."""
-        return {"pages": int(self.cells[self.index["pages"]]), "dropped_frames": int(self.cells[self.index["dropped"]]),
-                "refused": int(self.cells[self.index["refused"]])}
+        return {
+            "pages": int(self.cells[self.index["pages"]]),
+            "dropped_frames": int(self.cells[self.index["dropped"]]),
+            "refused": int(self.cells[self.index["refused"]]),
+        }
 
     def read_stats(self, tries: int = 100) -> dict[str, Any] | None:
         """The server's last published statistics, or None if it has published none."""
@@ -157,7 +175,7 @@ class SharedRegion:
                 time.sleep(0.0001)
                 continue
             n = int(self.cells[ln])
-            raw = bytes(self.bytes[o:o + n])
+            raw = bytes(self.bytes[o : o + n])
             if int(self.cells[seq]) == s1:
                 return json.loads(raw)
         return None
@@ -183,7 +201,7 @@ class ByteRing:
 
     def __init__(self, region: SharedRegion, offset: int, capacity: int, w: str, r: str) -> None:
         self.cap = capacity
-        self._buf = region.bytes[offset:offset + capacity]
+        self._buf = region.bytes[offset : offset + capacity]
         self._hdr = np.frombuffer(region.mm, dtype=np.uint32, count=capacity // 4, offset=offset)
         self._cells = region.cells
         self._w, self._r = region.index[w], region.index[r]
@@ -209,7 +227,7 @@ class ByteRing:
             off = 0
         self._hdr[off // 4] = len(payload)
         self._hdr[off // 4 + 1] = kind
-        self._buf[off + 8:off + 8 + len(payload)] = np.frombuffer(payload, dtype=np.uint8)
+        self._buf[off + 8 : off + 8 + len(payload)] = np.frombuffer(payload, dtype=np.uint8)
         self._cells[self._w] = w + n  # publish
         return True
 
@@ -228,7 +246,7 @@ class ByteRing:
                 r += self.cap - off
                 continue
             kind = int(self._hdr[off // 4 + 1])
-            out.append((kind, bytes(self._buf[off + 8:off + 8 + ln])))
+            out.append((kind, bytes(self._buf[off + 8 : off + 8 + ln])))
             r += 8 + pad8(ln)
         self._cells[self._r] = r  # free
         return out
@@ -248,10 +266,12 @@ class RowRing:
         self.n_cols = n_cols
         self.capacity = nbytes // (8 * n_cols)
         if self.capacity < 2:
-            raise ValueError(f"console shared memory: {nbytes} bytes hold fewer than 2 rows of {n_cols} values; "
-                             "raise rows_bytes")
-        self.rows = np.frombuffer(region.mm, dtype=np.float64, count=self.capacity * n_cols,
-                                  offset=offset).reshape(self.capacity, n_cols)
+            raise ValueError(
+                f"console shared memory: {nbytes} bytes hold fewer than 2 rows of {n_cols} values; raise rows_bytes"
+            )
+        self.rows = np.frombuffer(region.mm, dtype=np.float64, count=self.capacity * n_cols, offset=offset).reshape(
+            self.capacity, n_cols
+        )
         self._cells = region.cells
         self._w, self._r = region.index["rows_w"], region.index["rows_r"]
 

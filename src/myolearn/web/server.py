@@ -49,10 +49,14 @@ def build_app(console: Console):
     from starlette.staticfiles import StaticFiles
 
     cookie = f"myolearn_console_{console.cfg['port']}"
-    safe = {"Cache-Control": "no-store", "Referrer-Policy": "no-referrer", "X-Frame-Options": "DENY",
-            "X-Content-Type-Options": "nosniff",
-            "Content-Security-Policy": "default-src 'self'; img-src 'self' data:; style-src 'self'; "
-                                       "connect-src 'self' ws: wss:; frame-ancestors 'none'"}
+    safe = {
+        "Cache-Control": "no-store",
+        "Referrer-Policy": "no-referrer",
+        "X-Frame-Options": "DENY",
+        "X-Content-Type-Options": "nosniff",
+        "Content-Security-Policy": "default-src 'self'; img-src 'self' data:; style-src 'self'; "
+        "connect-src 'self' ws: wss:; frame-ancestors 'none'",
+    }
 
     async def index(request):
         resp = FileResponse(STATIC / "index.html", headers=safe)
@@ -62,9 +66,14 @@ def build_app(console: Console):
     async def ws(websocket):
         await console.serve_client(websocket)
 
-    app = Starlette(routes=[Route("/", index), WebSocketRoute("/ws", ws),
-                            Mount("/static", StaticFiles(directory=STATIC)),
-                            Mount("/vendor", StaticFiles(directory=VENDOR))])
+    app = Starlette(
+        routes=[
+            Route("/", index),
+            WebSocketRoute("/ws", ws),
+            Mount("/static", StaticFiles(directory=STATIC)),
+            Mount("/vendor", StaticFiles(directory=VENDOR)),
+        ]
+    )
 
     async def guarded(scope, receive, send):
         if scope["type"] == "http":
@@ -78,8 +87,9 @@ def build_app(console: Console):
                         given = v
             if not console.host_ok(headers.get("host")) or not console.token_ok(given):
                 console.n["http_refused"] += 1
-                await PlainTextResponse("403: this console needs its token (the URL it printed)",
-                                        status_code=403, headers=safe)(scope, receive, send)
+                await PlainTextResponse(
+                    "403: this console needs its token (the URL it printed)", status_code=403, headers=safe
+                )(scope, receive, send)
                 return
         await app(scope, receive, send)
 
@@ -120,9 +130,17 @@ async def _run(cfg: dict[str, Any], console: Console, sock: socket.socket) -> No
     import uvicorn
 
     back = cfg["back"]
-    server = uvicorn.Server(uvicorn.Config(build_app(console), log_level="warning", access_log=False,
-                                           lifespan="off", ws_max_size=4 * 1024, ws_per_message_deflate=False,
-                                           timeout_graceful_shutdown=2))
+    server = uvicorn.Server(
+        uvicorn.Config(
+            build_app(console),
+            log_level="warning",
+            access_log=False,
+            lifespan="off",
+            ws_max_size=4 * 1024,
+            ws_per_message_deflate=False,
+            timeout_graceful_shutdown=2,
+        )
+    )
     loop = asyncio.get_running_loop()
     stdin = 0
     os.set_blocking(stdin, False)

@@ -71,23 +71,51 @@ class Preset:
 
 
 _P2011 = dict(family="pilarski2011", rate=200.0, arm="smart_arm", emg=("s1", "s2"), pairs=((0, 1), (2, 3)))
-_P2013 = dict(family="pilarski2013", rate=30.0, arm="arm2013", reward="error", emg=("ch12", "ch34"),
-              pairs=((0, 1), (2, 3)))
+_P2013 = dict(
+    family="pilarski2013", rate=30.0, arm="arm2013", reward="error", emg=("ch12", "ch34"), pairs=((0, 1), (2, 3))
+)
 
-PRESETS: dict[str, Preset] = {p.name: p for p in (
-    Preset("pilarski2011/goal", title="Pilarski et al. 2011: actor-critic control of the Smart Arm, goal reward",
-           reward="goal", sees="the arm learning to track the cued poses (reach, relax, retract, 10 s each)",
-           **_P2011),
-    Preset("pilarski2011/human", title="Pilarski et al. 2011: actor-critic control trained by key presses",
-           reward="human", sees="the arm and the target pose; +/- presses train it", **_P2011),
-    *(Preset(f"pilarski2013/{slug}", title=f"Pilarski, Dick and Sutton 2013: {name} wrist control", controller=name,
-             sees="the user's elbow and hand moving, the wrist following its target; predictions against their "
-                  "signals", **_P2013)
-      for slug, name in pilarski2013.CONTROLLER_SLUGS.items()),
-    Preset("vasan2017/lfd", family="vasan2017", title="Vasan and Pilarski: context-aware learning from demonstration",
-           rate=100.0, arm="bento", reward="none", emg=("emg_diff",), pairs=((0, 1),),
-           sees="the demonstrated wrist and hand angles and the GVFs' 1 s predictions of them, per object"),
-)}
+PRESETS: dict[str, Preset] = {
+    p.name: p
+    for p in (
+        Preset(
+            "pilarski2011/goal",
+            title="Pilarski et al. 2011: actor-critic control of the Smart Arm, goal reward",
+            reward="goal",
+            sees="the arm learning to track the cued poses (reach, relax, retract, 10 s each)",
+            **_P2011,
+        ),
+        Preset(
+            "pilarski2011/human",
+            title="Pilarski et al. 2011: actor-critic control trained by key presses",
+            reward="human",
+            sees="the arm and the target pose; +/- presses train it",
+            **_P2011,
+        ),
+        *(
+            Preset(
+                f"pilarski2013/{slug}",
+                title=f"Pilarski, Dick and Sutton 2013: {name} wrist control",
+                controller=name,
+                sees="the user's elbow and hand moving, the wrist following its target; predictions against their "
+                "signals",
+                **_P2013,
+            )
+            for slug, name in pilarski2013.CONTROLLER_SLUGS.items()
+        ),
+        Preset(
+            "vasan2017/lfd",
+            family="vasan2017",
+            title="Vasan and Pilarski: context-aware learning from demonstration",
+            rate=100.0,
+            arm="bento",
+            reward="none",
+            emg=("emg_diff",),
+            pairs=((0, 1),),
+            sees="the demonstrated wrist and hand angles and the GVFs' 1 s predictions of them, per object",
+        ),
+    )
+}
 
 
 def preset(name: str) -> Preset:

@@ -28,8 +28,17 @@ from ...control import ACTIVITIES_2011
 from ...features import TileCoder, Tiling
 from ...learn import ActorCritic
 
-__all__ = ["AC2011Params", "Controller2011Options", "coder_2011", "learner_2011", "follow_2011", "POSES_2011",
-           "JOINTS_2011", "STAGES_2011", "joint_ranges_2011"]
+__all__ = [
+    "AC2011Params",
+    "Controller2011Options",
+    "coder_2011",
+    "learner_2011",
+    "follow_2011",
+    "POSES_2011",
+    "JOINTS_2011",
+    "STAGES_2011",
+    "joint_ranges_2011",
+]
 
 #: the two joints the 2011 learner moves, in its action order
 JOINTS_2011 = ("elbow", "wrist_flexion")
@@ -56,8 +65,12 @@ def joint_ranges_2011(joints: Sequence[str] = JOINTS_2011) -> list[tuple[float, 
     return [tuple(float(v) for v in arm.limits[arm.index(j)]) for j in joints]
 
 
-def coder_2011(ranges: Sequence[tuple[float, float]] | None = None, s_range: float = 1.2,
-               memory_size: int | None = None, emg_ranges: Sequence[tuple[float, float]] | None = None) -> TileCoder:
+def coder_2011(
+    ranges: Sequence[tuple[float, float]] | None = None,
+    s_range: float = 1.2,
+    memory_size: int | None = None,
+    emg_ranges: Sequence[tuple[float, float]] | None = None,
+) -> TileCoder:
     """The paper's tile coder over (joint a, joint b, s1, s2): 25 tilings at N = 5, 8, 12, 20 and a bias.
 
     ``ranges``: the two joints' ranges (default: the Smart Arm's elbow and
@@ -73,11 +86,24 @@ def learner_2011(params: AC2011Params, tiles: TileCoder, seed: int = 0, prefault
     """The paper's actor-critic: accumulating critic trace, mean update (a - mu) x, sigma update
     [(a - mu)^2 / sigma^2 - 1] x, actions in [-1023, 1023] AX-12 units."""
     m = tiles.n_active
-    return ActorCritic(tiles, 2, alpha_v=params.alpha_v / m, alpha_mu=params.alpha_w / m, gamma=params.gamma,
-                       lambda_v=params.lambda_, lambda_w=params.lambda_, critic_trace="accumulating",
-                       mean_update="paper", sigma_update="pilarski2011", sigma_c=params.sigma_c,
-                       sigma_min=params.sigma_min, action_low=-1023.0, action_high=1023.0, seed=seed,
-                       prefault=prefault)
+    return ActorCritic(
+        tiles,
+        2,
+        alpha_v=params.alpha_v / m,
+        alpha_mu=params.alpha_w / m,
+        gamma=params.gamma,
+        lambda_v=params.lambda_,
+        lambda_w=params.lambda_,
+        critic_trace="accumulating",
+        mean_update="paper",
+        sigma_update="pilarski2011",
+        sigma_c=params.sigma_c,
+        sigma_min=params.sigma_min,
+        action_low=-1023.0,
+        action_high=1023.0,
+        seed=seed,
+        prefault=prefault,
+    )
 
 
 def follow_2011(angle: float, target: float) -> float:
@@ -93,8 +119,9 @@ class Controller2011Options(ConfigModel):
     checkpoint: Path | None = Field(None, description="start from this checkpoint (an ActorCritic of this preset)")
     learn: bool = Field(True, description="false: act with what was learned, learning off")
     seed: int = Field(0, ge=0)
-    stage: Literal["elbow", "wrist", "both"] = Field("both", description="which joint learns (the other follows "
-                                                                        "its target); switchable while running")
+    stage: Literal["elbow", "wrist", "both"] = Field(
+        "both", description="which joint learns (the other follows its target); switchable while running"
+    )
     learner: AC2011Params = AC2011Params()
 
 
@@ -109,12 +136,19 @@ def simulated_source(rate: float, seed: int, minutes: float):
     names = {0: "relax", 1: "reach", 2: "retract"}  # session_2011's labels
     activities = tuple(names[k] for k in sorted(names))
     return ArraySource(
-        (StreamSpec("emg", ("s1", "s2"), "a.u.", description="s1 = BI - TRI, s2 = WF - WE (smoothed MAV)"),
-         StreamSpec("targets", JOINTS_2011, "rad", description="the cued activity's pose")),
-        {"emg": s.data[:, [s.index("s1"), s.index("s2")]],
-         "targets": s.data[:, [s.index("elbow_target"), s.index("wrist_target")]]},
-        rate, activity=s.labels, activities=activities,
-        info={"subject": "simulated 2011 subject", "seed": seed, "minutes": minutes})
+        (
+            StreamSpec("emg", ("s1", "s2"), "a.u.", description="s1 = BI - TRI, s2 = WF - WE (smoothed MAV)"),
+            StreamSpec("targets", JOINTS_2011, "rad", description="the cued activity's pose"),
+        ),
+        {
+            "emg": s.data[:, [s.index("s1"), s.index("s2")]],
+            "targets": s.data[:, [s.index("elbow_target"), s.index("wrist_target")]],
+        },
+        rate,
+        activity=s.labels,
+        activities=activities,
+        info={"subject": "simulated 2011 subject", "seed": seed, "minutes": minutes},
+    )
 
 
 def learners(cfg) -> dict[str, ActorCritic]:
@@ -155,10 +189,23 @@ def live_parts(preset, cfg, source, learned: dict):
         reward = HumanRewardPart(JOINTS_2011, rc.decay, rc.threshold, rc.press, trainer)
     else:
         raise ValueError(f"the 2011 presets take a 'goal' or 'human' reward, not {rc.kind!r}")
-    obs = Observation([("/arm/joint_states", "elbow"), ("/arm/joint_states", "wrist_flexion"),
-                       ("/source/emg", "s1"), ("/source/emg", "s2")])
-    controller = ActorCriticController(learned["actor_critic"], obs, JOINTS_2011, "ax12", follow=follow_2011,
-                                       stages=STAGES_2011, stage=cfg.controller.stage,
-                                       info={"preset": preset.name})
+    obs = Observation(
+        [
+            ("/arm/joint_states", "elbow"),
+            ("/arm/joint_states", "wrist_flexion"),
+            ("/source/emg", "s1"),
+            ("/source/emg", "s2"),
+        ]
+    )
+    controller = ActorCriticController(
+        learned["actor_critic"],
+        obs,
+        JOINTS_2011,
+        "ax12",
+        follow=follow_2011,
+        stages=STAGES_2011,
+        stage=cfg.controller.stage,
+        info={"preset": preset.name},
+    )
     controller.learning = cfg.controller.learn
     return source, task, reward, controller

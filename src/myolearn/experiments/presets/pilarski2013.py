@@ -39,21 +39,50 @@ from ...runtime.live.base import Controller, StreamSpec, joint_indices
 from ...runtime.live.controllers import Observation, Predictions
 from ...signals import ProportionalControl
 
-__all__ = ["CONTROLLERS", "ACRL", "RANGES", "PRED_INPUTS", "STATE", "Prediction2013Params", "ACRL2013Params",
-           "Controller2013Options", "prediction_coder", "acrl_coder", "prediction_horde", "acrl_learner",
-           "ELBOW_CONTROL", "HAND_CONTROL", "CONTROLLER_SLUGS", "WristController2013"]
+__all__ = [
+    "CONTROLLERS",
+    "ACRL",
+    "RANGES",
+    "PRED_INPUTS",
+    "STATE",
+    "Prediction2013Params",
+    "ACRL2013Params",
+    "Controller2013Options",
+    "prediction_coder",
+    "acrl_coder",
+    "prediction_horde",
+    "acrl_learner",
+    "ELBOW_CONTROL",
+    "HAND_CONTROL",
+    "CONTROLLER_SLUGS",
+    "WristController2013",
+]
 
-CONTROLLERS = ("Direct W-Reactive", "Direct W-Predictive", "Full-Reactive ACRL", "EH-Predictive ACRL",
-               "W-Predictive ACRL")
+CONTROLLERS = (
+    "Direct W-Reactive",
+    "Direct W-Predictive",
+    "Full-Reactive ACRL",
+    "EH-Predictive ACRL",
+    "W-Predictive ACRL",
+)
 ACRL = CONTROLLERS[2:]
 CONTROLLER_SLUGS = {c.lower().replace(" ", "-"): c for c in CONTROLLERS}
 #: signal ranges (the 2013 arm and the device): elbow, hand, wrist, elbow and hand velocity, channel pairs
-RANGES = {"elbow": (0.035, 1.545), "hand": (0.0, 1.0), "wrist": (-1.824, 1.824), "d_elbow": (-2.0, 2.0),
-          "d_hand": (-1.0, 1.0), "ch12": (-1.0, 1.0), "ch34": (-1.0, 1.0)}
+RANGES = {
+    "elbow": (0.035, 1.545),
+    "hand": (0.0, 1.0),
+    "wrist": (-1.824, 1.824),
+    "d_elbow": (-2.0, 2.0),
+    "d_hand": (-1.0, 1.0),
+    "ch12": (-1.0, 1.0),
+    "ch34": (-1.0, 1.0),
+}
 PRED_INPUTS = ("elbow", "hand", "d_elbow", "d_hand", "ch12", "ch34")
-STATE = {"Full-Reactive ACRL": ("elbow", "hand", "wrist", "d_elbow", "d_hand", "ch12", "ch34"),
-         "EH-Predictive ACRL": ("P_elbow", "P_hand", "wrist"),
-         "W-Predictive ACRL": ("P_wrist", "wrist")}
+STATE = {
+    "Full-Reactive ACRL": ("elbow", "hand", "wrist", "d_elbow", "d_hand", "ch12", "ch34"),
+    "EH-Predictive ACRL": ("P_elbow", "P_hand", "wrist"),
+    "W-Predictive ACRL": ("P_wrist", "wrist"),
+}
 #: the device's proportional control of the user's joints (the simulated user knows it, as a practised one does)
 ELBOW_CONTROL = ProportionalControl(threshold=0.1, gain=4.0, max_velocity=2.0)
 HAND_CONTROL = ProportionalControl(threshold=0.1, gain=2.0, max_velocity=1.0)
@@ -84,8 +113,10 @@ class ACRL2013Params(ConfigModel):
 
 def _coder(names: Sequence[str], resolutions: Sequence[int], tilings: int) -> TileCoder:
     d = len(names)
-    return TileCoder([RANGES[n.replace("P_", "") if n != "P_wrist" else "wrist"] for n in names],
-                     [Tiling(tuple(range(d)), r, tilings) for r in resolutions])
+    return TileCoder(
+        [RANGES[n.replace("P_", "") if n != "P_wrist" else "wrist"] for n in names],
+        [Tiling(tuple(range(d)), r, tilings) for r in resolutions],
+    )
 
 
 def prediction_coder() -> TileCoder:
@@ -102,8 +133,10 @@ def prediction_horde(params: Prediction2013Params, coder: TileCoder | None = Non
     """Three GVFs (P_elbow, P_hand, P_wrist), replacing traces decaying by gamma_p lambda_p."""
     coder = coder or prediction_coder()
     m = coder.n_active
-    return Horde(coder.n_features, [GVF(n, params.gamma_p, params.lambda_p, params.alpha_p / m)
-                                    for n in ("P_elbow", "P_hand", "P_wrist")])
+    return Horde(
+        coder.n_features,
+        [GVF(n, params.gamma_p, params.lambda_p, params.alpha_p / m) for n in ("P_elbow", "P_hand", "P_wrist")],
+    )
 
 
 def acrl_learner(params: ACRL2013Params, name: str, seed: int, sigma_frac: float | None = None) -> ActorCritic:
@@ -111,11 +144,25 @@ def acrl_learner(params: ACRL2013Params, name: str, seed: int, sigma_frac: float
     coder = acrl_coder(name)
     m = coder.n_active
     frac = params.alpha_sigma if sigma_frac is None else sigma_frac
-    return ActorCritic(coder, 1, alpha_v=params.alpha_v / m, alpha_mu=params.alpha_mu / m,
-                       alpha_sigma=frac * params.alpha_mu / m, gamma=params.gamma, lambda_v=params.lambda_v,
-                       lambda_w=params.lambda_w, critic_trace="replacing", mean_update="paper",
-                       sigma_update="pilarski2013", sigma_c=1.0, sigma_min=params.sigma_min,
-                       action_low=-params.v_max, action_high=params.v_max, hold_steps=params.hold_steps, seed=seed)
+    return ActorCritic(
+        coder,
+        1,
+        alpha_v=params.alpha_v / m,
+        alpha_mu=params.alpha_mu / m,
+        alpha_sigma=frac * params.alpha_mu / m,
+        gamma=params.gamma,
+        lambda_v=params.lambda_v,
+        lambda_w=params.lambda_w,
+        critic_trace="replacing",
+        mean_update="paper",
+        sigma_update="pilarski2013",
+        sigma_c=1.0,
+        sigma_min=params.sigma_min,
+        action_low=-params.v_max,
+        action_high=params.v_max,
+        hold_steps=params.hold_steps,
+        seed=seed,
+    )
 
 
 class Controller2013Options(ConfigModel):
@@ -125,8 +172,11 @@ class Controller2013Options(ConfigModel):
     checkpoint: Path | None = Field(None, description="start from this checkpoint (this preset's learners)")
     learn: bool = True
     seed: int = Field(0, ge=0)
-    prelearning_s: float = Field(102.0, ge=0, description="seconds under Direct W-Reactive first (the paper: "
-                                                          "1.7 min); the predictions learn throughout")
+    prelearning_s: float = Field(
+        102.0,
+        ge=0,
+        description="seconds under Direct W-Reactive first (the paper: 1.7 min); the predictions learn throughout",
+    )
     predictions: Prediction2013Params = Prediction2013Params()
     acrl: ACRL2013Params = ACRL2013Params()
 
@@ -144,16 +194,31 @@ class WristController2013(Controller):
     joints = ("elbow", "hand", "wrist")
     command_unit = "rad/s"
 
-    def __init__(self, name: str, horde: Horde, acrl: ActorCritic | None, params: ACRL2013Params,
-                 prelearning_steps: int, preset: str) -> None:
+    def __init__(
+        self,
+        name: str,
+        horde: Horde,
+        acrl: ActorCritic | None,
+        params: ACRL2013Params,
+        prelearning_steps: int,
+        preset: str,
+    ) -> None:
         super().__init__()
         if name not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {name!r}")
         self.name, self.params, self.n_pre, self.preset = name, params, int(prelearning_steps), preset
         coder = prediction_coder()
         arm = "/arm/joint_states"
-        inputs = Observation([(arm, "elbow"), (arm, "hand"), (arm, "elbow", "velocity"),
-                              (arm, "hand", "velocity"), ("/source/emg", "ch12"), ("/source/emg", "ch34")])
+        inputs = Observation(
+            [
+                (arm, "elbow"),
+                (arm, "hand"),
+                (arm, "elbow", "velocity"),
+                (arm, "hand", "velocity"),
+                ("/source/emg", "ch12"),
+                ("/source/emg", "ch34"),
+            ]
+        )
         cumulants = Observation([(arm, "elbow"), (arm, "hand"), ("/task/targets", "wrist")])
         self.predictions = Predictions(horde, coder, inputs, cumulants)
         self.ac = acrl
@@ -167,17 +232,35 @@ class WristController2013(Controller):
         self._mu = np.zeros(1)
         self._sigma = np.zeros(1)
         self.streams = (
-            StreamSpec("command", self.joints, "rad/s", description="elbow and hand: proportional control; "
-                                                                    "wrist: the controller"),
-            StreamSpec("predictions", ("P_elbow", "P_hand", "P_wrist"), ("rad", "1", "rad"),
-                       description="normalised predictions P (1 - gamma_p)"),
-            StreamSpec("cumulants", ("elbow", "hand", "wrist_target"), ("rad", "1", "rad"),
-                       description="what the predictions predict"),
+            StreamSpec(
+                "command",
+                self.joints,
+                "rad/s",
+                description="elbow and hand: proportional control; wrist: the controller",
+            ),
+            StreamSpec(
+                "predictions",
+                ("P_elbow", "P_hand", "P_wrist"),
+                ("rad", "1", "rad"),
+                description="normalised predictions P (1 - gamma_p)",
+            ),
+            StreamSpec(
+                "cumulants",
+                ("elbow", "hand", "wrist_target"),
+                ("rad", "1", "rad"),
+                description="what the predictions predict",
+            ),
             StreamSpec("td_error", ("P_elbow", "P_hand", "P_wrist"), "1", description="the GVFs' TD errors"),
             StreamSpec("phase", ("learning",), "1", description="0 in pre-learning, 1 after"),
-            *((StreamSpec("mu", ("wrist",), "rad/s", description="the actor's mean"),
-               StreamSpec("sigma", ("wrist",), "rad/s", description="the actor's standard deviation"))
-              if acrl is not None else ()))
+            *(
+                (
+                    StreamSpec("mu", ("wrist",), "rad/s", description="the actor's mean"),
+                    StreamSpec("sigma", ("wrist",), "rad/s", description="the actor's standard deviation"),
+                )
+                if acrl is not None
+                else ()
+            ),
+        )
         self._phase = np.zeros(1)
 
     @property
@@ -204,8 +287,17 @@ class WristController2013(Controller):
         h.update(x, np.zeros(1), x)
         h.predict(x)
         if self.ac is not None:
-            w = ActorCritic(c, 1, alpha_v=0.1, alpha_mu=0.1, gamma=0.5, lambda_v=0.5, lambda_w=0.5,
-                            critic_trace="replacing", sigma_update="pilarski2013")
+            w = ActorCritic(
+                c,
+                1,
+                alpha_v=0.1,
+                alpha_mu=0.1,
+                gamma=0.5,
+                lambda_v=0.5,
+                lambda_w=0.5,
+                critic_trace="replacing",
+                sigma_update="pilarski2013",
+            )
             w.start(np.zeros(1))
             w.step(0.0, np.zeros(1))
 
@@ -214,9 +306,18 @@ class WristController2013(Controller):
         pos, vel = arm.position, arm.velocity
         emg = values["/source/emg"]
         j = self._j
-        src = {"elbow": pos[j[0]], "hand": pos[j[1]], "wrist": pos[j[2]], "d_elbow": vel[j[0]],
-               "d_hand": vel[j[1]], "ch12": emg[self._emg[0]], "ch34": emg[self._emg[1]],
-               "P_elbow": P[0], "P_hand": P[1], "P_wrist": P[2]}
+        src = {
+            "elbow": pos[j[0]],
+            "hand": pos[j[1]],
+            "wrist": pos[j[2]],
+            "d_elbow": vel[j[0]],
+            "d_hand": vel[j[1]],
+            "ch12": emg[self._emg[0]],
+            "ch34": emg[self._emg[1]],
+            "P_elbow": P[0],
+            "P_hand": P[1],
+            "P_wrist": P[2],
+        }
         for i, n in enumerate(self.state_names):
             self._obs[i] = src[n]
         return self._obs
@@ -256,26 +357,41 @@ class WristController2013(Controller):
 
     def last(self) -> Mapping[str, Any]:
         pr = self.predictions
-        out = {"command": self.command, "predictions": pr.normalized, "td_error": pr.delta,
-               "cumulants": pr.cumulants.out, "phase": self._phase}
+        out = {
+            "command": self.command,
+            "predictions": pr.normalized,
+            "td_error": pr.delta,
+            "cumulants": pr.cumulants.out,
+            "phase": self._phase,
+        }
         if self.ac is not None:
             out["mu"], out["sigma"] = self._mu, self._sigma
         return out
 
     def describe(self) -> dict[str, Any]:
-        d = {"type": type(self).__name__, "preset": self.preset, "controller": self.name,
-             "prelearning_steps": self.n_pre, "params": self.params.to_json(),
-             "predictions": self.predictions.horde.params() | {"n_active": self.predictions.coder.n_active}}
+        d = {
+            "type": type(self).__name__,
+            "preset": self.preset,
+            "controller": self.name,
+            "prelearning_steps": self.n_pre,
+            "params": self.params.to_json(),
+            "predictions": self.predictions.horde.params() | {"n_active": self.predictions.coder.n_active},
+        }
         if self.ac is not None:
-            d["learner"] = self.ac.params() | {"tiles": {"n_features": self.ac.tiles.n_features,
-                                                        "n_active": self.ac.tiles.n_active}}
+            d["learner"] = self.ac.params() | {
+                "tiles": {"n_features": self.ac.tiles.n_features, "n_active": self.ac.tiles.n_active}
+            }
         return d
 
 
 # ---------------------------------------------------------------------------- live
 #: the cued poses of the 2013 protocol, for a person (the simulated user draws its own)
-POSES_2013 = ("extended elbow, open hand", "extended elbow, closed hand", "bent elbow, open hand",
-              "bent elbow, closed hand")
+POSES_2013 = (
+    "extended elbow, open hand",
+    "extended elbow, closed hand",
+    "bent elbow, open hand",
+    "bent elbow, closed hand",
+)
 
 
 def learners(cfg, controller: str) -> dict[str, Any]:
@@ -308,7 +424,13 @@ def live_parts(preset, cfg, source, learned: dict):
     task = WristTargetTask(cues=cues)
     reward = ErrorRewardPart("wrist")
     o = cfg.controller
-    controller = WristController2013(preset.controller, learned["predictions"], learned.get("acrl"), o.acrl,
-                                     int(round(o.prelearning_s * rate)), preset.name)
+    controller = WristController2013(
+        preset.controller,
+        learned["predictions"],
+        learned.get("acrl"),
+        o.acrl,
+        int(round(o.prelearning_s * rate)),
+        preset.name,
+    )
     controller.learning = o.learn
     return source, task, reward, controller

@@ -34,8 +34,16 @@ from ...learn import GVF, Horde
 from ...runtime.live.base import ArmState, Controller, Source, StreamSpec, joint_indices
 from ...runtime.live.controllers import Observation, Predictions
 
-__all__ = ["VasanParams", "ControllerVasanOptions", "coder_vasan", "horde_vasan", "camera_classes",
-           "DemonstrationSource", "DemonstrationController", "ELBOW_RANGE"]
+__all__ = [
+    "VasanParams",
+    "ControllerVasanOptions",
+    "coder_vasan",
+    "horde_vasan",
+    "camera_classes",
+    "DemonstrationSource",
+    "DemonstrationController",
+    "ELBOW_RANGE",
+]
 
 #: the replication's elbow input range (rad): its simulated elbow moves in [0, 1.6]
 ELBOW_RANGE = (0.0, 1.6)
@@ -55,20 +63,23 @@ class VasanParams(ConfigModel):
 
 def coder_vasan(params: VasanParams, elbow: tuple[float, float] = ELBOW_RANGE) -> TileCoder:
     """(elbow angle, elbow velocity, object class 0-3, EMG difference) hashed into ``memory`` + a bias."""
-    return TileCoder([tuple(elbow), (-1.5, 1.5), (0, 0), (-1.0, 1.0)],
-                     [Tiling((0, 1, 2, 3), params.resolution, params.tilings)], integer_inputs={2: 4},
-                     memory_size=params.memory)
+    return TileCoder(
+        [tuple(elbow), (-1.5, 1.5), (0, 0), (-1.0, 1.0)],
+        [Tiling((0, 1, 2, 3), params.resolution, params.tilings)],
+        integer_inputs={2: 4},
+        memory_size=params.memory,
+    )
 
 
 def horde_vasan(params: VasanParams, coder: TileCoder) -> Horde:
     """The three GVFs (wrist rotation, wrist flexion, hand), accumulating traces ``e <- gamma lambda e + x``."""
     m = coder.n_active
-    return Horde(coder.n_features, [GVF(j, params.gamma, params.lambda_, params.alpha / m, "accumulating")
-                                    for j in DEMO_JOINTS])
+    return Horde(
+        coder.n_features, [GVF(j, params.gamma, params.lambda_, params.alpha / m, "accumulating") for j in DEMO_JOINTS]
+    )
 
 
-def camera_classes(objects: np.ndarray, rate: float, fps: float, classifier, renderer) -> tuple[np.ndarray,
-                                                                                               np.ndarray]:
+def camera_classes(objects: np.ndarray, rate: float, fps: float, classifier, renderer) -> tuple[np.ndarray, np.ndarray]:
     """The camera's view of a demonstration: a rendered frame every 1/fps s, classified by colour, held between
     frames; returns (class per step, confidence per step)."""
     T = len(objects)
@@ -77,7 +88,7 @@ def camera_classes(objects: np.ndarray, rate: float, fps: float, classifier, ren
     conf = np.empty(T)
     for t in range(0, T, every):
         det = classifier(renderer.render(int(objects[t])))
-        cls[t:t + every], conf[t:t + every] = det.label, det.confidence
+        cls[t : t + every], conf[t : t + every] = det.label, det.confidence
     return cls, conf
 
 
@@ -89,11 +100,14 @@ class ControllerVasanOptions(ConfigModel):
     learn: bool = True
     seed: int = Field(0, ge=0)
     vision: bool = Field(True, description="false: the object class input held at 0 (the paper's comparison)")
-    act_on_predictions: bool = Field(False, description="move the wrist and hand towards the predictions instead "
-                                                        "of copying the training arm")
+    act_on_predictions: bool = Field(
+        False, description="move the wrist and hand towards the predictions instead of copying the training arm"
+    )
     gain: float = Field(8.0, gt=0, description="1/s: the wrist's and hand's drive towards their goal")
-    elbow: tuple[float, float] = Field((0.0, 0.85), description="the simulated demonstrator's rest and lifted "
-                                                                "elbow (rad, inside the Bento Arm's range)")
+    elbow: tuple[float, float] = Field(
+        (0.0, 0.85),
+        description="the simulated demonstrator's rest and lifted elbow (rad, inside the Bento Arm's range)",
+    )
     learner: VasanParams = VasanParams()
 
     @field_validator("elbow")
@@ -114,8 +128,13 @@ class DemonstrationSource(Source):
     object, when it changes).
     """
 
-    def __init__(self, demonstrator: Demonstrator, classes: tuple[np.ndarray, np.ndarray] | None,
-                 elbow: str = "elbow", info: Mapping[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        demonstrator: Demonstrator,
+        classes: tuple[np.ndarray, np.ndarray] | None,
+        elbow: str = "elbow",
+        info: Mapping[str, Any] | None = None,
+    ) -> None:
         self.dem = demonstrator
         self.classes = classes
         self.elbow = elbow
@@ -124,13 +143,25 @@ class DemonstrationSource(Source):
         self._cls = np.zeros(2)
         self._last_obj = -1
         self.info = dict(info or {})
-        self.streams = (StreamSpec("emg", ("emg_diff",), "a.u.", description="biceps - triceps MAV"),
-                        StreamSpec("demonstration", DEMO_JOINTS, ("rad", "rad", "open fraction"),
-                                   description="the training arm's angles"),
-                        *((StreamSpec("class", ("label", "confidence"), ("class", "1"),
-                                      description="the object seen by the camera (0 none, 1-3)"),)
-                          if classes is not None else ()),
-                        StreamSpec("activity", kind="event", description="the object demonstrated, when it changes"))
+        self.streams = (
+            StreamSpec("emg", ("emg_diff",), "a.u.", description="biceps - triceps MAV"),
+            StreamSpec(
+                "demonstration", DEMO_JOINTS, ("rad", "rad", "open fraction"), description="the training arm's angles"
+            ),
+            *(
+                (
+                    StreamSpec(
+                        "class",
+                        ("label", "confidence"),
+                        ("class", "1"),
+                        description="the object seen by the camera (0 none, 1-3)",
+                    ),
+                )
+                if classes is not None
+                else ()
+            ),
+            StreamSpec("activity", kind="event", description="the object demonstrated, when it changes"),
+        )
 
     def bind(self, arm_joints: Sequence[str], streams: Mapping[str, StreamSpec]) -> None:
         self._e = int(joint_indices(arm_joints, (self.elbow,), "the simulated demonstrator")[0])
@@ -139,8 +170,11 @@ class DemonstrationSource(Source):
         k = self.dem.k % self.dem.T
         self._emg[0] = self.dem.step(float(arm.position[self._e]))
         obj = int(self.dem.object[k])
-        out: dict[str, Any] = {"emg": self._emg, "demonstration": self.dem.targets[k],
-                               "activity": OBJECT_NAMES[obj] if obj != self._last_obj else None}
+        out: dict[str, Any] = {
+            "emg": self._emg,
+            "demonstration": self.dem.targets[k],
+            "activity": OBJECT_NAMES[obj] if obj != self._last_obj else None,
+        }
         self._last_obj = obj
         if self.classes is not None:
             self._cls[0], self._cls[1] = self.classes[0][k], self.classes[1][k]
@@ -154,12 +188,20 @@ class DemonstrationSource(Source):
         later = np.flatnonzero(self.dem.object[k:] != self._last_obj)
         nxt = int(self.dem.object[k + later[0]]) if len(later) else int(self.dem.object[0])
         steps = int(later[0]) if len(later) else self.dem.T - k
-        return {"now": f"demonstrate: {OBJECT_NAMES[self._last_obj]}", "next": f"demonstrate: {OBJECT_NAMES[nxt]}",
-                "next_at": t + steps / self.dem.rate}
+        return {
+            "now": f"demonstrate: {OBJECT_NAMES[self._last_obj]}",
+            "next": f"demonstrate: {OBJECT_NAMES[nxt]}",
+            "next_at": t + steps / self.dem.rate,
+        }
 
     def describe(self) -> dict[str, Any]:
-        return {"type": type(self).__name__, "demonstrator": "simulated", "steps": self.dem.T,
-                "elbow": [self.dem.rest, self.dem.up], **self.info}
+        return {
+            "type": type(self).__name__,
+            "demonstrator": "simulated",
+            "steps": self.dem.T,
+            "elbow": [self.dem.rest, self.dem.up],
+            **self.info,
+        }
 
 
 class DemonstrationController(Controller):
@@ -169,13 +211,15 @@ class DemonstrationController(Controller):
     joints = ("elbow", *DEMO_JOINTS)
     command_unit = "rad/s"
 
-    def __init__(self, horde: Horde, coder: TileCoder, options: ControllerVasanOptions, limits: np.ndarray,
-                 preset: str) -> None:
+    def __init__(
+        self, horde: Horde, coder: TileCoder, options: ControllerVasanOptions, limits: np.ndarray, preset: str
+    ) -> None:
         super().__init__()
         self.options, self.preset = options, preset
         arm = "/arm/joint_states"
-        inputs = Observation([(arm, "elbow"), (arm, "elbow", "velocity"), ("/source/class", "label"),
-                              ("/source/emg", "emg_diff")])
+        inputs = Observation(
+            [(arm, "elbow"), (arm, "elbow", "velocity"), ("/source/class", "label"), ("/source/emg", "emg_diff")]
+        )
         cumulants = Observation([("/task/targets", j) for j in DEMO_JOINTS])
         self.predictions = Predictions(horde, coder, inputs, cumulants)
         self.vision = options.vision
@@ -183,11 +227,16 @@ class DemonstrationController(Controller):
         self.limits = np.asarray(limits, dtype=np.float64)  # (4, 2) of the commanded joints, rad
         self.command = np.zeros(len(self.joints))
         self.streams = (
-            StreamSpec("command", self.joints, "rad/s", description="elbow: proportional control; wrist and hand: "
-                                                                    "towards the demonstration or the predictions"),
+            StreamSpec(
+                "command",
+                self.joints,
+                "rad/s",
+                description="elbow: proportional control; wrist and hand: towards the demonstration or the predictions",
+            ),
             StreamSpec("predictions", DEMO_JOINTS, "rad", description="normalised predictions P (1 - gamma)"),
             StreamSpec("cumulants", DEMO_JOINTS, "rad", description="the demonstrated angles the GVFs predict"),
-            StreamSpec("td_error", DEMO_JOINTS, "1", description="the GVFs' TD errors"))
+            StreamSpec("td_error", DEMO_JOINTS, "1", description="the GVFs' TD errors"),
+        )
 
     @property
     def learners(self) -> dict[str, Any]:
@@ -231,12 +280,20 @@ class DemonstrationController(Controller):
 
     def last(self) -> Mapping[str, Any]:
         pr = self.predictions
-        return {"command": self.command, "predictions": pr.normalized, "cumulants": pr.cumulants.out,
-                "td_error": pr.delta}
+        return {
+            "command": self.command,
+            "predictions": pr.normalized,
+            "cumulants": pr.cumulants.out,
+            "td_error": pr.delta,
+        }
 
     def describe(self) -> dict[str, Any]:
-        return {"type": type(self).__name__, "preset": self.preset, "options": self.options.to_json(),
-                "predictions": self.predictions.horde.params() | {"n_active": self.predictions.coder.n_active}}
+        return {
+            "type": type(self).__name__,
+            "preset": self.preset,
+            "options": self.options.to_json(),
+            "predictions": self.predictions.horde.params() | {"n_active": self.predictions.coder.n_active},
+        }
 
 
 # ---------------------------------------------------------------------------- live
@@ -277,8 +334,9 @@ def live_parts(preset, cfg, source, learned: dict):
             classes = camera_classes(dem.object, rate, 5.0, clf, SceneRenderer(60, 80, seed=cfg.input.seed + 11))
         source = DemonstrationSource(dem, classes, info={"seed": cfg.input.seed})
     hand_lo, hand_hi = lim[-1]
-    task = SourceTargets("/source/demonstration", DEMO_JOINTS, source,
-                         transform={"hand": (float(hand_lo), float(hand_hi - hand_lo))})
+    task = SourceTargets(
+        "/source/demonstration", DEMO_JOINTS, source, transform={"hand": (float(hand_lo), float(hand_hi - hand_lo))}
+    )
     coder = coder_vasan(o.learner)  # the replication's elbow range [0, 1.6] rad holds the Bento Arm's [-0.61, 1.0]
     controller = DemonstrationController(learned["predictions"], coder, o, lim, preset.name)
     controller.learning = o.learn

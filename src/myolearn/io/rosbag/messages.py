@@ -26,12 +26,26 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Message", "MSGTYPES", "COMPRESSIONS", "typestore", "msgtype", "build", "decode", "image_format",
-           "decode_frame", "to_ns"]
+__all__ = [
+    "Message",
+    "MSGTYPES",
+    "COMPRESSIONS",
+    "typestore",
+    "msgtype",
+    "build",
+    "decode",
+    "image_format",
+    "decode_frame",
+    "to_ns",
+]
 
-MSGTYPES = {"joint_state": "sensor_msgs/msg/JointState", "array": "std_msgs/msg/Float64MultiArray",
-            "image": "sensor_msgs/msg/Image", "compressed_image": "sensor_msgs/msg/CompressedImage",
-            "event": "std_msgs/msg/String"}
+MSGTYPES = {
+    "joint_state": "sensor_msgs/msg/JointState",
+    "array": "std_msgs/msg/Float64MultiArray",
+    "image": "sensor_msgs/msg/Image",
+    "compressed_image": "sensor_msgs/msg/CompressedImage",
+    "event": "std_msgs/msg/String",
+}
 """The ROS 2 type of each stream kind (``"image"`` with a compression is a ``CompressedImage``)."""
 
 COMPRESSIONS = {"jpeg": ("JPEG", {"quality": 90}), "png": ("PNG", {"compress_level": 1})}
@@ -74,8 +88,9 @@ def image_format(data: bytes | memoryview | np.ndarray) -> str | None:
 def _header(t: float):
     T = typestore().types
     ns = to_ns(t)
-    return T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),
-                                    frame_id="")
+    return T["std_msgs/msg/Header"](
+        stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""
+    )
 
 
 def build(kind: str, labels: str | None, t: float, meta: Any, payload: Any, compression: str | None = None):
@@ -89,16 +104,19 @@ def build(kind: str, labels: str | None, t: float, meta: Any, payload: Any, comp
     T = typestore().types
     if kind == "joint_state":
         pos, vel, eff = payload
-        return T["sensor_msgs/msg/JointState"](header=_header(t), name=list(meta), position=pos, velocity=vel,
-                                               effort=eff)
+        return T["sensor_msgs/msg/JointState"](
+            header=_header(t), name=list(meta), position=pos, velocity=vel, effort=eff
+        )
     if kind == "array":
         dim = T["std_msgs/msg/MultiArrayDimension"](label=labels or "", size=len(payload), stride=len(payload))
-        return T["std_msgs/msg/Float64MultiArray"](layout=T["std_msgs/msg/MultiArrayLayout"](dim=[dim], data_offset=0),
-                                                   data=payload)
+        return T["std_msgs/msg/Float64MultiArray"](
+            layout=T["std_msgs/msg/MultiArrayLayout"](dim=[dim], data_offset=0), data=payload
+        )
     if kind == "compressed_image":
         raw = payload if isinstance(payload, np.ndarray) else np.frombuffer(payload, dtype=np.uint8)
-        return T["sensor_msgs/msg/CompressedImage"](header=_header(t), format=str(meta),
-                                                    data=raw.view(np.uint8).reshape(-1))
+        return T["sensor_msgs/msg/CompressedImage"](
+            header=_header(t), format=str(meta), data=raw.view(np.uint8).reshape(-1)
+        )
     if kind == "image" and compression:
         from PIL import Image
 
@@ -106,12 +124,16 @@ def build(kind: str, labels: str | None, t: float, meta: Any, payload: Any, comp
         out = io.BytesIO()
         Image.fromarray(np.ascontiguousarray(payload), mode="RGB").save(out, format=fmt, **options)
         # image_transport's convention for the format: "<raw encoding>; <format> compressed <encoding>"
-        return T["sensor_msgs/msg/CompressedImage"](header=_header(t), format=f"rgb8; {compression} compressed rgb8",
-                                                    data=np.frombuffer(out.getbuffer(), dtype=np.uint8))
+        return T["sensor_msgs/msg/CompressedImage"](
+            header=_header(t),
+            format=f"rgb8; {compression} compressed rgb8",
+            data=np.frombuffer(out.getbuffer(), dtype=np.uint8),
+        )
     if kind == "image":
         h, w = payload.shape[:2]
-        return T["sensor_msgs/msg/Image"](header=_header(t), height=h, width=w, encoding="rgb8", is_bigendian=0,
-                                          step=w * 3, data=payload.reshape(-1))
+        return T["sensor_msgs/msg/Image"](
+            header=_header(t), height=h, width=w, encoding="rgb8", is_bigendian=0, step=w * 3, data=payload.reshape(-1)
+        )
     if kind == "event":
         return T["std_msgs/msg/String"](data=str(meta))
     raise ValueError(f"kind must be one of {sorted(MSGTYPES)}, got {kind!r}")
@@ -135,9 +157,16 @@ def decode(type_name: str, msg, frames: bool = True) -> tuple[str, Any, list[str
     ``labels``: an array's channel names (None where the layout has none).
     """
     if type_name.endswith("/JointState"):
-        return "joint_state", {"name": list(msg.name), "position": np.asarray(msg.position, dtype=np.float64),
-                               "velocity": np.asarray(msg.velocity, dtype=np.float64),
-                               "effort": np.asarray(msg.effort, dtype=np.float64)}, None
+        return (
+            "joint_state",
+            {
+                "name": list(msg.name),
+                "position": np.asarray(msg.position, dtype=np.float64),
+                "velocity": np.asarray(msg.velocity, dtype=np.float64),
+                "effort": np.asarray(msg.effort, dtype=np.float64),
+            },
+            None,
+        )
     if type_name.endswith("/Float64MultiArray"):
         lab = msg.layout.dim[0].label if msg.layout.dim else ""
         return "array", np.asarray(msg.data, dtype=np.float64), (lab.split(",") if lab else None)
@@ -151,7 +180,7 @@ def decode(type_name: str, msg, frames: bool = True) -> tuple[str, Any, list[str
             raise ValueError(f"an Image of encoding {msg.encoding!r} (only rgb8, bgr8 and mono8 are read)")
         ch = 1 if msg.encoding == "mono8" else 3
         rows = np.asarray(msg.data, dtype=np.uint8).reshape(msg.height, msg.step)
-        frame = rows[:, :msg.width * ch].reshape(msg.height, msg.width, ch)
+        frame = rows[:, : msg.width * ch].reshape(msg.height, msg.width, ch)
         if msg.encoding == "bgr8":
             frame = frame[:, :, ::-1]
         elif ch == 1:

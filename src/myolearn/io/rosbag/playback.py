@@ -80,13 +80,13 @@ def _check_sizes(seg: Path, full: bool) -> None:
             raise PlaybackError(f, "missing (listed in the segment's checksums)")
         got = f.stat().st_size
         if got != size:
-            raise PlaybackError(f, f"{_why(f)}truncated or overwritten: {got} bytes, {size} when the segment was "
-                                   f"closed")
+            raise PlaybackError(
+                f, f"{_why(f)}truncated or overwritten: {got} bytes, {size} when the segment was closed"
+            )
         if full:
             got_crc, _ = file_crc32(f)
             if got_crc != crc:
-                raise PlaybackError(f, f"{_why(f)}damaged: CRC-32 {got_crc:08x}, {crc:08x} when the segment was "
-                                       f"closed")
+                raise PlaybackError(f, f"{_why(f)}damaged: CRC-32 {got_crc:08x}, {crc:08x} when the segment was closed")
 
 
 def _blame(unit: Path, err: Exception) -> Path:
@@ -114,8 +114,9 @@ class Playback:
     recording is a :class:`PlaybackError`.
     """
 
-    def __init__(self, source: str | os.PathLike, topics: Sequence[str] | None = None, *,
-                 skip_corrupt: bool = False) -> None:
+    def __init__(
+        self, source: str | os.PathLike, topics: Sequence[str] | None = None, *, skip_corrupt: bool = False
+    ) -> None:
         self.source = Path(source)
         if not self.source.exists():
             raise FileNotFoundError(f"{self.source}: no such recording")
@@ -144,12 +145,14 @@ class Playback:
             with open(self.source, "rb") as f:
                 head = f.read(len(_ROS1_MAGIC))
             if head != _ROS1_MAGIC:
-                raise PlaybackError(self.source, f"not a ROS 1 bag (it starts with {head[:16]!r}, not "
-                                                 f"{_ROS1_MAGIC!r})")
+                raise PlaybackError(self.source, f"not a ROS 1 bag (it starts with {head[:16]!r}, not {_ROS1_MAGIC!r})")
             self.paths = [self.source]
         else:
-            raise PlaybackError(self.source, "not a recording: neither a session folder (session.json), a rosbag2 "
-                                             "bag folder (metadata.yaml) nor a ROS 1 .bag file")
+            raise PlaybackError(
+                self.source,
+                "not a recording: neither a session folder (session.json), a rosbag2 "
+                "bag folder (metadata.yaml) nor a ROS 1 .bag file",
+            )
 
     def _corrupt(self, err: PlaybackError) -> None:
         if not self.skip_corrupt:
@@ -215,8 +218,10 @@ class Playback:
                     try:
                         kind, data, labels = decode(type_name, msg)
                     except Exception as e:
-                        raise PlaybackError(_blame(path, e), f"the {topic!r} message at {ns} ns does not decode: "
-                                                             f"{type(e).__name__}: {e}") from e
+                        raise PlaybackError(
+                            _blame(path, e),
+                            f"the {topic!r} message at {ns} ns does not decode: {type(e).__name__}: {e}",
+                        ) from e
                     yield Message(topic, ns / 1e9, kind, data, labels, ns)
             except PlaybackError as e:  # a single bag, read as it goes
                 self._corrupt(e)
@@ -266,8 +271,14 @@ class Playback:
                 if len(v) != width:
                     raise bad(ns, f"{len(v)} values where the first message had {width}")
             units = self._units_of(topic)
-            return Track(stamps, np.array([r[1] for r in rows]).reshape(len(rows), width), tuple(rows[0][2] or ()),
-                         kind, topic, units if len(units) == width else ())
+            return Track(
+                stamps,
+                np.array([r[1] for r in rows]).reshape(len(rows), width),
+                tuple(rows[0][2] or ()),
+                kind,
+                topic,
+                units if len(units) == width else (),
+            )
         if kind == "joint_state":
             names = rows[0][1]["name"]
             j = len(names)
@@ -285,8 +296,16 @@ class Playback:
                         raise bad(ns, f"{len(v)} {field} values for {j} joints")
                 cols[field] = out if seen or field == "position" else None
             units = self._units_of(topic)
-            return Track(stamps, cols["position"], tuple(names), kind, topic, units if len(units) == j else (),
-                         cols["velocity"], cols["effort"])
+            return Track(
+                stamps,
+                cols["position"],
+                tuple(names),
+                kind,
+                topic,
+                units if len(units) == j else (),
+                cols["velocity"],
+                cols["effort"],
+            )
         if kind == "event":
             return Track(stamps, _object_array([r[1] for r in rows]), (), kind, topic)
         values, formats = [], []

@@ -92,10 +92,19 @@ class Recorder:
     loop's), stored as integer ns.
     """
 
-    def __init__(self, folder: str | os.PathLike, metadata: dict[str, Any] | None = None,
-                 segment_seconds: float = 1.0, *, writer: Writer = "process", buffer_bytes: int = 64 * 2**20,
-                 writer_priority: str | int = "idle", writer_cpus: Sequence[int] | None = None,
-                 writer_timeout: float = 10.0, durable: bool = False) -> None:
+    def __init__(
+        self,
+        folder: str | os.PathLike,
+        metadata: dict[str, Any] | None = None,
+        segment_seconds: float = 1.0,
+        *,
+        writer: Writer = "process",
+        buffer_bytes: int = 64 * 2**20,
+        writer_priority: str | int = "idle",
+        writer_cpus: Sequence[int] | None = None,
+        writer_timeout: float = 10.0,
+        durable: bool = False,
+    ) -> None:
         self.folder = Path(folder)
         if (self.folder / "session.json").exists():
             raise FileExistsError(f"{self.folder} already holds a recording session")
@@ -109,8 +118,10 @@ class Recorder:
             writer_cpus = sorted(int(c) for c in writer_cpus)
             avail = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()
             if not writer_cpus or not set(writer_cpus) <= avail:
-                raise ValueError(f"writer_cpus must be a non-empty subset of the CPUs available here "
-                                 f"{sorted(avail)}, got {writer_cpus}")
+                raise ValueError(
+                    f"writer_cpus must be a non-empty subset of the CPUs available here "
+                    f"{sorted(avail)}, got {writer_cpus}"
+                )
         if not (writer_priority == "idle" or (isinstance(writer_priority, int) and 0 <= writer_priority <= 19)):
             raise ValueError(f"writer_priority must be 'idle' or a nice increment 0-19, got {writer_priority!r}")
         self.segment_seconds = float(segment_seconds)
@@ -126,8 +137,9 @@ class Recorder:
         self._queue: queue.Queue | None = None
         self._ring: Ring | None = None
         if writer == "process":
-            self._ring = Ring(self.folder, self.segment_seconds, buffer_bytes, writer_priority, writer_timeout,
-                              writer_cpus, durable)
+            self._ring = Ring(
+                self.folder, self.segment_seconds, buffer_bytes, writer_priority, writer_timeout, writer_cpus, durable
+            )
         else:
             self._segments = SegmentWriter(self.folder, self.segment_seconds, durable)
             if writer == "thread":
@@ -136,9 +148,16 @@ class Recorder:
                 self._thread.start()
 
     def _write_session(self, metadata: dict[str, Any] | None) -> None:
-        meta = {"format": "myolearn-session", "version": 1, "myolearn": __version__,
-                "python": platform.python_version(), "numpy": np.__version__, "created": time.time(),
-                "segment_seconds": self.segment_seconds, **(metadata or {})}
+        meta = {
+            "format": "myolearn-session",
+            "version": 1,
+            "myolearn": __version__,
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "created": time.time(),
+            "segment_seconds": self.segment_seconds,
+            **(metadata or {}),
+        }
         tmp = self.folder / ".session.json.tmp"
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
@@ -148,8 +167,11 @@ class Recorder:
             os.replace(tmp, self.folder / "session.json")
         except OSError as e:
             tmp.unlink(missing_ok=True)
-            raise RecorderError(f"recording failed writing {self.folder / 'session.json'}: {disk_problem(e)}",
-                                self.folder / "session.json", disk_problem(e)) from e
+            raise RecorderError(
+                f"recording failed writing {self.folder / 'session.json'}: {disk_problem(e)}",
+                self.folder / "session.json",
+                disk_problem(e),
+            ) from e
 
     @property
     def writer_pid(self) -> int | None:
@@ -208,8 +230,9 @@ class Recorder:
             self._guarded(self._ring.poll)
 
     # ------------------------------------------------------------------ streams
-    def add_stream(self, topic: str, kind: str, labels: Sequence[str] | None = None,
-                   compression: str | None = None) -> None:
+    def add_stream(
+        self, topic: str, kind: str, labels: Sequence[str] | None = None, compression: str | None = None
+    ) -> None:
         """Declare a stream: ``kind`` is "joint_state", "array", "image", "compressed_image" or "event".
 
         ``labels`` name an array's channels. ``compression`` (``"image"`` only): None for
@@ -221,8 +244,10 @@ class Recorder:
         if kind not in MSGTYPES:
             raise ValueError(f"kind must be one of {sorted(MSGTYPES)}, got {kind!r}")
         if compression is not None and (kind != "image" or compression not in COMPRESSIONS):
-            raise ValueError(f"compression must be None or one of {sorted(COMPRESSIONS)}, for an image stream; "
-                             f"got {compression!r} for a {kind!r} stream")
+            raise ValueError(
+                f"compression must be None or one of {sorted(COMPRESSIONS)}, for an image stream; "
+                f"got {compression!r} for a {kind!r} stream"
+            )
         if not topic.startswith("/"):
             raise ValueError(f"topic must start with '/', got {topic!r}")
         if topic in self.streams:
@@ -251,8 +276,10 @@ class Recorder:
         if got is None:
             raise KeyError(f"stream {topic!r} was not declared (add_stream)")
         if got[0] != kind and not (kind == "compressed_image" and topic in self._encoded):
-            raise ValueError(f"stream {topic!r} was declared as {got[0]!r}"
-                             f"{' without a compression' if got[0] == 'image' else ''}, not {kind!r}")
+            raise ValueError(
+                f"stream {topic!r} was declared as {got[0]!r}"
+                f"{' without a compression' if got[0] == 'image' else ''}, not {kind!r}"
+            )
         t = float(t)
         if not np.isfinite(t):
             raise ValueError(f"time of a {topic!r} message is not finite")
@@ -312,8 +339,10 @@ class Recorder:
             raise ValueError(f"data of a {topic!r} frame must be bytes, got {type(data).__name__}") from None
         found = image_format(raw) if len(raw) else None
         if found != format:
-            raise ValueError(f"data of a {topic!r} frame is not {format.upper()} (it starts with "
-                             f"{bytes(raw[:8])!r}{', a ' + found.upper() if found else ''})")
+            raise ValueError(
+                f"data of a {topic!r} frame is not {format.upper()} (it starts with "
+                f"{bytes(raw[:8])!r}{', a ' + found.upper() if found else ''})"
+            )
         self._submit("compressed_image", topic, t, format, raw if self._ring is not None else bytes(raw))
 
     def event(self, topic: str, t: float, text: str) -> None:

@@ -30,9 +30,11 @@ __all__ = ["RecorderError", "SegmentWriter", "CHECKSUMS", "file_crc32", "disk_pr
 CHECKSUMS = "myolearn.crc32"
 """A segment's checksum file: one line per file, ``<crc32 hex> <size in bytes> <name>``."""
 
-_ROOM = {errno.ENOSPC: "disk full (no space left on the device)",
-         errno.EFBIG: "file size limit reached (EFBIG: RLIMIT_FSIZE or the file system's maximum)",
-         errno.EDQUOT: "disk quota exceeded"}
+_ROOM = {
+    errno.ENOSPC: "disk full (no space left on the device)",
+    errno.EFBIG: "file size limit reached (EFBIG: RLIMIT_FSIZE or the file system's maximum)",
+    errno.EDQUOT: "disk quota exceeded",
+}
 
 
 class RecorderError(RuntimeError):
@@ -171,8 +173,9 @@ class SegmentWriter:
         for stray in (seg / "metadata.yaml.tmp", seg / f".{CHECKSUMS}.tmp"):
             with suppress(OSError):
                 stray.unlink()
-        closed = (f"the segments before {seg.name} are closed and readable" if self._seg
-                  else "no segment had been closed")
+        closed = (
+            f"the segments before {seg.name} are closed and readable" if self._seg else "no segment had been closed"
+        )
         self.failed = RecorderError(f"recording failed writing {path}: {problem}; {closed}", path, problem)
         return self.failed
 

@@ -73,8 +73,9 @@ class Track:
             raise ValueError(f"track {self.topic!r}: kind must be one of {TRACK_KINDS}, got {self.kind!r}")
         ns = np.asarray(self.ns)
         if ns.ndim != 1 or not (ns.dtype.kind in "iu" or len(ns) == 0):
-            raise ValueError(f"track {self.topic!r}: stamps must be a 1-d integer array of ns, got {ns.dtype} "
-                             f"{ns.shape}")
+            raise ValueError(
+                f"track {self.topic!r}: stamps must be a 1-d integer array of ns, got {ns.dtype} {ns.shape}"
+            )
         ns = ns.astype(np.int64)
         if len(ns) > 1 and not (np.diff(ns) >= 0).all():
             raise ValueError(f"track {self.topic!r}: stamps must not decrease")
@@ -96,12 +97,14 @@ class Track:
                 if v is not None:
                     v = np.asarray(v, dtype=np.float64)
                     if v.shape != values.shape:
-                        raise ValueError(f"track {self.topic!r}: {name} has shape {v.shape}, positions "
-                                         f"{values.shape}")
+                        raise ValueError(f"track {self.topic!r}: {name} has shape {v.shape}, positions {values.shape}")
                     object.__setattr__(self, name, v)
         else:
-            values = self.values if isinstance(self.values, np.ndarray) and self.values.dtype == object \
+            values = (
+                self.values
+                if isinstance(self.values, np.ndarray) and self.values.dtype == object
                 else _object_array(list(self.values))
+            )
             if values.shape != (n,):
                 raise ValueError(f"track {self.topic!r}: {len(values)} values for {n} stamps")
             if self.kind == "image" and len(self.formats) != n:
@@ -137,8 +140,9 @@ class Track:
 
     def between(self, after_ns: int, upto_ns: int) -> slice:
         """The samples stamped in ``(after_ns, upto_ns]``: those a step at ``upto_ns`` sees first."""
-        return slice(int(np.searchsorted(self.ns, after_ns, side="right")),
-                     int(np.searchsorted(self.ns, upto_ns, side="right")))
+        return slice(
+            int(np.searchsorted(self.ns, after_ns, side="right")), int(np.searchsorted(self.ns, upto_ns, side="right"))
+        )
 
     def events(self) -> list[tuple[int, str]]:
         """An event track as ``[(ns, text), ...]``."""

@@ -75,8 +75,8 @@ def _unframe(buf: bytearray) -> Iterator[tuple[bytes, bytes]]:
         n = int.from_bytes(buf[1:5], "little")
         if len(buf) < 5 + n:
             return
-        tag, body = bytes(buf[:1]), bytes(buf[5:5 + n])
-        del buf[:5 + n]
+        tag, body = bytes(buf[:1]), bytes(buf[5 : 5 + n])
+        del buf[: 5 + n]
         yield tag, body
 
 
@@ -138,7 +138,7 @@ def writer_main(spec: str) -> None:
                 start, n = _NOTE.unpack_from(notes, k * _NOTE.size)
                 _write_record(segs, topics, mm, ring, start % capacity, n)
                 done = _pad8(start + n)
-            del notes[:len(notes) // _NOTE.size * _NOTE.size]
+            del notes[: len(notes) // _NOTE.size * _NOTE.size]
             if done is not None:
                 _report(back, _frame(b"C", done.to_bytes(8, "little")))
         segs.close()
@@ -162,13 +162,13 @@ def _write_record(segs: SegmentWriter, topics: list[str], mm: mmap.mmap, ring: n
     m = o + _REC.size
     p = m + _pad8(mlen)
     kind = _KIND[code]
-    raw = mm[m:m + mlen]
+    raw = mm[m : m + mlen]
     meta = raw.decode() if kind in ("event", "compressed_image") else json.loads(raw) if mlen else None
     if kind == "declare":
         topics.append(meta[0])
         segs.declare(*meta)
         return
-    body = ring[p:o + n]
+    body = ring[p : o + n]
     payload: Any = None
     if kind == "array":
         payload = body.view(np.float64)
@@ -200,8 +200,16 @@ class Ring:
 
     _POLL_EVERY = 16
 
-    def __init__(self, folder: Path, segment_seconds: float, capacity: int, priority: str | int,
-                 timeout: float, cpus: list[int] | None = None, durable: bool = False) -> None:
+    def __init__(
+        self,
+        folder: Path,
+        segment_seconds: float,
+        capacity: int,
+        priority: str | int,
+        timeout: float,
+        cpus: list[int] | None = None,
+        durable: bool = False,
+    ) -> None:
         import fcntl
         import subprocess
         import sys
@@ -221,13 +229,17 @@ class Ring:
                     os.posix_fallocate(fd, 0, self.capacity)  # no room: an error now, not a SIGBUS in the loop
                 os.ftruncate(fd, self.capacity)
             except OSError as e:
-                raise RecorderError(f"no room for the recorder's buffer of {self.capacity} bytes in {path.parent}: "
-                                    f"{disk_problem(e)} (lower buffer_bytes)", path.parent, disk_problem(e)) from e
+                raise RecorderError(
+                    f"no room for the recorder's buffer of {self.capacity} bytes in {path.parent}: "
+                    f"{disk_problem(e)} (lower buffer_bytes)",
+                    path.parent,
+                    disk_problem(e),
+                ) from e
             finally:
                 os.close(fd)
             self._mm = _map(path, self.capacity)
             self._ring = np.frombuffer(self._mm, dtype=np.uint8)
-            self._ring[::mmap.PAGESIZE] = 0  # every page mapped for writing now, not in the loop
+            self._ring[:: mmap.PAGESIZE] = 0  # every page mapped for writing now, not in the loop
             rx, self._tx = os.pipe()
             self._back, back_tx = os.pipe()
             try:
@@ -235,12 +247,27 @@ class Ring:
             except (AttributeError, OSError):
                 pass
             os.set_blocking(self._back, False)
-            spec = json.dumps({"shm": str(path), "capacity": self.capacity, "folder": str(folder),
-                               "segment_seconds": segment_seconds, "priority": priority, "cpus": cpus,
-                               "durable": durable, "rx": rx, "back": back_tx})
+            spec = json.dumps(
+                {
+                    "shm": str(path),
+                    "capacity": self.capacity,
+                    "folder": str(folder),
+                    "segment_seconds": segment_seconds,
+                    "priority": priority,
+                    "cpus": cpus,
+                    "durable": durable,
+                    "rx": rx,
+                    "back": back_tx,
+                }
+            )
             code = "import sys; from myolearn.io.rosbag.writer import writer_main; writer_main(sys.argv[1])"
-            self._proc = subprocess.Popen([sys.executable, "-c", code, spec], pass_fds=(rx, back_tx),
-                                          stdin=subprocess.DEVNULL, start_new_session=True, env=_writer_env())
+            self._proc = subprocess.Popen(
+                [sys.executable, "-c", code, spec],
+                pass_fds=(rx, back_tx),
+                stdin=subprocess.DEVNULL,
+                start_new_session=True,
+                env=_writer_env(),
+            )
             os.close(rx)
             os.close(back_tx)
             try:
@@ -325,8 +352,10 @@ class Ring:
         deadline = time.monotonic() + self.timeout
         while end - self._consumed > self.capacity:
             if time.monotonic() > deadline:
-                raise RecorderError(f"the recorder's writer has not freed buffer space for {self.timeout:g} s "
-                                    f"(writing {topic!r}): the disk is too slow for the recorded streams")
+                raise RecorderError(
+                    f"the recorder's writer has not freed buffer space for {self.timeout:g} s "
+                    f"(writing {topic!r}): the disk is too slow for the recorded streams"
+                )
             time.sleep(0.0005)
             self.check()
 
@@ -334,8 +363,10 @@ class Ring:
         """Copy one record into the ring and notify the writer (waits while the ring is full)."""
         n = _REC.size + _pad8(len(meta)) + (0 if payload is None else payload.nbytes)
         if n > self.capacity:
-            raise ValueError(f"a {topic!r} message of {n} bytes is larger than the recorder's buffer "
-                             f"({self.capacity} bytes): raise buffer_bytes")
+            raise ValueError(
+                f"a {topic!r} message of {n} bytes is larger than the recorder's buffer "
+                f"({self.capacity} bytes): raise buffer_bytes"
+            )
         start = self._head
         if start % self.capacity + n > self.capacity:  # does not fit before the end: start at 0
             start += self.capacity - start % self.capacity
@@ -344,9 +375,9 @@ class Ring:
         o = start % self.capacity
         _REC.pack_into(self._mm, o, CODES[kind], index, len(meta), t)
         m = o + _REC.size
-        self._mm[m:m + len(meta)] = meta
+        self._mm[m : m + len(meta)] = meta
         if payload is not None:
-            self._ring[m + _pad8(len(meta)):o + n] = payload.reshape(-1).view(np.uint8)
+            self._ring[m + _pad8(len(meta)) : o + n] = payload.reshape(-1).view(np.uint8)
         self._head = _pad8(start + n)  # first: a call interrupted after the note must not let the next overwrite
         try:
             os.write(self._tx, _NOTE.pack(start, n))

@@ -48,9 +48,16 @@ _PROFILE_MODEL: dict[str, type[ArmModel]] = {"smart_arm": SmartArm, "bento": Ben
 
 
 def _streams(joints: Sequence[str], native_unit: str) -> tuple[StreamSpec, ...]:
-    return (StreamSpec("joint_states", tuple(joints), "rad", kind="joint_state",
-                       description="joint angles (rad) and angular velocities (rad/s)"),
-            StreamSpec("command", tuple(joints), native_unit, description=f"velocity sent ({native_unit})"))
+    return (
+        StreamSpec(
+            "joint_states",
+            tuple(joints),
+            "rad",
+            kind="joint_state",
+            description="joint angles (rad) and angular velocities (rad/s)",
+        ),
+        StreamSpec("command", tuple(joints), native_unit, description=f"velocity sent ({native_unit})"),
+    )
 
 
 def _vector(velocity, joints: Sequence[str], unit: str) -> np.ndarray:
@@ -119,9 +126,15 @@ class SimulatedArm(Arm):
         self.stop()
 
     def describe(self) -> dict[str, Any]:
-        return {"type": type(self).__name__, "model": self.model, "joints": list(self.joints),
-                "limits": self.limits.tolist(), "native_unit": self.native_unit, "dt": self.dt,
-                "kinematics": self.sim.kinematics()}
+        return {
+            "type": type(self).__name__,
+            "model": self.model,
+            "joints": list(self.joints),
+            "limits": self.limits.tolist(),
+            "native_unit": self.native_unit,
+            "dt": self.dt,
+            "kinematics": self.sim.kinematics(),
+        }
 
 
 class DynamixelArm(Arm):
@@ -151,11 +164,20 @@ class DynamixelArm(Arm):
     torque was switched off; :meth:`close` is then a no-op.
     """
 
-    def __init__(self, profile: str | DynamixelProfile, port: str,
-                 joints: Mapping[str, int] | Sequence[str] | None = None,
-                 limits: Mapping[str, tuple[int, int]] | None = None, *, baudrate: int | None = None,
-                 timeout_ms: float = SDK_TIMEOUT_MS, retries: int = 2, protocol: float | None = None,
-                 max_speed: int | None = None, horizon_s: float = 0.02) -> None:
+    def __init__(
+        self,
+        profile: str | DynamixelProfile,
+        port: str,
+        joints: Mapping[str, int] | Sequence[str] | None = None,
+        limits: Mapping[str, tuple[int, int]] | None = None,
+        *,
+        baudrate: int | None = None,
+        timeout_ms: float = SDK_TIMEOUT_MS,
+        retries: int = 2,
+        protocol: float | None = None,
+        max_speed: int | None = None,
+        horizon_s: float = 0.02,
+    ) -> None:
         p = profile if isinstance(profile, DynamixelProfile) else get_profile(profile, protocol)
         if protocol is not None and float(protocol) != p.protocol:
             raise ValueError(f"profile {p.name!r} speaks Protocol {p.protocol}, not {protocol}")
@@ -180,18 +202,30 @@ class DynamixelArm(Arm):
         counts = []
         for j in self.joints:
             lo, hi = (limits or {}).get(j, p.count_limits[p.index(j)])
-            if not (isinstance(lo, (int, np.integer)) and isinstance(hi, (int, np.integer))
-                    and 0 <= lo < hi <= p.full_range):
-                raise ValueError(f"limits of joint {j!r} must be integer counts 0 <= low < high <= {p.full_range}, "
-                                 f"got ({lo!r}, {hi!r})")
+            if not (
+                isinstance(lo, (int, np.integer)) and isinstance(hi, (int, np.integer)) and 0 <= lo < hi <= p.full_range
+            ):
+                raise ValueError(
+                    f"limits of joint {j!r} must be integer counts 0 <= low < high <= {p.full_range}, "
+                    f"got ({lo!r}, {hi!r})"
+                )
             counts.append((int(lo), int(hi)))
         self.count_limits = np.array(counts, dtype=np.int64)
         self.native_unit = p.native_unit
         self.streams = _streams(self.joints, self.native_unit)
-        self.bus = DynamixelBus(port, p.protocol, self.ids, baudrate=baudrate or p.baudrate, limits=counts,
-                                max_speed=p.max_speed if max_speed is None else max_speed, names=self.joints,
-                                retries=retries, timeout_ms=timeout_ms,
-                                counts_per_s_per_unit=p.counts_per_s_per_unit, horizon_s=horizon_s)
+        self.bus = DynamixelBus(
+            port,
+            p.protocol,
+            self.ids,
+            baudrate=baudrate or p.baudrate,
+            limits=counts,
+            max_speed=p.max_speed if max_speed is None else max_speed,
+            names=self.joints,
+            retries=retries,
+            timeout_ms=timeout_ms,
+            counts_per_s_per_unit=p.counts_per_s_per_unit,
+            horizon_s=horizon_s,
+        )
         self._positions: np.ndarray | None = None  # counts from the last read, for the next command
         self.last_command = np.zeros(len(self.joints), dtype=np.int64)
 
@@ -270,9 +304,20 @@ class DynamixelArm(Arm):
     def describe(self) -> dict[str, Any]:
         model = _PROFILE_MODEL.get(self.profile.name)
         held = {} if model is None else {j.name: j.home for j in model.joints if j.name not in self.joints}
-        return {"type": type(self).__name__, "profile": self.profile.name, "servo": self.profile.servo,
-                "joints": list(self.joints), "ids": list(self.ids), "limits": self.limits.tolist(),
-                "count_limits": self.count_limits.tolist(), "native_unit": self.native_unit, "port": self.port,
-                "protocol": self.profile.protocol, "baudrate": self.bus.baudrate, "timeout_ms": self.bus.timeout_ms,
-                "retries": self.bus.retries, "kinematics": None if model is None else copy_chain(model.chain),
-                "held_joints": held}
+        return {
+            "type": type(self).__name__,
+            "profile": self.profile.name,
+            "servo": self.profile.servo,
+            "joints": list(self.joints),
+            "ids": list(self.ids),
+            "limits": self.limits.tolist(),
+            "count_limits": self.count_limits.tolist(),
+            "native_unit": self.native_unit,
+            "port": self.port,
+            "protocol": self.profile.protocol,
+            "baudrate": self.bus.baudrate,
+            "timeout_ms": self.bus.timeout_ms,
+            "retries": self.bus.retries,
+            "kinematics": None if model is None else copy_chain(model.chain),
+            "held_joints": held,
+        }

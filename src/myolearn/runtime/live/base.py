@@ -38,8 +38,22 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-__all__ = ["StreamSpec", "Part", "joint_indices", "ArmState", "Source", "Arm", "Task", "Reward", "Controller",
-           "Hook", "Command", "SessionInfo", "COMMANDS", "topic"]
+__all__ = [
+    "StreamSpec",
+    "Part",
+    "joint_indices",
+    "ArmState",
+    "Source",
+    "Arm",
+    "Task",
+    "Reward",
+    "Controller",
+    "Hook",
+    "Command",
+    "SessionInfo",
+    "COMMANDS",
+    "topic",
+]
 
 KINDS = ("array", "joint_state", "event", "image")
 
@@ -82,8 +96,13 @@ class StreamSpec:
 
     def describe(self) -> dict[str, Any]:
         """JSON description (for recordings' metadata and the console)."""
-        return {"name": self.name, "labels": list(self.labels), "units": list(self.units), "kind": self.kind,
-                "description": self.description}
+        return {
+            "name": self.name,
+            "labels": list(self.labels),
+            "units": list(self.units),
+            "kind": self.kind,
+            "description": self.description,
+        }
 
 
 def topic(part: str, name: str) -> str:
@@ -96,8 +115,7 @@ def joint_indices(arm_joints: Sequence[str], names: Sequence[str], who: str) -> 
     arm_joints = list(arm_joints)
     missing = [n for n in names if n not in arm_joints]
     if missing:
-        raise ValueError(f"{who} needs the joint(s) {missing}, which the arm does not have (its joints: "
-                         f"{arm_joints})")
+        raise ValueError(f"{who} needs the joint(s) {missing}, which the arm does not have (its joints: {arm_joints})")
     return np.array([arm_joints.index(n) for n in names], dtype=np.int64)
 
 
@@ -269,8 +287,9 @@ class Controller(Part):
         """The first command, from the first observation (no reward yet)."""
         raise NotImplementedError
 
-    def step(self, t: float, reward: float, values: Mapping[str, Any],
-             arm: ArmState) -> np.ndarray:  # pragma: no cover - abstract
+    def step(
+        self, t: float, reward: float, values: Mapping[str, Any], arm: ArmState
+    ) -> np.ndarray:  # pragma: no cover - abstract
         """Learn from ``reward`` (for the last command) and the new observation; the next command."""
         raise NotImplementedError
 

@@ -27,13 +27,20 @@ from ...signals.pipeline import calibrate
 __all__ = ["CalibrationPhase", "save_calibration", "load_calibration"]
 
 
-def save_calibration(path: str | os.PathLike, cal: Calibration, channels: Sequence[str],
-                     extra: Mapping[str, Any] | None = None) -> Path:
+def save_calibration(
+    path: str | os.PathLike, cal: Calibration, channels: Sequence[str], extra: Mapping[str, Any] | None = None
+) -> Path:
     """Write a calibration (rest and maximum per channel) as JSON, atomically."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    doc = {"format": "myolearn-calibration", "version": 1, "channels": list(channels),
-           "rest": cal.low.tolist(), "max": cal.high.tolist(), **dict(extra or {})}
+    doc = {
+        "format": "myolearn-calibration",
+        "version": 1,
+        "channels": list(channels),
+        "rest": cal.low.tolist(),
+        "max": cal.high.tolist(),
+        **dict(extra or {}),
+    }
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(json.dumps(doc, indent=2))
     os.replace(tmp, path)
@@ -64,8 +71,14 @@ def load_calibration(path: str | os.PathLike, n_channels: int | None = None) -> 
 class CalibrationPhase:
     """The calibration phase (see the module docstring) for a source with an EMG ``pipeline``."""
 
-    def __init__(self, pipeline, channels: Sequence[str], rest_s: float = 5.0, contraction_s: float = 3.0,
-                 save: str | os.PathLike | None = None) -> None:
+    def __init__(
+        self,
+        pipeline,
+        channels: Sequence[str],
+        rest_s: float = 5.0,
+        contraction_s: float = 3.0,
+        save: str | os.PathLike | None = None,
+    ) -> None:
         self.pipeline, self.channels = pipeline, list(channels)
         if len(self.channels) != pipeline.n_channels:
             raise ValueError(f"{len(self.channels)} channel names for {pipeline.n_channels} channels")
@@ -112,8 +125,9 @@ class CalibrationPhase:
         self.result = cal
         self.done = True
         if self.save_path is not None:
-            save_calibration(self.save_path, cal, self.channels, {"rest_s": self.rest_s,
-                                                                  "contraction_s": self.contraction_s})
+            save_calibration(
+                self.save_path, cal, self.channels, {"rest_s": self.rest_s, "contraction_s": self.contraction_s}
+            )
 
     def describe(self) -> dict[str, Any]:
         out: dict[str, Any] = {"channels": self.channels, "rest_s": self.rest_s, "contraction_s": self.contraction_s}

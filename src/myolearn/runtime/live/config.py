@@ -19,15 +19,42 @@ from pydantic import Field, field_validator, model_validator
 
 from ...config import ConfigModel
 
-__all__ = ["SimulatedInput", "PlaybackInput", "LSLInput", "XDFInput", "InputConfig", "EMGConfig", "CameraConfig",
-           "SimulatedArmConfig", "DynamixelArmConfig", "ArmConfig", "GoalRewardConfig", "ErrorRewardConfig",
-           "HumanRewardConfig", "NoRewardConfig", "RewardConfig", "MarkersConfig", "CueConfig", "RecordConfig",
-           "PublishConfig", "ConsoleConfig", "LoopConfig", "CalibrationConfig"]
+__all__ = [
+    "SimulatedInput",
+    "PlaybackInput",
+    "LSLInput",
+    "XDFInput",
+    "InputConfig",
+    "EMGConfig",
+    "CameraConfig",
+    "SimulatedArmConfig",
+    "DynamixelArmConfig",
+    "ArmConfig",
+    "GoalRewardConfig",
+    "ErrorRewardConfig",
+    "HumanRewardConfig",
+    "NoRewardConfig",
+    "RewardConfig",
+    "MarkersConfig",
+    "CueConfig",
+    "RecordConfig",
+    "PublishConfig",
+    "ConsoleConfig",
+    "LoopConfig",
+    "CalibrationConfig",
+]
 
 Seed = Annotated[int, Field(ge=0, description="a random seed (>= 0)")]
 Name = Annotated[str, Field(min_length=1)]
-Speed = Annotated[float, Field(gt=0, le=100, description="how many times faster than real time the session runs "
-                                                          "(the loop's rate is the preset's rate times this)")]
+Speed = Annotated[
+    float,
+    Field(
+        gt=0,
+        le=100,
+        description="how many times faster than real time the session runs "
+        "(the loop's rate is the preset's rate times this)",
+    ),
+]
 Seconds = Annotated[float, Field(gt=0)]
 
 
@@ -47,13 +74,18 @@ class EMGConfig(ConfigModel):
     session has one (rest -> 0, maximal contraction -> 1).
     """
 
-    pairs: list[tuple[int, int]] | None = Field(None, description="(agonist, antagonist) channel numbers, from 0; "
-                                                                   "None: the preset's default pairs")
+    pairs: list[tuple[int, int]] | None = Field(
+        None, description="(agonist, antagonist) channel numbers, from 0; None: the preset's default pairs"
+    )
     tau: float = Field(0.05, gt=0, le=1, description="smoothing per sample at the source's rate")
-    time_constant: float | None = Field(None, gt=0, description="smoothing time constant in s instead of tau "
-                                                                "(tau = 1 - exp(-1 / (rate * time_constant)))")
-    scale: list[Annotated[float, Field(gt=0)]] | None = Field(None, description="divisor of each pair's difference "
-                                                                                 "(default 1, or the calibration)")
+    time_constant: float | None = Field(
+        None,
+        gt=0,
+        description="smoothing time constant in s instead of tau (tau = 1 - exp(-1 / (rate * time_constant)))",
+    )
+    scale: list[Annotated[float, Field(gt=0)]] | None = Field(
+        None, description="divisor of each pair's difference (default 1, or the calibration)"
+    )
     prefilter: bool = Field(False, description="a 50/60 Hz notch and a 10 Hz high-pass first (raw EMG >= 500 Hz)")
     mains: Literal[50, 60] = 60
 
@@ -82,8 +114,13 @@ class SimulatedInput(ConfigModel):
 
     kind: Literal["simulated"] = "simulated"
     seed: Seed = 0
-    minutes: float = Field(2.0, gt=0, le=120, description="length of a precomputed simulated session, cycled "
-                                                          "(2011 and Vasan; the 2013 user is simulated live)")
+    minutes: float = Field(
+        2.0,
+        gt=0,
+        le=120,
+        description="length of a precomputed simulated session, cycled "
+        "(2011 and Vasan; the 2013 user is simulated live)",
+    )
     speed: Speed = 1.0
 
 
@@ -97,10 +134,10 @@ class PlaybackInput(ConfigModel):
     loop: bool = Field(False, description="start again at the end instead of ending the run")
     skip_corrupt: bool = Field(False, description="skip (and count) a corrupted segment instead of refusing")
     topics: dict[Name, Annotated[str, Field(pattern=r"^/")]] = Field(
-        default_factory=dict, description="stream name -> recorded topic (default /source/<name>)")
+        default_factory=dict, description="stream name -> recorded topic (default /source/<name>)"
+    )
     emg: EMGConfig | None = Field(None, description="derive the EMG features from a raw EMG topic")
-    emg_topic: Annotated[str, Field(pattern=r"^/")] | None = Field(None, description="the raw EMG topic (with "
-                                                                                     "'emg')")
+    emg_topic: Annotated[str, Field(pattern=r"^/")] | None = Field(None, description="the raw EMG topic (with 'emg')")
 
     @field_validator("path")
     @classmethod
@@ -146,11 +183,13 @@ InputConfig = Annotated[SimulatedInput | PlaybackInput | LSLInput | XDFInput, Fi
 class CameraConfig(ConfigModel):
     """A camera whose frames are classified by colour in a process of its own (the Vasan object context)."""
 
-    device: Annotated[int, Field(ge=0)] | Name | None = Field(None, description="a V4L2 device: its index or "
-                                                                               "/dev/videoN")
+    device: Annotated[int, Field(ge=0)] | Name | None = Field(
+        None, description="a V4L2 device: its index or /dev/videoN"
+    )
     path: Path | None = Field(None, description="a video file, or a recorded session with an image topic")
     topic: Annotated[str, Field(pattern=r"^/")] | None = Field(
-        None, description="the image topic of a recorded session (default: its only image topic)")
+        None, description="the image topic of a recorded session (default: its only image topic)"
+    )
     speed: Speed = 1.0
     loop: bool = True
     calibration: Path | None = Field(None, description="the colour classifier's calibration (JSON)")
@@ -186,8 +225,13 @@ class DynamixelArmConfig(ConfigModel):
     joints: dict[Name, int] | None = Field(None, description="joint name -> servo id (default: the profile's)")
     limits: dict[Name, tuple[int, int]] | None = Field(None, description="joint name -> (low, high) counts")
     baudrate: int | None = Field(None, gt=0, description="bits per second (default: the profile's)")
-    timeout_ms: float = Field(8.0, gt=0, le=1000, description="per transaction, beyond the transmit time, before a "
-                                                              "retry: a dead servo is found after (retries + 1) x it")
+    timeout_ms: float = Field(
+        8.0,
+        gt=0,
+        le=1000,
+        description="per transaction, beyond the transmit time, before a "
+        "retry: a dead servo is found after (retries + 1) x it",
+    )
     retries: int = Field(2, ge=0, le=10, description="repeats of a transaction whose status packet was lost")
 
     @field_validator("joints")
@@ -253,8 +297,9 @@ class HumanRewardConfig(ConfigModel):
     threshold: float = Field(1e-3, ge=0, description="the trace is zero once below this")
     press: float = Field(0.5, gt=0, description="the value of a press (the paper: 0.5)")
     markers: MarkersConfig | None = None
-    trainer: Literal["none", "simulated"] = Field("none", description="'simulated': the simulated trainer presses "
-                                                                      "(no person needed)")
+    trainer: Literal["none", "simulated"] = Field(
+        "none", description="'simulated': the simulated trainer presses (no person needed)"
+    )
     trainer_seed: Seed = 0
 
 
@@ -264,19 +309,22 @@ class NoRewardConfig(ConfigModel):
     kind: Literal["none"] = "none"
 
 
-RewardConfig = Annotated[GoalRewardConfig | ErrorRewardConfig | HumanRewardConfig | NoRewardConfig,
-                         Field(discriminator="kind")]
+RewardConfig = Annotated[
+    GoalRewardConfig | ErrorRewardConfig | HumanRewardConfig | NoRewardConfig, Field(discriminator="kind")
+]
 
 
 # ---------------------------------------------------------------------------- task, hooks, loop
 class CueConfig(ConfigModel):
     """The cue schedule for a person (the 2011 activities every 10 s)."""
 
-    interval: Annotated[float, Field(gt=0)] | tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]] = \
+    interval: Annotated[float, Field(gt=0)] | tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]] = (
         Field(10.0, description="s per cue, or a (low, high) range drawn per cue")
+    )
     seed: Seed = 0
     source: Literal["auto", "schedule", "recording"] = Field(
-        "auto", description="targets from the schedule or the recording; 'auto': the recording's where it has them")
+        "auto", description="targets from the schedule or the recording; 'auto': the recording's where it has them"
+    )
 
     @field_validator("interval")
     @classmethod
@@ -307,7 +355,8 @@ class PublishConfig(ConfigModel):
     name: Name = "myolearn"
     type: Name = "Control"
     topics: list[Annotated[str, Field(pattern=r"^/")]] | None = Field(
-        None, description="topics to publish (default: commands, reward, predictions)")
+        None, description="topics to publish (default: commands, reward, predictions)"
+    )
 
 
 class ConsoleConfig(ConfigModel):
@@ -316,22 +365,32 @@ class ConsoleConfig(ConfigModel):
     enabled: bool = True
     host: Name = "127.0.0.1"
     port: int = Field(0, ge=0, le=65535, description="0: a free port")
-    token: str | None = Field(None, min_length=8, max_length=256, pattern=r"^[A-Za-z0-9_.~-]+$",
-                              description="needed on any address but loopback (URL-safe characters)")
+    token: str | None = Field(
+        None,
+        min_length=8,
+        max_length=256,
+        pattern=r"^[A-Za-z0-9_.~-]+$",
+        description="needed on any address but loopback (URL-safe characters)",
+    )
 
 
 class LoopConfig(ConfigModel):
     """The fixed-rate loop (see :class:`myolearn.runtime.FixedRateLoop`)."""
 
-    realtime: bool | Literal["auto"] = Field("auto", description="SCHED_FIFO: true (a warning where refused), "
-                                                                 "'auto' (where permitted, quietly), false")
+    realtime: bool | Literal["auto"] = Field(
+        "auto", description="SCHED_FIFO: true (a warning where refused), 'auto' (where permitted, quietly), false"
+    )
     cpu: int | None = Field(None, description="pin the loop to this CPU (the recorder's writer gets the others)")
-    spin: bool | Annotated[float, Field(ge=0)] = Field(False, description="busy-wait for deadlines: true never "
-                                                                           "sleeps, a number: the last seconds")
+    spin: bool | Annotated[float, Field(ge=0)] = Field(
+        False, description="busy-wait for deadlines: true never sleeps, a number: the last seconds"
+    )
     watchdog_periods: float = Field(3.0, gt=0)
-    resident: bool = Field(True, description="write every page of the learners' weights and traces before the "
-                                             "clock starts: no page fault in the loop and flat memory, the whole "
-                                             "matrices resident (2011: 195 MiB; the 2013 Horde: 114 MiB)")
+    resident: bool = Field(
+        True,
+        description="write every page of the learners' weights and traces before the "
+        "clock starts: no page fault in the loop and flat memory, the whole "
+        "matrices resident (2011: 195 MiB; the 2013 Horde: 114 MiB)",
+    )
     stall_timeout: Seconds = Field(0.5, description="a live source silent this long stops the run")
 
     @field_validator("cpu")
@@ -353,8 +412,7 @@ class CalibrationConfig(ConfigModel):
     """EMG calibration as the session's first phase: rest, then a maximal contraction of each channel."""
 
     name: str | None = Field(None, description="save the calibration under this name", pattern=r"^[\w.-]+$")
-    use: str | None = Field(None, description="reuse a saved calibration instead of calibrating",
-                            pattern=r"^[\w.-]+$")
+    use: str | None = Field(None, description="reuse a saved calibration instead of calibrating", pattern=r"^[\w.-]+$")
     rest_s: Seconds = 5.0
     contraction_s: Seconds = 3.0
     folder: Path = Field("calibrations", description="where calibrations are kept, by name")

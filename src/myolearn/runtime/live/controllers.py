@@ -59,8 +59,9 @@ class Observation:
             topic, label = inp[0], inp[1]
             spec = streams.get(topic)
             if spec is None:
-                raise ValueError(f"{who} reads {topic!r}, which no part of the session produces "
-                                 f"(there are: {sorted(streams)})")
+                raise ValueError(
+                    f"{who} reads {topic!r}, which no part of the session produces (there are: {sorted(streams)})"
+                )
             if label not in spec.labels:
                 raise ValueError(f"{who} reads {label!r} of {topic!r}, whose channels are {list(spec.labels)}")
             fld = 0 if spec.kind == "array" else (2 if len(inp) == 3 and inp[2] == "velocity" else 1)
@@ -130,15 +131,25 @@ class ActorCriticController(Controller):
         is the initial one unless ``stage`` is given.
     """
 
-    def __init__(self, learner: ActorCritic, observation: Observation, joints: Sequence[str], unit: str, *,
-                 follow: Callable[[float, float], float] | None = None, targets: str = "/task/targets",
-                 stages: Mapping[str, Sequence[str]] | None = None, stage: str | None = None,
-                 info: Mapping[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        learner: ActorCritic,
+        observation: Observation,
+        joints: Sequence[str],
+        unit: str,
+        *,
+        follow: Callable[[float, float], float] | None = None,
+        targets: str = "/task/targets",
+        stages: Mapping[str, Sequence[str]] | None = None,
+        stage: str | None = None,
+        info: Mapping[str, Any] | None = None,
+    ) -> None:
         if learner.n_actions != len(joints):
             raise ValueError(f"the learner has {learner.n_actions} actions for {len(joints)} joints")
         if learner.tiles.n_inputs != len(observation.inputs):
-            raise ValueError(f"the learner takes {learner.tiles.n_inputs} inputs, the observation has "
-                             f"{len(observation.inputs)}")
+            raise ValueError(
+                f"the learner takes {learner.tiles.n_inputs} inputs, the observation has {len(observation.inputs)}"
+            )
         self.stages = tuple(stages or ())
         super().__init__()
         self.ac, self.observation, self.joints, self.command_unit = learner, observation, tuple(joints), unit
@@ -155,10 +166,12 @@ class ActorCriticController(Controller):
         self.command = np.zeros(len(self.joints))
         self._tidx: np.ndarray | None = None
         self._aidx: np.ndarray | None = None
-        self.streams = (StreamSpec("command", self.joints, unit, description="the joints' velocity commands"),
-                        StreamSpec("mu", self.joints, unit, description="each actor's mean"),
-                        StreamSpec("sigma", self.joints, unit, description="each actor's standard deviation"),
-                        StreamSpec("td_error", ("delta",), "1", description="the critic's TD error"))
+        self.streams = (
+            StreamSpec("command", self.joints, unit, description="the joints' velocity commands"),
+            StreamSpec("mu", self.joints, unit, description="each actor's mean"),
+            StreamSpec("sigma", self.joints, unit, description="each actor's standard deviation"),
+            StreamSpec("td_error", ("delta",), "1", description="the critic's TD error"),
+        )
         self._mu = np.zeros(len(self.joints))
         self._sigma = np.zeros(len(self.joints))
         self._td = np.zeros(1)
@@ -172,9 +185,18 @@ class ActorCriticController(Controller):
         from ...features import Tiling
 
         a = self.ac
-        w = ActorCritic(TileCoder([(0.0, 1.0)], [Tiling((0,), 2, 1)]), 1, alpha_v=0.1, alpha_mu=0.1, gamma=0.5,
-                        lambda_v=0.5, lambda_w=0.5, critic_trace=a.critic_trace, mean_update=a.mean_update,
-                        sigma_update=a.sigma_update)
+        w = ActorCritic(
+            TileCoder([(0.0, 1.0)], [Tiling((0,), 2, 1)]),
+            1,
+            alpha_v=0.1,
+            alpha_mu=0.1,
+            gamma=0.5,
+            lambda_v=0.5,
+            lambda_w=0.5,
+            critic_trace=a.critic_trace,
+            mean_update=a.mean_update,
+            sigma_update=a.sigma_update,
+        )
         w.start(np.zeros(1))
         w.step(0.0, np.zeros(1))
 
@@ -187,8 +209,9 @@ class ActorCriticController(Controller):
                 raise ValueError(f"staged training needs the targets {self.targets_topic!r}")
             missing = [j for j in self.joints if j not in spec.labels]
             if missing:
-                raise ValueError(f"staged training needs targets for {missing}; {self.targets_topic!r} has "
-                                 f"{list(spec.labels)}")
+                raise ValueError(
+                    f"staged training needs targets for {missing}; {self.targets_topic!r} has {list(spec.labels)}"
+                )
             self._tidx = np.array([spec.labels.index(j) for j in self.joints])
 
     def _freeze(self) -> None:
@@ -229,7 +252,13 @@ class ActorCriticController(Controller):
         return {"command": self.command, "mu": self._mu, "sigma": self._sigma, "td_error": self._td}
 
     def describe(self) -> dict[str, Any]:
-        return {"type": type(self).__name__, "joints": list(self.joints), "unit": self.command_unit,
-                "inputs": [list(i) for i in self.observation.inputs], "stages": dict(self.stage_joints),
-                "learner": self.ac.params() | {"tiles": {"n_features": self.ac.tiles.n_features,
-                                                         "n_active": self.ac.tiles.n_active}}, **self.info}
+        return {
+            "type": type(self).__name__,
+            "joints": list(self.joints),
+            "unit": self.command_unit,
+            "inputs": [list(i) for i in self.observation.inputs],
+            "stages": dict(self.stage_joints),
+            "learner": self.ac.params()
+            | {"tiles": {"n_features": self.ac.tiles.n_features, "n_active": self.ac.tiles.n_active}},
+            **self.info,
+        }

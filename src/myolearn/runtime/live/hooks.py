@@ -35,8 +35,15 @@ class RecordHook(Hook):
 
     name = "record"
 
-    def __init__(self, path: str | os.PathLike, *, metadata: Mapping[str, Any] | None = None,
-                 cpus: Sequence[int] | None = None, durable: bool = False, segment_seconds: float = 1.0) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        metadata: Mapping[str, Any] | None = None,
+        cpus: Sequence[int] | None = None,
+        durable: bool = False,
+        segment_seconds: float = 1.0,
+    ) -> None:
         self.path = Path(path)
         self.metadata = dict(metadata or {})
         self.cpus, self.durable, self.segment_seconds = cpus, durable, float(segment_seconds)
@@ -48,10 +55,21 @@ class RecordHook(Hook):
     def begin(self, info: SessionInfo) -> None:
         from ...io.rosbag import Recorder
 
-        meta = {**self.metadata, "rate_hz": info.rate, "speed": info.speed, "parts": info.parts,
-                "streams": {t: s.describe() for t, s in info.streams.items()}}
-        self.rec = Recorder(self.path, metadata=meta, segment_seconds=self.segment_seconds, writer="process",
-                            writer_cpus=self.cpus, durable=self.durable)
+        meta = {
+            **self.metadata,
+            "rate_hz": info.rate,
+            "speed": info.speed,
+            "parts": info.parts,
+            "streams": {t: s.describe() for t, s in info.streams.items()},
+        }
+        self.rec = Recorder(
+            self.path,
+            metadata=meta,
+            segment_seconds=self.segment_seconds,
+            writer="process",
+            writer_cpus=self.cpus,
+            durable=self.durable,
+        )
         for topic, spec in info.streams.items():
             kind = spec.kind
             if kind == "image":
@@ -90,9 +108,14 @@ class RecordHook(Hook):
     def report(self) -> Mapping[str, Any]:
         """The recording's size: the bytes of values handed to the writer, the messages, and the segments
         (one per ``segment_seconds`` of session time)."""
-        return {"recording": {"path": str(self.path), "bytes": self.bytes,
-                              "messages": 0 if self.rec is None else self.rec.messages,
-                              "segments": int(self._t // self.segment_seconds) + 1}}
+        return {
+            "recording": {
+                "path": str(self.path),
+                "bytes": self.bytes,
+                "messages": 0 if self.rec is None else self.rec.messages,
+                "segments": int(self._t // self.segment_seconds) + 1,
+            }
+        }
 
     def end(self, t: float, reason: str | None, summary: Mapping[str, Any]) -> None:
         if self.rec is not None:
@@ -130,8 +153,10 @@ class PublishHook(Hook):
         for t in topics:
             spec = info.streams.get(t)
             if spec is None or spec.kind != "array":
-                raise ValueError(f"cannot publish {t!r}: the session has no array stream of that name "
-                                 f"(array streams: {sorted(k for k, s in info.streams.items() if s.kind == 'array')})")
+                raise ValueError(
+                    f"cannot publish {t!r}: the session has no array stream of that name "
+                    f"(array streams: {sorted(k for k, s in info.streams.items() if s.kind == 'array')})"
+                )
             self._plan.append((t, len(labels), spec.size))
             labels += [f"{t}:{lab}" for lab in spec.labels]
         self._buf = np.zeros(len(labels))
@@ -142,7 +167,7 @@ class PublishHook(Hook):
         for topic, i, n in self._plan:
             v = values.get(topic)
             if v is not None:
-                buf[i:i + n] = v
+                buf[i : i + n] = v
         self.out.push(buf)
 
     def close(self) -> None:
@@ -198,4 +223,3 @@ class MarkersHook(Hook):
             except Exception:  # noqa: BLE001 - the stream may be gone
                 pass
             self.inlet = None
-

@@ -55,8 +55,14 @@ class GoalRewardPart(_JointReward):
 
     def describe(self) -> dict[str, Any]:
         g = self.goal
-        return {"type": type(self).__name__, "joints": list(self.joints), "tolerance": g.tolerance, "hit": g.hit,
-                "miss": g.miss, "human": False}
+        return {
+            "type": type(self).__name__,
+            "joints": list(self.joints),
+            "tolerance": g.tolerance,
+            "hit": g.hit,
+            "miss": g.miss,
+            "human": False,
+        }
 
 
 class ErrorRewardPart(_JointReward):
@@ -87,8 +93,14 @@ class HumanRewardPart(_JointReward):
 
     human = True
 
-    def __init__(self, joints: Sequence[str], decay: float = 0.01, threshold: float = 1e-3, press: float = 0.5,
-                 trainer: SimulatedTrainer | None = None) -> None:
+    def __init__(
+        self,
+        joints: Sequence[str],
+        decay: float = 0.01,
+        threshold: float = 1e-3,
+        press: float = 0.5,
+        trainer: SimulatedTrainer | None = None,
+    ) -> None:
         super().__init__(joints)
         self.trace = HumanRewardTrace(decay, threshold)
         self.press_value = float(press)
@@ -125,9 +137,15 @@ class HumanRewardPart(_JointReward):
         return {"reward": self._r, "presses": self._texts}
 
     def describe(self) -> dict[str, Any]:
-        return {"type": type(self).__name__, "joints": list(self.joints), "decay": self.trace.decay,
-                "threshold": self.trace.threshold, "press": self.press_value, "human": True,
-                "trainer": "simulated" if self.trainer is not None else None}
+        return {
+            "type": type(self).__name__,
+            "joints": list(self.joints),
+            "decay": self.trace.decay,
+            "threshold": self.trace.threshold,
+            "press": self.press_value,
+            "human": True,
+            "trainer": "simulated" if self.trainer is not None else None,
+        }
 
 
 class NoReward(Reward):

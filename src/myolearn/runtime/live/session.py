@@ -82,10 +82,24 @@ class Session:
     echo : where the session's messages go (the console's URL, warnings).
     """
 
-    def __init__(self, source: Source, arm: Arm, controller: Controller, reward: Reward, task: Task | None = None,
-                 hooks: Sequence[Hook] = (), *, rate: float, speed: float = 1.0, duration: float | None = None,
-                 save: str | os.PathLike | None = None, loop: Mapping[str, Any] | None = None,
-                 metadata: Mapping[str, Any] | None = None, calibration: Any = None, echo=print) -> None:
+    def __init__(
+        self,
+        source: Source,
+        arm: Arm,
+        controller: Controller,
+        reward: Reward,
+        task: Task | None = None,
+        hooks: Sequence[Hook] = (),
+        *,
+        rate: float,
+        speed: float = 1.0,
+        duration: float | None = None,
+        save: str | os.PathLike | None = None,
+        loop: Mapping[str, Any] | None = None,
+        metadata: Mapping[str, Any] | None = None,
+        calibration: Any = None,
+        echo=print,
+    ) -> None:
         if not rate > 0 or not speed > 0:
             raise ValueError(f"rate and speed must be > 0, got {rate} and {speed}")
         if rate * speed > 10_000:
@@ -134,23 +148,30 @@ class Session:
             p.bind(joints, self.streams)
         missing = [t for t in self.controller.needs if t not in self.streams]
         if missing:
-            raise ValueError(f"the controller reads {missing}, which no part produces (there are: "
-                             f"{sorted(self.streams)})")
+            raise ValueError(
+                f"the controller reads {missing}, which no part produces (there are: {sorted(self.streams)})"
+            )
         idx = [joints.index(j) if j in joints else -1 for j in self.controller.joints]
         if -1 in idx:
             bad = [j for j, i in zip(self.controller.joints, idx, strict=True) if i < 0]
-            raise ValueError(f"the controller commands {bad}, which the arm does not have (its joints: "
-                             f"{list(joints)})")
+            raise ValueError(f"the controller commands {bad}, which the arm does not have (its joints: {list(joints)})")
         self._cmd_idx = np.array(idx, dtype=np.int64)
         self._full = np.zeros(len(joints))
         if self.controller.command_unit not in ("rad/s", self.arm.native_unit):
-            raise ValueError(f"the controller commands in {self.controller.command_unit!r}, the arm takes 'rad/s' "
-                             f"or {self.arm.native_unit!r}")
+            raise ValueError(
+                f"the controller commands in {self.controller.command_unit!r}, the arm takes 'rad/s' "
+                f"or {self.arm.native_unit!r}"
+            )
 
     def info(self) -> SessionInfo:
-        return SessionInfo(streams=dict(self.streams), rate=self.rate, speed=self.speed,
-                           parts={k: p.describe() for k, p in self.parts.items()}, metadata=self.metadata,
-                           stages=tuple(self.controller.stages))
+        return SessionInfo(
+            streams=dict(self.streams),
+            rate=self.rate,
+            speed=self.speed,
+            parts={k: p.describe() for k, p in self.parts.items()},
+            metadata=self.metadata,
+            stages=tuple(self.controller.stages),
+        )
 
     # ------------------------------------------------------------------ the run
     def run(self) -> SessionResult:
@@ -163,8 +184,13 @@ class Session:
         stall = opts.pop("stall_timeout", 0.5)
         # the watchdog counts periods of the session's rate: the same wall time whatever the speed
         opts["watchdog_periods"] = opts.get("watchdog_periods", 3.0) * self.speed
-        self._loop = loop = FixedRateLoop(self.rate * self.speed, self._step, on_stop=self._watchdog,
-                                          stall_timeout=stall if self.source.live else None, **opts)
+        self._loop = loop = FixedRateLoop(
+            self.rate * self.speed,
+            self._step,
+            on_stop=self._watchdog,
+            stall_timeout=stall if self.source.live else None,
+            **opts,
+        )
         self._stats = None
         self._begun: list[Hook] = []
         with ExitStack() as stack:
@@ -253,8 +279,12 @@ class Session:
         """A step of the calibration phase: the arm held, the controller waiting, the subject cued."""
         text = cal.step(t, values["/source/channels"])
         if text is not None:
-            self._event(t, f"calibration: {text}" if text != "calibrated" else
-                        f"calibrated: rest {cal.result.low.round(4).tolist()}, max {cal.result.high.round(4).tolist()}")
+            self._event(
+                t,
+                f"calibration: {text}"
+                if text != "calibrated"
+                else f"calibrated: rest {cal.result.low.round(4).tolist()}, max {cal.result.high.round(4).tolist()}",
+            )
         self._full[:] = 0.0
         values["/arm/command"] = self.arm.command(self._full, "rad/s")
         for h in self.hooks:
@@ -301,13 +331,19 @@ class Session:
         st = self._loop.stats if self._loop is not None else None
         late = st.lateness[-1000:] if st is not None else []
         out: dict[str, Any] = {
-            "t": self._t, "rate_hz": self.rate, "speed": self.speed,
-            "steps": st.steps if st else 0, "overruns": st.overruns if st else 0,
-            "late_wait_overruns": st.late_wait_overruns if st else 0, "missed": st.missed if st else 0,
+            "t": self._t,
+            "rate_hz": self.rate,
+            "speed": self.speed,
+            "steps": st.steps if st else 0,
+            "overruns": st.overruns if st else 0,
+            "late_wait_overruns": st.late_wait_overruns if st else 0,
+            "missed": st.missed if st else 0,
             "lateness_p99_ms": float(np.percentile(late, 99) * 1e3) if len(late) else None,
             "watchdog": "ok" if self._stop_reason is None else str(self._stop_reason),
-            "learning": bool(self.controller.learning), "stage": self.controller.stage,
-            "cue": self._cue_now(), "presses": dict(getattr(self.reward, "counts", {"plus": 0, "minus": 0})),
+            "learning": bool(self.controller.learning),
+            "stage": self.controller.stage,
+            "cue": self._cue_now(),
+            "presses": dict(getattr(self.reward, "counts", {"plus": 0, "minus": 0})),
             "recording": None,
         }
         for h in self.hooks:
@@ -339,8 +375,9 @@ class Session:
     def _write_checkpoint(self, path: Path) -> Path:
         from ..checkpoint import save_checkpoint
 
-        return save_checkpoint(path, self._learners(), extra={"session": self.metadata, "t": self._t,
-                                                              "coders": self.controller.coders})
+        return save_checkpoint(
+            path, self._learners(), extra={"session": self.metadata, "t": self._t, "coders": self.controller.coders}
+        )
 
     def _save_now(self, t: float) -> None:
         """The console's "save": a forked child writes the checkpoint; the loop does not wait."""
@@ -375,8 +412,13 @@ class Session:
         """Once the arm is safe: the learners as they ended (not if the loop never ran: an earlier
         checkpoint at that path is then left as it was)."""
         self._reap(wait=True)
-        if self.save_path is not None and self._learners() and self._loop is not None and \
-                self._loop.stats is not None and self._loop.stats.steps > 0:
+        if (
+            self.save_path is not None
+            and self._learners()
+            and self._loop is not None
+            and self._loop.stats is not None
+            and self._loop.stats.steps > 0
+        ):
             self.saved = self._write_checkpoint(self.save_path)
         return False
 
@@ -389,12 +431,23 @@ class Session:
             self._stop_reason = self._stop_reason or "fault: the loop did not start"
         reason = self._stop_reason
         summary = st.summary() if st is not None else {}
-        summary.update({"stopped_by": reason, "t": self._t, "presses": self.counts["press"],
-                        "commands": dict(self.counts), "saved": None if self.saved is None else str(self.saved)})
+        summary.update(
+            {
+                "stopped_by": reason,
+                "t": self._t,
+                "presses": self.counts["press"],
+                "commands": dict(self.counts),
+                "saved": None if self.saved is None else str(self.saved),
+            }
+        )
         if self.press_latency:
             lat = np.asarray(self.press_latency) * 1e3
-            summary["press_latency_ms"] = {"median": float(np.median(lat)), "min": float(lat.min()),
-                                           "max": float(lat.max()), "n": int(lat.size)}
+            summary["press_latency_ms"] = {
+                "median": float(np.median(lat)),
+                "min": float(lat.min()),
+                "max": float(lat.max()),
+                "n": int(lat.size),
+            }
         self.result = SessionResult(reason, summary)
         zero = {"/arm/command": np.zeros(len(self.arm.joints))}
         errors = []

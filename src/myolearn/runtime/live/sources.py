@@ -43,9 +43,17 @@ class ArraySource(Source):
     info : facts for :meth:`describe` (the simulated subject, its seed).
     """
 
-    def __init__(self, streams: Sequence[StreamSpec], arrays: Mapping[str, np.ndarray], rate: float, *,
-                 activity: np.ndarray | None = None, activities: Sequence[str] = (), cycle: bool = True,
-                 info: Mapping[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        streams: Sequence[StreamSpec],
+        arrays: Mapping[str, np.ndarray],
+        rate: float,
+        *,
+        activity: np.ndarray | None = None,
+        activities: Sequence[str] = (),
+        cycle: bool = True,
+        info: Mapping[str, Any] | None = None,
+    ) -> None:
         self.arrays = {k: np.ascontiguousarray(v, dtype=np.float64) for k, v in arrays.items()}
         lengths = {len(v) for v in self.arrays.values()}
         if len(lengths) != 1 or 0 in lengths:
@@ -95,8 +103,11 @@ class ArraySource(Source):
             nxt = self.T + int(self._changes[0]) if self.activity[0] != self.activity[-1] else self.T
         else:
             return {"now": self.activities[self.activity[k]], "next": None, "next_at": None}
-        return {"now": self.activities[self.activity[k]], "next": self.activities[self.activity[nxt % self.T]],
-                "next_at": t + (nxt - k) / self.rate}
+        return {
+            "now": self.activities[self.activity[k]],
+            "next": self.activities[self.activity[nxt % self.T]],
+            "next_at": t + (nxt - k) / self.rate,
+        }
 
     def describe(self) -> dict[str, Any]:
         return {"type": type(self).__name__, "rows": self.T, "rate_hz": self.rate, "cycle": self.cycle, **self.info}
@@ -113,8 +124,9 @@ class Subject2013Source(Source):
     like ``WristEnv.reset(seed=seed)``, so a live run sees the replication's user.
     """
 
-    def __init__(self, rate: float, seed: int = 0, elbow: str = "elbow", hand: str = "hand", emg=None,
-                 **subject_kwargs: Any) -> None:
+    def __init__(
+        self, rate: float, seed: int = 0, elbow: str = "elbow", hand: str = "hand", emg=None, **subject_kwargs: Any
+    ) -> None:
         from gymnasium.utils import seeding
 
         from ...control import MAV_SCALE, Subject2013
@@ -127,8 +139,10 @@ class Subject2013Source(Source):
         self._ij: tuple[int, int] | None = None
         self._d = np.zeros(2)
         self._cue: tuple[str, str] | None = None
-        self.streams = (StreamSpec("emg", ("ch12", "ch34"), "a.u.", description="normalised MAV differences"),
-                        StreamSpec("cue", kind="event", description="the cued elbow and hand pose, when it changes"))
+        self.streams = (
+            StreamSpec("emg", ("ch12", "ch34"), "a.u.", description="normalised MAV differences"),
+            StreamSpec("cue", kind="event", description="the cued elbow and hand pose, when it changes"),
+        )
 
     def bind(self, arm_joints: Sequence[str], streams: Mapping[str, StreamSpec]) -> None:
         """Where the elbow and hand are among the arm's joints."""
@@ -151,12 +165,14 @@ class Subject2013Source(Source):
         if self._cue is None:
             return None
         s = self.subject
-        return {"now": f"{self._cue[0]} elbow, {self._cue[1]} hand", "next": None,
-                "next_at": t + max(0.0, s._next_cue - s.t)}
+        return {
+            "now": f"{self._cue[0]} elbow, {self._cue[1]} hand",
+            "next": None,
+            "next_at": t + max(0.0, s._next_cue - s.t),
+        }
 
     def describe(self) -> dict[str, Any]:
-        return {"type": type(self).__name__, "subject": "simulated 2013 user", "seed": self.seed,
-                "rate_hz": self.rate}
+        return {"type": type(self).__name__, "subject": "simulated 2013 user", "seed": self.seed, "rate_hz": self.rate}
 
 
 class PlaybackSource(Source):
@@ -171,9 +187,17 @@ class PlaybackSource(Source):
     The source ends after its last stamp (None), or starts again with ``loop``.
     """
 
-    def __init__(self, tracks: Mapping[str, Track], specs: Mapping[str, StreamSpec] | None = None, *,
-                 loop: bool = False, raw_emg: Track | None = None, pipeline: EMGPipeline | None = None,
-                 emg_labels: Sequence[str] | None = None, info: Mapping[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        tracks: Mapping[str, Track],
+        specs: Mapping[str, StreamSpec] | None = None,
+        *,
+        loop: bool = False,
+        raw_emg: Track | None = None,
+        pipeline: EMGPipeline | None = None,
+        emg_labels: Sequence[str] | None = None,
+        info: Mapping[str, Any] | None = None,
+    ) -> None:
         if not tracks and raw_emg is None:
             raise ValueError("the recording has none of the streams asked for")
         self.tracks = dict(tracks)
@@ -192,8 +216,14 @@ class PlaybackSource(Source):
                 raise ValueError("raw EMG needs an EMGPipeline")
             labels = emg_labels or [f"s{i + 1}" for i in range(len(pipeline.pairs))]
             streams.append(StreamSpec("emg", tuple(labels), "a.u.", description="EMG features of the raw recording"))
-            streams.append(StreamSpec("channels", tuple(f"ch{i + 1}" for i in range(pipeline.n_channels)), "a.u.",
-                                      description="smoothed raw channels"))
+            streams.append(
+                StreamSpec(
+                    "channels",
+                    tuple(f"ch{i + 1}" for i in range(pipeline.n_channels)),
+                    "a.u.",
+                    description="smoothed raw channels",
+                )
+            )
         self.streams = tuple(streams)
         self.raw, self.pipeline = raw_emg, pipeline
         stamps = [tr.ns for tr in self.tracks.values() if len(tr.ns)] + ([raw_emg.ns] if raw_emg is not None else [])
@@ -245,8 +275,13 @@ class PlaybackSource(Source):
         return out
 
     def describe(self) -> dict[str, Any]:
-        return {"type": type(self).__name__, "streams": sorted(self.tracks),
-                "span_s": (self.last_ns - self.first_ns) / 1e9, "loop": self.loop, **self.info}
+        return {
+            "type": type(self).__name__,
+            "streams": sorted(self.tracks),
+            "span_s": (self.last_ns - self.first_ns) / 1e9,
+            "loop": self.loop,
+            **self.info,
+        }
 
 
 class LSLSource(Source):
@@ -261,10 +296,20 @@ class LSLSource(Source):
 
     live = True
 
-    def __init__(self, name: str | None = None, type: str | None = None, *, timeout: float = 5.0,
-                 pairs: Sequence[tuple[int, int]] = ((0, 1), (2, 3)), tau: float = 0.05,
-                 time_constant: float | None = None, scale: Sequence[float] | None = None, prefilter: bool = False,
-                 mains: float = 60.0, labels: Sequence[str] | None = None) -> None:
+    def __init__(
+        self,
+        name: str | None = None,
+        type: str | None = None,
+        *,
+        timeout: float = 5.0,
+        pairs: Sequence[tuple[int, int]] = ((0, 1), (2, 3)),
+        tau: float = 0.05,
+        time_constant: float | None = None,
+        scale: Sequence[float] | None = None,
+        prefilter: bool = False,
+        mains: float = 60.0,
+        labels: Sequence[str] | None = None,
+    ) -> None:
         from ...io.lsl import LSLInput
 
         self.inlet = LSLInput(name=name, type=type, timeout=timeout)
@@ -273,8 +318,10 @@ class LSLSource(Source):
             tau = 1.0 - float(np.exp(-1.0 / (rate * time_constant)))
         self.pipeline = EMGPipeline(self.inlet.n_channels, rate, pairs, tau, scale, prefilter, mains)
         labels = tuple(labels or (f"s{i + 1}" for i in range(len(self.pipeline.pairs))))
-        self.streams = (StreamSpec("emg", labels, "a.u.", description="EMG features (differential pairs)"),
-                        StreamSpec("channels", tuple(self.inlet.labels), "a.u.", description="smoothed channels"))
+        self.streams = (
+            StreamSpec("emg", labels, "a.u.", description="EMG features (differential pairs)"),
+            StreamSpec("channels", tuple(self.inlet.labels), "a.u.", description="smoothed channels"),
+        )
         self.fresh = False
 
     def read(self, t: float, arm: ArmState) -> dict[str, Any]:
@@ -294,8 +341,14 @@ class LSLSource(Source):
             pass
 
     def describe(self) -> dict[str, Any]:
-        return {"type": type(self).__name__, "stream": self.inlet.name, "stream_type": self.inlet.type,
-                "source_id": self.inlet.source_id, "rate_hz": self.inlet.rate, "pipeline": self.pipeline.describe()}
+        return {
+            "type": type(self).__name__,
+            "stream": self.inlet.name,
+            "stream_type": self.inlet.type,
+            "source_id": self.inlet.source_id,
+            "rate_hz": self.inlet.rate,
+            "pipeline": self.pipeline.describe(),
+        }
 
 
 class CameraSource(Source):
@@ -311,8 +364,15 @@ class CameraSource(Source):
 
     live = True
 
-    def __init__(self, camera: Any = None, *, record_frames: bool = False, own: bool = True, lazy: bool = False,
-                 **camera_args: Any) -> None:
+    def __init__(
+        self,
+        camera: Any = None,
+        *,
+        record_frames: bool = False,
+        own: bool = True,
+        lazy: bool = False,
+        **camera_args: Any,
+    ) -> None:
         if (camera is None) == (not camera_args):
             raise ValueError("give a CameraProcess or the arguments of one (source=...), not both")
         from ...io.camera import CameraProcess
@@ -321,11 +381,19 @@ class CameraSource(Source):
         # lazy: the camera process starts with the session's clock (start()), so a file plays from its start
         self.camera = None if lazy else CameraProcess(**camera_args) if camera is None else camera
         self.own, self.record_frames = own or camera is None, bool(record_frames)
-        cls = StreamSpec("class", ("label", "confidence"), ("class", "1"), "array",
-                         "object seen by the camera (0 none, 1 blue ball, 2 red sponge, 3 yellow ball) and the "
-                         "classifier's confidence in [0, 1], held between frames")
-        frame = StreamSpec("frame", kind="image", description="the newest camera frame as JPEG bytes, only in "
-                           "steps where a new frame arrived")
+        cls = StreamSpec(
+            "class",
+            ("label", "confidence"),
+            ("class", "1"),
+            "array",
+            "object seen by the camera (0 none, 1 blue ball, 2 red sponge, 3 yellow ball) and the "
+            "classifier's confidence in [0, 1], held between frames",
+        )
+        frame = StreamSpec(
+            "frame",
+            kind="image",
+            description="the newest camera frame as JPEG bytes, only in steps where a new frame arrived",
+        )
         self.streams = (cls, frame) if record_frames else (cls,)
         self.fresh, self._no, self._value = False, -1, np.array([0.0, 0.0])
 

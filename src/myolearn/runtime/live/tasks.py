@@ -31,8 +31,13 @@ __all__ = ["SourceTargets", "CueTargets", "WristTargetTask"]
 class SourceTargets(Task):
     """Targets copied from a source stream (``topic``); the cue is the source's (if it has one)."""
 
-    def __init__(self, topic: str, joints: Sequence[str], source: Any = None,
-                 transform: Mapping[str, tuple[float, float]] | None = None) -> None:
+    def __init__(
+        self,
+        topic: str,
+        joints: Sequence[str],
+        source: Any = None,
+        transform: Mapping[str, tuple[float, float]] | None = None,
+    ) -> None:
         self.topic, self.joints = topic, tuple(joints)
         self.source = source
         # per joint: target = a + b * value (e.g. a hand's open fraction to its angle); identity by default
@@ -69,8 +74,10 @@ class CueTargets(Task):
         self.joints = tuple(next(iter(poses.values())))
         self.poses = {a: np.array([poses[a][j] for j in self.joints], dtype=np.float64) for a in poses}
         self._last: str | None = None
-        self.streams = (StreamSpec("targets", self.joints, "rad", description="the cued activity's pose"),
-                        StreamSpec("cue", kind="event", description="the cued activity, when it changes"))
+        self.streams = (
+            StreamSpec("targets", self.joints, "rad", description="the cued activity's pose"),
+            StreamSpec("cue", kind="event", description="the cued activity, when it changes"),
+        )
 
     def read(self, t: float, values: Mapping[str, Any], arm: ArmState) -> dict[str, Any]:
         c = self.schedule.at(t)
@@ -84,9 +91,12 @@ class CueTargets(Task):
         return {"now": c.now, "next": c.next, "next_at": c.next_at}
 
     def describe(self) -> dict[str, Any]:
-        return {"type": type(self).__name__, "activities": list(self.schedule.activities),
-                "interval_s": list(self.schedule.interval),
-                "poses": {a: dict(zip(self.joints, p.tolist(), strict=True)) for a, p in self.poses.items()}}
+        return {
+            "type": type(self).__name__,
+            "activities": list(self.schedule.activities),
+            "interval_s": list(self.schedule.interval),
+            "poses": {a: dict(zip(self.joints, p.tolist(), strict=True)) for a, p in self.poses.items()},
+        }
 
 
 class WristTargetTask(Task):
@@ -96,8 +106,9 @@ class WristTargetTask(Task):
     :class:`CueSchedule` of poses for a person, or None.
     """
 
-    def __init__(self, joints: Sequence[str] = ("elbow", "hand", "wrist"), cues: Any = None,
-                 tolerance: float = 0.1) -> None:
+    def __init__(
+        self, joints: Sequence[str] = ("elbow", "hand", "wrist"), cues: Any = None, tolerance: float = 0.1
+    ) -> None:
         self.elbow, self.hand, self.wrist = joints
         self.target = WristTarget(tolerance)
         self.cues = cues
@@ -122,5 +133,8 @@ class WristTargetTask(Task):
         return f(t) if f is not None else None
 
     def describe(self) -> dict[str, Any]:
-        return {"type": type(self).__name__, "joints": [self.elbow, self.hand, self.wrist],
-                "tolerance": self.target.tolerance}
+        return {
+            "type": type(self).__name__,
+            "joints": [self.elbow, self.hand, self.wrist],
+            "tolerance": self.target.tolerance,
+        }
