@@ -30,7 +30,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..features import TileCoder, Tiling
-from ..learn import GVF, ActorCritic, Horde
+from ..learn import ActorCritic, Horde
 from .presets.pilarski2013 import (
     ACRL,
     CONTROLLERS,
@@ -93,12 +93,7 @@ def prediction_learners(cfg: Any) -> tuple[TileCoder, Horde]:
         coder = prediction_coder()
         return coder, prediction_horde(cfg, coder)
     coder = coder_for(PRED_INPUTS, (4, 9), 8, cfg.tiling)
-    m = coder.n_active
-    return coder, Horde(
-        coder.n_features,
-        [GVF(n, cfg.gamma_p, cfg.lambda_p, cfg.alpha_p / m) for n in ("P_elbow", "P_hand", "P_wrist")],
-        trace_decay=cfg.trace_decay,
-    )
+    return coder, prediction_horde(cfg, coder, trace_decay=cfg.trace_decay)
 
 
 def acrl_learner_for(cfg: Any, name: str, seed: int, sigma_frac: float) -> ActorCritic:
@@ -107,27 +102,7 @@ def acrl_learner_for(cfg: Any, name: str, seed: int, sigma_frac: float) -> Actor
     if is_preset_reading(cfg):
         return acrl_learner(cfg, name, seed, sigma_frac)
     coder = acrl_coder(name) if cfg.tiling == "joint" else coder_for(STATE[name], (3, 5), 5, cfg.tiling)
-    m = coder.n_active
-    return ActorCritic(
-        coder,
-        1,
-        alpha_v=cfg.alpha_v / m,
-        alpha_mu=cfg.alpha_mu / m,
-        alpha_sigma=sigma_frac * cfg.alpha_mu / m,
-        gamma=cfg.gamma,
-        lambda_v=cfg.lambda_v,
-        lambda_w=cfg.lambda_w,
-        critic_trace="replacing",
-        mean_update="paper",
-        sigma_update="pilarski2013",
-        sigma_c=1.0,
-        sigma_min=cfg.sigma_min,
-        action_low=-cfg.v_max,
-        action_high=cfg.v_max,
-        hold_steps=cfg.hold_steps,
-        seed=seed,
-        trace_decay=cfg.trace_decay,
-    )
+    return acrl_learner(cfg, name, seed, sigma_frac, coder=coder, trace_decay=cfg.trace_decay)
 
 
 def acrl_ranking(phase: dict[str, Any]) -> list[str]:

@@ -129,19 +129,31 @@ def acrl_coder(name: str) -> TileCoder:
     return _coder(STATE[name], (3, 5), 5)
 
 
-def prediction_horde(params: Prediction2013Params, coder: TileCoder | None = None) -> Horde:
-    """Three GVFs (P_elbow, P_hand, P_wrist), replacing traces decaying by gamma_p lambda_p."""
+def prediction_horde(
+    params: Prediction2013Params, coder: TileCoder | None = None, trace_decay: str = "gamma_lambda"
+) -> Horde:
+    """Three GVFs (P_elbow, P_hand, P_wrist), replacing traces decaying by gamma_p lambda_p (``trace_decay``
+    "lambda": by lambda_p alone, the paper's printed reading); over ``coder`` (default :func:`prediction_coder`)."""
     coder = coder or prediction_coder()
     m = coder.n_active
     return Horde(
         coder.n_features,
         [GVF(n, params.gamma_p, params.lambda_p, params.alpha_p / m) for n in ("P_elbow", "P_hand", "P_wrist")],
+        trace_decay=trace_decay,
     )
 
 
-def acrl_learner(params: ACRL2013Params, name: str, seed: int, sigma_frac: float | None = None) -> ActorCritic:
-    """An ACRL wrist learner: replacing critic trace, the 2013 sigma update, sigma = exp(w_sigma.x)."""
-    coder = acrl_coder(name)
+def acrl_learner(
+    params: ACRL2013Params,
+    name: str,
+    seed: int,
+    sigma_frac: float | None = None,
+    coder: TileCoder | None = None,
+    trace_decay: str = "gamma_lambda",
+) -> ActorCritic:
+    """An ACRL wrist learner: replacing critic trace, the 2013 sigma update, sigma = exp(w_sigma.x); over
+    ``coder`` (default :func:`acrl_coder`), its traces decaying by ``trace_decay`` (as :func:`prediction_horde`)."""
+    coder = coder or acrl_coder(name)
     m = coder.n_active
     frac = params.alpha_sigma if sigma_frac is None else sigma_frac
     return ActorCritic(
@@ -162,6 +174,7 @@ def acrl_learner(params: ACRL2013Params, name: str, seed: int, sigma_frac: float
         action_high=params.v_max,
         hold_steps=params.hold_steps,
         seed=seed,
+        trace_decay=trace_decay,
     )
 
 
