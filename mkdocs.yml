@@ -65,6 +65,7 @@ nav:
   - Live sessions:
       - live/index.md
       - The presets: live/presets.md
+      - The console: live/console.md
       - Configuration keys: live/configuration.md
       - The loop and the recorder: loop-and-recording.md
   - Environments: environments.md
