@@ -9,7 +9,6 @@ the signal's own scale, as the papers' normalised predictions ``P (1 - gamma)``.
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import lfilter
 
 __all__ = ["discounted_returns"]
 
@@ -24,6 +23,8 @@ def discounted_returns(c: np.ndarray, gamma: float) -> np.ndarray:
     if not np.isfinite(c).all():
         first = int(np.flatnonzero(~np.isfinite(c))[0])
         raise ValueError(f"the cumulant holds non-finite values (first at step {first})")
+    from scipy.signal import lfilter  # here: scipy.signal costs 60 MB and 0.5 s at import, the learners none of it
+
     G = np.zeros(len(c))
     if len(c) > 1:  # G_t = c_{t+1} + gamma G_{t+1}: a first-order filter run backwards over c_1 .. c_{T-1}
         G[:-1] = lfilter([1.0], [1.0, -gamma], c[:0:-1])[::-1]
