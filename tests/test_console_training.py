@@ -289,6 +289,16 @@ def _near(img: np.ndarray, rgb, tol: int = 40) -> int:
     return int((np.abs(img - np.array(rgb)) <= tol).all(axis=2).sum())
 
 
+def _save_small(png: bytes, path: Path) -> None:
+    """A screenshot for the docs, in 256 colours (a third of the size, the same to the eye)."""
+    import io
+
+    from PIL import Image
+
+    im = Image.open(io.BytesIO(png)).convert("RGB")
+    im.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE).save(path, optimize=True)
+
+
 def _screenshots(browser, page, url: str, out: Path) -> None:
     """The console mid-training (laptop, and a tablet's view of the same moment): into ``out``, and into
     docs/figures with MYOLEARN_UPDATE_FIGURES=1."""
@@ -308,7 +318,7 @@ def _screenshots(browser, page, url: str, out: Path) -> None:
     for name, png in shots.items():
         (out / name).write_bytes(png)
         if update:
-            (ROOT / "docs" / "figures" / name).write_bytes(png)
+            _save_small(png, ROOT / "docs" / "figures" / name)
 
 
 def test_a_trainer_in_the_browser_trains_the_2011_learner(tmp_path):
