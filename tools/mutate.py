@@ -7,7 +7,7 @@ only the tests of the group's own test files that reach the mutated function
 ========== ============================================================ =====================================
 group      modules mutated                                              test files that guard them
 ========== ============================================================ =====================================
-checkpoint runtime/checkpoint.py                                        test_checkpoint.py,
+checkpoint runtime/checkpoint.py, runtime/compatibility.py              test_checkpoint.py,
                                                                         test_checkpoint_errors.py
 dynamixel  arms/dynamixel.py                                            test_dynamixel.py, test_live_arms.py
 loop       runtime/loop.py: FixedRateLoop's checks, feed, stop, the     test_loop.py
@@ -66,7 +66,8 @@ class Group:
 _LOOP = "myolearn.runtime.loop.xǁFixedRateLoopǁ"
 GROUPS: dict[str, Group] = {
     "checkpoint": Group(
-        ("src/myolearn/runtime/checkpoint.py",), ("tests/test_checkpoint.py", "tests/test_checkpoint_errors.py")
+        ("src/myolearn/runtime/checkpoint.py", "src/myolearn/runtime/compatibility.py"),
+        ("tests/test_checkpoint.py", "tests/test_checkpoint_errors.py"),
     ),
     "dynamixel": Group(("src/myolearn/arms/dynamixel.py",), ("tests/test_dynamixel.py", "tests/test_live_arms.py")),
     "loop": Group(

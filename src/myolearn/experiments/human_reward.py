@@ -281,7 +281,8 @@ def run_behaviour(
     trace; evaluate it, learning frozen, on ``test_rec``. Returns the test's on-target fractions per joint
     (``on_target``), both together (``both``), presses per s of training, sigma at the end (AX-12 units)
     and per activity."""
-    from .pilarski2011 import ACTIVITY_NAMES, Task2011, evaluate, train
+    from .pilarski2011_data import ACTIVITY_NAMES
+    from .pilarski2011_task import Task2011, evaluate, train
     from .presets.pilarski2011 import learner_2011
 
     task = Task2011(train_rec)
