@@ -197,3 +197,112 @@ def test_range_normalizer():
     assert n.clip_counts.tolist() == [1, 1]
     with pytest.raises(ValueError, match="input 1 is not finite"):
         n([1.0, np.nan])
+
+
+# ---------------------------------------------------------------------------------------- the unrolled path
+# A coder whose every tiling covers all inputs in order, none of them an integer (``dense_layout``), takes the
+# kernel's unrolled path; any other coder the general one. Both are checked against a pure-Python reference
+# of the documented scheme, and against each other: the same coder with its inputs listed in reverse order
+# (so the general path) gives the same indices for the reversed observation.
+_RANGES = [(0.0, 1.0), (-2.0, 2.0), (0.0, 0.5), (-1.0, 3.0)]  # power-of-two spans: 1 / span is exact
+
+
+def _reference(ranges, groups, obs, integer=None, memory=None, seed=0, bias=True, offsets="asymmetric"):
+    """Active indices by the module docstring's definition, in Python integers and floats."""
+    integer = integer or {}
+    mask = (1 << 64) - 1
+    out, base, row = [], 0, 0
+    for inputs, n, n_til in groups:
+        sizes = [integer.get(j, n) for j in inputs]
+        per = int(np.prod(sizes))
+        for t in range(n_til):
+            flat, stride = 0, 1
+            for a, j in enumerate(inputs):
+                if j in integer:
+                    c = int(obs[j])
+                else:
+                    lo, hi = ranges[j]
+                    u = min(max((obs[j] - lo) / (hi - lo), 0.0), 1.0)
+                    shift = t / n_til if offsets == "uniform" else ((t * (2 * a + 1)) % n_til) / n_til
+                    c = min(int(np.floor(u * n + shift)), n - 1)
+                flat += c * stride
+                stride *= sizes[a]
+            if memory:
+                h = _mix(seed ^ ((row * 0x9E3779B97F4A7C15) & mask))
+                out.append(_mix(h ^ flat) % memory)
+            else:
+                out.append(base + t * per + flat)
+            row += 1
+        base += n_til * per
+    if bias:
+        out.append(memory if memory else base)
+    return out
+
+
+_coord = st.floats(-5.0, 5.0, allow_nan=False)  # beyond every range in _RANGES on both sides
+
+
+@given(
+    st.integers(1, 4),
+    st.lists(st.tuples(st.integers(1, 9), st.integers(1, 12)), min_size=1, max_size=3),
+    st.lists(_coord, min_size=4, max_size=4),
+    st.sampled_from([None, 1, 97, 8192]),
+    st.booleans(),
+    st.sampled_from(["asymmetric", "uniform"]),
+    st.integers(0, 2**63 - 1),
+)
+def test_unrolled_path_matches_reference_and_general_path(d, groups, obs, memory, bias, offsets, seed):
+    """Random coders over all inputs in order, observations inside and outside their ranges, with and without
+    hashing: the unrolled path's indices equal the reference and the general path's (reversed inputs)."""
+    ranges = _RANGES[:d]
+    obs = np.array(obs[:d])
+    kw = dict(memory_size=memory, bias=bias, offsets=offsets, hash_seed=seed)
+    fast = TileCoder(ranges, [Tiling(tuple(range(d)), n, k) for n, k in groups], **kw)
+    rev = TileCoder(ranges[::-1], [Tiling(tuple(range(d))[::-1], n, k) for n, k in groups], **kw)
+    assert fast.dense_layout
+    assert rev.dense_layout == (d == 1)  # one input: its reversal is itself
+    expect = _reference(ranges, [(tuple(range(d)), n, k) for n, k in groups], obs, memory=memory, seed=seed,
+                        bias=bias, offsets=offsets)
+    assert fast.indices(obs).tolist() == expect
+    assert rev.indices(obs[::-1].copy()).tolist() == expect
+    assert fast.indices_batch(obs[None, :]).tolist() == [expect]
+    lo, hi = np.array(ranges).T
+    clipped = ((obs < lo) | (obs > hi)).astype(int)
+    assert fast.clip_counts.tolist() == (2 * clipped).tolist()  # indices and indices_batch each counted it
+    assert rev.clip_counts.tolist() == clipped[::-1].tolist()
+
+
+@given(
+    st.lists(_coord, min_size=3, max_size=3),
+    st.integers(0, 2),
+    st.sampled_from([None, 512]),
+    st.integers(1, 8),
+)
+def test_general_path_integer_inputs_match_reference(obs, k, memory, n):
+    """Integer inputs (which take the general path) pick a tile by their value, beside clipped continuous ones."""
+    groups = [((0, 1, 2, 3), n, 4), ((3, 0), n + 1, 3), ((2,), 2, 1)]
+    tc = TileCoder(_RANGES, [Tiling(*g) for g in groups], integer_inputs={3: 3}, memory_size=memory, hash_seed=7)
+    assert not tc.dense_layout
+    x = np.array([*obs, float(k)])
+    assert tc.indices(x).tolist() == _reference(_RANGES, groups, x, integer={3: 3}, memory=memory, seed=7)
+
+
+def test_dense_layout_only_for_all_inputs_in_order():
+    assert pilarski2011().dense_layout
+    assert not vasan().dense_layout  # an integer input
+    assert not TileCoder([(0, 1)] * 3, [Tiling((0, 1, 2), 4, 2), Tiling((0, 1), 4, 2)]).dense_layout
+    assert not TileCoder([(0, 1)] * 2, [Tiling((1, 0), 4, 2)]).dense_layout
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_unrolled_and_general_path_name_the_same_bad_input(bad):
+    """A non-finite input is reported by number on either path, and nothing is written or counted."""
+    fast = TileCoder(_RANGES, [Tiling((0, 1, 2, 3), 4, 3)])
+    rev = TileCoder(_RANGES[::-1], [Tiling((3, 2, 1, 0), 4, 3)])
+    for tc, j in ((fast, 2), (rev, 1)):
+        obs = np.array([9.0, 0.1, 0.2, -9.0])
+        obs[j] = bad
+        out = np.full(tc.n_active, -7, dtype=np.int64)
+        with pytest.raises(ValueError, match=f"input {j} is not finite"):
+            tc.indices(obs, out=out)
+        assert (out == -7).all() and tc.clip_counts.sum() == 0

@@ -27,6 +27,7 @@ from .. import __version__
 from ..features import TileCoder
 from ..learn import GVF, ActorCritic, Horde, TDLambda
 from .baselines import DenseActorCritic
+from .baselines_minimal import MinimalActorCritic
 from .presets.pilarski2011 import AC2011Params, coder_2011, learner_2011
 
 __all__ = ["Figure", "run_benchmarks", "smooth_stream", "pilarski2011_tiles", "pilarski2011_learner"]
@@ -46,12 +47,19 @@ class Figure:
     baseline: dict[str, Any] | None = None
     ratio: float | None = None
     details: dict[str, Any] = field(default_factory=dict)
+    #: the median over a second baseline's (``ac2011_run``: the minimal hand-written loop), and its target
+    ratio_minimal: float | None = None
+    ratio_minimal_target: float | None = None
 
     @property
     def passed(self) -> bool | None:
-        if self.target is None:
-            return None
-        return self.median >= self.target if self.higher_is_better else self.median <= self.target
+        """Whether the median meets its target and, where set, the minimal-loop ratio its own (None: no target)."""
+        checks = []
+        if self.target is not None:
+            checks.append(self.median >= self.target if self.higher_is_better else self.median <= self.target)
+        if self.ratio_minimal_target is not None and self.ratio_minimal is not None:
+            checks.append(self.ratio_minimal >= self.ratio_minimal_target)
+        return all(checks) if checks else None
 
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)
@@ -102,6 +110,11 @@ def _dense_2011(tiles: TileCoder, O: np.ndarray) -> DenseActorCritic:
     )
     dense.start(O[0])
     return dense
+
+
+def _replay_rate(learner: ActorCritic | MinimalActorCritic, O: np.ndarray, R: np.ndarray) -> float:
+    """Steps per second of ``learner.run(O, R)`` (the caller drops the learner, so one matrix is alive at a time)."""
+    return _rate(lambda: len(learner.run(O, R)))
 
 
 def _dense_rate(dense: DenseActorCritic, O: np.ndarray, R: np.ndarray, steps: int) -> float:
@@ -165,20 +178,29 @@ def bench_ac_step(repeats: int, steps: int, baseline_steps: int) -> Figure:
 def bench_ac_run(repeats: int, steps: int, baseline_steps: int, prefault: bool = True) -> Figure:
     """Compiled whole-recording replay. ``prefault=True`` is the configuration for offline
     throughput (weights on touched huge pages); ``False`` (the default for learners) adds
-    the first-touch page faults of a fresh learner to the figure."""
+    the first-touch page faults of a fresh learner to the figure. With ``prefault``, the minimal
+    hand-written loop (:class:`MinimalActorCritic`, same configuration, its memory written at construction
+    too) replays the stream after each of ours: ``ratio_minimal`` (target 0.9) is our median over its."""
     tiles = pilarski2011_tiles()
     O = smooth_stream(steps)
     R = _goal_reward(O)
     pilarski2011_learner(tiles).run(O[:10], R[:10])  # compile
+    if prefault:
+        MinimalActorCritic.like(pilarski2011_learner(tiles)).run(O[:10], R[:10])
     dense = _dense_2011(tiles, O)
-    ours, base = [], []
+    ours, base, minimal = [], [], []
     for r in range(repeats):
-        ac = pilarski2011_learner(tiles, seed=r, prefault=prefault)
-        ours.append(_rate(lambda: len(ac.run(O, R))))
-
+        ours.append(_replay_rate(pilarski2011_learner(tiles, seed=r, prefault=prefault), O, R))
+        if prefault:
+            minimal.append(_replay_rate(MinimalActorCritic.like(pilarski2011_learner(tiles, seed=r)), O, R))
         base.append(_dense_rate(dense, O, R, baseline_steps))
     med, lo, hi = _summary(ours)
     bmed = float(np.median(base))
+    extra: dict[str, Any] = {}
+    if minimal:
+        mm = dict(zip(("median", "min", "max"), _summary(minimal), strict=True))
+        extra = {"minimal": {"name": "minimal numba loop (baselines_minimal)", **mm},
+                 "ratio_minimal_paired_median": float(np.median(np.array(ours) / np.array(minimal)))}
     return Figure(
         "ac2011_run" if prefault else "ac2011_run_fresh_lazy",
         "steps/s",
@@ -188,7 +210,14 @@ def bench_ac_run(repeats: int, steps: int, baseline_steps: int, prefault: bool =
         target=300_000 if prefault else None,
         baseline={"name": "dense numpy Algorithm 1 (same configuration)", "median": bmed},
         ratio=med / bmed,
-        details={"api": "ActorCritic.run(observations, rewards)", "prefault": prefault, "steps_per_repeat": steps},
+        details={
+            "api": "ActorCritic.run(observations, rewards)",
+            "prefault": prefault,
+            "steps_per_repeat": steps,
+            **extra,
+        },
+        ratio_minimal=med / extra["minimal"]["median"] if extra else None,
+        ratio_minimal_target=0.9 if extra else None,
     )
 
 
@@ -448,6 +477,8 @@ def report(figures: list[Figure]) -> str:
         tgt = "" if f.target is None else f"{'>=' if f.higher_is_better else '<='}{f.target:,.4g}"
         ok = {True: "yes", False: "NO", None: "-"}[f.passed]
         ratio = "" if f.ratio is None else f"x{f.ratio:,.0f}"
+        if f.ratio_minimal is not None:
+            ratio += f", minimal loop x{f.ratio_minimal:.2f} (>= {f.ratio_minimal_target:g})"
         rows.append(f"{f.name:28s} {f.median:14,.4g} {f.min:14,.4g} {f.max:14,.4g} {tgt:>14s}  {ok:4s} {ratio}")
     return "\n".join(rows)
 

@@ -18,7 +18,9 @@ observation is valid.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
@@ -48,6 +50,61 @@ def hash_tile(seed, tiling, flat, memory):
     return np.int64(h % np.uint64(memory))
 
 
+@intrinsic
+def _load(typingctx, arr, like):
+    """``(arr[0], ..., arr[n - 1])`` as a tuple, ``n = len(like)``: values kept in registers. ``arr`` is a 1-D
+    C-contiguous float array with at least n entries (not checked)."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 1 and arr.layout == "C" and isinstance(like, types.BaseTuple)):
+        return None
+    n = len(like)
+    sig = types.UniTuple(arr.dtype, n)(arr, like)
+
+    def codegen(context, builder, sig, args):
+        ary = context.make_array(sig.args[0])(context, builder, value=args[0])
+        vals = [builder.load(cgutils.gep_inbounds(builder, ary.data, i)) for i in range(n)]
+        return context.make_tuple(builder, sig.return_type, vals)
+
+    return sig, codegen
+
+@njit(cache=True, inline="always")
+def tile_code_dense(obs, lo, inv_span, t_res, t_shift, t_stride, t_base, memory, bias_index, seed, u,
+                    clip_counts, axes, out):
+    """:func:`tile_code` for a coder whose every tiling covers the continuous inputs ``0 .. d-1`` in order,
+    ``d = len(axes)`` (a compile-time constant): the same arithmetic and status codes, without the per-axis
+    lookups of the input number and of its kind (which LLVM vectorised into gathers)."""
+    d = len(axes)  # obs has d entries (every caller checks its shape)
+    for j in range(d):
+        if not np.isfinite(obs[j]):
+            return -(j + 1)
+    for j in range(d):
+        x = (obs[j] - lo[j]) * inv_span[j]
+        if x < 0.0:
+            x = 0.0
+            clip_counts[j] += 1
+        elif x > 1.0:
+            x = 1.0
+            clip_counts[j] += 1
+        u[j] = x
+    uu = _load(u, axes)  # in registers: array entries would be reloaded after every store to out
+    n_tilings = t_res.shape[0]
+    for t in range(n_tilings):
+        res = t_res[t]
+        fres = np.float64(res)
+        flat = np.int64(0)
+        for a in range(d):
+            c = np.int64(uu[a] * fres + t_shift[t, a])
+            if c >= res:
+                c = res - 1
+            flat += c * t_stride[t, a]
+        if memory > 0:
+            out[t] = hash_tile(seed, t, flat, memory)
+        else:
+            out[t] = t_base[t] + flat
+    if bias_index >= 0:
+        out[n_tilings] = bias_index
+    return 0
+
+
 @njit(cache=True, inline="always")
 def tile_code(
     obs,
@@ -65,6 +122,7 @@ def tile_code(
     seed,
     u,
     clip_counts,
+    axes,
     out,
 ):
     """Write the active feature indices of ``obs`` into ``out``.
@@ -80,8 +138,14 @@ def tile_code(
     memory : hashed memory size, or 0 for no hashing.
     bias_index : index of the always-active unit, or -1 for none.
     u : float64[d] scratch. clip_counts : int64[d] incremented per clipped input.
+    axes : a tuple: ``(0,) * d`` when every tiling covers inputs ``0 .. d-1`` in order and no input is an
+        integer (:func:`tile_code_dense` then does the work, unrolled over the d inputs), else ``()``.
+        Its length is a compile-time constant, so numba compiles the path for it alone.
     out : int64[T + (bias_index >= 0)] receives the indices.
     """
+    if len(axes) > 0:
+        return tile_code_dense(obs, lo, inv_span, t_res, t_shift, t_stride, t_base, memory, bias_index, seed,
+                               u, clip_counts, axes, out)
     d = obs.shape[0]
     # 1. validate everything before writing anything
     for j in range(d):
@@ -148,6 +212,7 @@ def tile_code_batch(
     seed,
     u,
     clip_counts,
+    axes,
     out,
 ):
     """Row-by-row :func:`tile_code` over ``X[T, d]`` into ``out[T, m]``.
@@ -158,7 +223,7 @@ def tile_code_batch(
     for i in range(X.shape[0]):
         s = tile_code(
             X[i], lo, inv_span, n_values, t_inputs, t_ndim, t_res, t_shift,
-            t_stride, t_base, memory, bias_index, seed, u, clip_counts, out[i],
+            t_stride, t_base, memory, bias_index, seed, u, clip_counts, axes, out[i],
         )
         if s != 0:
             return i, s

@@ -105,6 +105,9 @@ class TileCoder:
         Number of active features per observation (``m``).
     clip_counts : ndarray of int64, shape (n_inputs,)
         How many times each input was clipped into its range.
+    dense_layout : bool
+        Every tiling covers all inputs in order and none is an integer input: the compiled coder then
+        takes its unrolled path (the same indices, faster).
 
     Examples
     --------
@@ -206,6 +209,10 @@ class TileCoder:
         self.bias_index = n_tiles if self.bias else -1
         self.clip_counts = np.zeros(d, dtype=np.int64)
         self._u = np.zeros(d, dtype=np.float64)
+        # every tiling over all inputs in order, none an integer: the kernel's unrolled path (see _kernels.tile_code)
+        dense = not integer_inputs and all(g.inputs == tuple(range(d)) for g in tilings)
+        self.dense_layout = dense
+        axes = (np.int64(0),) * d if dense else ()
         # the argument tuple shared with every compiled caller
         self.kernel_args = (
             rng[:, 0].copy(),
@@ -222,6 +229,7 @@ class TileCoder:
             np.int64(self.hash_seed),
             self._u,
             self.clip_counts,
+            axes,
         )
 
     # ------------------------------------------------------------------ API
@@ -275,6 +283,21 @@ class TileCoder:
         j = -status - d - 1
         return ValueError(
             f"integer input {j}{where} must be an integer in [0, {self.integer_inputs.get(j)}), got {obs[j]!r}"
+        )
+
+    def miniature(self) -> TileCoder:
+        """A coder of the same kind with a handful of features: the same inputs, ranges, integer inputs, bias,
+        offsets and hashing, each tiling group cut to one tiling at resolution 2 (hashed into at most 64
+        tiles). Its :attr:`kernel_args` have this coder's types, so a tiny learner built on it compiles every
+        kernel this coder's learners run: a live session warms up on it before its clock starts."""
+        return TileCoder(
+            self.ranges,
+            [Tiling(g.inputs, 2, 1) for g in self.tilings],
+            integer_inputs=self.integer_inputs,
+            memory_size=None if self.memory_size is None else min(self.memory_size, 64),
+            bias=self.bias,
+            offsets=self.offsets,
+            hash_seed=self.hash_seed,
         )
 
     def config(self) -> dict:

@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit, types
+from numba.core import cgutils
 from numba.experimental import structref
+from numba.extending import intrinsic
 
 from ..features._kernels import tile_code
 from . import traces as tr
@@ -42,9 +44,11 @@ def _indices_ok(x, n):
 
 @njit(cache=True, inline="always")
 def _dot_col(W, x, k):
+    """``W[x, k].sum()`` for valid indices ``x`` (the callers check them: as unsigned indices they are not tested
+    for wraparound)."""
     acc = 0.0
     for s in range(x.shape[0]):
-        acc += W[x[s], k]
+        acc += W[np.uint64(x[s]), k]
     return acc
 
 
@@ -189,16 +193,40 @@ SIGMA_2013 = 1  # [(a - mu)^2 - sigma^2] x
 # compiles calls with more than 30 arguments as *args calls, which numba can
 # neither inline nor make cheap. So an ActorCritic's arrays and constants
 # live in one StructRef (``ACArgs``, built by ActorCritic._bind), and the
-# kernels take it as one argument.
+# kernels take it as one argument. Its array fields are unowned views (no
+# reference to their memory, see _unowned) and the field ``owner`` holds the
+# arrays themselves: every read of a field in a step would otherwise cost an
+# atomic increment and decrement of a reference count (ac_run spent ~14% of
+# its time in NRT_incref/NRT_decref, measured with perf). A field read out of
+# compiled code into Python would be a dangling view, so ACArgs has no Python
+# attribute accessors, and none may be added for its array fields.
 AC_ARG_NAMES = (
     # tile coder (TileCoder.kernel_args, in order)
     "lo", "inv_span", "n_values", "t_inputs", "t_ndim", "t_res", "t_shift", "t_stride", "t_base",
-    "memory", "bias_index", "seed", "u", "clip_counts",
+    "memory", "bias_index", "seed", "u", "clip_counts", "axes",
     # learner
     "W", "x", "xn", "mu", "sigma", "a_raw", "a_out", "a_low", "a_high", "istate", "fstate", "rng",
     "idx", "val", "scale", "n_arr", "pos", "decays", "alphas", "kinds", "scales", "ad", "cols",
     "gamma", "log_sigma_c", "sigma_min", "hold_steps", "mean_mode", "sigma_mode", "threshold",
 )
+#: the fields of an ACArgs: the arguments above (their arrays as unowned views) and ``owner``, the arrays
+AC_FIELDS = (*AC_ARG_NAMES, "owner")
+
+
+@intrinsic
+def _unowned(typingctx, arr):
+    """A view of ``arr`` without a reference to its memory (a null meminfo), so that using it costs no
+    reference counting: the caller keeps ``arr`` alive as long as the view is used."""
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context, builder, sig, args):
+        out = context.make_array(sig.return_type)(context, builder, value=args[0])
+        out.meminfo = cgutils.get_null_value(out.meminfo.type)
+        out.parent = cgutils.get_null_value(out.parent.type)
+        return out._getvalue()
+
+    return arr(arr), codegen
 
 
 @structref.register
@@ -208,27 +236,33 @@ class ACArgsType(types.StructRef):
 
 
 class ACArgs(structref.StructRefProxy):
-    """Opaque holder of an ActorCritic's kernel arguments (see AC_ARG_NAMES)."""
+    """Opaque holder of an ActorCritic's kernel arguments (see AC_ARG_NAMES): unowned views of its arrays and,
+    in ``owner``, the arrays, kept alive as long as it is."""
 
 
-structref.define_proxy(ACArgs, ACArgsType, list(AC_ARG_NAMES))
+structref.define_proxy(ACArgs, ACArgsType, list(AC_FIELDS))
 
 
 @njit(cache=True)
 def make_ac_args(
     lo, inv_span, n_values, t_inputs, t_ndim, t_res, t_shift, t_stride, t_base, memory,
-    bias_index, seed, u, clip_counts, W, x, xn, mu, sigma, a_raw, a_out, a_low, a_high, istate,
+    bias_index, seed, u, clip_counts, axes, W, x, xn, mu, sigma, a_raw, a_out, a_low, a_high, istate,
     fstate, rng, idx, val, scale, n_arr, pos, decays, alphas, kinds, scales, ad, cols, gamma,
     log_sigma_c, sigma_min, hold_steps, mean_mode, sigma_mode, threshold,
 ):
     """Build an :class:`ACArgs` in compiled, cached code (constructing the proxy
     from Python would compile its constructor in every process: ~20 MB and a
     second of LLVM work)."""
+    u_ = _unowned
     return ACArgs(
-        lo, inv_span, n_values, t_inputs, t_ndim, t_res, t_shift, t_stride, t_base, memory,
-        bias_index, seed, u, clip_counts, W, x, xn, mu, sigma, a_raw, a_out, a_low, a_high,
-        istate, fstate, rng, idx, val, scale, n_arr, pos, decays, alphas, kinds, scales, ad,
-        cols, gamma, log_sigma_c, sigma_min, hold_steps, mean_mode, sigma_mode, threshold,
+        u_(lo), u_(inv_span), u_(n_values), u_(t_inputs), u_(t_ndim), u_(t_res), u_(t_shift), u_(t_stride),
+        u_(t_base), memory, bias_index, seed, u_(u), u_(clip_counts), axes, u_(W), u_(x), u_(xn), u_(mu), u_(sigma),
+        u_(a_raw), u_(a_out), u_(a_low), u_(a_high), u_(istate), u_(fstate), u_(rng), u_(idx), u_(val),
+        u_(scale), u_(n_arr), u_(pos), u_(decays), u_(alphas), kinds, u_(scales), u_(ad), u_(cols), gamma,
+        log_sigma_c, sigma_min, hold_steps, mean_mode, sigma_mode, threshold,
+        (lo, inv_span, n_values, t_inputs, t_ndim, t_res, t_shift, t_stride, t_base, u, clip_counts, W, x, xn,
+         mu, sigma, a_raw, a_out, a_low, a_high, istate, fstate, rng, idx, val, scale, n_arr, pos, decays,
+         alphas, scales, ad, cols),
     )
 
 
@@ -266,9 +300,12 @@ def ac_step(obs, reward, learn, greedy, p):
     if learn and p.istate[1] != 0 and p.n_arr[0] + xn.shape[0] > p.idx.shape[0]:
         return NEED_GROW  # before anything is written, so the retry repeats nothing
     s = tile_code(obs, p.lo, p.inv_span, p.n_values, p.t_inputs, p.t_ndim, p.t_res, p.t_shift,
-                  p.t_stride, p.t_base, p.memory, p.bias_index, p.seed, p.u, p.clip_counts, xn)
+                  p.t_stride, p.t_base, p.memory, p.bias_index, p.seed, p.u, p.clip_counts, p.axes, xn)
     if s != 0:
         return s
+    pos = p.pos
+    for s_ in range(xn.shape[0]):  # the trace rows of xn are looked up next step: fetch them meanwhile
+        tr.prefetch_row(pos, xn[s_])
     W = p.W
     x = p.x
     mu = p.mu
@@ -301,21 +338,23 @@ def ac_step(obs, reward, learn, greedy, p):
             alphas = p.alphas
             for k in range(W.shape[1]):
                 ad[k] = alphas[k] * delta
-            tr.step_apply(p.idx, p.val, p.scale, p.n_arr, p.pos, x, p.decays, scales, p.kinds, W,
-                          p.cols, ad, p.threshold)
+            tr.step_apply_into(p.idx, p.val, p.scale, p.n_arr, p.pos, x, p.decays, scales, p.kinds, W,
+                               p.cols, ad, p.threshold, scales, ad)
     for s_ in range(m):
         x[s_] = xn[s_]
-    # policy (and critic value) at the new state, in one pass over its features
-    v = 0.0
+    # policy (and critic value) at the new state, in one pass over its features, the sums in registers
+    init = p.scales  # scratch: the sums' starting values [0, 0, log sigma_c, 0, log sigma_c, ...]
+    init[0] = 0.0
     for i in range(A):
-        mu[i] = 0.0
-        sigma[i] = p.log_sigma_c
+        init[1 + 2 * i] = 0.0
+        init[2 + 2 * i] = p.log_sigma_c
+    acc = tr.load_tuple(init, p.kinds)  # the sums in registers (one per column of W)
     for s_ in range(m):
-        f = x[s_]
-        v += W[f, 0]
-        for i in range(A):
-            mu[i] += W[f, 1 + 2 * i]
-            sigma[i] += W[f, 2 + 2 * i]
+        acc = tr.add_row(acc, W, x[s_])
+    v = acc[0]
+    for i in range(A):
+        mu[i] = acc[1 + 2 * i]
+        sigma[i] = acc[2 + 2 * i]
     fstate[0] = v
     fstate[1] = delta
     if not np.isfinite(v):
@@ -361,6 +400,7 @@ def ac_run(O, R, learn, greedy, A_out, p):
     Writes the clipped actions into ``A_out[t]``. Returns ``(t, status)``:
     t = -1 on success, else the first row that failed (rows before it done).
     """
+    O = _unowned(O)  # the row views O[t] then cost no reference counting
     a_out = p.a_out
     for t in range(O.shape[0]):
         s = ac_step(O[t], R[t], learn, greedy, p)

@@ -403,6 +403,13 @@ class ActorCritic(Learner):
             "prefault": self.prefault,
         }
 
+    def miniature(self) -> ActorCritic:
+        """A learner of the same kinds (actions, traces, updates, bounds, and its coder's
+        :meth:`~myolearn.features.TileCoder.miniature`) with a handful of features: a step of it compiles
+        (or loads) every kernel a step of this learner runs, as a live session's warm-up does before its
+        clock starts."""
+        return type(self).from_params({**self.params(), "tiles": self.tiles.miniature(), "prefault": False})
+
     @classmethod
     def from_params(cls, params: Mapping[str, Any]) -> ActorCritic:
         p = dict(params)

@@ -30,7 +30,10 @@ number of features: only ``pos`` has the feature vector's length (int32).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from ._memory import lazy_zeros
 
@@ -275,6 +278,98 @@ class SparseTrace:
         self.n[0] = n
 
 
+@intrinsic
+def load_tuple(typingctx, arr, like):
+    """``(arr[0], ..., arr[n - 1])`` as a tuple, ``n = len(like)`` (a tuple): values a compiled loop keeps in
+    registers, where array entries would be reloaded after every store to another array. ``arr`` is 1-D and
+    contiguous with at least n entries (not checked)."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 1 and arr.layout == "C"
+            and isinstance(like, types.BaseTuple)):
+        return None
+    n = len(like)
+    sig = types.UniTuple(arr.dtype, n)(arr, like)
+
+    def codegen(context, builder, sig, args):
+        ary = context.make_array(sig.args[0])(context, builder, value=args[0])
+        vals = [builder.load(cgutils.gep_inbounds(builder, ary.data, i)) for i in range(n)]
+        return context.make_tuple(builder, sig.return_type, vals)
+
+    return sig, codegen
+
+
+@intrinsic
+def load_row(typingctx, arr, i, like):
+    """``(arr[i, 0], ..., arr[i, n - 1])`` as a tuple, ``n = len(like)`` (a tuple), for a C-contiguous 2-D ``arr``
+    with at least n columns and a row ``i`` (0 <= i < arr.shape[0], not checked): a row a loop keeps in
+    registers (array entries would be reloaded after every store to another array)."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 2 and arr.layout == "C" and isinstance(i, types.Integer)
+            and isinstance(like, types.BaseTuple)):
+        return None
+    n = len(like)
+    sig = types.UniTuple(arr.dtype, n)(arr, i, like)
+
+    def codegen(context, builder, sig, args):
+        ary = context.make_array(sig.args[0])(context, builder, value=args[0])
+        ncols = builder.extract_value(ary.shape, 1)
+        row = context.cast(builder, args[1], sig.args[1], types.intp)
+        base = builder.mul(row, ncols)
+        ptrs = [cgutils.gep_inbounds(builder, ary.data, builder.add(base, context.get_constant(types.intp, k)))
+                for k in range(n)]
+        vals = [builder.load(q) for q in ptrs]
+        return context.make_tuple(builder, sig.return_type, vals)
+
+    return sig, codegen
+
+
+@intrinsic
+def prefetch_row(typingctx, W, f):
+    """Hint the CPU to fetch row ``f`` of the C-contiguous 2-D ``W`` (entry ``f`` of a 1-D one) into cache: no
+    effect on results, and ``f`` need not be valid (a prefetch never faults)."""
+    if not (isinstance(W, types.Array) and W.ndim in (1, 2) and W.layout == "C" and isinstance(f, types.Integer)):
+        return None
+    sig = types.void(W, f)
+
+    def codegen(context, builder, sig, args):
+        ary = context.make_array(sig.args[0])(context, builder, value=args[0])
+        row = context.cast(builder, args[1], sig.args[1], types.intp)
+        if sig.args[0].ndim == 2:
+            row = builder.mul(row, builder.extract_value(ary.shape, 1))
+        ptr = builder.gep(ary.data, [row])
+        i8p = ir.IntType(8).as_pointer()
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, ir.IntType(32),
+                                            ir.IntType(32), ir.IntType(32)]), "llvm.prefetch.p0i8")
+        i32 = ir.IntType(32)
+        builder.call(fn, [builder.bitcast(ptr, i8p), i32(1), i32(3), i32(1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def add_row(typingctx, acc, W, f):
+    """``(acc[0] + W[f, 0], ..., acc[n - 1] + W[f, n - 1])`` for a tuple ``acc`` of n floats and a C-contiguous
+    2-D ``W`` with at least n columns and a row ``f`` (0 <= f < W.shape[0], not checked)."""
+    if not (isinstance(acc, types.UniTuple) and isinstance(W, types.Array) and W.ndim == 2 and W.layout == "C"
+            and isinstance(f, types.Integer)):
+        return None
+    n = acc.count
+    sig = acc(acc, W, f)
+
+    def codegen(context, builder, sig, args):
+        tup, arr, row = args
+        ary = context.make_array(sig.args[1])(context, builder, value=arr)
+        ncols = builder.extract_value(ary.shape, 1)
+        row = context.cast(builder, row, sig.args[2], types.intp)
+        base = builder.mul(row, ncols)
+        out = []
+        for i in range(n):
+            ptr = cgutils.gep_inbounds(builder, ary.data, builder.add(base, context.get_constant(types.intp, i)))
+            out.append(builder.fadd(builder.extract_value(tup, i), builder.load(ptr)))
+        return context.make_tuple(builder, sig.return_type, out)
+
+    return sig, codegen
+
+
 @njit(cache=True, inline="always")
 def step_apply(idx, val, scale, n_arr, pos, x, decays, scales, kinds, W, group, ad, threshold):
     """One trace step and weight update, with lazily applied decay.
@@ -288,10 +383,20 @@ def step_apply(idx, val, scale, n_arr, pos, x, decays, scales, kinds, W, group, 
     use (the last row takes the dropped row's place). When W has as many
     columns as the trace, ``group[c] == c`` is assumed (callers number groups
     by first member). The caller guarantees
-    room for ``len(x)`` new rows. ``kinds`` is a tuple (one trace kind per
+    room for ``len(x)`` new rows and that every index in ``x`` is a valid feature (0 <= x < len(pos): they are
+    used unchecked, as unsigned indices). ``kinds`` is a tuple (one trace kind per
     column, ``len(kinds) == val.shape[1]``) so that numba compiles one
     version per number of columns, with its short loops unrolled.
     """
+    step_apply_into(idx, val, scale, n_arr, pos, x, decays, scales, kinds, W, group, ad, threshold,
+                    np.empty(len(kinds)), np.empty(W.shape[1]))
+
+
+@njit(cache=True, inline="always")
+def step_apply_into(idx, val, scale, n_arr, pos, x, decays, scales, kinds, W, group, ad, threshold, inc, coef):
+    """:func:`step_apply` with its scratch given: ``inc`` (at least ``len(kinds)``) and ``coef`` (at least
+    ``W.shape[1]``), overwritten; either may be the same array as ``scales`` or ``ad`` respectively (each
+    entry is read before it is written)."""
     n = n_arr[0]
     Kt = len(kinds)  # a tuple: its length is a compile-time constant, so these loops unroll
     G = W.shape[1]
@@ -307,12 +412,12 @@ def step_apply(idx, val, scale, n_arr, pos, x, decays, scales, kinds, W, group, 
                 for i in range(n):
                     val[i, k] *= sk
                 scale[k] = 1.0
-    inc = np.empty(Kt)  # the added amount in the units of val
-    for k in range(Kt):
+    for k in range(Kt):  # the added amount in the units of val
         inc[k] = scales[k] / scale[k]
+    ic = load_tuple(inc, kinds)  # in registers (array entries would be reloaded after each store to val)
     m = x.shape[0]
     for s in range(m):  # the row lookup of add(), written out: as a shared inline helper it measured 1.5-1.8x slower
-        f = x[s]
+        f = np.uint64(x[s])  # valid indices (the caller checks them): unsigned, so not tested for wraparound
         p = pos[f] - 1
         if p < 0:
             p = n
@@ -321,8 +426,9 @@ def step_apply(idx, val, scale, n_arr, pos, x, decays, scales, kinds, W, group, 
                 val[p, k] = 0.0
             pos[f] = p + 1
             n += 1
+        up = np.uint64(p)
         for k in range(Kt):
-            val[p, k] += inc[k]
+            val[up, k] += ic[k]
     for k in range(Kt):
         if kinds[k] == REPLACING:  # e <- min(1, e), i.e. val <= 1 / scale
             cap = 1.0 / scale[k]
@@ -330,36 +436,37 @@ def step_apply(idx, val, scale, n_arr, pos, x, decays, scales, kinds, W, group, 
                 p = pos[x[s]] - 1
                 if val[p, k] > cap:
                     val[p, k] = cap
-    coef = np.empty(G)
     for c in range(G):
         coef[c] = ad[c] * scale[c if G == Kt else group[c]]
-    if Kt == 1:
-        for i in range(n):
-            f = idx[i]
-            v = val[i, 0]
+    cf = load_tuple(coef if G == Kt else scale, kinds)  # coef (when it has Kt entries) and scale, in registers
+    sc = load_tuple(scale, kinds)
+    # one pass: the weight update along each row, then the row is dropped if it is below the threshold in every
+    # column (the last row takes its place and is handled next)
+    i = 0
+    while i < n:
+        f = idx[i]
+        if i + 16 < n:
+            prefetch_row(W, idx[i + 16])
+        e = load_row(val, i, kinds)  # the row in registers, for the update and the threshold test
+        if Kt == 1:
             for c in range(G):
-                W[f, c] += coef[c] * v
-    elif G == Kt:
-        for i in range(n):
-            f = idx[i]
+                W[f, c] += coef[c] * e[0]
+        elif G == Kt:
+            uf = np.uint64(f)  # a valid row: unsigned, so the index is not tested for wraparound
             for c in range(Kt):
-                W[f, c] += coef[c] * val[i, c]
-    else:
-        for i in range(n):
-            f = idx[i]
+                W[uf, c] += cf[c] * e[c]
+        else:
             for c in range(G):
                 W[f, c] += coef[c] * val[i, group[c]]
-    i = 0
-    while i < n:  # drop rows below the threshold in every column (swap with the last row)
         keep = False
         for k in range(Kt):
-            if abs(val[i, k]) * scale[k] >= threshold:
+            if abs(e[k]) * sc[k] >= threshold:
                 keep = True
                 break
         if keep:
             i += 1
             continue
-        pos[idx[i]] = 0
+        pos[f] = 0
         n -= 1
         if i < n:
             f = idx[n]
