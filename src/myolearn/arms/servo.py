@@ -131,6 +131,13 @@ class ServoModel:
         self.velocity = np.zeros(self.n_joints)
         self._queue[:] = 0.0
 
+    def warm_up(self) -> None:
+        """Compile (or load) the servo step before a clock starts: one step on copies, the state untouched."""
+        servo_step(
+            self._queue.copy(), self._head, self.lag_steps, np.zeros(self.n_joints), self.position.copy(),
+            self.velocity.copy(), self.k, self.vmax, self.low, self.high, self.dt,
+        )  # fmt: skip
+
     def step(self, command: Sequence[float]) -> np.ndarray:
         """Advance one ``dt`` under velocity ``command`` (rad/s); returns the new positions.
 

@@ -293,26 +293,18 @@ class WristController2013(Controller):
         self._emg = streams["/source/emg"].labels.index("ch12"), streams["/source/emg"].labels.index("ch34")
 
     def warm_up(self) -> None:
-        """Compile the kernels (a tiny Horde and actor-critic of the same kinds) before the clock starts."""
-        c = TileCoder([(0.0, 1.0)], [Tiling((0,), 2, 1)])
+        """Compile the kernels (a tiny Horde and actor-critic of the same kinds, on miniatures of their coders:
+        :meth:`~myolearn.features.TileCoder.miniature`) before the clock starts."""
+        c = self.predictions.coder.miniature()
         h = Horde(c.n_features, [GVF("w", 0.5, 0.5, 0.1)])
-        x = c.indices(np.zeros(1))
+        x = c.indices(np.zeros(c.n_inputs))
         h.update(x, np.zeros(1), x)
         h.predict(x)
         if self.ac is not None:
-            w = ActorCritic(
-                c,
-                1,
-                alpha_v=0.1,
-                alpha_mu=0.1,
-                gamma=0.5,
-                lambda_v=0.5,
-                lambda_w=0.5,
-                critic_trace="replacing",
-                sigma_update="pilarski2013",
-            )
-            w.start(np.zeros(1))
-            w.step(0.0, np.zeros(1))
+            w = self.ac.miniature()
+            obs = np.zeros(w.tiles.n_inputs)
+            w.start(obs)
+            w.step(0.0, obs)
 
     def _observe(self, values: Mapping[str, Any], arm) -> np.ndarray:
         P = self.predictions.normalized

@@ -122,6 +122,10 @@ class SimulatedArm(Arm):
         """Zero velocity on every joint (one step)."""
         self.command(np.zeros(len(self.joints)), self.native_unit)
 
+    def warm_up(self) -> None:
+        """The compiled servo step loaded before the clock starts (the simulated state untouched)."""
+        self.sim.servo.warm_up()
+
     def close(self) -> None:
         self.stop()
 

@@ -181,24 +181,12 @@ class ActorCriticController(Controller):
         return {"actor_critic": self.ac}
 
     def warm_up(self) -> None:
-        """Load the compiled kernels (a tiny actor-critic of the same kinds) before the clock starts."""
-        from ...features import Tiling
-
-        a = self.ac
-        w = ActorCritic(
-            TileCoder([(0.0, 1.0)], [Tiling((0,), 2, 1)]),
-            1,
-            alpha_v=0.1,
-            alpha_mu=0.1,
-            gamma=0.5,
-            lambda_v=0.5,
-            lambda_w=0.5,
-            critic_trace=a.critic_trace,
-            mean_update=a.mean_update,
-            sigma_update=a.sigma_update,
-        )
-        w.start(np.zeros(1))
-        w.step(0.0, np.zeros(1))
+        """Load the compiled kernels (a step of :meth:`~myolearn.learn.ActorCritic.miniature`: a tiny
+        actor-critic of the same kinds) before the clock starts."""
+        w = self.ac.miniature()
+        obs = np.zeros(w.tiles.n_inputs)
+        w.start(obs)
+        w.step(0.0, obs)
 
     def bind(self, arm_joints: Sequence[str], streams: Mapping[str, StreamSpec]) -> None:
         self.observation.bind(streams)

@@ -177,9 +177,10 @@ class Session:
     def run(self) -> SessionResult:
         """Run until the duration, a stop, the end of the recording, the watchdog or a fault."""
         self._bind()
-        warm = getattr(self.controller, "warm_up", None)
-        if warm is not None:
-            warm()  # compiled kernels loaded before the clock starts
+        for part in self.parts.values():  # compiled kernels loaded before the clock starts
+            warm = getattr(part, "warm_up", None)
+            if warm is not None:
+                warm()
         opts = dict(self.loop_options)
         stall = opts.pop("stall_timeout", 0.5)
         # the watchdog counts periods of the session's rate: the same wall time whatever the speed
