@@ -22,6 +22,7 @@ from myolearn.experiments.pilarski2013 import (
     prediction_coder,
     predictions,
     run_2013,
+    run_controllers,
     user_stream,
 )
 from myolearn.experiments.presets import PRESETS
@@ -47,7 +48,13 @@ def test_protocol_steps():
     rep = EXPERIMENTS["pilarski2013"].replication
     cfg = Config2013()
     assert round(cfg.prelearning_min * 60 * cfg.rate) == 3060 and round(cfg.learning_min * 60 * cfg.rate) == 37800
-    assert rep.work(cfg) == 4 * (3060 + 37800)  # the progress bar counts the simulated user's steps
+    # the progress bar counts the simulated users' steps: 4 trials x 5 controllers, each its own user (the 16
+    # offline logs are the four learning controllers' sessions of each trial: no more users)
+    assert rep.work(cfg) == 4 * 5 * (3060 + 37800)
+    assert rep.work(cfg.with_updates(users="paired", logs_per_trial=1)) == 4 * (3060 + 37800)
+    # paired with the 16 logs: each trial's user, then 3 new users a trial for the offline study
+    assert rep.work(cfg.with_updates(users="paired")) == 16 * (3060 + 37800)
+    assert rep.work(cfg.with_updates(logs_per_trial=6)) == 4 * 7 * (3060 + 37800)  # 2 new users a trial
 
 
 def test_lead_times_by_hand():
@@ -73,7 +80,7 @@ def test_quick_run_holds_across_seeds(seed, tmp_path):
     # the prediction-driven ACRL improves within the short run
     assert on["W-Predictive ACRL"]["last_mean"] > on["W-Predictive ACRL"]["first_mean"] + 0.1
     claims = json.loads((tmp_path / "run" / "metrics.json").read_text())["claims"]
-    assert len(claims) == 8 and all({"claim", "held", "values"} <= set(c) for c in claims)
+    assert len(claims) == 9 and all({"claim", "held", "values"} <= set(c) for c in claims)
     assert all(c["claim"].startswith("[quick-run check] ") for c in claims)  # a quick run's claims are checks
 
 
@@ -102,8 +109,11 @@ def _without_seed(params: dict) -> dict:
 
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
-    """1 min of learning (1800 steps at 30 Hz) after the 1.7 min (3060 steps) of pre-learning; 1.5 passes offline."""
-    cfg = Config2013.quick(trials=1, learning_min=1.0, offline_passes=1.5, last_steps=600)
+    """1 min of learning (1800 steps at 30 Hz) after the 1.7 min (3060 steps) of pre-learning; 1.5 passes offline;
+    one user through the five controllers and one offline log (the protocol before issue 12)."""
+    cfg = Config2013.quick(
+        trials=1, learning_min=1.0, offline_passes=1.5, last_steps=600, users="paired", logs_per_trial=1
+    )
     out = tmp_path_factory.mktemp("run2013")
     return cfg, out, run_2013(cfg, out, progress=False, echo=lambda s: None)
 
@@ -125,7 +135,9 @@ def test_the_metrics_are_those_of_the_code_before_the_driver(short_run):
         assert m["online"][name]["last_mean"] == pytest.approx(online, rel=1e-9), name
         assert m["offline"][name]["last_mean"] == pytest.approx(offline, rel=1e-9), name
         assert m["online"][name]["lead_s_median"] == pytest.approx(lead, rel=1e-9), name
-    assert [c["held"] for c in m["claims"]] == [True, True, True, False, False, False, True, False]
+    # the third, no significant difference among the ACRL methods, has no test with one trial: not held
+    assert [c["held"] for c in m["claims"]] == [True, True, False, True, False, False, False, True, False]
+    assert m["claims"][2]["values"]["here"]["p"] is None
     for c in m["claims"]:  # each claim states the paper's number, the threshold used and what was measured
         assert {"paper", "threshold", "here"} <= set(c["values"]), c["claim"]
     # viable is measured from the first step, over a 1000-step window: never before 1000 / 30 s (0.56 min)
@@ -139,6 +151,8 @@ def test_the_metrics_are_those_of_the_code_before_the_driver(short_run):
         "steps_learning": 1800,
         "rate_hz": 30.0,
         "trials": 1,
+        "users": "paired",
+        "offline_logs": 1,
         "offline_steps": 2700,
     }
 
@@ -309,3 +323,126 @@ def test_a_run_of_another_reading_saves_no_preset_checkpoints():
     assert acrl_learner_for(per, "W-Predictive ACRL", 0, 0.5).tiles.n_active == 21
     with pytest.raises(ConfigError, match="readings"):
         Config2013.load({"readings": ["no such reading"]})
+
+
+# ---------------------------------------------------------------------------- trials: users, logs, statistics
+def test_trial_ci_by_hand():
+    """Student's t over four trials' medians 1, 2, 3, 4: mean 2.5, s = sqrt(5/3), t(0.975, 3) = 3.182446305
+    (the t table), half width t s / sqrt(4)."""
+    from myolearn.experiments.pilarski2013_analysis import trial_ci
+
+    h = 3.182446305284263 * (5 / 3) ** 0.5 / 2
+    m, lo, hi = trial_ci(np.array([4.0, 2.0, 1.0, 3.0]))
+    assert (m, lo, hi) == pytest.approx((2.5, 2.5 - h, 2.5 + h), abs=1e-9)
+    assert lo == pytest.approx(0.445739, abs=1e-6)  # 2.5 - 2.054261
+    assert trial_ci(np.array([-0.3])) == (-0.3, None, None)  # one trial: no interval
+
+
+def test_the_acrl_difference_test_by_hand_and_against_scipy():
+    from scipy import stats
+
+    from myolearn.experiments.pilarski2013_analysis import acrl_difference
+
+    # Kruskal-Wallis, no ties: rank sums 6, 15, 24 of 9; H = 12 / (9 x 10) (36 + 225 + 576) / 3 - 30 = 7.2, and
+    # the chi-square (2 df) tail exp(-7.2 / 2)
+    g = {"a": [1.0, 2.0, 3.0], "b": [4.0, 5.0, 6.0], "c": [7.0, 8.0, 9.0]}
+    r = acrl_difference(g, paired=False)
+    assert r["statistic"] == pytest.approx(7.2) and r["p"] == pytest.approx(np.exp(-3.6))
+    assert r["significant"] is True and r["n"] == 3 and r["test"] == "Kruskal-Wallis H"
+    # Friedman, each trial ranking a < b < c: rank sums 3, 6, 9; chi2 = 12 / (3 x 3 x 4) 126 - 36 = 6, p = exp(-3)
+    r = acrl_difference(g, paired=True)
+    assert r["statistic"] == pytest.approx(6.0) and r["p"] == pytest.approx(np.exp(-3.0))
+    assert r["significant"] is True  # 0.0498 < 0.05
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x = {k: rng.normal(size=4) for k in "abc"}
+        for paired, ref in ((False, stats.kruskal), (True, stats.friedmanchisquare)):
+            want = ref(*x.values())
+            got = acrl_difference(x, paired=paired)
+            assert (got["statistic"], got["p"]) == pytest.approx((want.statistic, want.pvalue), rel=1e-12)
+            assert got["significant"] == (want.pvalue < 0.05)
+    flat = acrl_difference({k: [0.5, 0.5] for k in "abc"}, paired=True)
+    assert (flat["statistic"], flat["p"], flat["significant"]) == (0.0, 1.0, False)
+    one = acrl_difference({k: [0.1] for k in "abc"}, paired=False)
+    assert (one["statistic"], one["p"], one["significant"]) == (None, None, None)
+
+
+def test_sessions_and_logs_are_the_papers():
+    """4 trials x the 4 learning controllers' sessions = the paper's 16 offline logs; more logs a trial are new
+    users; paired: one user a trial, then new ones."""
+    from myolearn.experiments.pilarski2013 import sessions
+
+    cfg = Config2013()
+    assert (cfg.users, cfg.logs_per_trial, cfg.trials) == ("independent", 4, 4)
+    for k in range(4):
+        online, logs = sessions(cfg, k)
+        assert online == {n: i for i, n in enumerate(CONTROLLERS)}
+        assert logs == [(4 * k + n, n + 1) for n in range(4)]  # Direct W-Predictive's and the ACRL's sessions
+    six = cfg.with_updates(trials=2, logs_per_trial=6)
+    assert sessions(six, 1)[1] == [(6, 1), (7, 2), (8, 3), (9, 4), (10, 5), (11, 6)]  # 2 new users after the four
+    paired = cfg.with_updates(users="paired", logs_per_trial=2)
+    assert sessions(paired, 1) == ({n: 0 for n in CONTROLLERS}, [(2, 0), (3, 1)])
+    assert sessions(cfg.with_updates(users="paired", logs_per_trial=1), 3)[1] == [(3, 0)]  # before issue 12
+    with pytest.raises(ConfigError, match="at most 19 offline logs a trial"):
+        cfg.with_updates(logs_per_trial=20)
+    with pytest.raises(ConfigError, match="at most 50 trials"):
+        cfg.with_updates(trials=51)
+    assert cfg.with_updates(trials=200, users="paired", logs_per_trial=1).trials == 200  # one seed a trial
+
+
+class _Bar:
+    def update(self, n=1):
+        pass
+
+
+def test_independent_users_differ_per_controller_and_paired_ones_do_not(tmp_path):
+    from myolearn.experiments.driver import Run
+    from myolearn.experiments.pilarski2013 import REPLICATION
+
+    base = Config2013.quick(trials=2, learning_min=1.0, offline_passes=1.0, last_steps=600, readings=[])
+    T = 3060 + 1800
+    for users in ("independent", "paired"):
+        cfg = base.with_updates(users=users, logs_per_trial=1)
+        res = REPLICATION.trial(Run(REPLICATION, cfg, tmp_path / users, _Bar()), 1)
+        on = res["online"]
+        targets = {n: on[n]["target"] for n in CONTROLLERS}  # the wrist target follows the user's elbow and hand
+        pairs = [(a, b) for i, a in enumerate(CONTROLLERS) for b in CONTROLLERS[i + 1 :]]
+        same = [np.array_equal(targets[a], targets[b]) for a, b in pairs]
+        if users == "independent":
+            assert not any(same)
+            # and each is the user of its own seed: session i of trial 1 draws from seed(1, 50 i)
+            for i, n in enumerate(CONTROLLERS[:2]):
+                s = user_stream(cfg, cfg.seed * 1000 + 1 + 50 * i)
+                assert np.array_equal(s["target"], on[n]["target"])
+            # the trial's offline log (log 2 of the run) is Direct W-Predictive's online session: one pass offline
+            # replays its steps in order (kept: the last 5 min, here all 4860 steps)
+            assert [r["Full-Reactive ACRL"]["reward"].shape for r in res["offline"]] == [(T,)]
+            for n in CONTROLLERS:
+                assert np.array_equal(res["offline"][0][n]["target"], on["Direct W-Predictive"]["target"])
+        else:
+            assert all(same)
+            s = user_stream(cfg, cfg.seed * 1000 + 1)
+            assert np.array_equal(s["target"], on["Full-Reactive ACRL"]["target"])
+        assert len(on["Direct W-Reactive"]["target"]) == T
+
+
+def test_a_diverging_learner_stops_its_controller_and_the_wrist_holds():
+    """alpha_mu = 1000 diverges within steps of the learning phase: the wrist then holds its angle to the end, its
+    reward still -|next target - wrist| (the loop's own reward, checked on the run that does not diverge)."""
+    cfg = Config2013.quick(trials=1, learning_min=1.0, offline_passes=1.0, last_steps=600)
+    s = user_stream(cfg, 5)
+    T, n_pre = 4860, 3060
+    P, _ = predictions(cfg, s, np.arange(T))
+    names = ["Direct W-Reactive", "W-Predictive ACRL"]
+    fine = run_controllers(cfg, s, np.arange(T), n_pre, P, cfg.alpha_sigma, 5, names)
+    bad = run_controllers(cfg.with_updates(alpha_mu=1000.0), s, np.arange(T), n_pre, P, cfg.alpha_sigma, 5, names)
+    nxt = np.r_[fine["W-Predictive ACRL"]["target"][1:], fine["W-Predictive ACRL"]["target"][-1]]
+    assert np.array_equal(fine["W-Predictive ACRL"]["reward"], -np.abs(nxt - fine["W-Predictive ACRL"]["theta"]))
+    assert "diverged_at" not in fine["W-Predictive ACRL"] and "diverged_at" not in bad["Direct W-Reactive"]
+    r = bad["W-Predictive ACRL"]
+    t = r["diverged_at"]
+    assert n_pre < t < n_pre + 30  # within the first second of learning
+    assert np.array_equal(r["theta"][:n_pre], fine["W-Predictive ACRL"]["theta"][:n_pre])  # pre-learning: the same
+    assert np.all(r["theta"][t:] == r["theta"][t - 1]) and len(r["theta"]) == T
+    assert np.array_equal(r["reward"], -np.abs(nxt - r["theta"]))
+    assert np.isfinite(r["learner"].sigma).all()  # the learner as it was before the diverging step

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -41,9 +42,21 @@ def _cmd_replicate(args: argparse.Namespace) -> int:
     )
     out = Path(args.out) if args.out else Path("runs") / f"{args.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     t0 = time.time()
-    exp.run(cfg, out, progress=not args.no_progress, force=args.force)
+    workers = getattr(args, "workers", None) or 1
+    exp.run(cfg, out, progress=not args.no_progress, force=args.force, workers=workers)
     print(f"report: {out / 'report.html'}  ({time.time() - t0:.0f} s)")
     return 0
+
+
+def _workers(text: str) -> int:
+    """``--workers N``: an integer >= 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1 (1: the trials in turn), got {n}")
+    return n
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -176,6 +189,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, help="random seed")
     r.add_argument("--trials", type=int, help="number of trials")
     r.add_argument("--config", metavar="FILE", help="a config.json from an earlier run, to rerun it")
+    r.add_argument(
+        "--workers",
+        type=_workers,
+        default=1,
+        metavar="N",
+        help="run the trials on N processes (the same results as 1; a replication without independent trials, "
+        "or with one trial, runs serially and says so)",
+    )
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_replicate)
 
@@ -229,6 +250,13 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--force", action="store_true", help="replace the earlier run in --out")
     d.add_argument("--seed", type=int, help="random seed")
     d.add_argument("--trials", type=int, help="number of trials (default 4, as in the paper)")
+    d.add_argument(
+        "--workers",
+        type=_workers,
+        default=min(2, os.cpu_count() or 1),
+        metavar="N",
+        help="the trials on N processes, the same results (default: 2, or 1 on a 1-core machine)",
+    )
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
     d.set_defaults(func=_cmd_demo)
     from .experiments.sweep_run import add_sweep_parser

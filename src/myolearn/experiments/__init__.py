@@ -102,11 +102,12 @@ class Experiment:
         progress: bool = True,
         echo: Callable[[str], Any] = print,
         force: bool = False,
+        workers: int = 1,
     ) -> dict[str, Any]:
         """Run the protocol, write the report, figures, ``metrics.json``, ``config.json`` and
-        ``checkpoints/`` into ``out`` (an earlier run there is refused unless ``force``); returns the metrics
-        (:meth:`Replication.run`)."""
-        return self.replication.run(cfg, out, progress=progress, echo=echo, force=force)
+        ``checkpoints/`` into ``out`` (an earlier run there is refused unless ``force``), its trials on
+        ``workers`` processes where it has independent trials; returns the metrics (:meth:`Replication.run`)."""
+        return self.replication.run(cfg, out, progress=progress, echo=echo, force=force, workers=workers)
 
     def configure(
         self,

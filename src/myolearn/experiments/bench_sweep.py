@@ -1,7 +1,7 @@
 """Sweep speed (``myolearn bench``): eight short 2013 runs on one worker and on two.
 
 :func:`bench_sweep` runs the same sweep of ``runs`` short runs of the 2013
-comparison (:data:`SHORT`: the quick protocol with one trial and one reading;
+comparison (:data:`SHORT`: the quick protocol with one trial, one simulated user, one offline log and one reading;
 the runs differ by their seed) with one worker and with two, ``repeats`` times,
 alternating, each into a new folder, and reports the ratio of the wall times
 (two workers' over one's; the issue's target on a 2-core machine: at most
@@ -39,7 +39,7 @@ from .bench import Figure
 __all__ = ["bench_sweep", "sweep_plan", "short_spec", "SHORT", "TARGET"]
 
 #: a short 2013 run: the quick protocol (8 min of learning at 30 Hz, 1.5 offline passes) with one trial
-SHORT: dict[str, Any] = {"trials": 1}
+SHORT: dict[str, Any] = {"trials": 1, "users": "paired", "logs_per_trial": 1}
 #: a minute of learning (the quick figures' runs and Ray's warm-up)
 _TINY: dict[str, Any] = {
     "learning_min": 1.0,

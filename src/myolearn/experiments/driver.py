@@ -16,6 +16,16 @@ owns the loop and its subclasses the steps:
 * :meth:`Replication.summary` gives the lines printed at the end (the
   claims are printed after them by the driver).
 
+A replication whose trials are independent may instead give the per-trial
+path: :meth:`Replication.trial_count`, :meth:`Replication.trial` (one trial,
+its checkpoints saved through its :class:`Run`) and
+:meth:`Replication.combine` (the trials' results, in trial order, into what
+``simulate`` gives); the default ``simulate`` runs them in turn, and
+``run(..., workers=N)`` runs them on N processes (:class:`~myolearn.experiments.trial_pool.TrialPool`:
+spawned processes as the sweep's local pool starts them), with the same metrics and checkpoints
+bit for bit. A replication that overrides ``simulate`` keeps working as
+before, and ``workers`` runs it serially.
+
 :meth:`Replication.run` owns everything else, once: the configuration's
 type and data folder checked, the progress bar, the seed scheme
 (:meth:`Run.seed`), the checkpoints folder (:meth:`Run.save`), and the run
@@ -120,12 +130,13 @@ class ReplicationConfig(ConfigModel):
 
 
 # ---------------------------------------------------------------------------- checkpoints of a run
-def checkpoint_name(file: str, trial: int) -> str:
-    """The checkpoint file of trial ``trial`` (0-based): ``goal.npz`` for the first, ``goal-trial2.npz``, ..."""
+def checkpoint_name(file: str, trial: int, label: str = "trial") -> str:
+    """The checkpoint file of trial ``trial`` (0-based): ``goal.npz`` for the first, ``goal-trial2.npz``, ...
+    (``label``: the word before the number, ``goal-log2.npz`` for ``"log"``)."""
     if trial == 0:
         return file
     stem, dot, ext = file.rpartition(".")
-    return f"{stem}-trial{trial + 1}{dot}{ext}"
+    return f"{stem}-{label}{trial + 1}{dot}{ext}"
 
 
 def save_learners(out: str | os.PathLike, file: str, learners: Mapping[str, Any], extra: Mapping[str, Any]) -> str:
@@ -204,7 +215,16 @@ class Run(Generic[C]):
         """Advance the progress bar by ``n`` of the replication's units (:meth:`Replication.work`)."""
         self._bar.update(n)
 
-    def save(self, file: str, trial: int, learners: Mapping[str, Any], extra: Mapping[str, Any], **row: Any) -> str:
+    def save(
+        self,
+        file: str,
+        trial: int,
+        learners: Mapping[str, Any],
+        extra: Mapping[str, Any],
+        *,
+        number: tuple[str, int] | None = None,
+        **row: Any,
+    ) -> str:
         """Save trial ``trial``'s (0-based) ``learners`` as ``checkpoints/file`` (``file-trialK`` for later
         trials: :func:`checkpoint_name`); returns the file's name.
 
@@ -212,8 +232,11 @@ class Run(Generic[C]):
         cfg}``; ``extra["preset"]`` is the live preset that takes it (None:
         none). ``row`` (what it is: ``run="goal"``, ``phase="online"``, ...)
         goes into its row of the report's table and of ``metrics["checkpoints"]``.
+        ``number=(label, i)`` numbers the file by ``i`` (0-based) instead of the
+        trial (``file-<label><i + 1>``; ``file`` itself for ``i = 0``): several
+        files of one trial, the offline logs of 2013 say.
         """
-        name = checkpoint_name(file, trial)
+        name = checkpoint_name(file, trial) if number is None else checkpoint_name(file, number[1], number[0])
         save_learners(
             self.out, name, learners, {"experiment": self.replication.name, **extra, "config": self.cfg.to_json()}
         )
@@ -253,10 +276,36 @@ class Replication(ABC, Generic[C]):
     def work(self, cfg: C) -> int:
         """How many progress units (:attr:`unit`) the run does (the progress bar's total)."""
 
-    @abstractmethod
     def simulate(self, run: Run[C]) -> Any:
         """Run every trial (seeds from :meth:`Run.seed`, progress through :meth:`Run.progress`), save the
-        trained learners (:meth:`Run.save`); returns the results that the other steps read."""
+        trained learners (:meth:`Run.save`); returns the results that the other steps read.
+
+        The default runs the per-trial path in turn: ``combine(run, [trial(run, k) for k in
+        range(trial_count(cfg))])``. A replication without it overrides this."""
+        n = self.trial_count(run.cfg)
+        if n is None:
+            raise NotImplementedError(f"{type(self).__name__} gives neither simulate nor the per-trial path")
+        return self.combine(run, [self.trial(run, k) for k in range(n)])
+
+    # the per-trial path (optional) ------------------------------------------------------------------
+    def trial_count(self, cfg: C) -> int | None:
+        """How many independent trials :meth:`trial` runs (None, the default: no per-trial path, ``simulate``
+        runs everything)."""
+        return None
+
+    def trial(self, run: Run[C], k: int) -> Any:
+        """Run trial ``k`` (0-based) alone: its seeds from ``run.seed(k, ...)``, its checkpoints through
+        ``run.save(..., k, ...)``, its progress through ``run.progress``; returns its results (picklable: a
+        worker process sends them back). It must depend on nothing but ``run.cfg`` and ``k``."""
+        raise NotImplementedError(f"{type(self).__name__} has no per-trial path")
+
+    def prepare(self, run: Run[C]) -> None:
+        """Once, in this process, before any trial (either path): what a trial must find done (default:
+        nothing). Not for the trials' own work: a worker never calls it."""
+
+    def combine(self, run: Run[C], results: list[Any]) -> Any:
+        """The trials' results (in trial order) as :meth:`simulate` gives them (default: the list)."""
+        return results
 
     @abstractmethod
     def analyse(self, cfg: C, results: Any) -> dict[str, Any]:
@@ -295,11 +344,18 @@ class Replication(ABC, Generic[C]):
         progress: bool = True,
         echo: Callable[[str], Any] = print,
         force: bool = False,
+        workers: int = 1,
     ) -> dict[str, Any]:
         """Run the protocol; write ``report.html``, the figures (PNG), ``metrics.json``, ``config.json`` and
         ``checkpoints/`` into ``out``; print the summary and the claims through ``echo``; return the metrics.
 
-        Raises TypeError for a configuration of another replication,
+        ``workers`` > 1 runs the trials of the per-trial path (:meth:`trial`) on that many processes (at
+        most one per trial), each saving its checkpoints into ``out``; the metrics and checkpoints are
+        those of ``workers=1``, bit for bit. A replication without the per-trial path, or with one trial,
+        runs serially, and says so through ``echo``. A trial that fails raises
+        :class:`~myolearn.experiments.trial_pool.TrialError` naming it.
+
+        Raises ValueError for ``workers`` < 1, TypeError for a configuration of another replication,
         FileNotFoundError for a ``data`` folder that does not exist and
         FileExistsError for an ``out`` that holds an earlier run, unless ``force`` (then that run's files are
         removed first: :func:`myolearn.report.html.prepare_out`).
@@ -307,7 +363,14 @@ class Replication(ABC, Generic[C]):
         from ..report import Report
         from ..report.html import prepare_out
 
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
         self.check(cfg)
+        n_trials = self.trial_count(cfg)
+        if workers > 1 and (n_trials is None or n_trials < 2):
+            why = "has no per-trial path" if n_trials is None else "has one trial"
+            echo(f"{self.name} {why}: it runs serially (workers={workers} not used)")
+            workers = 1
         out = prepare_out(out, force)
         bar: Any = _NoBar()
         if progress:
@@ -316,7 +379,14 @@ class Replication(ABC, Generic[C]):
             bar = tqdm(total=self.work(cfg), desc=self.name, unit=self.unit, mininterval=1.0)
         run = Run(self, cfg, out, bar)
         try:
-            results = self.simulate(run)
+            self.prepare(run)
+            if workers > 1:
+                from .trial_pool import TrialPool
+
+                assert n_trials is not None
+                results = self.combine(run, TrialPool(self, cfg, out, min(workers, n_trials)).run(n_trials, run))
+            else:
+                results = self.simulate(run)
         finally:
             bar.close()
         metrics = self.analyse(cfg, results)

@@ -2,14 +2,17 @@
 
 At 30 Hz, 1.7 min of pre-learning under Direct W-Reactive, then 21 min of
 learning, per trial (the paper: 4), then the offline study (2.5 passes
-through each learning phase). Each trial simulates the closed-loop user once
-(:func:`user_stream`), learns the three predictions over it
-(:func:`predictions`) and runs the five controllers through it
-(:func:`run_controllers`, the compiled wrist loop): a paired comparison.
-:func:`analyse` gives the metrics and the claims. The tile coders and
-learners are the live presets' (:mod:`myolearn.experiments.presets.pilarski2013`);
-each controller's learners are saved as its preset's checkpoint
-(``checkpoints/w-predictive-acrl.npz``, ``...-offline.npz``, ``...-trial2.npz``).
+through each of 16 logged sessions). Each trial simulates the closed-loop
+users (:func:`user_stream`; ``users``: one per controller, the paper's, or
+one for all five), learns the three predictions over each
+(:func:`predictions`), runs the controllers through them
+(:func:`run_controllers`, the compiled wrist loop) and then the offline
+study over its logs (:func:`sessions`); the trials are independent
+(``replicate --workers N``). :func:`analyse` gives the metrics and the
+claims. The tile coders and learners are the live presets'
+(:mod:`myolearn.experiments.presets.pilarski2013`); each controller's
+learners are saved as its preset's checkpoint (``w-predictive-acrl.npz``,
+``...-trial2.npz``, ``...-offline.npz``, ``...-offline-log2.npz``).
 
 The protocol, the readings of the paper and the checkpoints are documented
 in ``docs/replications/pilarski2013.md``.
@@ -17,7 +20,8 @@ in ``docs/replications/pilarski2013.md``.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, Literal
@@ -33,14 +37,21 @@ from ..control.wrist import WristActuator, run_wrist
 from ..learn import Horde
 from ..report.html import PAPER_HERE_HEADING, is_quick, paper_here_rows, quick_label
 from .driver import Replication, ReplicationConfig, Run
-from .pilarski2013_analysis import analyse, lead_times
+from .pilarski2013_analysis import LEAD_MIN, analyse, kept_for_analysis, lead_times, summary_rows
 from .pilarski2013_readings import (
+    NOTES,
     READINGS,
+    READINGS_HEADING,
+    WRITTEN_BEFORE_USERS,
     acrl_learner_for,
     is_preset_reading,
     prediction_learners,
     reading_rows,
     reading_summary,
+    session_limits,
+    session_name,
+    session_seeds,
+    sessions,
 )
 from .presets.pilarski2013 import (
     ACRL,
@@ -62,6 +73,7 @@ __all__ = [
     "CONTROLLERS",
     "ACRL",
     "run_2013",
+    "sessions",
     "user_stream",
     "predictions",
     "run_controllers",
@@ -79,10 +91,14 @@ class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
     :class:`~myolearn.experiments.presets.pilarski2013.Prediction2013Params`
     (``lambda_p``, ``gamma_p``, ``alpha_p``) and
     :class:`~myolearn.experiments.presets.pilarski2013.ACRL2013Params`
-    (``alpha_v``, ``alpha_mu``, ``alpha_sigma`` -- the online fraction --,
-    ``gamma``, ``lambda_w``, ``lambda_v``, ``sigma_min``, ``hold_steps``,
-    ``direct_gain``, ``v_max``). A ``config.json`` of an earlier version
-    (``alpha_sigma_online``, an empty ``extra``) still loads.
+    (``alpha_v``, ``alpha_mu``, ``alpha_sigma`` -- the online fraction --, ``gamma``, ``lambda_w``,
+    ``lambda_v``, ``sigma_min``, ``hold_steps``, ``direct_gain``, ``v_max``). A ``config.json`` of an earlier
+    version (``alpha_sigma_online``, an empty ``extra``; no ``users``) still loads.
+
+    ``users`` defaults to ``"independent"``, the paper's reading: each of its trials ran one controller with its
+    own session ("four independent trials" per method), so here each controller of a trial has its own simulated
+    user; ``logs_per_trial`` = 4 gives the paper's 16 offline logs ("the 16 online data files": 4 trials x the
+    four learning controllers' sessions). See :mod:`.pilarski2013_readings`.
     """
 
     experiment: Literal["pilarski2013"] = "pilarski2013"
@@ -92,6 +108,17 @@ class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
     prelearning_min: float = Field(1.7, gt=0, description="min under Direct W-Reactive first (the paper: 1.7)")
     learning_min: float = Field(21.0, ge=1.0, description="min of learning (the paper: 21)")
     offline_passes: float = Field(2.5, gt=0, description="passes through each learning phase offline (the paper: 2.5)")
+    users: Literal["independent", "paired"] = Field(
+        "independent",
+        description="independent: each controller's trial its own simulated user (the paper: a trial ran one "
+        "controller); paired: one user per trial runs all five",
+    )
+    logs_per_trial: int = Field(
+        4,
+        ge=1,
+        description="offline logs from each trial (the paper: 4, its learning controllers' sessions; x 4 trials = "
+        "the paper's 16 logs); the trial's online sessions first, then new simulated users",
+    )
     emg: Literal["synthetic", "spliced"] = Field(
         "synthetic", description="spliced: real myo_readings segments (needs data)"
     )
@@ -119,10 +146,13 @@ class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
     @classmethod
     def _legacy(cls, data: Any) -> Any:
         """Read a config.json of an earlier version: ``alpha_sigma_online`` is ``alpha_sigma``; an empty
-        ``extra`` (never used) is dropped."""
+        ``extra`` (never used) is dropped; one written before ``users`` (every key an earlier version wrote, and
+        no ``users``) reruns as it ran: paired users, one offline log a trial."""
         if not isinstance(data, dict):
             return data
         data = dict(data)
+        if "users" not in data and WRITTEN_BEFORE_USERS <= set(data):
+            data.update(users="paired", logs_per_trial=data.get("logs_per_trial", 1))
         if "alpha_sigma_online" in data and "alpha_sigma" not in data:
             data["alpha_sigma"] = data.pop("alpha_sigma_online")
         if data.get("extra") == {}:
@@ -139,6 +169,15 @@ class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
                 "no_data",
                 "emg 'synthetic' reads no recordings (set emg 'spliced' to splice real myo_readings segments)",
             )
+        return v
+
+    @field_validator("logs_per_trial")
+    @classmethod
+    def _logs_fit_the_seeds(cls, v: int, info: ValidationInfo) -> int:
+        if {"trials", "users"} <= set(info.data):  # else an earlier field is wrong: that error is reported
+            problem = session_limits(info.data["trials"], info.data["users"], v)
+            if problem:
+                raise PydanticCustomError("logs", problem)
         return v
 
     @field_validator("last_steps")
@@ -164,7 +203,7 @@ class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
             )
         return v
 
-    #: the quick run (tests, CI): 2 trials of 8 min, 1.5 offline passes
+    #: the quick run (tests, CI): 2 trials of 8 min, 1.5 offline passes (over 2 x 4 logs)
     QUICK: ClassVar[Mapping[str, Any]] = {"trials": 2, "learning_min": 8.0, "offline_passes": 1.5}
 
 
@@ -195,6 +234,23 @@ def user_stream(cfg: Config2013, seed: int, progress=None) -> dict[str, np.ndarr
     return out
 
 
+def _held_after_divergence(
+    e: FloatingPointError, O: np.ndarray, target: np.ndarray, mode: np.ndarray, goal: np.ndarray, **kw: Any
+) -> dict[str, Any]:
+    """A run whose learner (``kw["learner"]``, a fresh one) diverged at step t (``e``, from :func:`run_wrist`):
+    the steps before t again (the same seed: the same steps; the learner left as before t), then the controller
+    stops and the wrist holds its angle to the end, rewarded ``-|next target - wrist|`` as in the loop;
+    ``diverged_at`` = t."""
+    m = re.search(r"at step (\d+)", str(e))
+    if m is None or int(m.group(1)) < 1:
+        raise e
+    t = int(m.group(1))
+    r = run_wrist(O[:t], target[:t], mode[:t], goal=goal[:t], **kw)
+    theta = np.r_[r["theta"], np.full(len(target) - t, r["theta"][-1])]
+    nxt = np.r_[target[1:], target[-1:]]
+    return {"theta": theta, "reward": -np.abs(nxt - theta), "diverged_at": t}
+
+
 def predictions(cfg: Config2013, s: dict[str, np.ndarray], order: np.ndarray) -> tuple[np.ndarray, Horde]:
     """Online normalised predictions P (1 - gamma_p) of elbow, hand and wrist target along ``order``, and the
     prediction learners (:func:`~myolearn.experiments.presets.pilarski2013.prediction_horde`) that made them.
@@ -218,9 +274,11 @@ def run_controllers(
     P: np.ndarray,
     sigma_frac: float,
     seed: int,
+    only: Sequence[str] = CONTROLLERS,
 ) -> dict[str, dict[str, np.ndarray]]:
-    """Every controller through the steps ``order`` (the first ``n_pre`` under Direct W-Reactive); an ACRL
-    controller's result holds its trained learner as ``"learner"``."""
+    """The controllers ``only`` (default: every one) through the steps ``order`` (the first ``n_pre`` under
+    Direct W-Reactive); an ACRL controller's result holds its trained learner as ``"learner"``; controller i of
+    :data:`CONTROLLERS` draws from ``100 seed + i``."""
     target = s["target"][order]
     cols = {k: s[k][order] for k in RANGES if k != "wrist"}
     cols.update({"P_elbow": P[:, 0], "P_hand": P[:, 1], "P_wrist": P[:, 2], "wrist": np.zeros(len(order))})
@@ -228,6 +286,8 @@ def run_controllers(
     T = len(order)
     res = {}
     for i, name in enumerate(CONTROLLERS):
+        if name not in only:
+            continue
         mode = np.zeros(T, dtype=np.int64)
         goal = target.copy()
         if name == "Direct W-Predictive":
@@ -241,7 +301,11 @@ def run_controllers(
             O = np.stack([cols[k] for k in names], axis=1)
             w_col = names.index("wrist")
             learner = acrl_learner_for(cfg, name, seed * 100 + i, sigma_frac)
-        r = run_wrist(O, target, mode, goal=goal, learner=learner, w_col=w_col, actuator=act)
+        try:
+            r = run_wrist(O, target, mode, goal=goal, learner=learner, w_col=w_col, actuator=act)
+        except FloatingPointError as e:  # the learner diverged: its controller stops, the wrist holds
+            learner = acrl_learner_for(cfg, name, seed * 100 + i, sigma_frac)
+            r = _held_after_divergence(e, O, target, mode, goal, learner=learner, w_col=w_col, actuator=act)
         r["target"] = target
         r["prediction"] = P[:, 2]
         if learner is not None:
@@ -251,34 +315,12 @@ def run_controllers(
     return res
 
 
-# ---------------------------------------------------------------------------- the report's notes
-NOTES = [
-    "Each trial simulates the closed-loop user once (new seed = new session) and runs all five controllers "
-    "through the same stream; the user's elbow and hand (and so the wrist target) do not depend on the wrist, so "
-    "this is the online protocol with a paired comparison.",
-    "Tile coding read as joint tilings of all inputs at two resolutions: ACRL N = 3 and 5 with 5 tilings each "
-    "(m = 11), predictions N = 4 and 9 with 8 tilings each (m = 17), plus a bias unit.",
-    "Prediction traces decay by gamma_p lambda_p (the printed form omits gamma; see the README).",
-    "Controllers see normalised predictions P (1 - gamma_p); Direct W-Predictive steers towards P_w* (1 - gamma_p).",
-    "Direct controllers: v = clip(10 (goal - wrist), +-3 rad/s), 'as quickly as possible' without chattering.",
-    "The simulated user, its EMG and the wrist target table for closed-hand poses are ours (see README).",
-    "'Viable policy': the 33 s (1000-step) mean of |P_w* (1 - gamma_p) - wrist target|, the goal Direct "
-    "W-Predictive steers to, first within 1.5 times its mean over the last steps; minutes from the start of "
-    "learning (the predictions learn from the first step of pre-learning) to the end of that window.",
-    "Anticipation lead: per target change (no other change within 2 s), seconds between the start of the wrist's "
-    "final approach (staying 0.05 rad past its earlier position, toward the new target) and the change, over the "
-    "last 5 min; positive = anticipation.",
-    "The simulated wrist actuator (and the 2013 arm) has a one-step (33 ms) transport delay and a 50 ms lag: the "
-    "paper's 'minor but consistent delay'. With 0.1 s the ACRL learners, whose actor traces decay by 0.29 per "
-    "step, barely learn in 21 min.",
-]
-
-
 # ---------------------------------------------------------------------------- the replication's steps
 @dataclass
 class Results2013:
-    """What :meth:`Pilarski2013.simulate` gives: per trial, each controller's online and offline results
-    (:func:`run_controllers`), and the number of pre-learning steps."""
+    """What :meth:`Pilarski2013.simulate` gives: per trial each controller's online results, per offline log
+    (trial-major) each controller's (:func:`run_controllers`; after the first log, the wrist and its target over
+    the last 5 min only), and the number of pre-learning steps."""
 
     online: list[dict[str, dict[str, Any]]]
     offline: list[dict[str, dict[str, Any]]]
@@ -288,9 +330,10 @@ class Results2013:
 
 
 class Pilarski2013(Replication[Config2013]):
-    """The 2013 protocol (see the module docstring). Seeds: trial k's user ``seed(k)``, its ACRL learners
-    ``100 seed(k) + i`` (i: the controller's place in :data:`CONTROLLERS`) online, ``100 (seed(k) + 500) + i``
-    offline."""
+    """The 2013 protocol (see the module docstring), on the driver's per-trial path. Seeds: session q of trial
+    k (:func:`sessions`) draws its user from ``u = seed(k, 50 q)`` (paired: q = 0, ``seed(k)``), the ACRL
+    learners run on it ``100 u + i`` (i: the controller's place in :data:`CONTROLLERS`) online and ``100 (u +
+    500) + i`` offline."""
 
     name = "pilarski2013"
     title = "Pilarski, Dick and Sutton 2013: prediction learning for multi-joint control"
@@ -302,57 +345,87 @@ class Pilarski2013(Replication[Config2013]):
     notes = NOTES
 
     def work(self, cfg: Config2013) -> int:
-        """Steps of the simulated user, over every trial."""
-        return cfg.trials * int(round((cfg.prelearning_min + cfg.learning_min) * 60 * cfg.rate))
+        """Steps of the simulated users, over every trial's sessions (:func:`sessions`)."""
+        T = int(round((cfg.prelearning_min + cfg.learning_min) * 60 * cfg.rate))
+        return T * sum(len(session_seeds(cfg, k, lambda k, o: o)) for k in range(cfg.trials))
 
-    def simulate(self, run: Run[Config2013]) -> Results2013:
-        """Per trial: the user's stream, then the five controllers through it online and offline, each
-        phase's learners saved once it ends."""
+    def trial_count(self, cfg: Config2013) -> int:
+        """The online trials: each is independent (``myolearn replicate pilarski2013 --workers N``)."""
+        return cfg.trials
+
+    def trial(self, run: Run[Config2013], k: int) -> dict[str, Any]:
+        """Trial ``k``: its users' sessions (:func:`sessions`), the controllers online each on its session,
+        then the offline study over the trial's logs; this reading's learners saved when each phase ends, the
+        other readings' run over the same sessions."""
         cfg = run.cfg
         n_pre = int(round(cfg.prelearning_min * 60 * cfg.rate))
         n_learn = int(round(cfg.learning_min * 60 * cfg.rate))
         T = n_pre + n_learn
         n_off = int(round(cfg.offline_passes * n_learn))
         off_order = np.concatenate([np.arange(n_pre), n_pre + (np.arange(n_off) % n_learn)])
+        online_q, logs = sessions(cfg, k)
+        seeds = session_seeds(cfg, k, run.seed)
+        streams = {q: user_stream(cfg, sd, progress=run.progress) for q, sd in seeds.items()}
         others = {name: cfg.with_updates(**READINGS[name][0], readings=[]) for name in cfg.readings}
-        online, offline = [], []
-        readings: dict[str, tuple[list, list]] = {name: ([], []) for name in others}
-        for trial in range(cfg.trials):
-            seed = run.seed(trial)
-            s = user_stream(cfg, seed, progress=run.progress)
-            for name, c in [("", cfg), *others.items()]:
-                on, off = (online, offline) if not name else readings[name]
-                P, horde = predictions(c, s, np.arange(T))
-                on.append(run_controllers(c, s, np.arange(T), n_pre, P, c.alpha_sigma, seed))
+        keep = int(LEAD_MIN * 60 * cfg.rate)
+        out: dict[str, Any] = {"readings": {}}
+        for name, c in [("", cfg), *others.items()]:
+            on: dict[str, dict[str, Any]] = {}
+            for q in sorted(set(online_q.values())):
+                P, horde = predictions(c, streams[q], np.arange(T))
+                names = [n for n in CONTROLLERS if online_q[n] == q]
+                res = run_controllers(c, streams[q], np.arange(T), n_pre, P, c.alpha_sigma, seeds[q], names)
                 if not name:
-                    self._save(run, trial, "online", horde, on[-1], T)
-                P_off, horde = predictions(c, s, off_order)
-                off.append(run_controllers(c, s, off_order, n_pre, P_off, c.alpha_sigma_offline, seed + 500))
+                    self._save(run, k, "online", horde, res, T)
+                on.update(kept_for_analysis(res, True, keep))
+            off = []
+            for j, q in logs:
+                P, horde = predictions(c, streams[q], off_order)
+                res = run_controllers(c, streams[q], off_order, n_pre, P, c.alpha_sigma_offline, seeds[q] + 500)
                 if not name:
-                    self._save(run, trial, "offline", horde, off[-1], len(off_order))
-                if name:  # the other readings' learners are not kept
-                    for res in (on[-1], off[-1]):
-                        for r in res.values():
-                            r.pop("learner", None)
-                del horde
-        return Results2013(online, offline, n_pre, readings)
+                    self._save(run, k, "offline", horde, res, len(off_order), log=(j, session_name(cfg, k, q)))
+                off.append(kept_for_analysis(res, not name and j == 0, keep))
+            pair = ({n: on[n] for n in CONTROLLERS}, off)
+            if name:
+                out["readings"][name] = pair
+            else:
+                out["online"], out["offline"] = pair
+        return out
+
+    def combine(self, run: Run[Config2013], results: list[dict[str, Any]]) -> Results2013:
+        """The trials' results (in trial order) as :class:`Results2013`: the offline logs in their order."""
+        readings = {
+            name: ([r["readings"][name][0] for r in results], [x for r in results for x in r["readings"][name][1]])
+            for name in run.cfg.readings
+        }
+        n_pre = int(round(run.cfg.prelearning_min * 60 * run.cfg.rate))
+        offline = [x for r in results for x in r["offline"]]
+        return Results2013([r["online"] for r in results], offline, n_pre, readings)
 
     @staticmethod
     def _save(
-        run: Run[Config2013], trial: int, phase: str, horde: Horde, res: dict[str, dict[str, Any]], steps: int
+        run: Run[Config2013],
+        trial: int,
+        phase: str,
+        horde: Horde,
+        res: dict[str, dict[str, Any]],
+        steps: int,
+        log: tuple[int, str] | None = None,
     ) -> None:
-        """Save each controller's trained learners as its live preset's (``predictions``, and ``acrl`` for an
-        ACRL controller): ``checkpoints/<preset slug>.npz`` online, ``<slug>-offline.npz`` offline. The
-        result's learners are dropped once saved."""
+        """Save each controller's (of ``res``) trained learners as its live preset's (``predictions``, and
+        ``acrl`` for an ACRL controller): ``checkpoints/<preset slug>.npz`` online (``-trialK`` later), offline
+        ``<slug>-offline.npz`` for the first log, ``-offline-logJ.npz`` (``log``: its 0-based index and its user
+        session). The result's learners are dropped once saved."""
         slugs = {name: slug for slug, name in CONTROLLER_SLUGS.items()}
         coder = prediction_learners(run.cfg)[0].config()
         preset = is_preset_reading(run.cfg)  # a live preset takes the learners of its own reading only
-        for name in CONTROLLERS:
+        for name in res:
             learners: dict[str, Any] = {"predictions": horde}
             ac = res[name].pop("learner", None)
             if ac is not None:
                 learners["acrl"] = ac
             slug = slugs[name]
+            where = {} if log is None else {"log": log[0] + 1, "session": log[1]}
             run.save(
                 f"{slug}.npz" if phase == "online" else f"{slug}-offline.npz",
                 trial,
@@ -363,9 +436,12 @@ class Pilarski2013(Replication[Config2013]):
                     "trial": trial + 1,
                     "phase": phase,
                     "steps": steps,
+                    **where,
                     "coders": {"predictions": coder},
                 },
+                number=None if log is None else ("log", log[0]),
                 phase=phase,
+                **where,
             )
 
     def analyse(self, cfg: Config2013, results: Results2013) -> dict[str, Any]:
@@ -382,32 +458,11 @@ class Pilarski2013(Replication[Config2013]):
         return m
 
     def tables(self, cfg: Config2013, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
-        on, off = metrics["online"], metrics["offline"]
+        readings = metrics.get("readings")
         return [
             (PAPER_HERE_HEADING, paper_here_rows(metrics["claims"])),
-            (
-                "Summary (reward per step = -|wrist error| in rad)",
-                [
-                    {
-                        "controller": n,
-                        "online last-3000 median": on[n]["last_median"],
-                        "95% CI": on[n]["last_ci95"],
-                        "offline last-3000 median": off[n]["last_median"],
-                        "anticipation lead (s)": on[n]["lead_s_median"],
-                    }
-                    for n in CONTROLLERS
-                ],
-            ),
-        ] + (
-            [
-                (
-                    "The paper's readings side by side (the same simulated users): tile coding and trace decay",
-                    reading_rows(metrics["readings"]),
-                )
-            ]
-            if metrics.get("readings")
-            else []
-        )
+            (f"Summary (reward per step = -|wrist error| in rad; last {cfg.last_steps} steps)", summary_rows(metrics)),
+        ] + ([(READINGS_HEADING, reading_rows(readings))] if readings else [])
 
     def figures(self, cfg: Config2013, results: Results2013, metrics: dict[str, Any], report: Any) -> None:
         from .pilarski2013_figures import figures
@@ -415,13 +470,16 @@ class Pilarski2013(Replication[Config2013]):
         figures(cfg, report, results.online, results.offline, metrics, results.n_pre)
 
     def summary(self, cfg: Config2013, metrics: dict[str, Any]) -> list[str]:
+        """Per controller: the pooled medians (rad), the online trials' t 95% CI and the lead (s)."""
         on, off = metrics["online"], metrics["offline"]
-        lines = [f"{'controller':22s} {'online median':>14s} {'offline median':>15s} {'lead (s)':>9s}"]
+        lines = [
+            f"{'controller':22s} {'online median':>14s} {'offline median':>15s} {'trials CI':>17s} {'lead (s)':>9s}"
+        ]
         for n in CONTROLLERS:
-            lead = on[n]["lead_s_median"]
+            lead, ci = on[n]["lead_s_median"], on[n]["trials_ci95"]
             lines.append(
                 f"{n:22s} {on[n]['last_median']:14.3f} {off[n]['last_median']:15.3f} "
-                f"{'' if lead is None else f'{lead:9.2f}'}"
+                f"{'' if ci is None else f'[{ci[0]:.3f}, {ci[1]:.3f}]':>17s} {'' if lead is None else f'{lead:9.2f}'}"
             )
         return lines
 

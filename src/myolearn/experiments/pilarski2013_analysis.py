@@ -1,5 +1,18 @@
 """The 2013 replication's analysis: per controller the online and offline learning curves, the last steps'
-medians with their notch confidence intervals, the anticipation leads and the claims (:func:`analyse`)."""
+medians with their notch confidence intervals (over the pooled steps) and their t intervals over trials, the
+anticipation leads, the test of the ACRL methods' difference over trials, and the claims (:func:`analyse`).
+
+Two kinds of confidence interval, side by side. ``last_ci95`` is the box
+plot's notch (1.57 IQR / sqrt(n)) over the last steps of every trial pooled,
+as the paper's Fig. 3b draws it; its n counts 3000 autocorrelated steps a
+trial as if independent, so it is far too narrow. ``trials_ci95`` is over
+trials: each trial's (online) or log's (offline) median of its last steps is
+one value, and the interval is Student's t for their mean,
+``mean +- t(0.975, n - 1) s / sqrt(n)`` (s: the sample standard deviation
+over the n trials; None below 2 trials). t, not a bootstrap: with the
+paper's n = 4 a percentile bootstrap has only 35 distinct resamples' means
+and under-covers.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +25,22 @@ from .presets.pilarski2013 import ACRL, CONTROLLERS
 if TYPE_CHECKING:
     from .pilarski2013 import Config2013
 
-__all__ = ["analyse", "lead_times", "notch_ci"]
+__all__ = [
+    "analyse",
+    "lead_times",
+    "notch_ci",
+    "trial_ci",
+    "acrl_difference",
+    "summary_rows",
+    "kept_for_analysis",
+    "ALPHA",
+    "LEAD_MIN",
+]
+
+#: the significance level of the test of the ACRL methods' difference over trials
+ALPHA = 0.05
+#: min, the last part of learning whose target changes give the anticipation leads
+LEAD_MIN = 5.0
 
 
 def _bins(r: np.ndarray, k: int) -> np.ndarray:
@@ -25,6 +53,61 @@ def notch_ci(x: np.ndarray) -> tuple[float, float, float]:
     q1, med, q3 = np.percentile(x, [25, 50, 75])
     h = 1.57 * (q3 - q1) / np.sqrt(len(x))
     return float(med), float(med - h), float(med + h)
+
+
+def trial_ci(x: np.ndarray, level: float = 0.95) -> tuple[float, float | None, float | None]:
+    """The mean of ``x`` (one value a trial) and its Student's t confidence interval at ``level``:
+    ``mean +- t((1 + level) / 2, n - 1) s / sqrt(n)``, s with n - 1 degrees of freedom; (mean, None, None)
+    for fewer than 2 values."""
+    from scipy import stats
+
+    x = np.asarray(x, dtype=float)
+    m = float(x.mean())
+    if len(x) < 2:
+        return m, None, None
+    h = float(stats.t.ppf(0.5 + level / 2, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x)))
+    return m, m - h, m + h
+
+
+def acrl_difference(medians: dict[str, np.ndarray], paired: bool, alpha: float = ALPHA) -> dict[str, Any]:
+    """Whether the methods' per-trial values (``medians``: method -> one value a trial) differ: Friedman's
+    test when ``paired`` (trial k of every method ran on one user: trials are blocks), else Kruskal-Wallis (each
+    trial its own user: independent samples); both rank tests, their chi-square p value
+    (:func:`scipy.stats.friedmanchisquare`, :func:`scipy.stats.kruskal`). Gives the ``test``, ``statistic``,
+    ``p``, ``alpha``, ``n`` (values per method) and ``significant`` (p < alpha); with fewer than 2 values a
+    method there is no test (statistic, p and significant None), and values all equal (no ranking) give
+    statistic 0 and p 1."""
+    from scipy import stats
+
+    groups = [np.asarray(v, dtype=float) for v in medians.values()]
+    n = min(len(g) for g in groups)
+    test = "Friedman chi-square (trials as blocks)" if paired else "Kruskal-Wallis H"
+    out: dict[str, Any] = {"test": test, "alpha": alpha, "n": n, "statistic": None, "p": None, "significant": None}
+    if n < 2:
+        return out
+    data = np.stack(groups) if paired else np.concatenate(groups)
+    flat = np.all(np.ptp(data, axis=0) == 0) if paired else np.ptp(data) == 0
+    if flat:
+        stat, p = 0.0, 1.0
+    elif paired:
+        stat, p = stats.friedmanchisquare(*groups)
+    else:
+        stat, p = stats.kruskal(*groups)
+    out.update(statistic=float(stat), p=float(p), significant=bool(p < alpha))
+    return out
+
+
+def kept_for_analysis(res: dict[str, dict[str, Any]], full: bool, keep: int) -> dict[str, dict[str, Any]]:
+    """What :func:`analyse` and the figures read of a result (of
+    :func:`~myolearn.experiments.pilarski2013.run_controllers`, in place): no command or learner; unless
+    ``full``, no prediction and the wrist and its target over the last ``keep`` steps only (the anticipation's
+    window: :data:`LEAD_MIN`)."""
+    for r in res.values():
+        for key in ("command", "learner", *(() if full else ("prediction",))):
+            r.pop(key, None)
+        if not full:
+            r["theta"], r["target"] = r["theta"][-keep:].copy(), r["target"][-keep:].copy()
+    return res
 
 
 def lead_times(
@@ -66,11 +149,13 @@ def analyse(cfg: Config2013, online: list[dict], offline: list[dict], n_pre: int
             curve = np.stack([_bins(x, k) for x in rw])
             pooled_last = rw[:, -last:].ravel()
             med, lo, hi = notch_ci(pooled_last)
+            per_trial = np.median(rw[:, -last:], axis=1)
+            t_mean, t_lo, t_hi = trial_ci(per_trial)
             leads = np.concatenate(
                 [
                     lead_times(
-                        r[name]["theta"][-int(5 * 60 * cfg.rate) :],
-                        r[name]["target"][-int(5 * 60 * cfg.rate) :],
+                        r[name]["theta"][-int(LEAD_MIN * 60 * cfg.rate) :],
+                        r[name]["target"][-int(LEAD_MIN * 60 * cfg.rate) :],
                         cfg.rate,
                     )
                     for r in runs
@@ -81,11 +166,15 @@ def analyse(cfg: Config2013, online: list[dict], offline: list[dict], n_pre: int
                 "curve_std": curve.std(axis=0).tolist(),
                 "last_median": med,
                 "last_ci95": [lo, hi],
+                "trial_medians": per_trial.tolist(),
+                "trials_mean": t_mean,
+                "trials_ci95": None if t_lo is None else [t_lo, t_hi],
                 "last_mean": float(pooled_last.mean()),
                 "first_mean": float(rw[:, :last].mean()),
                 "first20min_mean": float(rw[:, : int(20 * 60 * cfg.rate)].mean()),
                 "lead_s_median": float(np.median(leads)) if len(leads) else None,
                 "lead_events": int(len(leads)),
+                "diverged": sum("diverged_at" in r[name] for r in runs),
             }
     pre = np.concatenate([r["Direct W-Reactive"]["reward"][:n_pre] for r in online])
     m["prelearning_reactive"] = dict(zip(("median", "ci_low", "ci_high"), notch_ci(pre), strict=True))
@@ -102,6 +191,7 @@ def analyse(cfg: Config2013, online: list[dict], offline: list[dict], n_pre: int
     t_viable = None if len(ok) == 0 else float((ok[0] + win) / cfg.rate / 60)  # the end of the first such window
     on, off = m["online"], m["offline"]
     dp, dr = on["Direct W-Predictive"], on["Direct W-Reactive"]
+    test = acrl_difference({a: np.array(on[a]["trial_medians"]) for a in ACRL}, paired=cfg.users == "paired")
     sigmas = {a: float(np.mean([r[a]["sigma_end"][0] for r in online])) for a in ACRL}
     claims = [
         {
@@ -125,6 +215,17 @@ def analyse(cfg: Config2013, online: list[dict], offline: list[dict], n_pre: int
                 "here": {n: on[n]["last_median"] for n in ("Direct W-Predictive", *ACRL)},
                 "paper": "more reward in all cases than ACRL (Fig. 3)",
                 "threshold": "median reward greater",
+            },
+        },
+        {
+            "claim": "no significant difference in reward among the ACRL methods online (over trials)",
+            "held": test["significant"] is False,
+            "values": {
+                "here": {**test, "trial_medians": {a: on[a]["trial_medians"] for a in ACRL}},
+                "paper": "for this number of runs (n = 4), no statistically significant quantitative differences "
+                "in received reward were observed between the ACRL methods after 20min",
+                "threshold": f"p >= {test['alpha']} ({test['test']} over each trial's median reward of the last "
+                f"{last} learning steps; no test, not held, below 2 trials)",
             },
         },
         {
@@ -197,6 +298,30 @@ def analyse(cfg: Config2013, online: list[dict], offline: list[dict], n_pre: int
         "steps_learning": n_learn,
         "rate_hz": cfg.rate,
         "trials": cfg.trials,
+        "users": cfg.users,
+        "offline_logs": len(offline),
         "offline_steps": int(round(cfg.offline_passes * n_learn)),
     }
     return m
+
+
+def summary_rows(m: dict[str, Any]) -> list[dict[str, Any]]:
+    """The report's summary table (``m``: :func:`analyse`'s metrics): per controller the last steps' median
+    reward online (rad) with its notch CI over the pooled steps, the mean of the trials' medians with its t CI
+    over trials, the same offline over the logs, and the anticipation lead (s)."""
+    on, off = m["online"], m["offline"]
+    n_on, n_off = len(on[CONTROLLERS[0]]["trial_medians"]), len(off[CONTROLLERS[0]]["trial_medians"])
+    return [
+        {
+            "controller": n,
+            "online median (pooled steps)": on[n]["last_median"],
+            "notch 95% CI (steps)": on[n]["last_ci95"],
+            f"online mean of {n_on} trials' medians": on[n]["trials_mean"],
+            "t 95% CI (trials)": on[n]["trials_ci95"],
+            "offline median (pooled steps)": off[n]["last_median"],
+            f"offline mean of {n_off} logs' medians": off[n]["trials_mean"],
+            "t 95% CI (logs)": off[n]["trials_ci95"],
+            "anticipation lead (s)": on[n]["lead_s_median"],
+        }
+        for n in CONTROLLERS
+    ]

@@ -49,6 +49,9 @@ __all__ = [
     "ONE_THREAD",
     "peak_rss_bytes",
     "ray_environment",
+    "start_process",
+    "die_with_parent",
+    "exit_reason",
 ]
 
 #: the file in a running attempt's folder naming its worker (``{"pid", "attempt", "run_id", "host"}``)
@@ -163,7 +166,7 @@ def execute(task: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _die_with_parent(parent: int) -> None:
+def die_with_parent(parent: int) -> None:
     """Linux: be killed when the sweep's process ends (however it ends)."""
     try:
         import ctypes
@@ -179,7 +182,7 @@ def _die_with_parent(parent: int) -> None:
 def _worker_main(conn: Any, parent: int, experiment: str, name: str) -> None:
     """A local pool's worker: import the replication (its kernels load now, while others start), then run the
     tasks it is sent until it is sent None or its pipe closes."""
-    _die_with_parent(parent)
+    die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the sweep's to handle
     from . import EXPERIMENTS
 
@@ -204,7 +207,24 @@ class _Worker:
     since: float = 0.0
 
 
-def _exit_reason(code: int | None) -> str:
+def start_process(ctx: Any, target: Any, args: tuple, name: str) -> tuple[Any, Any]:
+    """Start ``target(conn, *args)`` in a new process of ``ctx`` (``spawn``) with one thread per thread pool
+    (:data:`ONE_THREAD`, as Ray gives its tasks); returns the process and the parent's end of its pipe. The
+    sweep's local pool and ``replicate --workers`` (:mod:`.trial_pool`) start their workers so."""
+    parent, child = ctx.Pipe()
+    p = ctx.Process(target=target, args=(child, *args), name=name)
+    unset = {k: v for k, v in ONE_THREAD.items() if k not in os.environ}
+    os.environ.update(unset)  # the child's environment: one thread per worker
+    try:
+        p.start()
+    finally:
+        for k in unset:
+            os.environ.pop(k, None)
+    child.close()
+    return p, parent
+
+
+def exit_reason(code: int | None) -> str:
     if code is None:
         return "still running"
     if code < 0:
@@ -235,21 +255,10 @@ class LocalPool:
     def _start(self) -> _Worker:
         self._started += 1
         name = f"worker {self._started}"
-        parent, child = self._ctx.Pipe()
-        p = self._ctx.Process(
-            target=_worker_main,
-            args=(child, os.getpid(), self._experiment, name),
-            name=f"myolearn-sweep-{self._started}",
+        p, conn = start_process(
+            self._ctx, _worker_main, (os.getpid(), self._experiment, name), f"myolearn-sweep-{self._started}"
         )
-        unset = {k: v for k, v in ONE_THREAD.items() if k not in os.environ}
-        os.environ.update(unset)  # the child's environment: one thread per worker, as Ray gives its tasks
-        try:
-            p.start()
-        finally:
-            for k in unset:
-                os.environ.pop(k, None)
-        child.close()
-        return _Worker(p, parent, name)
+        return _Worker(p, conn, name)
 
     @property
     def slots(self) -> int:
@@ -298,7 +307,7 @@ class LocalPool:
             except (EOFError, OSError):
                 pass
             w.process.join(5.0)
-            reason = f"{w.name} (pid {w.process.pid}) {_exit_reason(w.process.exitcode)}"
+            reason = f"{w.name} (pid {w.process.pid}) {exit_reason(w.process.exitcode)}"
             events.append(Lost(w.task, reason))
             w.conn.close()
             self._workers[i] = self._start()

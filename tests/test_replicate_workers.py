@@ -1,0 +1,216 @@
+"""``replicate --workers N``: a replication's trials on worker processes, with the metrics and checkpoints of one
+worker bit for bit, the progress on the one bar, a failing trial named in the parent."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+import pytest
+from pydantic import Field
+from scipy import stats
+
+from myolearn.cli import main
+from myolearn.experiments import Replication, ReplicationConfig
+from myolearn.experiments.pilarski2013 import Config2013, run_2013
+from myolearn.experiments.trial_pool import TrialError
+from myolearn.learn import TDLambda
+from myolearn.runtime import load_learners
+from myolearn.runtime.checkpoint import read_checkpoint
+
+
+# ---------------------------------------------------------------------------- a replication with the per-trial path
+class ConfigTrials(ReplicationConfig):
+    """Each trial: TD(0) on a cumulant drawn from the trial's seed; ``fail`` (1-based): that trial raises, or
+    (``exit``) its worker process ends without a word."""
+
+    QUICK: ClassVar[Mapping[str, Any]] = {}
+    experiment: Literal["trials"] = "trials"
+    seed: int = Field(0, ge=0)
+    trials: int = Field(3, ge=1)
+    steps: int = Field(400, ge=1)
+    fail: int = Field(0, ge=0)
+    how: Literal["raise", "exit"] = "raise"
+
+
+class Trials(Replication[ConfigTrials]):
+    name = "trials"
+    title = "TD(0) per trial"
+    config = ConfigTrials
+
+    def work(self, cfg):
+        return cfg.trials * cfg.steps
+
+    def trial_count(self, cfg):
+        return cfg.trials
+
+    def trial(self, run, k):
+        cfg = run.cfg
+        if k + 1 == cfg.fail:
+            if cfg.how == "exit":
+                os._exit(3)
+            raise ArithmeticError(f"trial {k + 1} cannot")
+        c = 1.0 + np.random.default_rng(run.seed(k)).random()
+        td = TDLambda(1, alpha=0.5, gamma=0.9, lambda_=0.0)
+        for t in range(cfg.steps):
+            td.update([0], c, [0])
+            if t % 100 == 99:
+                run.progress(100)
+        run.save("td.npz", k, {"td": td}, {"preset": None, "cumulant": c}, cumulant=c, pid=os.getpid())
+        return {"c": c, "p": td.predict([0]), "pid": os.getpid()}
+
+    def combine(self, run, results):
+        return results
+
+    def analyse(self, cfg, results):
+        return {
+            "predictions": [r["p"] for r in results],
+            "pids": sorted({r["pid"] for r in results}),
+            "claims": [{"claim": "predicts c / (1 - gamma)", "held": True, "values": {}}],
+        }
+
+    def tables(self, cfg, metrics):
+        return []
+
+    def figures(self, cfg, results, metrics, report):
+        pass
+
+    def summary(self, cfg, metrics):
+        return [f"{p:.3f}" for p in metrics["predictions"]]
+
+
+class Serial(Trials):
+    """The same, without the per-trial path (as pilarski2011 and vasan2017 are today)."""
+
+    def trial_count(self, cfg):
+        return None
+
+    def simulate(self, run):
+        return [Trials.trial(self, run, k) for k in range(run.cfg.trials)]
+
+
+def _quiet(s: str) -> None:
+    pass
+
+
+def test_trials_run_on_the_workers_with_one_bar_and_the_rows_in_trial_order(tmp_path, capsys):
+    cfg = ConfigTrials(trials=3, steps=400)
+    one = Trials().run(cfg, tmp_path / "one", progress=False, echo=_quiet)
+    two = Trials().run(cfg, tmp_path / "two", progress=True, echo=_quiet, workers=2)
+    assert "1200/1200" in capsys.readouterr().err  # every worker's steps on the one bar: 3 trials x 400
+    assert len(two["pids"]) == 2 and os.getpid() not in two["pids"]  # two processes, neither this one
+    cs = [1.0 + np.random.default_rng(k).random() for k in range(3)]  # the seed scheme: trial k draws from k
+    assert two["predictions"] == one["predictions"] == pytest.approx([c / 0.1 for c in cs], rel=1e-6)
+    assert list(two["checkpoints"]) == ["td.npz", "td-trial2.npz", "td-trial3.npz"]  # trial order
+    for f, row in two["checkpoints"].items():
+        assert row["pid"] in two["pids"] and (row["trial"], row["cumulant"]) == (
+            one["checkpoints"][f]["trial"],
+            cs[row["trial"] - 1],
+        )
+        # each worker saved its trial's checkpoint into the run folder itself
+        assert load_learners(tmp_path / "two" / "checkpoints" / f)["td"].predict([0]) == pytest.approx(
+            cs[row["trial"] - 1] / 0.1, rel=1e-6
+        )
+    assert json.loads((tmp_path / "two" / "metrics.json").read_text())["checkpoints"] == two["checkpoints"]
+
+
+def test_more_workers_than_trials_and_none_to_use(tmp_path):
+    said: list[str] = []
+    m = Trials().run(ConfigTrials(trials=2, steps=10), tmp_path / "a", progress=False, echo=said.append, workers=5)
+    assert len(m["pids"]) == 2  # one worker a trial at most
+    Trials().run(ConfigTrials(trials=1, steps=10), tmp_path / "b", progress=False, echo=said.append, workers=2)
+    m = Serial().run(ConfigTrials(trials=2, steps=10), tmp_path / "c", progress=False, echo=said.append, workers=2)
+    assert m["pids"] == [os.getpid()]
+    assert [s for s in said if "serially" in s] == [
+        "trials has one trial: it runs serially (workers=2 not used)",
+        "trials has no per-trial path: it runs serially (workers=2 not used)",
+    ]
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="workers must be an integer >= 1"):
+            Trials().run(ConfigTrials(), tmp_path / "never", progress=False, echo=_quiet, workers=bad)
+    assert not (tmp_path / "never").exists()
+
+
+@pytest.mark.parametrize("how", ["raise", "exit"])
+def test_a_failing_trial_raises_in_the_parent_naming_it(tmp_path, how):
+    cfg = ConfigTrials(trials=4, steps=50, fail=3, how=how)
+    with pytest.raises(TrialError) as e:
+        Trials().run(cfg, tmp_path / "run", progress=False, echo=_quiet, workers=2)
+    assert e.value.trial == 3
+    if how == "raise":
+        assert str(e.value).startswith("trials trial 3 failed: ArithmeticError: trial 3 cannot")
+        assert "ArithmeticError" in e.value.traceback and "in trial" in e.value.traceback
+    else:
+        assert str(e.value).startswith("trials trial 3: its worker (pid ") and "exited with status 3" in str(e.value)
+    assert not (tmp_path / "run" / "metrics.json").exists()
+
+
+def test_the_command_line_refuses_zero_workers(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["replicate", "pilarski2013", "--workers", "0"])
+    assert e.value.code == 2
+    assert "argument --workers: must be an integer >= 1 (1: the trials in turn), got 0" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- 2013: workers 2 == workers 1
+def _without_date(m: dict) -> dict:
+    m = json.loads(json.dumps(m))
+    m.get("provenance", {}).pop("date", None)
+    m.get("provenance", {}).pop("command", None)
+    return m
+
+
+def _last_rewards(out: Path, name: str, cfg: Config2013) -> list[np.ndarray]:
+    """Each online trial's rewards over the last steps, from a run of the trial's session made here (independent
+    users: controller i of trial k learns on the user of seed(k, 50 i), its learner on 100 seed + i)."""
+    from myolearn.experiments.pilarski2013 import CONTROLLERS, predictions, run_controllers, user_stream
+
+    i = CONTROLLERS.index(name)
+    T, n_pre = 3060 + 1800, 3060
+    out_rewards = []
+    for k in range(cfg.trials):
+        seed = cfg.seed * 1000 + k + 50 * i
+        s = user_stream(cfg, seed)
+        P, _ = predictions(cfg, s, np.arange(T))
+        r = run_controllers(cfg, s, np.arange(T), n_pre, P, cfg.alpha_sigma, seed, [name])[name]["reward"]
+        out_rewards.append(r[-cfg.last_steps :])
+    return out_rewards
+
+
+@pytest.mark.slow
+def test_2013_on_two_workers_is_one_worker_bit_for_bit(tmp_path):
+    """Two trials, independent users, two offline logs a trial, one other reading: the library on one worker, the
+    command line on two."""
+    cfg = Config2013.quick(
+        trials=2, learning_min=1.0, offline_passes=1.0, last_steps=600, logs_per_trial=2, readings=["per_axis_tiles"]
+    )
+    one, two = tmp_path / "one", tmp_path / "two"
+    run_2013(cfg, one, progress=False, echo=_quiet)
+    (tmp_path / "config.json").write_text(json.dumps(cfg.to_json()))
+    argv = ["replicate", "pilarski2013", "--config", str(tmp_path / "config.json"), "--out", str(two)]
+    assert main([*argv, "--workers", "2", "--no-progress"]) == 0
+    a = json.loads((one / "metrics.json").read_text())
+    b = json.loads((two / "metrics.json").read_text())
+    assert _without_date(a) == _without_date(b)  # every metric, claim and checkpoint row, exactly
+    assert len(a["checkpoints"]) == 5 * (2 + 4) and a["protocol"]["offline_logs"] == 4
+    # the ACRL methods' difference over the two trials, independent users: Kruskal-Wallis on each trial's median
+    claim = next(c for c in a["claims"] if "no significant difference" in c["claim"])["values"]
+    acrl = ("Full-Reactive ACRL", "EH-Predictive ACRL", "W-Predictive ACRL")
+    medians = [[float(np.median(r)) for r in _last_rewards(one, name, cfg)] for name in acrl]
+    assert [claim["here"]["trial_medians"][n] for n in acrl] == medians
+    want = stats.kruskal(*medians)
+    assert (claim["here"]["statistic"], claim["here"]["p"]) == pytest.approx((want.statistic, want.pvalue))
+    assert claim["here"]["test"] == "Kruskal-Wallis H" and "no statistically significant" in claim["paper"]
+    files = sorted(p.name for p in (one / "checkpoints").iterdir())
+    assert files == sorted(p.name for p in (two / "checkpoints").iterdir()) == sorted(a["checkpoints"])
+    for f in files:
+        x, y = np.load(one / "checkpoints" / f), np.load(two / "checkpoints" / f)
+        assert sorted(x.files) == sorted(y.files) and len(x.files) > 2, f
+        for k in x.files:
+            assert x[k].dtype == y[k].dtype and np.array_equal(x[k], y[k]), (f, k)
+        assert read_checkpoint(one / "checkpoints" / f)[0] == read_checkpoint(two / "checkpoints" / f)[0]
+    assert Path(two / "report.html").is_file()
