@@ -1,5 +1,6 @@
 """The Vasan and Pilarski replication, a short run: vision separates the synergies; the metrics the code gave
-before the experiment driver; its checkpoints, which the live preset takes."""
+before the experiment driver; its checkpoints, which the live preset takes; the object class tiled as one of the
+paper's four continuous signals (``vision_encoding``) or as a context input."""
 
 from __future__ import annotations
 
@@ -10,10 +11,12 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from myolearn.experiments.live import load_live_config
+from myolearn.config import ConfigError
+from myolearn.experiments.live import build_session, load_live_config
 from myolearn.experiments.presets import PRESETS
-from myolearn.experiments.presets.vasan2017 import VasanParams
+from myolearn.experiments.presets.vasan2017 import CLASS_RANGE, VasanParams
 from myolearn.experiments.vasan2017 import ConfigVasan, coder_vasan, run_vasan
+from myolearn.features import TileCoder
 from myolearn.learn import Horde, discounted_returns
 from myolearn.runtime import load_learners
 from myolearn.runtime.checkpoint import compatibility, read_checkpoint
@@ -25,6 +28,43 @@ def test_papers_configuration():
     assert c.n_active == 33 and c.n_features == 8193  # 32 tilings hashed into 8192, plus the bias
     assert 1 / (1 - cfg.gamma) / cfg.rate == pytest.approx(1.0)  # the paper's 1 s time scale
     assert c.ranges[0] == (0.0, 1.6)  # the replication's elbow moves in [0, 1.6] rad
+    # the paper's "4 continuous signals were provided to the tile coder": the class among them, over [0, 3]
+    assert cfg.vision_encoding == "continuous" and c.integer_inputs == {} and c.ranges[2] == CLASS_RANGE == (0, 3)
+    ctx = coder_vasan(ConfigVasan(vision_encoding="context"))
+    assert ctx.integer_inputs == {2: 4} and (ctx.n_active, ctx.n_features) == (33, 8193)
+
+
+def _unhashed(encoding: str) -> TileCoder:
+    """The Vasan coder without its hashing: index = tiling x tiles per tiling + the tile's flat index."""
+    return TileCoder.from_config({**coder_vasan(VasanParams(vision_encoding=encoding)).config(), "memory_size": None})
+
+
+def test_the_continuous_class_by_hand():
+    """Tiling t shifts its k-th axis by frac(t (2k + 1) / 32) tiles (the class is axis 2: 5t/32); the class c over
+    [0, 3] at N = 10 lies in tile floor(10 c / 3 + frac(5 t / 32)) of it, 100 tiles apart (stride 10 x 10)."""
+    c = _unhashed("continuous")
+    for cls in range(4):
+        idx = c.indices(np.array([0.0, -1.5, cls, -1.0]))  # every other input at its low end: tile 0
+        for t in range(32):
+            tile = min(int(np.floor(10 * cls / 3 + (5 * t % 32) / 32)), 9)
+            assert idx[t] == t * 10**4 + 100 * tile, (cls, t)
+    # class 1 is tile 3 or 4, class 2 tile 6 or 7 (by the shift), class 3 the last tile, 9
+    assert c.indices(np.array([0.0, -1.5, 3.0, -1.0]))[0] == 900 and c.clip_counts[2] == 0
+
+
+obs = st.tuples(st.floats(0, 1.6), st.floats(-1.5, 1.5), st.integers(0, 3), st.floats(-1, 1))
+
+
+@given(st.lists(obs, min_size=2, max_size=6))
+def test_both_encodings_partition_the_inputs_alike(points):
+    """At N = 10 a tile spans 0.3 of a class step: on every tiling two observations share a tile with the class
+    tiled continuously exactly when they share one with the class as a context input."""
+    cont, ctx = _unhashed("continuous"), _unhashed("context")
+    X = np.array(points, dtype=np.float64)
+    A, B = cont.indices_batch(X)[:, :32], ctx.indices_batch(X)[:, :32]
+    for i in range(len(X)):
+        for j in range(i + 1, len(X)):
+            assert np.array_equal(A[i] == A[j], B[i] == B[j])
 
 
 @given(st.lists(st.floats(-10, 10), min_size=0, max_size=40), st.floats(0, 1))
@@ -44,6 +84,7 @@ def test_discounted_returns_by_hand():
 @pytest.mark.slow
 def test_vision_separates_synergies(tmp_path):
     m = run_vasan(ConfigVasan.quick(), tmp_path / "run", progress=False, echo=lambda s: None)
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["vision_encoding"] == "continuous"
     j = m["joints"]
     assert np.mean(m["class_accuracy"]) > 0.95
     assert j["wrist_rotation"]["ratio"] < 0.7 and j["wrist_flexion"]["ratio"] < 0.7
@@ -51,6 +92,10 @@ def test_vision_separates_synergies(tmp_path):
     for v in j.values():  # also against the raw target, and with frozen weights
         assert v["vision"]["rmse_vs_target"] < v["no_vision"]["rmse_vs_target"]
         assert v["vision"]["frozen_rmse_vs_return"] < v["no_vision"]["frozen_rmse_vs_return"]
+    # the class tiled continuously (the paper's, the default) or as a context input: the same error within 5 %
+    for n, v in j.items():
+        assert abs(v["encoding_ratio"] - 1) < 0.05 and v["encoding_ratio"] != 1.0, n  # close, not the same learner
+    assert m["claims"][3]["held"] and set(m["claims"][3]["values"]["here"]["hand"]) == {"continuous", "context"}
     saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert {c["claim"][:20] for c in saved["claims"]} and all("held" in c for c in saved["claims"])
     for name in ("predictions_wrist_rotation", "predictions_wrist_flexion", "predictions_hand"):
@@ -59,8 +104,9 @@ def test_vision_separates_synergies(tmp_path):
 
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
-    """Half a minute per object to train (3 x 0.5 x 60 x 100 = 9000 steps, two passes), 0.2 min to test."""
-    cfg = ConfigVasan.quick(train_min=0.5, test_min=0.2)
+    """Half a minute per object to train (3 x 0.5 x 60 x 100 = 9000 steps, two passes), 0.2 min to test; the class
+    as a context input, the encoding of the code before the driver."""
+    cfg = ConfigVasan.quick(train_min=0.5, test_min=0.2, vision_encoding="context")
     out = tmp_path_factory.mktemp("vasan")
     return cfg, out, run_vasan(cfg, out, progress=False, echo=lambda s: None)
 
@@ -86,7 +132,7 @@ def test_the_metrics_are_those_of_the_code_before_the_driver(short_run):
         "per_object": {"blue ball": None, "red sponge": None, "yellow ball": None},
         "all_objects": None,
     }
-    assert [c["held"] for c in m["claims"]] == [False, True, False]
+    assert [c["held"] for c in m["claims"]][:3] == [False, True, False]
     assert "not the paper's" in m["claims"][2]["claim"]  # the with/without-vision comparison is the project's
     for c in m["claims"]:
         assert {"paper", "threshold", "here"} <= set(c["values"]), c["claim"]
@@ -137,3 +183,14 @@ def test_the_live_preset_tiles_the_elbow_as_the_replication(short_run):
     ctl = p.live_parts(live, None, p.learners(live))[3]
     saved = read_checkpoint(out / "checkpoints" / "vision.npz")[0]["extra"]["coders"]["predictions"]
     assert json.loads(json.dumps(ctl.predictions.coder.config())) == saved
+
+
+def test_a_checkpoint_of_the_other_encoding_is_refused_by_the_live_preset(short_run):
+    cfg, out, _ = short_run  # learned with the class as a context input
+    path = out / "checkpoints" / "vision.npz"
+    with pytest.raises(ConfigError, match="another tile coding.*differing: integer_inputs, ranges"):
+        build_session(
+            load_live_config(
+                {"preset": "vasan2017/lfd", "controller": {"checkpoint": str(path)}, "console": {"enabled": False}}
+            )
+        )

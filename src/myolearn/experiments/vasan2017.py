@@ -14,13 +14,25 @@ in blocks (:func:`demonstrations`; 15 min per object to train, two passes,
 training as ``checkpoints/vision.npz`` and ``no-vision.npz``
 (:data:`CHECKPOINTS_VASAN`).
 
-The readings of the paper are the report's notes (:attr:`Vasan2017.notes`);
-the protocol and the checkpoints are documented in
-``docs/replications/vasan2017.md``.
+Two readings are configuration (:class:`ConfigVasan`). ``vision_encoding``
+(the GVFs' :class:`~myolearn.experiments.presets.vasan2017.VasanParams`):
+``"continuous"`` (the default, because it is the paper's: "4 continuous
+signals were provided to the tile coder") tiles the class over [0, 3] like
+the other inputs; ``"context"`` (the project's earlier reading) gives each
+class its own slab of each tiling. At N = 10 both partition the inputs alike;
+only the hash collisions differ (each run reports the other encoding's
+error too). ``source``: ``"arrays"`` (the default) learns from the simulated
+arrays; ``"rosbag2"`` is the paper's workflow: each demonstration recorded
+to a rosbag2/MCAP session in ``recordings/`` (a live session's topics) and
+learned from its time-synchronised playback: bit for bit the arrays. The
+paper's readings are the report's notes (:attr:`Vasan2017.notes`); the
+protocol, checkpoints and costs are in ``docs/replications/vasan2017.md``.
 """
 
 from __future__ import annotations
 
+import json
+import shutil
 from collections.abc import Mapping
 from typing import Any, ClassVar, Literal
 
@@ -33,6 +45,7 @@ from ..learn import Horde, discounted_returns
 from ..report.html import PAPER_HERE_HEADING, is_quick, paper_here_rows, quick_label
 from ..signals import ColourClassifier, SceneRenderer
 from .driver import Replication, ReplicationConfig, Run
+from .presets import vasan2017 as lfd
 from .presets.vasan2017 import ELBOW_RANGE, VasanParams, camera_classes, coder_vasan, horde_vasan
 
 __all__ = [
@@ -57,8 +70,9 @@ class ConfigVasan(VasanParams, ReplicationConfig):
     path)`` reads it).
 
     The GVFs' parameters (``gamma``, ``lambda_``, ``alpha``, ``tilings``,
-    ``resolution``, ``memory``) are the live preset's
-    :class:`~myolearn.experiments.presets.vasan2017.VasanParams`.
+    ``resolution``, ``memory``, ``vision_encoding``) are the live preset's
+    :class:`~myolearn.experiments.presets.vasan2017.VasanParams`; ``source``
+    is described in the module docstring.
     """
 
     experiment: Literal["vasan2017"] = "vasan2017"
@@ -80,6 +94,11 @@ class ConfigVasan(VasanParams, ReplicationConfig):
     frame_height: int = Field(60, ge=20, le=2160, description="pixels of each rendered frame")
     frame_width: int = Field(80, ge=20, le=3840, description="pixels of each rendered frame")
     data: None = Field(None, description="no recordings: the demonstrations and frames are simulated")
+    source: Literal["arrays", "rosbag2"] = Field(
+        "arrays",
+        description="learn from the demonstrations' arrays, or record them to rosbag2 sessions (recordings/ "
+        "in the run folder) and learn from their time-synchronised playback (the paper's workflow)",
+    )
 
     @field_validator("data", mode="before")
     @classmethod
@@ -176,6 +195,19 @@ def _learn(cfg: ConfigVasan, train, test, vision: bool, save=None) -> dict[str, 
     return {"train": np.concatenate(online), "test": P * (1 - cfg.gamma), "frozen": frozen * (1 - cfg.gamma), "m": m}
 
 
+def _session_of_vasan(path) -> bool:
+    """Whether ``path`` is a session of :func:`~myolearn.experiments.presets.vasan2017.record_demonstrations`."""
+    try:
+        return json.loads((path / "session.json").read_text()).get("experiment") == "vasan2017"
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def _other(cfg: ConfigVasan) -> str:
+    """The ``vision_encoding`` the run does not use (its row in the report)."""
+    return "context" if cfg.vision_encoding == "continuous" else "continuous"
+
+
 # ---------------------------------------------------------------------------- the replication's steps
 class Vasan2017(Replication[ConfigVasan]):
     """The study (see the module docstring). Seeds, per trial k: the training demonstrations ``seed(k)``
@@ -201,51 +233,80 @@ class Vasan2017(Replication[ConfigVasan]):
         "Without vision = the same learner with the object-class input held at 0.",
         "The paper's 'feature vector of length 5,000,000 hashed to 8192' cannot be 32 tilings of 10^4 tiles; the "
         "coder hashes each (tiling, tile) into 8192 and adds a bias: m = 33.",
+        "The object class is one of the tile coder's '4 continuous signals' (vision_encoding 'continuous', the "
+        "default): tiled over [0, 3] at N = 10, a tile spans 0.3 of a class step, so no two classes share a tile "
+        "and the partition is that of a per-class context input ('context'); only the hash collisions differ.",
+        "source 'rosbag2': the demonstrations are recorded to rosbag2 (MCAP) sessions and learned from their "
+        "time-synchronised playback, as the paper's rosbags; float64 streams stamped in ns play back bit for bit.",
         "Error against the true discounted return excludes the last 5 time scales of each test recording, where "
         "the recorded future is too short.",
     ]
 
     def work(self, cfg: ConfigVasan) -> int:
-        """Phases: per trial, the two demonstrations and the two learners (with and without vision)."""
-        return cfg.trials * 4
+        """Phases: per trial, the two demonstrations and the three learners (with and without vision, and with
+        vision under the other ``vision_encoding``)."""
+        return cfg.trials * 5
 
-    def simulate(self, run: Run[ConfigVasan]) -> list[dict[str, Any]]:
-        """Per trial: the classifier calibrated, the training and test demonstrations, then the GVFs with and
-        without vision (saved after training, before the test)."""
+    def trial_count(self, cfg: ConfigVasan) -> int:
+        """The trials are independent (``replicate --workers N`` runs them on N processes)."""
+        return cfg.trials
+
+    def prepare(self, run: Run[ConfigVasan]) -> None:
+        """``source="rosbag2"``: the run folder's earlier ``recordings/`` (this replication's) is the earlier
+        run's: replaced; one holding anything else is refused (FileExistsError naming it), left alone."""
+        folder = run.out / "recordings"
+        if run.cfg.source == "rosbag2" and folder.exists():
+            if not all(_session_of_vasan(p) for p in (folder.iterdir() if folder.is_dir() else [folder])):
+                raise FileExistsError(f"{folder}: holds files that are not this replication's recordings")
+            shutil.rmtree(folder)
+
+    def trial(self, run: Run[ConfigVasan], trial: int) -> dict[str, Any]:
+        """One trial: the classifier calibrated, the training and test demonstrations, then the GVFs with and
+        without vision (saved after training, before the test), and with the other vision encoding."""
         cfg = run.cfg
-        results = []
-        for trial in range(cfg.trials):
-            seed = run.seed(trial)
-            calib = SceneRenderer(cfg.frame_height, cfg.frame_width, seed=seed + 101)
-            frames, labels = zip(*[(calib.render(k % 4), k % 4) for k in range(120)], strict=True)
-            clf = ColourClassifier().fit(frames, labels)
-            train = demonstrations(cfg, cfg.train_min, seed, clf)
-            run.progress()
-            test = demonstrations(cfg, cfg.test_min, seed + 1, clf)
-            run.progress()
-            res = {"train": train, "test": test, "class_accuracy": float(np.mean(test["class"] == test["object"]))}
-            for vision in (True, False):
+        seed = run.seed(trial)
+        calib = SceneRenderer(cfg.frame_height, cfg.frame_width, seed=seed + 101)
+        frames, labels = zip(*[(calib.render(k % 4), k % 4) for k in range(120)], strict=True)
+        clf = ColourClassifier().fit(frames, labels)
+        train = self._source(run, "train", trial, demonstrations(cfg, cfg.train_min, seed, clf))
+        run.progress()
+        test = self._source(run, "test", trial, demonstrations(cfg, cfg.test_min, seed + 1, clf))
+        run.progress()
+        res = {"train": train, "test": test, "class_accuracy": float(np.mean(test["class"] == test["object"]))}
+        for vision in (True, False):
 
-                def save(h: Horde, vision: bool = vision, trial: int = trial, steps: int = len(train["elbow"])) -> None:
-                    run.save(
-                        "vision.npz" if vision else "no-vision.npz",
-                        trial,
-                        {"predictions": h},
-                        {
-                            "preset": "vasan2017/lfd",
-                            "vision": vision,
-                            "trial": trial + 1,
-                            "steps": cfg.passes * steps,
-                            "elbow_range": list(ELBOW_RANGE),
-                            "coders": {"predictions": coder_vasan(cfg).config()},
-                        },
+            def save(h: Horde, vision: bool = vision, steps: int = len(train["elbow"])) -> None:
+                run.save(
+                    "vision.npz" if vision else "no-vision.npz",
+                    trial,
+                    {"predictions": h},
+                    dict(
+                        preset="vasan2017/lfd",
                         vision=vision,
-                    )
+                        trial=trial + 1,
+                        steps=cfg.passes * steps,
+                        elbow_range=list(ELBOW_RANGE),
+                        coders={"predictions": coder_vasan(cfg).config()},
+                    ),
+                    vision=vision,
+                )
 
-                res["vision" if vision else "no_vision"] = _learn(cfg, train, test, vision, save)
-                run.progress()
-            results.append(res)
-        return results
+            res["vision" if vision else "no_vision"] = _learn(cfg, train, test, vision, save)
+            run.progress()
+        res["vision_other"] = _learn(cfg.model_copy(update={"vision_encoding": _other(cfg)}), train, test, True)
+        run.progress()
+        return res
+
+    @staticmethod
+    def _source(run: Run[ConfigVasan], phase: str, trial: int, d: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """``d`` itself (``source="arrays"``), or ``d`` recorded to ``recordings/<phase>[-trialK]`` and played
+        back (``"rosbag2"``; :meth:`prepare` cleared the earlier run's)."""
+        cfg = run.cfg
+        if cfg.source == "arrays":
+            return d
+        path = run.out / "recordings" / (phase if trial == 0 else f"{phase}-trial{trial + 1}")
+        meta = {"phase": phase, "trial": trial + 1, "config": cfg.to_json()}
+        return lfd.play_demonstrations(lfd.record_demonstrations(d, path, cfg.rate, cfg.camera_fps, meta), cfg.rate)
 
     def analyse(self, cfg: ConfigVasan, results: list[dict[str, Any]]) -> dict[str, Any]:
         """Per joint, the test's error against the true discounted return and the target, with and without
@@ -253,7 +314,7 @@ class Vasan2017(Replication[ConfigVasan]):
         metrics: dict[str, Any] = {"joints": {}, "class_accuracy": [r["class_accuracy"] for r in results]}
         for j, name in enumerate(JOINTS):
             row = {}
-            for key in ("vision", "no_vision"):
+            for key in ("vision", "no_vision", "vision_other"):
                 rr, rt, rf = [], [], []
                 for r in results:
                     G = discounted_returns(r["test"][name], cfg.gamma) * (1 - cfg.gamma)
@@ -268,6 +329,7 @@ class Vasan2017(Replication[ConfigVasan]):
                     "frozen_rmse_vs_return": float(np.mean(rf)),
                 }
             row["ratio"] = row["vision"]["rmse_vs_return"] / row["no_vision"]["rmse_vs_return"]
+            row["encoding_ratio"] = row["vision_other"]["rmse_vs_return"] / row["vision"]["rmse_vs_return"]
             consts = []  # a constant prediction, the test return's mean: what "anticipating" must beat
             for r in results:
                 G = discounted_returns(r["test"][name], cfg.gamma) * (1 - cfg.gamma)
@@ -332,6 +394,23 @@ class Vasan2017(Replication[ConfigVasan]):
                     "threshold": "RMSE ratio with / without vision < 0.8",
                 },
             },
+            {
+                "claim": "(this project's check) the object class tiled as one of the paper's four continuous "
+                "signals or as a per-class context input gives the same test error within 5 % on every joint (at "
+                "N = 10 both partition the inputs alike; only the hash collisions differ)",
+                "held": all(abs(metrics["joints"][n]["encoding_ratio"] - 1) < 0.05 for n in JOINTS),
+                "values": {
+                    "here": {
+                        n: {
+                            cfg.vision_encoding: metrics["joints"][n]["vision"]["rmse_vs_return"],
+                            _other(cfg): metrics["joints"][n]["vision_other"]["rmse_vs_return"],
+                        }
+                        for n in JOINTS
+                    },
+                    "paper": "'4 continuous signals were provided to the tile coder', the class among them",
+                    "threshold": f"|RMSE ({_other(cfg)}) / RMSE ({cfg.vision_encoding}) - 1| < 0.05, with vision",
+                },
+            },
         ]
         metrics["quick"] = is_quick(cfg)
         metrics["claims"] = quick_label(metrics["claims"], metrics["quick"])
@@ -355,6 +434,7 @@ class Vasan2017(Replication[ConfigVasan]):
                             js[n]["vision"]["frozen_rmse_vs_return"],
                             js[n]["no_vision"]["frozen_rmse_vs_return"],
                         ],
+                        f"with vision vs return, the class {_other(cfg)}": js[n]["vision_other"]["rmse_vs_return"],
                     }
                     for n in JOINTS
                 ],

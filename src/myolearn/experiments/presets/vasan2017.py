@@ -20,6 +20,7 @@ closed, 1 open) is mapped onto the Bento hand's range.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
@@ -36,6 +37,7 @@ from ...runtime.live.controllers import Observation, Predictions
 
 __all__ = [
     "VasanParams",
+    "CLASS_RANGE",
     "ControllerVasanOptions",
     "coder_vasan",
     "horde_vasan",
@@ -43,6 +45,10 @@ __all__ = [
     "DemonstrationSource",
     "DemonstrationController",
     "ELBOW_RANGE",
+    "DEMO_STREAMS",
+    "ARM_TOPIC",
+    "record_demonstrations",
+    "play_demonstrations",
 ]
 
 #: the replication's elbow input range (rad): its simulated elbow moves in [0, 1.6]
@@ -50,8 +56,25 @@ ELBOW_RANGE = (0.0, 1.6)
 _NO_CLASS = np.zeros(2)
 
 
+#: the object class's range as a continuous input (``vision_encoding="continuous"``): 0 (none) to 3
+CLASS_RANGE = (0.0, 3.0)
+VisionEncoding = Literal["continuous", "context"]
+
+
 class VasanParams(ConfigModel):
-    """The GVFs' parameters (the paper's values by default)."""
+    """The GVFs' parameters (the paper's values by default).
+
+    ``vision_encoding``: how the tile coder takes the object class (0 none, 1-3).
+
+    - ``"continuous"`` (the default, the paper's reading): "4 continuous signals were provided to the tile
+      coder", the class among them. The class is tiled like the other three inputs, normalised over
+      :data:`CLASS_RANGE` (0 to 3) into N = 10 tiles with the tilings' offsets. A tile spans 3/N = 0.3
+      class units, so at N = 10 (any N >= 6) no two classes share a tile on any tiling: the partition of
+      the input space is the context reading's and only the hashed indices (so the hash collisions)
+      differ. Below N = 6 neighbouring classes share tiles on some tilings (generalisation between them).
+    - ``"context"`` (this project's reading before issue 12): the class is an integer input picking one of 4
+      slabs of each tiling directly, with no offsets and no generalisation between classes.
+    """
 
     gamma: float = Field(0.99, ge=0, lt=1, description="1 s at 100 Hz")
     lambda_: float = Field(0.7, ge=0, le=1)
@@ -59,14 +82,21 @@ class VasanParams(ConfigModel):
     tilings: int = Field(32, ge=1)
     resolution: int = Field(10, ge=1)
     memory: int = Field(8192, ge=1, description="features the tilings are hashed into (plus a bias)")
+    vision_encoding: VisionEncoding = Field(
+        "continuous",
+        description="the object class tiled as a continuous input over [0, 3] (the paper's 4 continuous "
+        "signals) or as an integer context input (one slab per class)",
+    )
 
 
 def coder_vasan(params: VasanParams, elbow: tuple[float, float] = ELBOW_RANGE) -> TileCoder:
-    """(elbow angle, elbow velocity, object class 0-3, EMG difference) hashed into ``memory`` + a bias."""
+    """(elbow angle (rad), elbow velocity (rad/s, [-1.5, 1.5]), object class 0-3, EMG difference ([-1, 1]))
+    hashed into ``memory`` + a bias; the class tiled as ``params.vision_encoding`` says (:class:`VasanParams`)."""
+    context = params.vision_encoding == "context"
     return TileCoder(
-        [tuple(elbow), (-1.5, 1.5), (0, 0), (-1.0, 1.0)],
+        [tuple(elbow), (-1.5, 1.5), (0, 0) if context else CLASS_RANGE, (-1.0, 1.0)],
         [Tiling((0, 1, 2, 3), params.resolution, params.tilings)],
-        integer_inputs={2: 4},
+        integer_inputs={2: 4} if context else None,
         memory_size=params.memory,
     )
 
@@ -90,6 +120,124 @@ def camera_classes(objects: np.ndarray, rate: float, fps: float, classifier, ren
         det = classifier(renderer.render(int(objects[t])))
         cls[t : t + every], conf[t : t + every] = det.label, det.confidence
     return cls, conf
+
+
+# ---------------------------------------------------------------------------- rosbag2: the paper's workflow
+#: the elbow's topic: a live session's arm joint states (the elbow's angle in rad, its velocity in rad/s)
+ARM_TOPIC = "/arm/joint_states"
+_ARM_SPEC = StreamSpec("joint_states", ("elbow",), "rad", "joint_state", description="the elbow (rad, rad/s)")
+_OBJECT_OF = {name: k for k, name in OBJECT_NAMES.items()}
+
+
+def record_demonstrations(
+    d: Mapping[str, np.ndarray],
+    folder: str | os.PathLike,
+    rate: float,
+    camera_fps: float,
+    metadata: Mapping[str, Any] | None = None,
+) -> Path:
+    """Record a demonstration (the arrays of :func:`myolearn.experiments.vasan2017.demonstrations`) to a rosbag2
+    session folder: :class:`~myolearn.io.rosbag.Recorder` (MCAP segments of 1 s, the inline writer), on the
+    topics a live session records (:data:`ARM_TOPIC`, :data:`DEMO_STREAMS`), as the paper recorded its ROS
+    topics with rosbags.
+
+    Step ``k`` is stamped ``k / rate`` s. Each step: the elbow's joint state (``elbow`` rad, ``d_elbow``
+    rad/s), the EMG difference, the training arm's angles. Each camera frame (every ``round(rate /
+    camera_fps)`` steps, from step 0, as :func:`camera_classes` classified them): the class and its
+    confidence, once. Each change of object: its name, an event. A class that changes between two frames
+    (``camera_fps`` not the demonstration's) is a ValueError naming the step. Returns ``folder``.
+    """
+    from ...io.rosbag import Recorder
+
+    T = len(d["elbow"])
+    every = max(1, int(round(rate / camera_fps)))
+    held = np.arange(T) - np.arange(T) % every  # the frame each step's class comes from
+    for key in ("class", "class_confidence"):
+        bad = np.flatnonzero(d[key] != d[key][held])
+        if len(bad):
+            raise ValueError(
+                f"the demonstration's {key} changes at step {bad[0]}, between camera frames "
+                f"(one every {every} steps at {camera_fps:g} fps and {rate:g} Hz)"
+            )
+    specs = {ARM_TOPIC: _ARM_SPEC, **DEMO_STREAMS}
+    meta = {
+        "experiment": "vasan2017",
+        "rate_hz": float(rate),
+        "camera_fps": float(camera_fps),
+        "steps": T,
+        **(metadata or {}),
+        "streams": {t: spec.describe() for t, spec in specs.items()},
+    }
+    targets = np.stack([d[j] for j in DEMO_JOINTS], axis=1)
+    classes = np.stack([d["class"], d["class_confidence"]], axis=1).astype(np.float64)
+    with Recorder(folder, meta, writer="inline") as rec:
+        for topic, spec in specs.items():
+            rec.add_stream(topic, spec.kind, labels=spec.labels if spec.kind == "array" else None)
+        last = -1
+        for k in range(T):
+            t = k / rate
+            rec.joint_state(ARM_TOPIC, t, ("elbow",), d["elbow"][k : k + 1], d["d_elbow"][k : k + 1])
+            rec.array("/source/emg", t, d["emg_diff"][k : k + 1])
+            rec.array("/source/demonstration", t, targets[k])
+            if k % every == 0:
+                rec.array("/source/class", t, classes[k])
+            obj = int(d["object"][k])
+            if obj != last:
+                rec.event("/source/activity", t, OBJECT_NAMES[obj])
+                last = obj
+    return Path(folder)
+
+
+def play_demonstrations(folder: str | os.PathLike, rate: float | None = None) -> dict[str, np.ndarray]:
+    """A recorded demonstration (:func:`record_demonstrations`, or a live session's recording of the same
+    topics) played back time-synchronised: :class:`~myolearn.io.rosbag.Playback` reads every topic, and each
+    step ``k`` (``k / rate`` s after the first stamp; ``rate`` None: the session's ``rate_hz``) takes from each
+    the last message stamped at or before it (sample-and-hold, as a live session's
+    :class:`~myolearn.runtime.live.sources.PlaybackSource` does), the object the last activity event named.
+
+    Returns the arrays :func:`myolearn.experiments.vasan2017.demonstrations` gives (``elbow``, ``d_elbow``,
+    ``emg_diff``, the three targets, ``class``, ``class_confidence``, ``object``; not ``intent``, which is no
+    recorded stream). A missing topic, a step before a topic's first message, or an activity that names no
+    object is a :class:`~myolearn.io.rosbag.PlaybackError` naming the recording and the topic.
+    """
+    from ...io.rosbag import Playback, PlaybackError
+
+    pb = Playback(folder)
+    if rate is None:
+        rate = pb.metadata.get("rate_hz")
+        if not isinstance(rate, int | float) or not rate > 0:
+            raise PlaybackError(pb.source, "no rate_hz in session.json: give the rate (Hz)")
+    topics = [ARM_TOPIC, *DEMO_STREAMS]
+    tracks = pb.load(topics)
+    for topic in topics:
+        if topic not in tracks:
+            raise PlaybackError(pb.source, f"no {topic!r} messages (the recording has {sorted(tracks)})")
+    first = min(int(tr.ns[0]) for tr in tracks.values())
+    last = max(int(tr.ns[-1]) for tr in tracks.values())
+    T = int(np.floor((last - first) / 1e9 * rate + 0.5)) + 1
+    grid = first + np.round(np.arange(T) / rate * 1e9).astype(np.int64)
+    rows = {}
+    for topic, tr in tracks.items():
+        rows[topic] = tr.index_at(grid)
+        if rows[topic][0] < 0:
+            raise PlaybackError(pb.source, f"topic {topic!r}: no message at or before the first step ({first} ns)")
+    arm, act = tracks[ARM_TOPIC], tracks["/source/activity"]
+    e = list(arm.labels).index("elbow") if "elbow" in arm.labels else None
+    if e is None or arm.velocity is None:
+        raise PlaybackError(pb.source, f"topic {ARM_TOPIC!r}: no elbow position and velocity ({list(arm.labels)})")
+    names = [str(v) for v in act.values]
+    unknown = sorted(set(names) - set(_OBJECT_OF))
+    if unknown:
+        raise PlaybackError(pb.source, f"topic '/source/activity': {unknown} name no object ({sorted(_OBJECT_OF)})")
+    i = rows[ARM_TOPIC]
+    out = {"elbow": arm.values[i, e], "d_elbow": arm.velocity[i, e]}
+    out["emg_diff"] = tracks["/source/emg"].values[rows["/source/emg"], 0]
+    tgt = tracks["/source/demonstration"].values[rows["/source/demonstration"]]
+    out.update({j: tgt[:, n] for n, j in enumerate(DEMO_JOINTS)})
+    cls = tracks["/source/class"].values[rows["/source/class"]]
+    out["class"], out["class_confidence"] = cls[:, 0].astype(np.int64), cls[:, 1]
+    out["object"] = np.array([_OBJECT_OF[n] for n in names], dtype=np.int64)[rows["/source/activity"]]
+    return out
 
 
 class ControllerVasanOptions(ConfigModel):
@@ -118,6 +266,19 @@ class ControllerVasanOptions(ConfigModel):
         return v
 
 
+#: the demonstrator's streams (:class:`DemonstrationSource`'s), by the topic a live session records each on
+DEMO_STREAMS = {
+    "/source/emg": StreamSpec("emg", ("emg_diff",), "a.u.", description="biceps - triceps MAV"),
+    "/source/demonstration": StreamSpec(
+        "demonstration", DEMO_JOINTS, ("rad", "rad", "open fraction"), description="the training arm's angles"
+    ),
+    "/source/class": StreamSpec(
+        "class", ("label", "confidence"), ("class", "1"), description="the object seen by the camera (0 none, 1-3)"
+    ),
+    "/source/activity": StreamSpec("activity", kind="event", description="the object demonstrated, when it changes"),
+}
+
+
 class DemonstrationSource(Source):
     """The simulated demonstrator, closed-loop on the arm's elbow, with its training arm's targets and a camera.
 
@@ -143,25 +304,7 @@ class DemonstrationSource(Source):
         self._cls = np.zeros(2)
         self._last_obj = -1
         self.info = dict(info or {})
-        self.streams = (
-            StreamSpec("emg", ("emg_diff",), "a.u.", description="biceps - triceps MAV"),
-            StreamSpec(
-                "demonstration", DEMO_JOINTS, ("rad", "rad", "open fraction"), description="the training arm's angles"
-            ),
-            *(
-                (
-                    StreamSpec(
-                        "class",
-                        ("label", "confidence"),
-                        ("class", "1"),
-                        description="the object seen by the camera (0 none, 1-3)",
-                    ),
-                )
-                if classes is not None
-                else ()
-            ),
-            StreamSpec("activity", kind="event", description="the object demonstrated, when it changes"),
-        )
+        self.streams = tuple(spec for spec in DEMO_STREAMS.values() if classes is not None or spec.name != "class")
 
     def bind(self, arm_joints: Sequence[str], streams: Mapping[str, StreamSpec]) -> None:
         self._e = int(joint_indices(arm_joints, (self.elbow,), "the simulated demonstrator")[0])
@@ -251,9 +394,10 @@ class DemonstrationController(Controller):
         self._j = joint_indices(arm_joints, self.joints, "the demonstration controller")
 
     def warm_up(self) -> None:
-        c = TileCoder([(0.0, 1.0)], [Tiling((0,), 2, 1)])
+        """Compile the kernels (a tiny Horde on a miniature of the coder) before the clock starts."""
+        c = self.predictions.coder.miniature()
         h = Horde(c.n_features, [GVF("w", 0.5, 0.5, 0.1, "accumulating")])
-        x = c.indices(np.zeros(1))
+        x = c.indices(np.zeros(c.n_inputs))
         h.update(x, np.zeros(1), x)
         h.predict(x)
 
@@ -327,7 +471,7 @@ def live_parts(preset, cfg, source, learned: dict):
     if source is None:
         dem = Demonstrator(rate, cfg.input.minutes / 3.0, cfg.input.seed, elbow=o.elbow)
         classes = None
-        if cfg.camera is None:  # the camera simulated: rendered frames classified at 5 fps, as the replication
+        if cfg.camera is None:  # the camera simulated: frames classified at 5 fps (the replication: 50), precomputed
             calib = SceneRenderer(60, 80, seed=cfg.input.seed + 101)
             frames, labels = zip(*[(calib.render(k % 4), k % 4) for k in range(120)], strict=True)
             clf = ColourClassifier().fit(frames, labels)
