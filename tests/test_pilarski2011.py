@@ -47,7 +47,8 @@ def test_dymnz_session(shared_data):
     tr = dymnz_session([folder / "raw_S2WA_10_FLXEXTPROSUP_1.txt", folder / "raw_S2WA_10_FLXEXTPROSUP_2.txt"])
     te = dymnz_session([folder / "raw_S2WA_10_FLXEXTPROSUP_3.txt"], calib=tr)
     assert tr.rate == 200.0 and tr.metadata["joints"] == ("wrist_rotation", "wrist_flexion")
-    assert np.abs(tr.data[:, 2:]).max() < np.deg2rad(100)  # wrist angles in rad
+    assert np.abs(tr.data[:, 2:4]).max() < np.deg2rad(100)  # wrist angles in rad
+    assert tr.metadata["base_emg"] == ["ch1", "ch2", "ch3", "ch4"] and tr.data[:, 4:].min() >= 0
     assert np.percentile(np.abs(tr.data[:, :2]), 99) == pytest.approx(1.0, abs=0.05)
     assert np.array_equal(te.metadata["emg_scale"], tr.metadata["emg_scale"])  # test scaled like training
 
@@ -62,8 +63,8 @@ def test_goal_policy_beats_a_still_arm(tmp_path):
     assert m["goal"]["test_both"] > m["still_arm_test"]["both"] + 0.3
     assert all(e < s for e, s in zip(m["goal"]["sigma_end"], m["goal"]["sigma_start"], strict=True))
     saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    assert len(saved["claims"]) == 5
-    for f in ("report.html", "tracking_goal.png", "tracking_human.png", "mu_sigma.png", "config.json"):
+    assert len(saved["claims"]) == 6
+    for f in ("report.html", "tracking_goal.png", "tracking_human.png", "tracking_goal_four_emg.png", "config.json"):
         assert (tmp_path / "run" / f).exists()
 
 
@@ -73,7 +74,7 @@ def test_myo_session(shared_data):
     tr = myo_session([root / "12345-1", root / "12345-2"])
     te = myo_session([root / "12345-3"], calib=tr)
     assert tr.rate == 200.0 and te.rate == 200.0  # the Myo's rate: one learning step per 5 ms
-    assert set(map(tuple, np.unique(tr.data[:, 2:], axis=0).tolist())) == set(MYO_POSES.values())
+    assert set(map(tuple, np.unique(tr.data[:, 2:4], axis=0).tolist())) == set(MYO_POSES.values())
     assert 5 * 60 < tr.duration < 7 * 60 and 2.5 * 60 < te.duration < 3.5 * 60
 
 
@@ -81,7 +82,12 @@ def test_myo_session(shared_data):
 @pytest.mark.data
 def test_goal_policy_on_real_myo_emg(shared_data, tmp_path):
     cfg = Config2011.quick(
-        goal_steps=160_000, human_steps=10_000, stage_steps=25_000, data=str(shared_data), study={"enabled": False}
+        goal_steps=160_000,
+        human_steps=10_000,
+        stage_steps=25_000,
+        data=str(shared_data),
+        study={"enabled": False},
+        four_emg_run=False,  # the four-EMG run: the full protocol's (README); not needed to check the goal policy
     )
     m = REPLICATION.run(cfg, tmp_path / "run", progress=False, echo=lambda s: None)
     assert m["data"] == "myo_readings" and m["participant"] == "12345"  # the first participant found
@@ -115,6 +121,8 @@ RECORDED_2011 = {
     "human": ([0.0, 0.11875], 0.0, [1023.396205699498, 1023.5038600312372], [5]),
     "human_long_trace": ([0.0, 0.12225], 0.0, [1019.9127227296191, 1020.7553874029027], [5]),
 }
+#: the two-pair runs' numbers did not change when the sessions gained the four base signals and the four-EMG
+#: run was added (issue 12): that run comes after them, from its own fresh learner
 
 
 def test_the_metrics_are_those_of_the_code_before_the_driver(short_run):
@@ -125,11 +133,16 @@ def test_the_metrics_are_those_of_the_code_before_the_driver(short_run):
         assert got["sigma_end"] == pytest.approx(sigma_end, rel=1e-9) and got["presses"] == presses, run
     assert m["human_long_trace"]["final_reward_mean"] == pytest.approx(-0.1512801292142833, rel=1e-9)
     assert m["still_arm_test"] == {"on_target": [0.0, 0.5], "both": 0.0}
-    # 3000 goal steps: sigma has not fallen yet (1044 -> 1048 for the elbow), so its claim is not held
-    assert [c["held"] for c in m["claims"]] == [False, False, False, False, False]
+    # 3000 goal steps: sigma has not fallen yet (1044 -> 1048 for the elbow), so its claim is not held; nor does
+    # the four-EMG learner track after 3000 steps (both joints on target 0 of the time, as the still arm)
+    assert [c["held"] for c in m["claims"]] == [False] * 6
+    four = m["claims"][5]["values"]
+    assert "four base EMG" in m["claims"][5]["claim"] and "0.2" in four["threshold"]
+    assert four["pairs_goal_both"] == m["goal"]["test_both"] and "no number" in four["paper"]
     # the driver's printed summary: the table, then each claim
     text = "\n".join(printed)
-    assert text.startswith("run ") and "arm never moves" in text and "claims: 0 of 5 held" in text
+    assert text.startswith("run ") and "arm never moves" in text and "claims: 0 of 6 held" in text
+    assert "goal_four_emg" in text and "4 base EMG signals" in (out / "report.html").read_text()
     assert "human-reward study" in text and "instant, never wrong (not a person)" in text
     # the study in the report: its table, its heat map (6 cells by the quick run's 2 x 3), its claim
     assert (out / "human_reward_heat_map.png").stat().st_size > 1000
@@ -159,8 +172,11 @@ def test_checkpoints_are_the_live_presets_learners(short_run):
         "human.npz": "pilarski2011/human",
         "human-long-trace.npz": "pilarski2011/human",
     }
-    assert {f: d["preset"] for f, d in m["checkpoints"].items()} == files
-    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == sorted(files)
+    # the four-EMG learner (six inputs, a hashed coder) is saved too; no live preset takes it
+    assert {f: d["preset"] for f, d in m["checkpoints"].items()} == {**files, "goal-four-emg.npz": None}
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == sorted([*files, "goal-four-emg.npz"])
+    four = load_learners(out / "checkpoints" / "goal-four-emg.npz")["actor_critic"]
+    assert four.tiles.n_inputs == 6 and four.tiles.memory_size == 2**25 and four.steps == 1 + 3000
     for file, name in files.items():
         path = out / "checkpoints" / file
         got = load_learners(path)
@@ -226,14 +242,15 @@ def test_the_smoothing_keeps_the_papers_time_constant():
     assert np.allclose(slow, fast, rtol=1e-12, atol=0)
 
 
-def _fake_myo(root, who: str, sessions=(1, 2, 3), seed=0):
-    """myo_readings files in which channel 2 fires with the fist (elbow), 5 with flexion, 6 with extension."""
+def _fake_myo(root, who: str, sessions=(1, 2, 3), seed=0, reps=6):
+    """myo_readings files in which channel 2 fires with the fist (elbow), 5 with flexion, 6 with extension
+    (``reps`` times rest and the gesture, 5 s each)."""
     rng = np.random.default_rng(seed)
     for k in sessions:
         folder = root / "myo_readings" / "_readings_right_hand" / f"{who}-{k}"
         folder.mkdir(parents=True)
         for g, ch in ((1, 5), (2, 6), (7, 2)):
-            labels = np.repeat(np.tile([0, g], 6), 1000)  # rest and the gesture, 5 s each at 200 Hz
+            labels = np.repeat(np.tile([0, g], reps), 1000)  # rest and the gesture, 5 s each at 200 Hz
             emg = rng.integers(-5, 6, size=(len(labels), 8))
             emg[labels == g, ch] = rng.choice([-60, 60], size=int((labels == g).sum()))
             np.savetxt(folder / f"{g}.txt", np.column_stack([emg, labels]), fmt="%d", delimiter=",")
@@ -286,4 +303,117 @@ def test_every_participant_and_their_median_and_iqr(tmp_path):
         assert st["iqr"][1][k] == pytest.approx(min(a, b) + 0.75 * abs(a - b))
     html = (tmp_path / "run" / "report.html").read_text()
     assert "Per participant" in html and "median [IQR]" in html
-    assert set(m["checkpoints"]) == {"goal.npz", "human.npz", "human-long-trace.npz"}  # the first participant's
+    assert set(m["checkpoints"]) == {"goal.npz", "human.npz", "human-long-trace.npz", "goal-four-emg.npz"}  # the first
+    # participant's
+
+
+# ---------------------------------------------------------------------------- issue 12: the four base EMG signals
+def test_the_four_emg_coder_hashes_the_papers_tilings():
+    from myolearn.experiments.pilarski2011_task import coder_four_emg
+
+    tc = coder_four_emg([(-1.75, 1.75)] * 2)
+    # by hand: 25 tilings at each N over six inputs is 25 (5^6 + 8^6 + 12^6 + 20^6) = 1,681,593,825 tiles, hashed
+    # into 2^25 = 33,554,432 and the bias; m is the paper's 101
+    assert 25 * sum(n**6 for n in (5, 8, 12, 20)) == 1_681_593_825 == tc._n_unhashed
+    assert (tc.n_features, tc.n_active, tc.n_inputs) == (33_554_433, 101, 6)
+    rng = np.random.default_rng(0)
+    for obs in rng.uniform([-1.75, -1.75, 0, 0, 0, 0], [1.75, 1.75, 1.2, 1.2, 1.2, 1.2], size=(50, 6)):
+        idx = tc.indices(obs)
+        assert idx[-1] == 2**25 and idx[:-1].min() >= 0 and idx[:-1].max() < 2**25
+    # each EMG input spans [0, 1.2]: a negative or larger value is clipped, and counted, on that input alone
+    tc.indices([0.0, 0.0, -0.5, 0.3, 2.0, 0.3])
+    assert tc.clip_counts.tolist() == [0, 0, 1, 0, 1, 0]
+    # the paper's own length is a configuration away (it collides too often to learn: see the docs)
+    assert coder_four_emg([(-1.75, 1.75)] * 2, memory_size=4_636_425).n_features == 4_636_426
+    task = Task2011(simulated_session(10.0, 0), inputs="four", memory_size=4096)
+    assert task.tiles().n_features == 4097 and Config2011().four_emg_memory == 2**25
+
+
+def test_the_four_base_signals_are_those_the_pairs_are_made_of(tmp_path):
+    from myolearn.control import session_2011
+    from myolearn.experiments.pilarski2011_data import MYO_FOLDER
+
+    # the simulated subject: the session_2011 channels themselves, s1 = BI - TRI and s2 = WF - WE (Sec. III)
+    rec, raw = simulated_session(20.0, 3), session_2011(20.0, seed=3)
+    task = Task2011(rec, inputs="four")
+    assert np.array_equal(task.s, np.stack([raw.channel(c) for c in ("bi", "tri", "wf", "we")], axis=1))
+    assert np.allclose(rec.channel("s1"), task.s[:, 0] - task.s[:, 1], atol=1e-12)
+    assert np.allclose(rec.channel("s2"), task.s[:, 2] - task.s[:, 3], atol=1e-12)
+    o = task.obs(7)  # the joints (the arm at rest), then the four signals of row 7
+    assert o.shape == (6,) and np.array_equal(o[2:], task.s[7]) and np.array_equal(o[:2], Task2011(rec).obs(7)[:2])
+    assert np.array_equal(Task2011(rec).obs(7)[2:], rec.data[7, :2])  # the pairs' learner: unchanged
+    # the Myo: the pairs' electrodes (5 - 2, 7 - 4), rectified and smoothed, each scaled by its training 99th
+    # percentile; s1 undone by its scale is the difference of the two signals undone by theirs
+    _fake_myo(tmp_path, "p1")
+    root = tmp_path / MYO_FOLDER
+    tr = myo_session([root / "p1-1", root / "p1-2"])
+    te = myo_session([root / "p1-3"], calib=tr)
+    assert tr.metadata["base_emg"] == ["e5", "e2", "e7", "e4"]
+    e = Task2011(tr, inputs="four").s
+    assert e.min() >= 0 and np.percentile(e, 99, axis=0) == pytest.approx([1.0] * 4, abs=0.02)
+    b, sc = tr.metadata["base_emg_scale"], tr.metadata["emg_scale"]
+    assert np.allclose(tr.channel("s1") * sc[0], e[:, 0] * b[0] - e[:, 1] * b[1], atol=1e-9)
+    assert np.allclose(tr.channel("s2") * sc[1], e[:, 2] * b[2] - e[:, 3] * b[3], atol=1e-9)
+    assert np.array_equal(te.metadata["base_emg_scale"], b)  # the test session scaled like the training one
+
+
+def test_the_four_emg_reading_refuses_what_it_cannot_read():
+    from myolearn.io import Recording
+
+    bare = Recording(
+        np.zeros((10, 4)),
+        ["s1", "s2", "target_a", "target_b"],
+        ["a.u.", "a.u.", "rad", "rad"],
+        ["emg", "emg", "angle", "angle"],
+        rate=200.0,
+        metadata={"joints": ("elbow", "wrist_flexion")},
+    )
+    with pytest.raises(ValueError, match="names no four base EMG signals"):
+        Task2011(bare, inputs="four")
+    with pytest.raises(ValueError, match="inputs: 'raw' is not one of"):
+        Task2011(bare, inputs="raw")
+    with pytest.raises(ConfigError, match="four_emg_run: with emg_input 'four'"):
+        Config2011.quick(emg_input="four")
+    cfg = Config2011.quick(emg_input="four", four_emg_run=False)  # every run's learner reads the four signals
+    assert cfg.emg_input == "four"
+
+
+def test_the_human_reward_study_per_participant(tmp_path):
+    """With every participant, the study's behaviours train on each one's sessions (and the simulated
+    subject's), the per-participant tables give each one's numbers, their median and IQR."""
+    for k, who in enumerate(("a1", "b2", "c3")):
+        _fake_myo(tmp_path / "data", who, seed=k, reps=1)
+    cfg = Config2011.quick(
+        data=str(tmp_path / "data"),
+        all_participants=True,
+        session_s=20.0,
+        goal_steps=600,
+        human_steps=300,
+        stage_steps=100,
+        study={"behaviours": ["sparse presses", "held +/- keys"], "heat_x_values": [0.9], "heat_y_values": [0.0]},
+    )
+    m = REPLICATION.run(cfg, tmp_path / "run", progress=False, echo=lambda s: None)
+    names = ["myo_readings participant a1", "myo_readings participant b2", "myo_readings participant c3"]
+    assert list(m["study"]["behaviours"]) == [*names, "simulated 2011 subject"]
+    assert m["study"]["heat"]["dataset"] == names[0]  # the heat map: the first participant's
+    ps, st = m["participants"]["by_participant"], m["participants"]["stats"]
+    assert list(ps) == ["a1", "b2", "c3"]
+    for i, p in enumerate(ps):  # each participant's row holds its own dataset's study results
+        got = m["study"]["behaviours"][names[i]]
+        assert ps[p]["study_behaviours"] == {n: r["on_target"] for n, r in got.items()}
+        # the best plausible: the behaviour whose worse joint is on target longest (both are a person's)
+        best = max(got, key=lambda n: min(got[n]["on_target"]))
+        assert ps[p]["study_best"] == best and ps[p]["study"] == got[best]["on_target"]
+    for n in ("sparse presses", "held +/- keys"):  # three participants: the median is the middle one's
+        v = sorted(min(r["study_behaviours"][n]) for r in ps.values())
+        assert st["study_behaviours"][n]["median"] == [pytest.approx(v[1])]
+        q1, q3 = (v[0] + v[1]) / 2, (v[1] + v[2]) / 2
+        assert st["study_behaviours"][n]["iqr"] == [[pytest.approx(q1)], [pytest.approx(q3)]]
+    four = sorted(r["goal_four_emg_both"] for r in ps.values())
+    assert st["goal_four_emg_both"]["median"] == [pytest.approx(four[1])]
+    # the claims cover every participant: the human-reward claim's datasets, the four-EMG claim's sessions
+    assert m["claims"][1]["values"]["datasets"] == [*names, "simulated 2011 subject"]
+    assert list(m["claims"][5]["values"]["both"]) == ["a1", "b2", "c3"]
+    html = (tmp_path / "run" / "report.html").read_text()
+    assert "The human-reward study per participant" in html and "study best elbow" in html
+    assert html.count("median [IQR]") >= 2

@@ -42,6 +42,7 @@ GE0 = "input should be greater than or equal to 0"
 GE1 = "input should be greater than or equal to 1"
 LE1 = "input should be less than or equal to 1"
 LT1 = "input should be less than 1"
+USERS = "input should be 'independent' or 'paired'"
 NO_DATA = "takes no recordings: the demonstrations and camera frames are simulated"
 
 
@@ -75,6 +76,9 @@ CASES: dict[type[ReplicationConfig], dict[str, tuple[tuple, tuple]]] = {
         "data": ((5, STR), ("", "string should have at least 1 character")),
         "participant": ((5, STR), ("12 34", "string should match pattern '^[A-Za-z0-9_]+$'")),
         "channels": ((3, "input should be 'chosen' or 'fixed'"), ("auto", "input should be 'chosen' or 'fixed'")),
+        "emg_input": ((4, "input should be 'pairs' or 'four'"), ("raw", "input should be 'pairs' or 'four'")),
+        "four_emg_run": (("maybe", "input should be a valid boolean"), (2, "input should be a valid boolean")),
+        "four_emg_memory": ((2.5**25, INT), (1023, "input should be greater than or equal to 1024")),
     },
     Config2013: {
         "tiling": ((3, "input should be 'joint' or 'per_axis'"), ("diagonal", "input should be 'joint' or 'per_axis'")),
@@ -102,6 +106,8 @@ CASES: dict[type[ReplicationConfig], dict[str, tuple[tuple, tuple]]] = {
         "prelearning_min": ((None, NUM), (0, GT0)),
         "learning_min": (("21", NUM), (0.5, GE1)),
         "offline_passes": ((True, NUM), (-1, GT0)),
+        "users": ((3, USERS), ("both", USERS)),
+        "logs_per_trial": (("4", INT), (0, GE1)),
         "emg": ((0, "input should be 'synthetic' or 'spliced'"), ("real", "input should be 'synthetic' or 'spliced'")),
         "data": (([], STR), ("", "string should have at least 1 character")),
         "alpha_sigma_offline": (("0.25", NUM), (-0.25, GE0)),
@@ -123,6 +129,11 @@ CASES: dict[type[ReplicationConfig], dict[str, tuple[tuple, tuple]]] = {
         "train_min": ((None, NUM), (0.1, "input should be greater than or equal to 0.5")),
         "test_min": (("5", NUM), (0, GT0)),
         "passes": ((2.0, INT), (0, GE1)),
+        "vision_encoding": (
+            (1, "input should be 'continuous' or 'context'"),
+            ("colour", "input should be 'continuous' or 'context'"),
+        ),
+        "source": ((True, "input should be 'arrays' or 'rosbag2'"), ("mcap", "input should be 'arrays' or 'rosbag2'")),
         "camera_fps": (([5], NUM), (0, GT0)),
         "frame_height": (("60", INT), (10, "input should be greater than or equal to 20")),
         "frame_width": ((80.5, INT), (5000, "input should be less than or equal to 3840")),
@@ -304,6 +315,19 @@ def test_cross_field_ranges_name_their_key():
             "config key 'last_steps': must fit in the 1890 steps of the offline "
             "study (offline_passes x the learning steps), got 3000",
         ),
+        # session q of trial k draws from seed(k, 50 q), q < 20
+        (
+            Config2013,
+            {"logs_per_trial": 20},
+            "config key 'logs_per_trial': at most 19 offline logs a trial (independent users), got 20",
+        ),
+        (
+            Config2013,
+            {"trials": 51},
+            "config key 'logs_per_trial': with more than one user session a trial (independent users, or paired "
+            "with more than one log a trial) at most 50 trials (session q of trial k draws from seed(k, 50 q)), "
+            "here 51, got 4",
+        ),
         # 0.0002 min at 30 Hz: 0.36 of a step
         (
             Config2013,
@@ -330,6 +354,7 @@ def test_cross_field_ranges_name_their_key():
     # and the neighbours that fit are accepted
     assert load_config(Config2013, {"emg": "spliced", "data": "/somewhere"}).emg == "spliced"
     assert load_config(Config2013, {"learning_min": 1.0, "last_steps": 1800, "bin_steps": 1800}).last_steps == 1800
+    assert load_config(Config2013, {"trials": 51, "users": "paired", "logs_per_trial": 1}).trials == 51
     assert load_config(ConfigVasan, {"test_min": 0.03}).test_min == 0.03  # 540 steps
     assert load_config(ConfigVasan, {"camera_fps": 100.0}).camera_fps == 100.0
 
@@ -425,7 +450,8 @@ def test_a_config_json_of_the_earlier_version_still_loads(tmp_path):
     }
     path = tmp_path / "config.json"
     path.write_text(json.dumps(old, indent=2))
-    assert load_config(Config2013, path) == Config2013.quick(alpha_sigma=0.4)
+    # written before users and logs_per_trial: it reruns as it ran, one user and one offline log a trial
+    assert load_config(Config2013, path) == Config2013.quick(alpha_sigma=0.4, users="paired", logs_per_trial=1)
     path.write_text(json.dumps({**old, "extra": {"note": 1}}))  # extra never did anything: refused if not empty
     with pytest.raises(ConfigError, match="config key 'extra': unknown key"):
         load_config(Config2013, path)

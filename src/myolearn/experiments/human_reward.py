@@ -28,9 +28,10 @@ a heat map varies the two parameters that matter most
 (:class:`HumanRewardStudy` ``heat_x``, ``heat_y``) around one named behaviour.
 The 2011 replication (:mod:`myolearn.experiments.pilarski2011`) runs the
 study (its ``study`` key) on the simulated subject and, with ``--data``, on
-the Myo recordings, and holds its human-reward claim only if one plausible
-named behaviour puts every joint on target for the majority of the test
-session on every dataset studied (:func:`study_claim`).
+the Myo recordings (every participant's, one dataset each, with all
+participants), and holds its human-reward claim only if one plausible named
+behaviour puts every joint on target for the majority of the test session on
+every dataset studied (:func:`study_claim`).
 """
 
 from __future__ import annotations
@@ -285,7 +286,7 @@ def run_behaviour(
     from .pilarski2011_task import Task2011, evaluate, train
     from .presets.pilarski2011 import learner_2011
 
-    task = Task2011(train_rec)
+    task = Task2011(train_rec, inputs=cfg.emg_input, memory_size=cfg.four_emg_memory)  # the run's learner input
     ac = learner_2011(cfg.with_updates(lambda_=behaviour.lambda_), task.tiles(), seed=seed)
     trainer = behaviour.trainer.trainer(task.arm.dt, trainer_seed)
     tr = train(
@@ -299,7 +300,7 @@ def run_behaviour(
         progress=progress,
         trainer=trainer,
     )
-    ev = evaluate(Task2011(test_rec), ac)
+    ev = evaluate(Task2011(test_rec, inputs=cfg.emg_input), ac)
     names = ACTIVITY_NAMES.get(train_rec.metadata.get("source"), {})
     return {
         "on_target": ev["on_target"],

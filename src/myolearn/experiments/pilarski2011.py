@@ -6,15 +6,20 @@ features, 101 active) and commands two AX-12 velocities in [-1023, 1023],
 one step per 5 ms of a recording, cycled (:class:`Task2011`, :func:`train`,
 :func:`evaluate`). Per trial, three runs from fresh learners: the goal reward
 (750k steps, staged: each joint alone, then both), the simulated trainer's
-presses through the paper's trace 0.01 (300k) and through a 1 s trace; then
-learning is frozen and the policy runs on an independent test recording.
+presses through the paper's trace 0.01 (300k) and through a 1 s trace, and
+(``four_emg_run``) the goal reward again with the four base EMG signals as
+the learner's input instead of the two pairs (the paper's one-sentence
+variant; its tile coder is hashed: :mod:`~myolearn.experiments.pilarski2011_task`);
+then learning is frozen and the policy runs on an independent test recording.
 
 Data: two simulated sessions (:func:`simulated_session`), or with ``data``
 the myo_readings sessions (:func:`myo_session`) or the dymnz wrist
 recordings (:func:`dymnz_session`, ``dataset="dymnz"``). Each trained learner
 is saved after training as the preset's checkpoint (:data:`CHECKPOINTS_2011`:
-``goal.npz``, ``human.npz``, ``human-long-trace.npz``; later trials
-``goal-trial2.npz``, ...). The readings of the paper are the report's notes
+``goal.npz``, ``human.npz``, ``human-long-trace.npz``, ``goal-four-emg.npz``
+(no preset takes it); later trials ``goal-trial2.npz``, ...). With
+``all_participants`` every participant runs these and the human-reward
+study; the checkpoints and the heat map are the first participant's. The readings of the paper are the report's notes
 (:attr:`Pilarski2011.notes`); the protocol, the data and the checkpoints are
 documented in ``docs/replications/pilarski2011.md``.
 """
@@ -28,28 +33,31 @@ from typing import Any, ClassVar, Literal
 from pydantic import Field, model_validator
 
 from ..io import Recording
-from ..report.html import PAPER_HERE_HEADING, is_quick, paper_here_rows, quick_label
+from ..report.html import is_quick, quick_label
 from .driver import Replication, ReplicationConfig, Run
-from .human_reward import (
-    HumanRewardStudy,
-    TrainerBehaviour,
-    run_study,
-    study_claim,
-    study_summary,
-    study_tables,
-)
+from .human_reward import HumanRewardStudy, TrainerBehaviour, run_study
 from .pilarski2011_data import (
     ACTIVITY_NAMES,
     MYO_PAIRS,
     MYO_POSES,
+    dataset_name,
     dymnz_session,
     myo_session,
-    participant_tables,
     participants,
     sessions,
     simulated_session,
 )
-from .pilarski2011_task import Task2011, data_info, evaluate, participant_metrics, run_metrics, still_arm, train
+from .pilarski2011_report import PAPER_SIGMA, claims_2011, summary_2011, tables_2011
+from .pilarski2011_task import (
+    FOUR_EMG_MEMORY,
+    Task2011,
+    data_info,
+    evaluate,
+    participant_metrics,
+    run_metrics,
+    still_arm,
+    train,
+)
 from .presets.pilarski2011 import JOINTS_2011, AC2011Params, learner_2011
 
 __all__ = [
@@ -67,9 +75,6 @@ __all__ = [
     "simulated_session",
     "sessions",
 ]
-
-#: the paper's sigma at the end of human training, per activity (AX-12 units): sigma is below it
-PAPER_SIGMA = {"relax": 1.0, "reach": 200.0, "retract": 400.0}
 
 
 class Config2011(AC2011Params, ReplicationConfig):
@@ -118,6 +123,22 @@ class Config2011(AC2011Params, ReplicationConfig):
         "participant's pairs chosen from its training sessions (measured "
         "worse: see docs/replications/pilarski2011.md)",
     )
+    emg_input: Literal["pairs", "four"] = Field(
+        "pairs",
+        description="the learner's EMG input in the goal, human and study runs: the two differential pairs "
+        "s1, s2 (the paper's state) or the four base rectified-smoothed signals (a hashed tile coder)",
+    )
+    four_emg_run: bool = Field(
+        True,
+        description="also run the goal reward with the four base EMG signals as the learner's input "
+        "(run 'goal_four_emg', the paper's four-raw-EMG variant); needs emg_input 'pairs'",
+    )
+    four_emg_memory: int = Field(
+        FOUR_EMG_MEMORY,
+        ge=1024,
+        description="tiles the four-EMG learner's coder hashes into (plus the bias); 40 bytes of weights each, touched "
+        "lazily (the paper's 4,636,425 collide too often: see docs/replications/pilarski2011.md)",
+    )
     trainer: TrainerBehaviour = Field(
         default_factory=TrainerBehaviour, description="the simulated trainer of the 'human' and 'human_long_trace' runs"
     )
@@ -136,6 +157,11 @@ class Config2011(AC2011Params, ReplicationConfig):
                 "participant and all_participants choose myo_readings recordings: they need data "
                 "(and dataset 'myo_readings')"
             )
+        if self.four_emg_run and self.emg_input == "four":
+            raise ValueError(
+                "four_emg_run: with emg_input 'four' the goal run already reads the four base EMG signals "
+                "(set four_emg_run false)"
+            )
         return self
 
     #: the quick run: 2 min recordings, 200k goal and 150k human steps, 30k per stage, a 2 x 3 heat map
@@ -153,17 +179,28 @@ CHECKPOINTS_2011 = {
     "goal.npz": ("goal", "pilarski2011/goal"),
     "human.npz": ("human", "pilarski2011/human"),
     "human-long-trace.npz": ("human_long_trace", "pilarski2011/human"),
+    "goal-four-emg.npz": ("goal_four_emg", None),  # six inputs, a hashed coder: no live preset's learner
 }
 
 
 # ---------------------------------------------------------------------------- the replication's steps
-#: run -> (reward, steps, the human reward's trace decay)
-def _runs(cfg: Config2011) -> dict[str, tuple[str, int, float]]:
-    return {
-        "goal": ("goal", cfg.goal_steps, cfg.trace_decay),
-        "human": ("human", cfg.human_steps, cfg.trace_decay),
-        "human_long_trace": ("human", cfg.human_steps, cfg.long_trace_decay),
+#: run -> (reward, steps, the human reward's trace decay, the learner's EMG input)
+def _runs(cfg: Config2011) -> dict[str, tuple[str, int, float, str]]:
+    runs = {
+        "goal": ("goal", cfg.goal_steps, cfg.trace_decay, cfg.emg_input),
+        "human": ("human", cfg.human_steps, cfg.trace_decay, cfg.emg_input),
+        "human_long_trace": ("human", cfg.human_steps, cfg.long_trace_decay, cfg.emg_input),
     }
+    if cfg.four_emg_run:
+        runs["goal_four_emg"] = ("goal", cfg.goal_steps, cfg.trace_decay, "four")
+    return runs
+
+
+def _who(cfg: Config2011) -> list[str | None]:
+    """The participants a run reads: every one found with ``all_participants``, else ``cfg.participant``."""
+    if cfg.all_participants and cfg.data and cfg.dataset == "myo_readings":
+        return list(participants(cfg.data))
+    return [cfg.participant]
 
 
 @dataclass
@@ -209,8 +246,16 @@ class Pilarski2011(Replication[Config2011]):
         "The paper's 300k human-reward steps (25 min of 5 ms steps) took under 10 minutes: at least 2.5x faster "
         "than real time, so a person's reaction time spanned at least 2.5x as many steps as the simulated "
         "trainer's in session time here (the study's reaction times are in session time).",
-        "With all_participants the study and the checkpoints are the first participant's; every participant runs "
-        "the goal and human runs.",
+        "With all_participants every participant runs the goal, human and four-EMG runs and the study's named "
+        "behaviours (the per-participant tables: median and IQR over participants); the human-reward claim needs "
+        "one plausible behaviour to reach the majority on every participant and the simulated subject; the "
+        "checkpoints and the heat map are the first participant's.",
+        "The four-raw-EMG variant (the paper: 'learning systems using the four base EMG signals also demonstrated "
+        "the ability to track'): the state (joint a, joint b, e1..e4), the four rectified and smoothed signals the "
+        "pairs are made of; the paper gives no tile coder for it, so the reading keeps its 25 tilings at N = 5, 8, "
+        "12, 20 over all six inputs and a bias (1,681,593,826 features unhashed: 67 GB of weights), hashed into "
+        "four_emg_memory = 2^25 tiles (the paper's 4,636,426 collide too often to learn); 'tracks': both joints on "
+        "target at least 0.2 of the test time more than a still arm.",
     ]
 
     def check(self, cfg: Any) -> None:
@@ -225,23 +270,25 @@ class Pilarski2011(Replication[Config2011]):
                 )
 
     def work(self, cfg: Config2011) -> int:
-        """Training steps, over every run and trial, and the study's."""
+        """Training steps, over every run, trial and participant, and the study's."""
+        try:
+            who = len(_who(cfg)) or 1
+        except FileNotFoundError:  # check() names the missing data
+            who = 1
         study = 0
         if cfg.study.enabled:
-            datasets = 2 if cfg.data else 1
+            datasets = who + (1 if cfg.data else 0)
             study = (
                 len(cfg.study.behaviours) * datasets + len(cfg.study.heat_x_values) * len(cfg.study.heat_y_values)
             ) * (cfg.study.steps or cfg.human_steps)
-        return cfg.trials * sum(v[1] for v in _runs(cfg).values()) + study
+        return who * cfg.trials * sum(v[1] for v in _runs(cfg).values()) + study
 
     def simulate(self, run: Run[Config2011]) -> Results2011:
-        """Each trial trains the goal, human and long-trace runs from fresh learners, saves each (after
-        training, before the evaluation) and evaluates it on the training and the test session."""
+        """Each trial trains the goal, human, long-trace (and four-EMG) runs from fresh learners, saves each
+        (after training, before the evaluation) and evaluates it on the training and the test session; then
+        the study, on every participant's sessions and the simulated subject's."""
         cfg = run.cfg
-        if cfg.all_participants and cfg.data and cfg.dataset == "myo_readings":
-            who = participants(cfg.data)
-        else:
-            who = [cfg.participant]
+        who = _who(cfg)
         train_rec, test_rec = sessions(cfg, run.seed, who[0])
         results = self._trials(run, train_rec, test_rec, save=True)
         others = {}
@@ -249,8 +296,9 @@ class Pilarski2011(Replication[Config2011]):
             tr, te = sessions(cfg, run.seed, p)
             others[p] = (tr, te, self._trials(run, tr, te, save=False))
         study = None
-        if cfg.study.enabled:  # the run's data, and the simulated subject beside recorded data
-            datasets = {train_rec.metadata["source"]: (train_rec, test_rec)}
+        if cfg.study.enabled:  # the run's data (each participant's), and the simulated subject beside recorded data
+            datasets = {dataset_name(train_rec): (train_rec, test_rec)}
+            datasets.update({dataset_name(tr): (tr, te) for tr, te, _ in others.values()})
             if cfg.data:
                 datasets["simulated 2011 subject"] = (
                     simulated_session(cfg.session_s, run.seed(0, 1)),
@@ -269,8 +317,8 @@ class Pilarski2011(Replication[Config2011]):
         joints = train_rec.metadata["joints"]
         files = {v[0]: (k, v[1]) for k, v in CHECKPOINTS_2011.items()}
         for trial in range(cfg.trials):
-            for key, (reward, steps, decay) in runs.items():
-                task = Task2011(train_rec)
+            for key, (reward, steps, decay, inputs) in runs.items():
+                task = Task2011(train_rec, inputs=inputs, memory_size=cfg.four_emg_memory)
                 ac = learner_2011(cfg, task.tiles(), seed=run.seed(trial))
                 tr = train(
                     cfg,
@@ -284,8 +332,8 @@ class Pilarski2011(Replication[Config2011]):
                     trainer=cfg.trainer.trainer(task.arm.dt, run.seed(trial, 17)),
                 )
                 file, preset = files[key]
-                # the live preset's learner when the joints are its own (elbow, wrist flexion); dymnz's are not
-                preset = preset if tuple(joints) == JOINTS_2011 else None
+                # the live preset's learner when the joints (elbow, wrist flexion) and the inputs are its own
+                preset = preset if tuple(joints) == JOINTS_2011 and inputs == "pairs" else None
                 if save:
                     run.save(
                         file,
@@ -298,14 +346,14 @@ class Pilarski2011(Replication[Config2011]):
                             "reward": reward,
                             "steps": steps,
                             "trace_decay": decay,
+                            "emg_input": inputs,
                             "joints": list(joints),
                             "data": train_rec.metadata["source"],
                             "participant": train_rec.metadata.get("participant"),
                         },
                         run=key,
                     )
-                test_task = Task2011(test_rec)
-                test_task.s = test_rec.data[:, :2]
+                test_task = Task2011(test_rec, inputs=inputs)
                 results[key].append(
                     {
                         "train": tr,
@@ -324,123 +372,28 @@ class Pilarski2011(Replication[Config2011]):
 
     def analyse(self, cfg: Config2011, results: Results2011) -> dict[str, Any]:
         """Per run, the mean over trials of the test's and the training's on-target fractions, the final
-        reward, the presses and sigma at the start and the end; the still arm's; the claims."""
+        reward, the presses and sigma at the start and the end; the still arm's; per participant; the study;
+        the claims (:func:`~myolearn.experiments.pilarski2011_report.claims_2011`)."""
         base = still_arm(Task2011(results.test))
         metrics: dict[str, Any] = {
             "joints": list(results.train.metadata["joints"]),
             "still_arm_test": base,
             "data": results.train.metadata["source"],
+            "emg_input": cfg.emg_input,
             **data_info(results.train),
         }
         metrics.update(run_metrics(results.runs, results.train))
         if results.others:
             metrics["participants"] = participant_metrics(metrics, results)
-        g, h, hl = metrics["goal"], metrics["human"], metrics["human_long_trace"]
-        human_claim = {
-            "claim": "human reward: the learned policy tracks the targets for the majority of the "
-            "evaluation period (the 'human' run's trainer)",
-            "held": all(v > 0.5 for v in h["test_on_target"]),
-            "values": {
-                "on_target": h["test_on_target"],
-                "still_arm": base["on_target"],
-                "threshold": "every joint > 0.5 of the test time within 0.1 rad",
-                "paper": "the majority of the test session (no number given)",
-                "here": dict(zip(metrics["joints"], h["test_on_target"], strict=True)),
-            },
-        }
-        sigma_of, sigma_from = h["sigma_by_activity"], "the 'human' run"
         if results.study is not None:
             metrics["study"] = results.study
-            human_claim = study_claim(results.study, metrics["joints"])
-            best = human_claim["values"]["best_plausible"]
-            if best is not None:
-                sigma_of = results.study["behaviours"][metrics["data"]][best]["sigma_by_activity"]
-                sigma_from = f"the study's {best!r}"
-        checked = {a: sigma_of[a] for a in PAPER_SIGMA if a in sigma_of}
-        metrics["claims"] = [
-            {
-                "claim": "goal reward: on the test data the joints stay within their target regions for the majority "
-                "of the evaluation period",
-                "held": all(v > 0.5 for v in g["test_on_target"]),
-                "values": {
-                    "on_target": g["test_on_target"],
-                    "still_arm": base["on_target"],
-                    "threshold": "every joint > 0.5 of the test time within 0.1 rad",
-                    "paper": "the majority of the evaluation period (Fig. 5; no number given)",
-                    "here": dict(zip(metrics["joints"], g["test_on_target"], strict=True)),
-                },
-            },
-            human_claim,
-            {
-                "claim": "sigma decreases over the course of learning (from sigma_c = 1023)",
-                "held": all(e < s for e, s in zip(g["sigma_end"], g["sigma_start"], strict=True)),
-                "values": {
-                    "start": g["sigma_start"],
-                    "end": g["sigma_end"],
-                    "threshold": "mean sigma of the last 2000 goal-reward steps < that of the first 2000, each joint",
-                    "paper": "1023 at the start (sigma_c), lower at the end (Fig. 7)",
-                    "here": {"start": g["sigma_start"], "end": g["sigma_end"]},
-                },
-            },
-            {
-                "claim": "a longer human-reward trace (0.995 per step) than the paper's 0.01 changes the result "
-                "(reported, not a paper claim): held means it tracks better",
-                "held": hl["test_both"] > h["test_both"],
-                "values": {
-                    "trace_0.01_both": h["test_both"],
-                    "trace_0.995_both": hl["test_both"],
-                    "threshold": "both joints on target longer with 0.995 than with 0.01",
-                    "paper": "(not a paper claim: the paper uses 0.01)",
-                    "here": {"0.01": h["test_both"], "0.995": hl["test_both"]},
-                },
-            },
-            {
-                "claim": "at the end of human training sigma < 1 (relax), < 200 (reach), < 400 (retract), both joints, "
-                f"AX-12 units ({sigma_from}; the activities of this data: {', '.join(checked) or 'none'})",
-                "held": bool(checked) and all(max(v) < PAPER_SIGMA[a] for a, v in checked.items()),
-                "values": {
-                    "sigma_end": checked,
-                    "paper": {a: PAPER_SIGMA[a] for a in checked},
-                    "threshold": "the paper's bound, each joint's mean sigma over the steps of that activity in "
-                    "the last 60 s of training",
-                    "all_activities": sigma_of,
-                    "here": checked,
-                },
-            },
-        ]
+        metrics["claims"] = claims_2011(metrics, results.study)
         metrics["quick"] = is_quick(cfg)
         metrics["claims"] = quick_label(metrics["claims"], metrics["quick"])
         return metrics
 
     def tables(self, cfg: Config2011, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
-        joints, base = metrics["joints"], metrics["still_arm_test"]
-        return (
-            [
-                (PAPER_HERE_HEADING, paper_here_rows(metrics["claims"])),
-                (
-                    "Fraction of test time within 0.1 rad of the target",
-                    [
-                        {
-                            "run": k,
-                            **{f"{j}": v for j, v in zip(joints, metrics[k]["test_on_target"], strict=True)},
-                            "both": metrics[k]["test_both"],
-                            "greedy": metrics[k]["test_greedy_on_target"],
-                        }
-                        for k in _runs(cfg)
-                    ]
-                    + [
-                        {
-                            "run": "arm that never moves",
-                            **dict(zip(joints, base["on_target"], strict=True)),
-                            "both": base["both"],
-                            "greedy": "",
-                        }
-                    ],
-                ),
-            ]
-            + participant_tables(metrics)
-            + study_tables(metrics)
-        )
+        return tables_2011(metrics, _runs(cfg))
 
     def figures(self, cfg: Config2011, results: Results2011, metrics: dict[str, Any], report: Any) -> None:
         from .pilarski2011_figures import figures
@@ -448,22 +401,7 @@ class Pilarski2011(Replication[Config2011]):
         figures(results, metrics, report)
 
     def summary(self, cfg: Config2011, metrics: dict[str, Any]) -> list[str]:
-        joints, base = metrics["joints"], metrics["still_arm_test"]
-        return (
-            [f"{'run':18s} " + " ".join(f"{j:>15s}" for j in joints) + f" {'both':>6s}"]
-            + [
-                f"{k:18s} "
-                + " ".join(f"{v:15.2f}" for v in metrics[k]["test_on_target"])
-                + f" {metrics[k]['test_both']:6.2f}"
-                for k in _runs(cfg)
-            ]
-            + [
-                f"{'arm never moves':18s} "
-                + " ".join(f"{v:15.2f}" for v in base["on_target"])
-                + f" {base['both']:6.2f}"
-            ]
-            + study_summary(metrics)
-        )
+        return summary_2011(metrics, _runs(cfg))
 
 
 REPLICATION = Pilarski2011()

@@ -18,6 +18,17 @@ correlation positive; the second joint's pair uses other channels than the
 first's (:func:`choose_pairs`). Measured on the three participants (goal
 reward, 750k steps), the chosen pairs did worse than the fixed ones: the
 fixed pairs, with the paper's time constant, track on all three.
+
+The four base signals: every session also carries the four rectified and
+smoothed EMG signals the pairs are made of (after ``s1, s2`` and the two
+targets; their names in ``metadata["base_emg"]``): the simulated subject's
+``bi, tri, wf, we`` (as the paper's s1 = BI - TRI, s2 = WF - WE), the Myo's
+four electrodes of the pairs (``e5, e2, e7, e4`` with :data:`MYO_PAIRS`),
+dymnz's ``ch1 .. ch4``. The recordings' four signals are scaled each by the
+training session's 99th percentile, as the pairs are (the simulated
+subject's are MAV over its activation scale, like its pairs). The
+four-raw-EMG variant of the learner reads them
+(:mod:`~myolearn.experiments.pilarski2011_task`, ``emg_input="four"``).
 """
 
 from __future__ import annotations
@@ -46,6 +57,11 @@ __all__ = [
     "choose_pairs",
     "sessions",
     "participant_tables",
+    "participant_study_rows",
+    "dataset_name",
+    "myo_base",
+    "SIM_BASE",
+    "DYMNZ_BASE",
 ]
 
 #: myo_readings gesture -> (elbow, wrist flexion) target in rad: rest relaxes, flexion and extension bend the
@@ -62,6 +78,15 @@ ACTIVITY_NAMES = {
 MYO_FOLDER = Path("myo_readings") / "_readings_right_hand"
 #: the gestures a Myo session uses (each alternating with rest every 5 s)
 GESTURES = (1, 2, 7)
+#: the simulated subject's four base signals (smoothed MAV of each muscle), in the pairs' order
+SIM_BASE = ["bi", "tri", "wf", "we"]
+#: the dymnz recordings' four base signals
+DYMNZ_BASE = ["ch1", "ch2", "ch3", "ch4"]
+
+
+def myo_base(pairs: Sequence[tuple[int, int]]) -> list[str]:
+    """The Myo session's four base signals: the pairs' electrodes (numbered from 1), in the pairs' order."""
+    return [f"e{c + 1}" for pair in pairs for c in pair]
 
 
 def paper_tau(rate: float) -> float:
@@ -83,21 +108,36 @@ def dymnz_session(paths: list[Path], calib: Recording | None = None, dt: float =
         emg = r.emg - 2048.0
         sm = Smoother(4, paper_tau(r.rate))(emg_prefilter(r.rate, 4)(emg))
         diff = differential(sm, [(0, 1), (2, 3)])
-        data = np.hstack([diff, np.deg2rad(r.data[:, [5, 4]])])  # targets: wrist rotation <- pro/sup, flexion <- f/e
+        # targets: wrist rotation <- pro/sup, flexion <- f/e; then the four base signals
+        data = np.hstack([diff, np.deg2rad(r.data[:, [5, 4]]), sm])
         rec = Recording(
             data,
-            ["s1", "s2", "target_a", "target_b"],
-            ["a.u.", "a.u.", "rad", "rad"],
-            ["emg", "emg", "angle", "angle"],
+            ["s1", "s2", "target_a", "target_b", *DYMNZ_BASE],
+            ["a.u.", "a.u.", "rad", "rad"] + ["a.u."] * 4,
+            ["emg", "emg", "angle", "angle"] + ["emg"] * 4,
             rate=r.rate,
             metadata={"file": str(p)},
         )
         parts.append(rec.resample(1.0 / dt))
     out = Recording.concatenate(parts)
-    scale = calib.metadata["emg_scale"] if calib is not None else np.percentile(np.abs(out.data[:, :2]), 99, axis=0)
-    out.data[:, :2] /= scale
-    out.metadata.update({"emg_scale": scale, "joints": ("wrist_rotation", "wrist_flexion"), "source": "dymnz_wrist"})
+    _scale(out, calib)
+    out.metadata.update(
+        {"joints": ("wrist_rotation", "wrist_flexion"), "source": "dymnz_wrist", "base_emg": DYMNZ_BASE}
+    )
     return out
+
+
+def _scale(rec: Recording, calib: Recording | None) -> None:
+    """Divide the pairs (columns 0-1) and the four base signals (4-7) by the training session's 99th percentile
+    of their magnitude (``calib``'s scales; the session's own without ``calib``), in place."""
+    for cols, key in (([0, 1], "emg_scale"), ([4, 5, 6, 7], "base_emg_scale")):
+        if calib is not None:
+            scale = calib.metadata[key]
+        else:
+            scale = np.percentile(np.abs(rec.data[:, cols]), 99, axis=0)
+            scale = np.where(scale > 0, scale, 1.0)  # a dead channel stays 0, not NaN
+        rec.data[:, cols] /= scale
+        rec.metadata[key] = scale
 
 
 def _myo_smoothed(folders: Sequence[Path], gestures=GESTURES) -> list[tuple[np.ndarray, np.ndarray, Any]]:
@@ -149,30 +189,32 @@ def myo_session(
     rectified and smoothed with the paper's time constant (:func:`paper_tau`:
     0.401 per 5 ms sample), differences of ``pairs`` (default: ``calib``'s,
     else :data:`MYO_PAIRS`), scaled by the training session's 99th
-    percentile of |s|.
+    percentile of |s|; then the four base signals (the pairs' electrodes,
+    :func:`myo_base`), each scaled by its training 99th percentile.
     """
     if pairs is None:
         pairs = calib.metadata["pairs"] if calib is not None else MYO_PAIRS
     pairs = [tuple(int(c) for c in p) for p in pairs]
+    base = myo_base(pairs)
+    cols = [c for pair in pairs for c in pair]
     recs = []
     for sm, tg, r in _myo_smoothed(folders, gestures):
         recs.append(
             Recording(
-                np.hstack([differential(sm, pairs), tg]),
-                ["s1", "s2", "target_a", "target_b"],
-                ["a.u.", "a.u.", "rad", "rad"],
-                ["emg", "emg", "angle", "angle"],
+                np.hstack([differential(sm, pairs), tg, sm[:, cols]]),
+                ["s1", "s2", "target_a", "target_b", *base],
+                ["a.u.", "a.u.", "rad", "rad"] + ["a.u."] * 4,
+                ["emg", "emg", "angle", "angle"] + ["emg"] * 4,
                 rate=r.rate,
                 labels=r.labels,
                 metadata={"file": r.metadata["file"]},
             )
         )
     out = Recording.concatenate(recs)
-    scale = calib.metadata["emg_scale"] if calib is not None else np.percentile(np.abs(out.data[:, :2]), 99, axis=0)
-    out.data[:, :2] /= scale
+    _scale(out, calib)
     out.metadata.update(
         {
-            "emg_scale": scale,
+            "base_emg": base,
             "joints": ("elbow", "wrist_flexion"),
             "source": "myo_readings",
             "pairs": pairs,
@@ -183,18 +225,30 @@ def myo_session(
 
 
 def simulated_session(seconds: float, seed: int) -> Recording:
-    """A session of the simulated 2011 subject (:func:`~myolearn.control.session_2011`) at 200 Hz."""
+    """A session of the simulated 2011 subject (:func:`~myolearn.control.session_2011`) at 200 Hz: s1, s2, the
+    two targets (rad), then the four base signals ``bi, tri, wf, we``."""
     s = session_2011(seconds, seed=seed)
-    data = np.stack([s.channel("s1"), s.channel("s2"), s.channel("elbow_target"), s.channel("wrist_target")], axis=1)
+    names = ["s1", "s2", "elbow_target", "wrist_target", *SIM_BASE]
     return Recording(
-        data,
-        ["s1", "s2", "target_a", "target_b"],
-        ["a.u.", "a.u.", "rad", "rad"],
-        ["emg", "emg", "angle", "angle"],
+        np.stack([s.channel(n) for n in names], axis=1),
+        ["s1", "s2", "target_a", "target_b", *SIM_BASE],
+        ["a.u.", "a.u.", "rad", "rad"] + ["a.u."] * 4,
+        ["emg", "emg", "angle", "angle"] + ["emg"] * 4,
         rate=s.rate,
         labels=s.labels,
-        metadata={"joints": ("elbow", "wrist_flexion"), "source": "simulated 2011 subject", "seed": seed},
+        metadata={
+            "joints": ("elbow", "wrist_flexion"),
+            "source": "simulated 2011 subject",
+            "seed": seed,
+            "base_emg": SIM_BASE,
+        },
     )
+
+
+def dataset_name(rec: Recording) -> str:
+    """A session's name in the reports: its source, and its participant where it has one."""
+    who = rec.metadata.get("participant")
+    return rec.metadata["source"] + (f" participant {who}" if who is not None else "")
 
 
 def participants(data: str | Path) -> list[str]:
@@ -233,35 +287,69 @@ def sessions(cfg: Any, seed: Callable[[int, int], int], participant: str | None 
     return simulated_session(cfg.session_s, seed(0, 1)), simulated_session(cfg.session_s, seed(0, 2))
 
 
+def _cell(st: dict[str, Any], i: int = 0) -> str:
+    """``median [q1, q3]`` of one column of a per-participant statistic."""
+    return f"{st['median'][i]:.2f} [{st['iqr'][0][i]:.2f}, {st['iqr'][1][i]:.2f}]"
+
+
 def participant_tables(metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
-    """The per-participant table (none for one participant): test on-target fractions, median and IQR."""
+    """The per-participant table (none for one participant): test on-target fractions of the goal, human and
+    four-EMG runs, the still arm's and the study's best plausible behaviour's; median and IQR."""
     if "participants" not in metrics:
         return []
     joints, ps = metrics["joints"], metrics["participants"]
-    rows = [
-        {
-            "participant": p,
-            **{f"goal {j}": v for j, v in zip(joints, r["goal"], strict=True)},
-            "goal both": r["goal_both"],
-            **{f"human {j}": v for j, v in zip(joints, r["human"], strict=True)},
-            **{f"still arm {j}": v for j, v in zip(joints, r["still_arm"], strict=True)},
-            "pairs": str(r["pairs"]),
-        }
-        for p, r in ps["by_participant"].items()
-    ]
     st = ps["stats"]
 
-    def cell(k: str, i: int) -> str:
-        return f"{st[k]['median'][i]:.2f} [{st[k]['iqr'][0][i]:.2f}, {st[k]['iqr'][1][i]:.2f}]"
+    def columns(get) -> dict[str, Any]:
+        out = {}
+        for key, label in (("goal", "goal"), ("human", "human"), ("goal_four_emg", "four-EMG goal")):
+            if key in st:
+                out.update({f"{label} {j}": get(key, i) for i, j in enumerate(joints)})
+            if f"{key}_both" in st:
+                out[f"{label} both"] = get(f"{key}_both", None)
+        if "study" in st:
+            out.update({f"study best {j}": get("study", i) for i, j in enumerate(joints)})
+        out.update({f"still arm {j}": get("still_arm", i) for i, j in enumerate(joints)})
+        out["still arm both"] = get("still_arm_both", None)
+        return out
 
+    rows = []
+    for p, r in ps["by_participant"].items():
+        row = {"participant": p, **columns(lambda k, i, r=r: r[k] if i is None else r[k][i])}
+        if "study" in st:
+            row["study best (a person can)"] = r["study_best"] or "none plausible"
+        rows.append({**row, "pairs": str(r["pairs"])})
     rows.append(
         {
             "participant": "median [IQR]",
-            **{f"goal {j}": cell("goal", i) for i, j in enumerate(joints)},
-            "goal both": cell("goal_both", 0),
-            **{f"human {j}": cell("human", i) for i, j in enumerate(joints)},
-            **{f"still arm {j}": cell("still_arm", i) for i, j in enumerate(joints)},
+            **columns(lambda k, i: _cell(st[k], i or 0)),
+            **({"study best (a person can)": ""} if "study" in st else {}),
             "pairs": "",
         }
     )
     return [("Per participant: fraction of test time within 0.1 rad (sessions 1-2 train, 3 tests)", rows)]
+
+
+def participant_study_rows(metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
+    """The human-reward study per participant (none without a study or with one participant): per named
+    behaviour, each participant's worse joint's fraction of test time on target, the median and the IQR."""
+    ps = metrics.get("participants")
+    if ps is None or "study_behaviours" not in ps["stats"] or "study" not in metrics:
+        return []
+    plausible = metrics["study"]["plausible"]
+    rows = [
+        {
+            "behaviour": n,
+            "a person can": "yes" if not plausible.get(n) else "no",
+            **{p: min(r["study_behaviours"][n]) for p, r in ps["by_participant"].items()},
+            "median [IQR]": _cell(st),
+        }
+        for n, st in ps["stats"]["study_behaviours"].items()
+    ]
+    return [
+        (
+            "The human-reward study per participant: the worse joint's fraction of test time within 0.1 rad "
+            f"({metrics['study']['steps']} training steps each)",
+            rows,
+        )
+    ]

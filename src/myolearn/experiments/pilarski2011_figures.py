@@ -16,7 +16,9 @@ def figures(results: Any, metrics: dict[str, Any], report: Any) -> None:
     import matplotlib.pyplot as plt
 
     joints, rate = metrics["joints"], results.train.rate
-    for key, fig_no in (("goal", 5), ("human", 6)):
+    for key, fig_no in (("goal", 5), ("human", 6), ("goal_four_emg", 5)):
+        if key not in results.runs:
+            continue
         r = results.runs[key][0]
         fig, axes = plt.subplots(2, 2, figsize=(12, 5), sharex=True)
         for row, (name, ev) in enumerate((("training", r["train_eval"]), ("testing", r["test"]))):
@@ -45,8 +47,9 @@ def figures(results: Any, metrics: dict[str, Any], report: Any) -> None:
             fig,
             f"tracking_{key}",
             f"Like Fig. {fig_no}: joint angles (colour), mean target (dark "
-            f"grey) and target region (light grey) after {key} reward training, on training and "
-            "testing data.",
+            f"grey) and target region (light grey) after {key.split('_')[0]} reward training"
+            + (" with the four base EMG signals as the learner's input" if key == "goal_four_emg" else "")
+            + ", on training and testing data.",
         )
     r = results.runs["human"][0]["train"]["mu_sigma"]
     fig, axes = plt.subplots(2, 2, figsize=(12, 5))

@@ -1,10 +1,31 @@
 """The 2011 protocol's learning steps: the task (the Smart Arm over a session), the staged training and the
 evaluation of a frozen policy, and the still arm it is compared with (:mod:`~myolearn.experiments.pilarski2011`
-runs them; :mod:`~myolearn.experiments.human_reward` too)."""
+runs them; :mod:`~myolearn.experiments.human_reward` too).
+
+The learner's input (``inputs``, the configuration's ``emg_input``):
+``"pairs"`` is the paper's state ``(joint a, joint b, s1, s2)`` through the
+live preset's tile coder; ``"four"`` is the variant the paper reports in one
+sentence ("learning systems using the four base EMG signals also
+demonstrated the ability to track target joint angles"): ``(joint a, joint
+b, e1, e2, e3, e4)``, the four rectified and smoothed signals the pairs are
+made of (:mod:`~myolearn.experiments.pilarski2011_data`). The paper does not
+give that variant's tile coder; the reading here (:func:`coder_four_emg`)
+keeps everything the paper gives for the state: 25 offset tilings at each
+N = 5, 8, 12, 20 over all the inputs (now six), a bias unit, every input
+normalised by its range (EMG: [0, s_range]). Unhashed that is 25 (5^6 + 8^6
++ 12^6 + 20^6) + 1 = 1,681,593,826 features (67 GB of weights): the tiles
+are hashed (SplitMix64, the coder's) into :data:`FOUR_EMG_MEMORY` = 2^25
+tiles and the bias (m = 101 active; the weights 1.3 GB of address space,
+touched lazily: a 750k-step run peaked at 1.7 GB resident). Hashed into the
+paper's own length (4,636,426) the fine tilings collide so often that the
+learner never finds the target (measured, simulated subject, 750k goal
+steps, one seed: both joints on target 0 % of the test session at 4,636,425
+and 2^24 tiles, 68 % at 2^25, 40 % at 2^26; the pairs' learner 57 %).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -12,7 +33,7 @@ import numpy as np
 from ..arms import SmartArm
 from ..control import GoalReward, HumanRewardTrace
 from ..control.trainer import SimulatedTrainer
-from ..features import TileCoder
+from ..features import TileCoder, Tiling
 from ..io import Recording
 from ..learn import ActorCritic
 from .human_reward import sigma_by_activity
@@ -24,6 +45,9 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ACTIVITY_WINDOW",
+    "EMG_INPUTS",
+    "FOUR_EMG_MEMORY",
+    "coder_four_emg",
     "Task2011",
     "train",
     "evaluate",
@@ -31,31 +55,74 @@ __all__ = [
     "data_info",
     "run_metrics",
     "participant_metrics",
+    "best_plausible",
 ]
 
 #: steps at the end of training whose sigma is averaged per activity (60 s: six 10 s cued activities)
 ACTIVITY_WINDOW = 12_000
+#: the learner's EMG input: the two differential pairs (the paper's state) or the four base signals
+EMG_INPUTS = ("pairs", "four")
+#: tiles the four-EMG coder hashes into (2^25; plus the bias; see the module docstring)
+FOUR_EMG_MEMORY = 2**25
+
+
+def coder_four_emg(
+    joint_ranges: Sequence[tuple[float, float]], s_range: float = 1.2, memory_size: int = FOUR_EMG_MEMORY
+) -> TileCoder:
+    """The four-raw-EMG variant's tile coder over (joint a, joint b, e1, e2, e3, e4): 25 offset tilings at
+    each N = 5, 8, 12, 20 over all six inputs, hashed into ``memory_size`` tiles, and a bias unit.
+
+    ``joint_ranges``: the two joints' ranges (rad); each EMG input spans [0, ``s_range``] (rectified, so
+    never negative; the pairs span [-s_range, s_range]).
+    """
+    ranges = [*joint_ranges, *[(0.0, s_range)] * 4]
+    return TileCoder(ranges, [Tiling(tuple(range(6)), n, 25) for n in (5, 8, 12, 20)], memory_size=memory_size)
 
 
 class Task2011:
-    """The arm, the two controlled joints and their targets over a session (cycled)."""
+    """The arm, the two controlled joints and their targets over a session (cycled).
 
-    def __init__(self, session: Recording, s_range: float = 1.2) -> None:
+    ``inputs``: the learner's EMG input, ``"pairs"`` (``s1, s2``: the session's first two columns) or
+    ``"four"`` (the four base signals named by the session's ``metadata["base_emg"]``, tiles hashed into
+    ``memory_size``); EMG inputs span ``s_range`` (a.u., clipped beyond, counted by the tile coder).
+    """
+
+    def __init__(
+        self, session: Recording, s_range: float = 1.2, inputs: str = "pairs", memory_size: int = FOUR_EMG_MEMORY
+    ) -> None:
+        if inputs not in EMG_INPUTS:
+            raise ValueError(f"Task2011 inputs: {inputs!r} is not one of {EMG_INPUTS}")
         self.session = session
+        self.inputs = inputs
         self.arm = SmartArm(dt=1.0 / session.rate)
         self.joints = [self.arm.index(n) for n in session.metadata["joints"]]
-        self.s = session.data[:, :2]
+        if inputs == "pairs":
+            self.s = session.data[:, :2]
+        else:
+            base = session.metadata.get("base_emg")
+            if not base or len(base) != 4:
+                raise ValueError(
+                    f"Task2011 inputs 'four': the session ({session.metadata.get('source', '?')}) names no four "
+                    f"base EMG signals (metadata 'base_emg': {base!r})"
+                )
+            self.s = session.data[:, [session.index(c) for c in base]]
         self.targets = session.data[:, 2:4]
         self.s_range = s_range
+        self.memory_size = memory_size
 
     def tiles(self) -> TileCoder:
-        """The paper's tile coder (:func:`~myolearn.experiments.presets.pilarski2011.coder_2011`) over this
-        session's two joints (their Smart Arm limits) and s1, s2."""
-        return coder_2011(joint_ranges_2011(self.session.metadata["joints"]), self.s_range)
+        """The learner's tile coder over this session's two joints (their Smart Arm limits) and its EMG inputs:
+        the paper's (:func:`~myolearn.experiments.presets.pilarski2011.coder_2011`) over s1, s2, or
+        :func:`coder_four_emg` over the four base signals."""
+        joints = joint_ranges_2011(self.session.metadata["joints"])
+        if self.inputs == "four":
+            return coder_four_emg(joints, self.s_range, self.memory_size)
+        return coder_2011(joints, self.s_range)
 
     def obs(self, k: int) -> np.ndarray:
+        """The learner's observation at row ``k``: the two joint angles (rad), then the EMG inputs (a.u.)."""
         p = self.arm.servo.position
-        return np.array([p[self.joints[0]], p[self.joints[1]], self.s[k, 0], self.s[k, 1]])
+        return np.array([p[self.joints[0]], p[self.joints[1]], *self.s[k]])
 
     def angles(self) -> np.ndarray:
         return self.arm.servo.position[self.joints]
@@ -188,33 +255,54 @@ def run_metrics(runs: dict[str, list[dict[str, Any]]], train_rec: Recording) -> 
     return out
 
 
+def best_plausible(by_name: dict[str, Any], plausible: dict[str, list[str]]) -> str | None:
+    """The study's plausible behaviour (``plausible``: name -> why a person could not, empty if one can) whose
+    worse joint is on target the longest in ``by_name`` (name -> result); None if none is plausible."""
+    names = [n for n in by_name if not plausible.get(n)]
+    return max(names, key=lambda n: min(by_name[n]["on_target"])) if names else None
+
+
 def participant_metrics(metrics: dict[str, Any], results: Results2011) -> dict[str, Any]:
-    """Per participant, the goal and human runs' test on-target fractions, the still arm's and the pairs;
-    their median and interquartile range over participants."""
-    rows = {
-        metrics.get("participant", "first"): {
-            "goal": metrics["goal"]["test_on_target"],
-            "goal_both": metrics["goal"]["test_both"],
-            "human": metrics["human"]["test_on_target"],
-            "still_arm": metrics["still_arm_test"]["on_target"],
-            "pairs": metrics.get("pairs"),
+    """Per participant: the goal, human (and four-EMG) runs' test on-target fractions, the still arm's, the
+    pairs and, with the study, each behaviour's test on-target fractions on that participant's sessions and
+    the best plausible one's; their median and interquartile range over participants."""
+    from .pilarski2011_data import dataset_name
+
+    def row(runs_m: dict[str, Any], still: dict[str, Any], rec: Recording) -> dict[str, Any]:
+        r = {
+            "goal": runs_m["goal"]["test_on_target"],
+            "goal_both": runs_m["goal"]["test_both"],
+            "human": runs_m["human"]["test_on_target"],
+            "still_arm": still["on_target"],
+            "still_arm_both": still["both"],
+            "pairs": rec.metadata.get("pairs"),
         }
-    }
+        if "goal_four_emg" in runs_m:
+            r["goal_four_emg"] = runs_m["goal_four_emg"]["test_on_target"]
+            r["goal_four_emg_both"] = runs_m["goal_four_emg"]["test_both"]
+        study = results.study
+        if study is not None and dataset_name(rec) in study["behaviours"]:
+            by_name = study["behaviours"][dataset_name(rec)]
+            r["study_behaviours"] = {n: v["on_target"] for n, v in by_name.items()}
+            best = best_plausible(by_name, study["plausible"])
+            r["study_best"] = best
+            r["study"] = by_name[best]["on_target"] if best is not None else [0.0] * len(r["goal"])
+        return r
+
+    rows = {metrics.get("participant", "first"): row(metrics, metrics["still_arm_test"], results.train)}
     for p, (tr, te, runs) in (results.others or {}).items():
-        m = run_metrics(runs, tr)
-        rows[p] = {
-            "goal": m["goal"]["test_on_target"],
-            "goal_both": m["goal"]["test_both"],
-            "human": m["human"]["test_on_target"],
-            "still_arm": still_arm(Task2011(te))["on_target"],
-            "pairs": tr.metadata.get("pairs"),
-        }
-    stats = {}
-    for k in ("goal", "goal_both", "human", "still_arm"):
-        v = np.array([r[k] for r in rows.values()], dtype=float)
+        rows[p] = row(run_metrics(runs, tr), still_arm(Task2011(te)), tr)
+
+    def iqr(v: np.ndarray) -> dict[str, Any]:
         q1, med, q3 = np.percentile(v, [25, 50, 75], axis=0)
-        stats[k] = {
-            "median": np.atleast_1d(med).tolist(),
-            "iqr": [np.atleast_1d(q1).tolist(), np.atleast_1d(q3).tolist()],
+        return {"median": np.atleast_1d(med).tolist(), "iqr": [np.atleast_1d(q1).tolist(), np.atleast_1d(q3).tolist()]}
+
+    first = next(iter(rows.values()))
+    keys = ["goal", "goal_both", "human", "still_arm", "still_arm_both", "goal_four_emg", "goal_four_emg_both"]
+    keys = [k for k in [*keys, "study"] if k in first]
+    stats = {k: iqr(np.array([r[k] for r in rows.values()], dtype=float)) for k in keys}
+    if "study_behaviours" in first:  # per behaviour, the worse joint's fraction
+        stats["study_behaviours"] = {
+            n: iqr(np.array([min(r["study_behaviours"][n]) for r in rows.values()])) for n in first["study_behaviours"]
         }
     return {"by_participant": rows, "stats": stats}
