@@ -70,6 +70,7 @@ nav:
       - The loop and the recorder: loop-and-recording.md
   - Environments: environments.md
   - Examples: examples.md
+  - Mutation testing: mutation.md
   - API reference:
       - api/index.md
       - features: api/features.md

@@ -27,6 +27,20 @@ def _wait_until(cond, timeout: float = 60.0, what: str = "a condition") -> None:
         time.sleep(0.01)
 
 
+def _line(p: subprocess.Popen, what: str, timeout: float = 60.0) -> str:
+    """The next line ``p`` prints, failing (and ending ``p``) after ``timeout`` s instead of waiting forever."""
+    import threading
+
+    got: list[str] = []
+    reader = threading.Thread(target=lambda: got.append(p.stdout.readline()), daemon=True)
+    reader.start()
+    reader.join(timeout)
+    if not got:
+        p.kill()
+        pytest.fail(f"timed out after {timeout:g} s waiting for {what}")
+    return got[0]
+
+
 def _ended(pid: int) -> bool:
     """A process has exited (gone, or a zombie not yet reaped)."""
     try:
@@ -196,8 +210,8 @@ def test_compressed_image_streams(tmp_path, writer):
         fmt = {c.topic: r.deserialize(raw, c.msgtype).format for c, _, raw in r.messages() if "jpeg" in c.topic}
     assert sizes["/cam/jpeg"] < sizes["/cam/raw"] / 10 and sizes["/cam/png"] < sizes["/cam/raw"]
     assert fmt["/cam/jpeg"] == "rgb8; jpeg compressed rgb8"
-    with pytest.raises(ValueError, match="compression"):
-        Recorder(tmp_path / "s2").add_stream("/emg", "array", compression="jpeg")
+    with Recorder(tmp_path / "s2") as other, pytest.raises(ValueError, match="compression"):
+        other.add_stream("/emg", "array", compression="jpeg")
 
 
 def test_bad_input(tmp_path):
@@ -251,7 +265,7 @@ def test_kill_9_loses_at_most_the_open_second(tmp_path, writer):
                 time.sleep(0.005)
     """)
     p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
-    writer_pid = p.stdout.readline().strip()
+    writer_pid = _line(p, "the writer's pid").strip()
     _wait_until(lambda: (session / "segment_00003").exists(), what="three closed segments")
     os.kill(p.pid, signal.SIGKILL)
     p.wait()
@@ -272,8 +286,11 @@ def test_kill_9_loses_at_most_the_open_second(tmp_path, writer):
 def test_ctrl_c_to_the_process_group_closes_the_recording_whole(tmp_path):
     """Ctrl-C reaches the terminal's whole process group; the writer process is outside it and finishes."""
     session = tmp_path / "ctrl_c"
+    # Ctrl-C as in a terminal: Python's KeyboardInterrupt handler, even if this process ignores SIGINT (a
+    # runner such as mutmut's does, and an ignored signal stays ignored in the children it starts)
     script = textwrap.dedent(f"""
-        import time
+        import signal, time
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         from myolearn.io.rosbag import Recorder
         with Recorder({str(session)!r}, segment_seconds=0.2, writer="process") as rec:
             rec.add_stream("/emg", "array")
@@ -288,10 +305,10 @@ def test_ctrl_c_to_the_process_group_closes_the_recording_whole(tmp_path):
                 print(k, flush=True)
     """)
     p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, start_new_session=True)
-    assert p.stdout.readline().strip() == "ready"
+    assert _line(p, "the recording to start").strip() == "ready"
     _wait_until(lambda: (session / "segment_00002").exists(), what="two closed segments")
     os.killpg(p.pid, signal.SIGINT)
-    n = int(p.stdout.readline())
+    n = int(_line(p, "the recording to stop on Ctrl-C"))
     assert p.wait(timeout=30) == 0
     pb = Playback(session)
     ks = [int(m.data[0]) for m in pb]

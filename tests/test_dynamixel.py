@@ -20,6 +20,7 @@ from myolearn.arms.dynamixel import SDK_TIMEOUT_MS, DynamixelBus, DynamixelError
 from myolearn.arms.virtual_dynamixel import ManualClock, VirtualDynamixelBus, _crc16  # noqa: E402
 
 X_CPS = 0.229 / 60 * 4096  # X-series: counts per second per velocity unit (0.229 rpm, 4096 counts a turn)
+T = 200.0  # ms: a generous status timeout, so that only the injected faults fail however slow the host
 
 
 def test_crc16_matches_the_sdk():
@@ -52,6 +53,16 @@ def record_waits(bus) -> list[float]:
     return waits
 
 
+def settled_requests(vb, sid: int, before: int, at_least: int, timeout: float = 30.0) -> int:
+    """Instructions servo ``sid`` received since ``before``, once ``at_least`` have arrived or ``timeout`` s
+    passed: a dead servo's last instruction is not answered, so the driver may be done before the servo
+    process, which runs when a loaded host lets it, has read it from the pty."""
+    deadline = time.monotonic() + timeout
+    while (n := vb.requests[sid] - before) < at_least and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return n
+
+
 def _run(bus, clock, v, steps, dt):
     """Command ``v`` for ``steps`` periods of ``dt`` (virtual time); the positions seen after each."""
     seen = []
@@ -66,7 +77,9 @@ def test_protocol_2_gates_both_limits_the_servo_does_not():
     """Servo limits 0..4095, bus limits 1000..2200: only the driver's gating stops the joint."""
     clock, dt = ManualClock(), 0.01
     with VirtualDynamixelBus(2, ids=[1, 2], positions=[2100, 1100], clock=clock) as vb:
-        with DynamixelBus(vb.port, 2.0, [1, 2], limits=[(1000, 2200)] * 2, names=["elbow", "hand"]) as bus:
+        with DynamixelBus(
+            vb.port, 2.0, [1, 2], limits=[(1000, 2200)] * 2, names=["elbow", "hand"], timeout_ms=T
+        ) as bus:
             assert vb.value(1, "operating_mode") == 1 and vb.value(1, "torque") == 1
             seen = _run(bus, clock, [200, -200], 40, dt)  # ~31 counts a period
             step = 200 * X_CPS * dt
@@ -83,7 +96,7 @@ def test_protocol_2_cropping_reaches_the_limits_and_never_passes_them():
     clock, dt = ManualClock(), 0.01
     with VirtualDynamixelBus(2, ids=[1, 2], positions=[2100, 1100], clock=clock) as vb:
         with DynamixelBus(
-            vb.port, 2.0, [1, 2], limits=[(1000, 2200)] * 2, counts_per_s_per_unit=X_CPS, horizon_s=dt
+            vb.port, 2.0, [1, 2], limits=[(1000, 2200)] * 2, counts_per_s_per_unit=X_CPS, horizon_s=dt, timeout_ms=T
         ) as bus:
             seen = _run(bus, clock, [200, -200], 60, dt)
             assert seen[:, 0].max() <= 2200 and seen[:, 1].min() >= 1000
@@ -102,7 +115,7 @@ def test_protocol_1_joint_mode_never_passes_a_limit(model):
         1, ids=[3, 4], positions=[512, 600] if model == "ax12" else [2000, 1500], model=model, clock=clock
     ) as vb:
         assert vb.value(3, "cw_limit") == 0 and vb.value(3, "ccw_limit") == full
-        with DynamixelBus(vb.port, 1.0, [3, 4], limits=[(lo, hi)] * 2) as bus:
+        with DynamixelBus(vb.port, 1.0, [3, 4], limits=[(lo, hi)] * 2, timeout_ms=T) as bus:
 
             @settings(max_examples=25, deadline=None)
             @given(
@@ -131,7 +144,7 @@ def test_protocol_1_joint_mode_never_passes_a_limit(model):
 def test_protocol_1_holds_at_zero_and_moves_at_the_unit_speed():
     clock = ManualClock()
     with VirtualDynamixelBus(1, ids=[3], positions=[512], clock=clock) as vb:
-        with DynamixelBus(vb.port, 1.0, [3], limits=[(300, 700)]) as bus:
+        with DynamixelBus(vb.port, 1.0, [3], limits=[(300, 700)], timeout_ms=T) as bus:
             bus.write_velocities([300])
             clock.advance(0.1)  # 300 * 0.111 rpm = 33.3 rpm = 199.8 deg/s: 19.98 deg = 68.2 counts of 300/1024 deg
             p = bus.read_positions()[0]
@@ -148,7 +161,7 @@ def test_protocol_1_holds_at_zero_and_moves_at_the_unit_speed():
 def test_protocol_1_brings_a_joint_found_outside_back_slowly():
     clock = ManualClock()
     with VirtualDynamixelBus(1, ids=[3], positions=[200], clock=clock) as vb:  # below the bus's 300
-        with DynamixelBus(vb.port, 1.0, [3], limits=[(300, 700)], recover_speed=20) as bus:
+        with DynamixelBus(vb.port, 1.0, [3], limits=[(300, 700)], recover_speed=20, timeout_ms=T) as bus:
             assert bus.write_velocities([-500]).tolist() == [0]  # further out: refused
             assert vb.value(3, "goal_position") == 300 and vb.value(3, "moving_speed") == 20
             clock.advance(0.5)  # 20 units: 13.3 deg/s, 22.7 counts in 0.5 s
@@ -193,7 +206,7 @@ def test_mid_run_fault_stops_the_others_first_then_every_torque_off(protocol):
         with pytest.raises(DynamixelError, match=f"servo 2 \\(wrist\\) on {vb.port}: read") as e:
             _run(bus, clock, [50, -50, 50], 1, dt)
         assert e.value.sid == 2 and e.value.joint == "wrist" and "torque switched off" in str(e.value)
-        assert vb.requests[2] - sent_before == bus.retries + 1 + 1  # the read's tries, then the torque-off try
+        assert settled_requests(vb, 2, sent_before, 4) == bus.retries + 1 + 1  # the read's tries, the torque-off
         after = {(w[2], w[3], w[4]) for w in vb.writes() if w[0] >= start}
         torque_off = [w for w in vb.writes(name="torque") if w[0] >= start and w[4] == 0]
         assert {w[2] for w in torque_off} == {1, 3}  # the answering servos (the dropped one cannot execute it)
@@ -229,11 +242,12 @@ def test_a_dead_servo_is_found_within_its_timeouts(timeout_ms):
         with pytest.raises(DynamixelError, match="servo 3"):
             bus.read_positions()
         elapsed = time.perf_counter() - t0
-        assert vb.requests[3] - before == 3 + 1  # three tries of the read, then one torque-off try
+        assert settled_requests(vb, 3, before, 4) == 3 + 1  # three tries of the read, then one torque-off try
         # every wait: timeout_ms plus the status packet's transmit time at 0.01 ms a byte (1 Mbaud): 15 bytes
         # for a 4-byte read, 11 for a write (an answering servo retried on a slow host waits the same)
         assert {round(w - timeout_ms, 6) for w in waits} == {0.15, 0.11}
-        assert 3 * timeout_ms / 1000 <= elapsed < 1.0  # it did wait; and it ended, on a loaded host too
+        assert 3 * timeout_ms / 1000 <= elapsed < 30.0  # it did wait; and it ended (a hang guard: the time is the
+        # counted waits above, a wall-clock bound fails on a loaded host, as under make mutate)
         assert SDK_TIMEOUT_MS == 34.0 and timeout_ms < SDK_TIMEOUT_MS
 
 
@@ -242,7 +256,7 @@ def test_open_faults_name_the_servo_and_bad_input_is_refused():
         with pytest.raises(DynamixelError, match=r"servo 7 \(servo7\) .* ping failed"):
             DynamixelBus(vb.port, 2.0, [1, 7], timeout_ms=20).open()
         assert vb.value(1, "torque") == 0
-        bus = DynamixelBus(vb.port, 2.0, [1]).open()
+        bus = DynamixelBus(vb.port, 2.0, [1], timeout_ms=T).open()
         with pytest.raises(ValueError, match="finite"):
             bus.write_velocities([np.nan])
         with pytest.raises(ValueError, match="one per servo"):

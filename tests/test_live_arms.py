@@ -16,7 +16,7 @@ from myolearn.arms.profiles import BENTO_ARM, SMART_ARM
 from myolearn.arms.virtual_dynamixel import ManualClock, VirtualDynamixelBus
 from myolearn.runtime.live.arms import DynamixelArm, DynamixelError, SimulatedArm
 from myolearn.runtime.live.base import Arm, ArmState
-from test_dynamixel import record_waits
+from test_dynamixel import record_waits, settled_requests
 
 AX12_UNIT = 0.111 * 2 * math.pi / 60  # 0.011624 rad/s
 
@@ -96,7 +96,7 @@ def test_streams_and_description():
 def test_smart_arm_subset_on_a_protocol_1_bus():
     clock = ManualClock()
     with VirtualDynamixelBus(1, ids=[2, 4], positions=[512 + 100, 512], clock=clock) as vb:  # servo limits 0..1023
-        with DynamixelArm("smart_arm", vb.port, joints={"elbow": 2, "wrist_flexion": 4}) as arm:
+        with DynamixelArm("smart_arm", vb.port, joints={"elbow": 2, "wrist_flexion": 4}, timeout_ms=200) as arm:
             assert arm.joints == ("elbow", "wrist_flexion") and arm.native_unit == "ax12"
             s = arm.read()
             assert s.position == pytest.approx([math.radians(100 * 300 / 1024), 0.0]) and (s.velocity == 0).all()
@@ -172,9 +172,9 @@ def test_bento_on_protocol_2_limits_then_a_mid_run_fault():
             # the stated time: the elbow's three read tries and its torque-off try, each waiting 5 ms plus the
             # status packet's transmit time (19 bytes for the 8-byte read, 11 for a write, at 0.01 ms a byte):
             # 20.7 ms of waiting for the dead servo (and under 1 s of wall time however loaded the host)
-            assert vb.requests[2] - before == 3 + 1
+            assert settled_requests(vb, 2, before, 4) == 3 + 1
             assert {round(w, 6) for w in waits} == {5.19, 5.11} and SDK_TIMEOUT_MS == 34.0
-            assert 0.015 <= elapsed < 1.0
+            assert 0.015 <= elapsed < 30.0  # a hang guard only: the time is the counted waits above
             zero = {w[2]: w[0] for w in vb.writes(name="goal_velocity") if w[0] >= start and w[4] == 0}
             off = {w[2]: w[0] for w in vb.writes(name="torque") if w[0] >= start and w[4] == 0}
             assert set(zero) == set(off) == {1, 3, 4, 5} and max(zero.values()) < min(off.values())

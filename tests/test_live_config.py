@@ -198,6 +198,12 @@ TABLE = [
     ("controller[vasan2017].learner.tilings", 0, "controller.learner.tilings", "greater than or equal to 1"),
     ("controller[vasan2017].learner.resolution", 1.5, "controller.learner.resolution", INT),
     ("controller[vasan2017].learner.memory", 0, "controller.learner.memory", "greater than or equal to 1"),
+    (
+        "controller[vasan2017].learner.vision_encoding",
+        "slab",
+        "controller.learner.vision_encoding",
+        "input should be 'continuous' or 'context'",
+    ),
     ("calibration.name", "a b", "calibration.name", "should match pattern"),
     ("calibration.use", "nobody-saved-this", "calibration", "no saved calibration 'nobody-saved-this'"),
     ("calibration.rest_s", 0.0, "calibration.rest_s", GT0),

@@ -9,12 +9,22 @@ group      modules mutated                                              test fil
 ========== ============================================================ =====================================
 checkpoint runtime/checkpoint.py, runtime/compatibility.py              test_checkpoint.py,
                                                                         test_checkpoint_errors.py
-dynamixel  arms/dynamixel.py                                            test_dynamixel.py, test_live_arms.py
+dynamixel  arms/dynamixel.py                                            test_dynamixel.py,
+                                                                        test_dynamixel_edges.py,
+                                                                        test_live_arms.py
 loop       runtime/loop.py: FixedRateLoop's checks, feed, stop, the     test_loop.py
            watchdog's halt and the step/overrun/watchdog schedule
-recorder   io/rosbag/writer.py, io/rosbag/recorder.py                   test_bag.py
-config     runtime/live/config.py, experiments/live.py's LiveConfig     test_live_config.py
+recorder   io/rosbag/writer.py (the ring, the writer process), and      test_bag.py, test_bag_writer.py
+           io/rosbag/recorder.py's message path (_submit, the message
+           methods, flush, close)
+config     runtime/live/config.py, experiments/live.py's LiveConfig     test_live_config.py,
+                                                                        test_live_config_edges.py
 ========== ============================================================ =====================================
+
+The writer process's own functions (``writer_main``, ``_write_record``...)
+run in a subprocess, where mutmut's per-function coverage does not reach;
+``Group.spawned`` gives their mutants the tests that start a writer process
+(those reaching ``Ring.__init__``) and runs them again.
 
 mutmut leaves decorated functions alone (pydantic's validators) and class
 bodies (pydantic's ``Field`` bounds), which is most of a configuration
@@ -30,7 +40,7 @@ CLI) import the mutant too. Prints, per module, the mutants, killed,
 survived, timeouts and those no test reached, then every survivor's diff.
 Exit status 0 whatever survives (it is a report); 2 for a bad argument.
 
-Usage: ``python tools/mutate.py [--only GROUP ...] [--workdir DIR] [--jobs N] [--keep]``
+Usage: ``python tools/mutate.py [--only GROUP ...] [--workdir DIR] [--jobs N] [--list]``
 """
 
 from __future__ import annotations
@@ -61,6 +71,10 @@ class Group:
     functions: tuple[str, ...] = ()  # mutmut name patterns (fnmatch); empty: every function of the modules
     tool: str = "mutmut"
     notes: dict[str, str] = field(default_factory=dict)
+    last: tuple[str, ...] = ()  # config group: test node ids run only on a mutant the other tests let through
+    # functions run in a subprocess the tests start (mutmut's per-function coverage sees only the tests'
+    # own process): each pattern's mutants get the tests that reach the named in-process function
+    spawned: dict[str, str] = field(default_factory=dict)
 
 
 _LOOP = "myolearn.runtime.loop.xǁFixedRateLoopǁ"
@@ -69,19 +83,41 @@ GROUPS: dict[str, Group] = {
         ("src/myolearn/runtime/checkpoint.py", "src/myolearn/runtime/compatibility.py"),
         ("tests/test_checkpoint.py", "tests/test_checkpoint_errors.py"),
     ),
-    "dynamixel": Group(("src/myolearn/arms/dynamixel.py",), ("tests/test_dynamixel.py", "tests/test_live_arms.py")),
+    "dynamixel": Group(
+        ("src/myolearn/arms/dynamixel.py",),
+        ("tests/test_dynamixel.py", "tests/test_dynamixel_edges.py", "tests/test_live_arms.py"),
+    ),
     "loop": Group(
         ("src/myolearn/runtime/loop.py",),
         ("tests/test_loop.py",),
         functions=tuple(f"{_LOOP}{f}__mutmut_*" for f in ("__init__", "feed", "stop", "_halt", "_steps")),
     ),
     "recorder": Group(
-        ("src/myolearn/io/rosbag/writer.py", "src/myolearn/io/rosbag/recorder.py"), ("tests/test_bag.py",)
+        ("src/myolearn/io/rosbag/writer.py", "src/myolearn/io/rosbag/recorder.py"),
+        ("tests/test_bag.py", "tests/test_bag_writer.py"),
+        # the writer (all of writer.py: the ring, the writer process) and the recorder's message path; not
+        # the recorder's argument checks and session metadata (their mutants are error messages, mostly)
+        functions=(
+            "myolearn.io.rosbag.writer.*__mutmut_*",
+            *(
+                f"myolearn.io.rosbag.recorder.xǁRecorderǁ{f}__mutmut_*"
+                for f in ("_submit", "joint_state", "array", "image", "compressed_image", "event", "flush", "close")
+            ),
+        ),
+        # the writer process's own functions: reached by the tests that start one (Ring.__init__)
+        spawned={
+            f"myolearn.io.rosbag.writer.x_{f}": "myolearn.io.rosbag.writer.xǁRingǁ__init__"
+            for f in ("writer_main", "_write_record", "_failure", "_report")
+        },
     ),
     "config": Group(
         ("src/myolearn/runtime/live/config.py", "src/myolearn/experiments/live.py"),
-        ("tests/test_live_config.py",),
+        ("tests/test_live_config.py", "tests/test_live_config_edges.py"),
         tool="config",
+        last=(  # the CLI's tests: a subprocess each, 10 of the file's 13 s
+            "tests/test_live_config.py::test_cli_errors_exit_2_with_one_line_and_no_traceback",
+            "tests/test_live_config.py::test_list_presets_and_schema",
+        ),
     ),
 }
 
@@ -195,6 +231,13 @@ def run_mutmut_group(
         code = _mutmut(["run", "--max-children", str(jobs), *group.functions], workdir, log)
     if code != 0:
         print(f"  mutmut run ended with status {code}: see {workdir / 'mutmut.log'}", flush=True)
+    if group.spawned and _give_spawned_their_tests(workdir, group):
+        with open(workdir / "mutmut.log", "a") as log:
+            code = _mutmut(
+                ["run", "--max-children", str(jobs), *(f"{f}__mutmut_*" for f in group.spawned)], workdir, log
+            )
+        if code != 0:
+            print(f"  mutmut's rerun of the spawned functions ended with status {code}", flush=True)
     results = _results(workdir, group)
     diffs = {}
     for statuses in results.values():
@@ -209,6 +252,23 @@ def run_mutmut_group(
                 )
                 diffs[mutant] = p.stdout.strip() or p.stderr.strip()
     return results, diffs
+
+
+def _give_spawned_their_tests(workdir: Path, group: Group) -> bool:
+    """Give each of ``group.spawned``'s functions, in mutmut's records, the tests that reach the in-process
+    function that starts it; True if any got tests (their mutants are then run again: mutmut had found none)."""
+    path = workdir / "mutants" / "mutmut-stats.json"
+    stats = json.loads(path.read_text())
+    tests = stats["tests_by_mangled_function_name"]
+    given = False
+    for spawned, starter in group.spawned.items():
+        if tests.get(starter):
+            tests[spawned] = sorted(set(tests.get(spawned, [])) | set(tests[starter]))
+            given = True
+        else:
+            print(f"  no test reaches {starter}: {spawned} stays untested", flush=True)
+    path.write_text(json.dumps(stats, indent=4))
+    return given
 
 
 def _counts(statuses: dict[str, str]) -> dict[str, int]:
@@ -239,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
             results, diffs = run_mutmut_group(name, group, args.workdir / name, args.jobs)
         else:
             results, diffs = run_config_group(
-                REPO, group.modules, group.tests, args.workdir / name, args.jobs, _env_for=_env
+                REPO, group.modules, group.tests, args.workdir / name, args.jobs, _env_for=_env, last=group.last
             )
         for module, statuses in results.items():
             c = _counts(statuses)

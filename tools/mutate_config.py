@@ -15,7 +15,13 @@ deliberate bug that a test of the configuration should catch:
 
 In ``experiments/live.py`` only ``class LiveConfig`` is mutated. Each mutant
 runs the group's test files in a fresh process (``pytest -x``) in a copy of
-the tree of its own (one per job), with ``PYTHONPATH`` on that copy.
+the tree of its own (one per job), with ``PYTHONPATH`` on that copy, in two
+stages: first every test but the group's ``last`` ones (in-process checks of
+the models, about 3 s with the interpreter's start), then, only for a mutant
+that survived them, the ``last`` ones (the CLI's, each a subprocess that
+imports the whole package: about 10 s). Nothing is left out: a mutant
+survives only if every test passes, and one that the cheap tests kill costs
+3 s instead of 13 (measured on this 2-core host, idle: 2.8 s and 13.1 s).
 """
 
 from __future__ import annotations
@@ -207,8 +213,15 @@ def _copy_tree(repo: Path, dest: Path) -> None:
     shutil.copy2(repo / "pyproject.toml", dest / "pyproject.toml")
 
 
-def _pytest(job: Path, tests: tuple[str, ...], env: dict[str, str], timeout: float) -> str:
-    """'killed', 'survived' or 'timeout': the group's tests in ``job``'s copy."""
+def _pytest(job: Path, tests: tuple[str, ...], env: dict[str, str], timeout: float, last: tuple[str, ...] = ()) -> str:
+    """'killed', 'survived' or 'timeout': the group's tests in ``job``'s copy, the ``last`` node ids (test
+    files' own tests, e.g. ``tests/test_x.py::test_cli``) only once the others have all passed."""
+    first = tuple(a for t in last for a in ("--deselect", t))
+    status = _pytest_run(job, (*tests, *first), env, timeout)
+    return status if status != "survived" or not last else _pytest_run(job, last, env, timeout)
+
+
+def _pytest_run(job: Path, tests: tuple[str, ...], env: dict[str, str], timeout: float) -> str:
     try:
         p = subprocess.run(
             [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests],
@@ -227,9 +240,18 @@ Env = Callable[[Path, Path], dict[str, str]]
 
 
 def run_config_group(
-    repo: Path, modules: tuple[str, ...], tests: tuple[str, ...], workdir: Path, jobs: int, _env_for: Env
+    repo: Path,
+    modules: tuple[str, ...],
+    tests: tuple[str, ...],
+    workdir: Path,
+    jobs: int,
+    _env_for: Env,
+    last: tuple[str, ...] = (),
 ) -> tuple[dict[str, dict[str, str]], dict[str, str]]:
-    """Run every config mutant: each module's statuses by mutant name, and each survivor's diff."""
+    """Run every config mutant: each module's statuses by mutant name, and each survivor's diff.
+
+    ``last``: test node ids run only on a mutant that every other test let through (see the module docstring).
+    """
     mutants = config_mutants(repo, modules)
     copies: Queue[Path] = Queue()
     envs = {}
@@ -239,7 +261,7 @@ def run_config_group(
         envs[job] = _env_for(job / "src", job)
         copies.put(job)
     t0 = time.monotonic()
-    clean = {job: _pytest(job, tests, env, timeout=1800) for job, env in envs.items()}
+    clean = {job: _pytest(job, tests, env, timeout=1800, last=last) for job, env in envs.items()}
     took = (time.monotonic() - t0) / len(envs)
     if set(clean.values()) != {"survived"}:
         raise SystemExit(f"the config group's tests fail on the unmutated tree: {clean}")
@@ -250,9 +272,12 @@ def run_config_group(
         job = copies.get()
         target = job / m.module
         original = target.read_text()
+        t = time.monotonic()
         try:
             target.write_text(m.source)
-            return _pytest(job, tests, envs[job], timeout)
+            status = _pytest(job, tests, envs[job], timeout, last)
+            print(f"  {m.name}: {status} ({time.monotonic() - t:.1f} s)", flush=True)
+            return status
         finally:
             target.write_text(original)
             copies.put(job)
