@@ -133,5 +133,14 @@ def test_other_configurations_are_refused():
     with pytest.raises(ValueError, match="only the 2011 configuration"):
         MinimalActorCritic.like(ActorCritic(pilarski2011_tiles(memory_size=1000), 2, **kw))
     with pytest.raises(ValueError, match="ranges must be 4"):
-        MinimalActorCritic([(0.0, 1.0)] * 3, alpha_v=0.1, alpha_w=0.01, gamma=0.9, lambda_=0.3, sigma_c=1.0,
-                           sigma_min=0.1, low=-1.0, high=1.0)
+        MinimalActorCritic(
+            [(0.0, 1.0)] * 3,
+            alpha_v=0.1,
+            alpha_w=0.01,
+            gamma=0.9,
+            lambda_=0.3,
+            sigma_c=1.0,
+            sigma_min=0.1,
+            low=-1.0,
+            high=1.0,
+        )

@@ -261,8 +261,9 @@ def test_unrolled_path_matches_reference_and_general_path(d, groups, obs, memory
     rev = TileCoder(ranges[::-1], [Tiling(tuple(range(d))[::-1], n, k) for n, k in groups], **kw)
     assert fast.dense_layout
     assert rev.dense_layout == (d == 1)  # one input: its reversal is itself
-    expect = _reference(ranges, [(tuple(range(d)), n, k) for n, k in groups], obs, memory=memory, seed=seed,
-                        bias=bias, offsets=offsets)
+    expect = _reference(
+        ranges, [(tuple(range(d)), n, k) for n, k in groups], obs, memory=memory, seed=seed, bias=bias, offsets=offsets
+    )
     assert fast.indices(obs).tolist() == expect
     assert rev.indices(obs[::-1].copy()).tolist() == expect
     assert fast.indices_batch(obs[None, :]).tolist() == [expect]

@@ -43,8 +43,36 @@ __all__ = ["MinimalActorCritic"]
 
 
 @njit(cache=True)
-def _replay(O, R, out, lo, inv_span, res, shift, stride, base, bias, W, idx, val, pos, n_arr, rng, x, pol,
-            alpha_v, alpha_w, gamma, decay, log_sigma_c, sigma_min, low, high, threshold, started):
+def _replay(
+    O,
+    R,
+    out,
+    lo,
+    inv_span,
+    res,
+    shift,
+    stride,
+    base,
+    bias,
+    W,
+    idx,
+    val,
+    pos,
+    n_arr,
+    rng,
+    x,
+    pol,
+    alpha_v,
+    alpha_w,
+    gamma,
+    decay,
+    log_sigma_c,
+    sigma_min,
+    low,
+    high,
+    threshold,
+    started,
+):
     """Replay rows ``O[t]`` (rewards ``R[t]``) from row 0; returns the first row not done (``O.shape[0]``: all).
 
     Written for the 2011 problem: 4 inputs, 2 actions, ``W`` (n, 5) with the columns v, w_mu_0, w_sigma_0,
@@ -131,7 +159,12 @@ def _replay(O, R, out, lo, inv_span, res, shift, stride, base, bias, W, idx, val
                     f2 = idx[n]
                     idx[r] = f2
                     val[r, 0], val[r, 1], val[r, 2], val[r, 3], val[r, 4] = (
-                        val[n, 0], val[n, 1], val[n, 2], val[n, 3], val[n, 4])
+                        val[n, 0],
+                        val[n, 1],
+                        val[n, 2],
+                        val[n, 3],
+                        val[n, 4],
+                    )
                     pos[f2] = r + 1
             n_arr[0] = n
         # the policy at the new state, and the next action
@@ -237,27 +270,56 @@ class MinimalActorCritic:
         self.x = np.zeros(self.n_active, dtype=np.int64)
         self.pol = np.zeros(1 + 3 * A)
         self.started = False
-        self.consts = (float(alpha_v), float(alpha_w), float(gamma), float(gamma * lambda_), float(np.log(sigma_c)),
-                       float(sigma_min), float(low), float(high), float(threshold))
+        self.consts = (
+            float(alpha_v),
+            float(alpha_w),
+            float(gamma),
+            float(gamma * lambda_),
+            float(np.log(sigma_c)),
+            float(sigma_min),
+            float(low),
+            float(high),
+            float(threshold),
+        )
 
     @classmethod
     def like(cls, learner: ActorCritic) -> MinimalActorCritic:
         """The loop with ``learner``'s configuration and seed (the 2011 one; anything else is a ValueError)."""
         tc, ac = learner.tiles, learner
         supported = (
-            tc.n_inputs == 4 and ac.n_actions == 2 and tc.bias and tc.memory_size is None and not tc.integer_inputs
-            and tc.offsets == "asymmetric" and len({t.n_tilings for t in tc.tilings}) == 1
-            and all(t.inputs == (0, 1, 2, 3) for t in tc.tilings) and ac.critic_trace == "accumulating"
+            tc.n_inputs == 4
+            and ac.n_actions == 2
+            and tc.bias
+            and tc.memory_size is None
+            and not tc.integer_inputs
+            and tc.offsets == "asymmetric"
+            and len({t.n_tilings for t in tc.tilings}) == 1
+            and all(t.inputs == (0, 1, 2, 3) for t in tc.tilings)
+            and ac.critic_trace == "accumulating"
             and (ac.mean_update, ac.sigma_update, ac.trace_decay) == ("paper", "pilarski2011", "gamma_lambda")
-            and ac.hold_steps == 1 and ac.alpha_sigma == ac.alpha_mu and ac.lambda_v == ac.lambda_w
-            and len(set(ac.action_low)) == 1 and len(set(ac.action_high)) == 1
+            and ac.hold_steps == 1
+            and ac.alpha_sigma == ac.alpha_mu
+            and ac.lambda_v == ac.lambda_w
+            and len(set(ac.action_low)) == 1
+            and len(set(ac.action_high)) == 1
         )
         if not supported:
             raise ValueError(f"MinimalActorCritic does only the 2011 configuration, not {ac.params()}")
-        return cls(tc.ranges, [t.resolution for t in tc.tilings], tc.tilings[0].n_tilings, alpha_v=ac.alpha_v,
-                   alpha_w=ac.alpha_mu, gamma=ac.gamma, lambda_=ac.lambda_v, sigma_c=ac.sigma_c,
-                   sigma_min=ac.sigma_min, low=float(ac.action_low[0]), high=float(ac.action_high[0]), seed=ac.seed,
-                   threshold=ac.trace.threshold)
+        return cls(
+            tc.ranges,
+            [t.resolution for t in tc.tilings],
+            tc.tilings[0].n_tilings,
+            alpha_v=ac.alpha_v,
+            alpha_w=ac.alpha_mu,
+            gamma=ac.gamma,
+            lambda_=ac.lambda_v,
+            sigma_c=ac.sigma_c,
+            sigma_min=ac.sigma_min,
+            low=float(ac.action_low[0]),
+            high=float(ac.action_high[0]),
+            seed=ac.seed,
+            threshold=ac.trace.threshold,
+        )
 
     def run(self, observations: np.ndarray, rewards: np.ndarray) -> np.ndarray:
         """Replay a recording: ``observations`` (T, n_inputs), ``rewards`` (T,) (``rewards[t]`` on arriving at
@@ -267,9 +329,28 @@ class MinimalActorCritic:
         out = np.zeros((O.shape[0], self.n_actions))
         t = 0
         while t < O.shape[0]:
-            done = _replay(O[t:], R[t:], out[t:], self.lo, self.inv_span, self.res, self.shift, self.stride,
-                           self.base, self.bias, self.W, self.idx, self.val, self.pos, self.n, self.rng, self.x,
-                           self.pol, *self.consts, self.started or t > 0)
+            done = _replay(
+                O[t:],
+                R[t:],
+                out[t:],
+                self.lo,
+                self.inv_span,
+                self.res,
+                self.shift,
+                self.stride,
+                self.base,
+                self.bias,
+                self.W,
+                self.idx,
+                self.val,
+                self.pos,
+                self.n,
+                self.rng,
+                self.x,
+                self.pol,
+                *self.consts,
+                self.started or t > 0,
+            )
             self.started = self.started or done > 0
             t += done
             if t < O.shape[0]:  # the traces are full: double them and go on

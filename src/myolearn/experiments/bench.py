@@ -1,10 +1,9 @@
 """Benchmarks of the learning core (``myolearn bench``).
 
-Every figure is measured over several repeats and reported with its median,
-min and max, and, where it has one, the median of a baseline measured in the
-same process (interleaved with the repeats), so that the ratio holds when the
-machine is noisy. Memory figures run each configuration in a fresh Python
-process and read its peak resident set size.
+Every figure is measured over several repeats and reported with its median, min and max, and, where it has
+one, the median of a baseline measured in the same process (interleaved with the repeats), so that the ratio
+holds when the machine is noisy. Memory figures run each configuration in a fresh Python process and read its
+peak resident set size.
 
 The input stream is smooth, as a recording sampled every 5 ms is: four
 sinusoids of different phases through [0.1, 0.9] at 0.7 rad/s.
@@ -199,8 +198,10 @@ def bench_ac_run(repeats: int, steps: int, baseline_steps: int, prefault: bool =
     extra: dict[str, Any] = {}
     if minimal:
         mm = dict(zip(("median", "min", "max"), _summary(minimal), strict=True))
-        extra = {"minimal": {"name": "minimal numba loop (baselines_minimal)", **mm},
-                 "ratio_minimal_paired_median": float(np.median(np.array(ours) / np.array(minimal)))}
+        extra = {
+            "minimal": {"name": "minimal numba loop (baselines_minimal)", **mm},
+            "ratio_minimal_paired_median": float(np.median(np.array(ours) / np.array(minimal))),
+        }
     return Figure(
         "ac2011_run" if prefault else "ac2011_run_fresh_lazy",
         "steps/s",

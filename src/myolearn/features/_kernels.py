@@ -18,9 +18,9 @@ observation is valid.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
-from numba.core import cgutils
-from numba.extending import intrinsic
+from numba import njit
+
+from .._intrinsics import load_tuple
 
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
@@ -50,22 +50,6 @@ def hash_tile(seed, tiling, flat, memory):
     return np.int64(h % np.uint64(memory))
 
 
-@intrinsic
-def _load(typingctx, arr, like):
-    """``(arr[0], ..., arr[n - 1])`` as a tuple, ``n = len(like)``: values kept in registers. ``arr`` is a 1-D
-    C-contiguous float array with at least n entries (not checked)."""
-    if not (isinstance(arr, types.Array) and arr.ndim == 1 and arr.layout == "C" and isinstance(like, types.BaseTuple)):
-        return None
-    n = len(like)
-    sig = types.UniTuple(arr.dtype, n)(arr, like)
-
-    def codegen(context, builder, sig, args):
-        ary = context.make_array(sig.args[0])(context, builder, value=args[0])
-        vals = [builder.load(cgutils.gep_inbounds(builder, ary.data, i)) for i in range(n)]
-        return context.make_tuple(builder, sig.return_type, vals)
-
-    return sig, codegen
-
 @njit(cache=True, inline="always")
 def tile_code_dense(obs, lo, inv_span, t_res, t_shift, t_stride, t_base, memory, bias_index, seed, u,
                     clip_counts, axes, out):
@@ -85,7 +69,7 @@ def tile_code_dense(obs, lo, inv_span, t_res, t_shift, t_stride, t_base, memory,
             x = 1.0
             clip_counts[j] += 1
         u[j] = x
-    uu = _load(u, axes)  # in registers: array entries would be reloaded after every store to out
+    uu = load_tuple(u, axes)  # in registers: array entries would be reloaded after every store to out
     n_tilings = t_res.shape[0]
     for t in range(n_tilings):
         res = t_res[t]
