@@ -41,6 +41,16 @@ def _line(p: subprocess.Popen, what: str, timeout: float = 60.0) -> str:
     return got[0]
 
 
+def _reapable(pid: int) -> bool:
+    """A child process has exited and can be waited for (``waitid`` with ``WNOWAIT``: it is left for its
+    ``Popen`` to reap). A killed process's main thread shows as a zombie in /proc while its other threads are
+    still exiting and holding its pipes; only once they are gone can it be waited for, and its pipes break."""
+    try:
+        return os.waitid(os.P_PID, pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) is not None
+    except ChildProcessError:
+        return True
+
+
 def _ended(pid: int) -> bool:
     """A process has exited (gone, or a zombie not yet reaped)."""
     try:
@@ -136,7 +146,7 @@ def test_a_dead_writer_process_is_an_error_not_lost_data(tmp_path):
         rec.array("/v", k * 0.01, [k])
     rec.flush()
     os.kill(rec.writer_pid, signal.SIGKILL)
-    _wait_until(lambda: _ended(rec.writer_pid), what="the killed writer to end")
+    _wait_until(lambda: _reapable(rec.writer_pid), what="the killed writer to end")
     with pytest.raises(RecorderError, match="writer process has ended"):  # at the latest at the next poll
         for k in range(Ring._POLL_EVERY + 1):  # usually the very next call (the writer's pipe is broken)
             rec.array("/v", 1.0 + k, [100 + k])
