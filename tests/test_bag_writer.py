@@ -134,3 +134,39 @@ def test_segments_are_segment_seconds_of_recorded_time(tmp_path, writer):
     pb = Playback(tmp_path / "s")
     assert [p.name for p in pb.paths] == ["segment_00000", "segment_00001"]
     assert [int(m.data[0]) for m in pb] == list(range(10))
+
+
+@pytest.mark.parametrize("writer", ["inline", "thread", "process"])
+@pytest.mark.parametrize("durable", [True, False])
+def test_durable_flushes_every_closed_segment_to_the_disk(tmp_path, writer, durable):
+    """``durable`` reaches the writer (in the writer process too): each closed segment is counted as flushed."""
+    with Recorder(tmp_path / "s", writer=writer, segment_seconds=1.0, durable=durable) as rec:
+        rec.add_stream("/v", "array")
+        for k in range(5):
+            rec.array("/v", 0.6 * k, [float(k)])  # 0.0 .. 2.4 s: three segments
+    segments = Playback(tmp_path / "s").paths
+    assert len(segments) == 3
+    assert rec.synced == (3 if durable else 0)
+
+
+def test_durable_fsyncs_each_segments_files_and_folders(tmp_path, monkeypatch):
+    """The count stands for real fsyncs: every file of a closed segment, its folder and the session folder
+    (after those of ``session.json``, which is written durably in any case)."""
+    synced: list[str] = []
+    real = os.fsync
+
+    def fsync(fd: int) -> None:
+        synced.append(os.readlink(f"/proc/self/fd/{fd}"))
+        real(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    with Recorder(tmp_path / "s", writer="inline", segment_seconds=1.0, durable=True) as rec:
+        rec.add_stream("/v", "array")
+        rec.array("/v", 0.0, [1.0])
+        rec.array("/v", 1.5, [2.0])
+    folder = (tmp_path / "s").resolve()
+    want: list[str] = []
+    for seg in Playback(tmp_path / "s").paths:
+        want += [str(p) for p in sorted(seg.resolve().iterdir())] + [str(seg.resolve()), str(folder)]
+    assert synced[-len(want) :] == want and rec.synced == 2
+    assert all(Path(f).name in (".session.json.tmp", "s") for f in synced[: -len(want)])

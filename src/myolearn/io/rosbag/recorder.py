@@ -183,6 +183,16 @@ class Recorder:
         """How many calls had to wait for the writer process to free buffer space."""
         return 0 if self._ring is None else self._ring.waits
 
+    @property
+    def synced(self) -> int:
+        """How many closed segments were flushed to the disk (``durable``; 0 without it).
+
+        The process writer reports its count when it finishes: read it after :meth:`close`.
+        """
+        if self._ring is not None:
+            return self._ring.synced
+        return 0 if self._segments is None else self._segments.synced
+
     def flush(self) -> None:
         """Wait until every message handed over is written (no-op inline)."""
         self._check()

@@ -69,12 +69,16 @@ class SegmentWriter:
     next. ``durable``: each closed segment flushed to the disk (fsync of its
     files and folders). After a failure (:attr:`failed`) every call raises
     the same :class:`RecorderError` and nothing more is written.
+
+    ``written`` counts the messages written, ``synced`` the segments
+    flushed to the disk (0 unless ``durable``).
     """
 
     def __init__(self, folder: Path, segment_seconds: float, durable: bool = False) -> None:
         self.folder, self.segment_seconds, self.durable = Path(folder), float(segment_seconds), durable
         self.streams: dict[str, tuple[str, str | None, str | None]] = {}
         self.written = 0
+        self.synced = 0
         self.failed: RecorderError | None = None
         self._writer = None
         self._conns: dict[str, Any] = {}
@@ -146,6 +150,7 @@ class SegmentWriter:
                     os.fsync(fd)
                 finally:
                     os.close(fd)
+            self.synced += 1
 
     def close(self) -> None:
         """Finalise the open segment (idempotent; after a failure, nothing to do)."""

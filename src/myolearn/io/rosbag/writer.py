@@ -154,7 +154,7 @@ def writer_main(spec: str) -> None:
             mm.close()
         except BufferError:  # a failed record's views live on in the traceback: the exit unmaps it
             pass
-    _report(back, _frame(b"D", segs.written.to_bytes(8, "little")))
+    _report(back, _frame(b"D", segs.written.to_bytes(8, "little") + segs.synced.to_bytes(8, "little")))
 
 
 def _write_record(segs: SegmentWriter, topics: list[str], mm: mmap.mmap, ring: np.ndarray, o: int, n: int) -> None:
@@ -220,6 +220,7 @@ class Ring:
         self._head = 0
         self._consumed = 0
         self._written: int | None = None
+        self.synced = 0  # segments the writer flushed to the disk (durable), known once it has finished
         self._inbox = bytearray()
         path = _shm_path()
         fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_RDWR, 0o600)
@@ -300,7 +301,8 @@ class Ring:
             if tag == b"C":
                 self._consumed = int.from_bytes(body, "little")
             elif tag == b"D":
-                self._written = int.from_bytes(body, "little")
+                self._written = int.from_bytes(body[:8], "little")
+                self.synced = int.from_bytes(body[8:16], "little")
             elif tag == b"E":
                 e = json.loads(body)
                 raise RecorderError(e["message"], e["path"], e["problem"])
