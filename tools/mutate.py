@@ -40,7 +40,7 @@ CLI) import the mutant too. Prints, per module, the mutants, killed,
 survived, timeouts and those no test reached, then every survivor's diff.
 Exit status 0 whatever survives (it is a report); 2 for a bad argument.
 
-Usage: ``python tools/mutate.py [--only GROUP ...] [--workdir DIR] [--jobs N] [--list]``
+Usage: ``python tools/mutate.py [--only GROUP ...] [--workdir DIR] [--jobs N] [--resume] [--list]``
 """
 
 from __future__ import annotations
@@ -141,9 +141,16 @@ except ImportError:  # mutmut not installed: --list still works, and run_mutmut_
     }
 
 
-def _stage(workdir: Path, group: Group) -> None:
-    """A fresh copy of the tree's src/, tests/ and pyproject.toml, with mutmut's configuration beside them."""
-    if workdir.exists():
+def _stage(workdir: Path, group: Group, resume: bool = False) -> None:
+    """A fresh copy of the tree's src/, tests/ and pyproject.toml, with mutmut's configuration beside them.
+
+    ``resume``: mutmut's records (``mutants/``) of an earlier run are kept; mutmut then runs only the mutants
+    without a result, and again those of a function whose code changed since (it compares each function's hash).
+    """
+    if resume and (workdir / "mutants").is_dir():
+        for d in ("src", "tests"):
+            shutil.rmtree(workdir / d, ignore_errors=True)
+    elif workdir.exists():
         shutil.rmtree(workdir)
     ignore = shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc", "*.pyc", ".hypothesis")
     for d in ("src", "tests"):
@@ -169,7 +176,7 @@ def _stage(workdir: Path, group: Group) -> None:
     (workdir / "setup.cfg").write_text("\n".join(lines))
     # made now, so that it is on the path when Python starts (a folder missing then is never looked in again):
     # mutmut fills it, and the tree's own src (an editable install's path) comes after it
-    (workdir / "mutants" / "src").mkdir(parents=True)
+    (workdir / "mutants" / "src").mkdir(parents=True, exist_ok=True)
 
 
 def _env(src: Path, workdir: Path) -> dict[str, str]:
@@ -219,23 +226,28 @@ def _results(workdir: Path, group: Group) -> dict[str, dict[str, str]]:
 
 
 def run_mutmut_group(
-    name: str, group: Group, workdir: Path, jobs: int
+    name: str, group: Group, workdir: Path, jobs: int, resume: bool = False
 ) -> tuple[dict[str, dict[str, str]], dict[str, str]]:
     """Run mutmut over one group in its own copy: each module's statuses, and each survivor's diff."""
     try:
         import mutmut  # noqa: F401
     except ImportError:
         raise SystemExit("mutmut is not installed here: pip install -e '.[mutate]' (or make mutate)") from None
-    _stage(workdir, group)
-    with open(workdir / "mutmut.log", "w") as log:
+    _stage(workdir, group, resume)
+    with open(workdir / "mutmut.log", "a" if resume else "w") as log:
         code = _mutmut(["run", "--max-children", str(jobs), *group.functions], workdir, log)
     if code != 0:
         print(f"  mutmut run ended with status {code}: see {workdir / 'mutmut.log'}", flush=True)
     if group.spawned and _give_spawned_their_tests(workdir, group):
+        # named one by one: only those mutmut has no result for (it found no tests), not the ones run before
+        untested = [
+            m
+            for statuses in _results(workdir, group).values()
+            for m, status in statuses.items()
+            if status in ("no tests", "not checked") and any(m.startswith(f"{f}__mutmut_") for f in group.spawned)
+        ]
         with open(workdir / "mutmut.log", "a") as log:
-            code = _mutmut(
-                ["run", "--max-children", str(jobs), *(f"{f}__mutmut_*" for f in group.spawned)], workdir, log
-            )
+            code = _mutmut(["run", "--max-children", str(jobs), *untested], workdir, log) if untested else 0
         if code != 0:
             print(f"  mutmut's rerun of the spawned functions ended with status {code}", flush=True)
     results = _results(workdir, group)
@@ -285,6 +297,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workdir", type=Path, default=REPO / "build" / "mutate", help="where the copies go")
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="mutants run at once")
     ap.add_argument("--list", action="store_true", help="list the config group's mutants and stop")
+    ap.add_argument(
+        "--resume", action="store_true", help="keep an earlier run's results: run only the mutants it did not"
+    )
     args = ap.parse_args(argv)
     if args.list:
         for m in config_mutants(REPO):
@@ -296,7 +311,7 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.monotonic()
         print(f"== {name}: {', '.join(group.modules)} against {', '.join(group.tests)}", flush=True)
         if group.tool == "mutmut":
-            results, diffs = run_mutmut_group(name, group, args.workdir / name, args.jobs)
+            results, diffs = run_mutmut_group(name, group, args.workdir / name, args.jobs, args.resume)
         else:
             results, diffs = run_config_group(
                 REPO, group.modules, group.tests, args.workdir / name, args.jobs, _env_for=_env, last=group.last

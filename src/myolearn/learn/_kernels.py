@@ -197,7 +197,12 @@ SIGMA_2013 = 1  # [(a - mu)^2 - sigma^2] x
 # reference to their memory, see _unowned) and the field ``owner`` holds the
 # arrays themselves: every read of a field in a step would otherwise cost an
 # atomic increment and decrement of a reference count (ac_run spent ~14% of
-# its time in NRT_incref/NRT_decref, measured with perf). A field read out of
+# its time in NRT_incref/NRT_decref, measured with perf). Even so, each read
+# of a field is two calls (numba's NRT_incref and NRT_decref are never
+# inlined, and a null reference is checked inside them): ac_run therefore
+# reads the fields once, before its loop (ac_parts), and its steps take them
+# as tuples whose references are known to be null, which costs no call
+# (measured in docs/benchmarks.md). A field read out of
 # compiled code into Python would be a dangling view, so ACArgs has no Python
 # attribute accessors, and none may be added for its array fields.
 AC_ARG_NAMES = (
@@ -267,10 +272,30 @@ def make_ac_args(
 
 
 @njit(cache=True, inline="always")
-def ac_step(obs, reward, learn, greedy, p):
+def ac_parts(p):
+    """An :class:`ACArgs`'s fields as the three tuples :func:`ac_step_core` takes: ``(tc, la, sc)``.
+
+    The arrays are made unowned views once more, here, so that their reference counts are known to be
+    null where they are used: a loop that takes the parts once (:func:`ac_run`) then makes no reference
+    counting calls per step (each read of a field of ``p`` is a call to NRT_incref and one to NRT_decref,
+    which also keep LLVM from holding values in registers across them). The caller keeps ``p`` alive.
+    """
+    u_ = _unowned
+    tc = (u_(p.lo), u_(p.inv_span), u_(p.n_values), u_(p.t_inputs), u_(p.t_ndim), u_(p.t_res), u_(p.t_shift),
+          u_(p.t_stride), u_(p.t_base), p.memory, p.bias_index, p.seed, u_(p.u), u_(p.clip_counts), p.axes)
+    la = (u_(p.W), u_(p.x), u_(p.xn), u_(p.mu), u_(p.sigma), u_(p.a_raw), u_(p.a_out), u_(p.a_low),
+          u_(p.a_high), u_(p.istate), u_(p.fstate), u_(p.rng), u_(p.idx), u_(p.val), u_(p.scale), u_(p.n_arr),
+          u_(p.pos), u_(p.decays), u_(p.alphas), u_(p.scales), u_(p.ad), u_(p.cols))
+    sc = (p.kinds, p.gamma, p.log_sigma_c, p.sigma_min, p.hold_steps, p.mean_mode, p.sigma_mode, p.threshold)
+    return tc, la, sc
+
+
+@njit(cache=True, inline="always")
+def ac_step_core(obs, reward, learn, greedy, tc, la, sc):
     """One full actor-critic step: features of ``obs``, learning, next action.
 
-    ``p`` is an :class:`ACArgs`. Column 0 of ``p.W`` is the critic ``v``;
+    ``tc``, ``la``, ``sc`` are an :class:`ACArgs`'s fields as :func:`ac_parts` gives them (the tile coder's,
+    the learner's arrays, its constants). Column 0 of ``W`` is the critic ``v``;
     columns ``1 + 2i`` and ``2 + 2i`` are ``w_mu`` and ``w_sigma`` of action
     i. ``istate = [hold_left, started, steps]``; ``fstate = [v.x, delta]``
     caches the critic's value of the current state, computed after the last
@@ -294,25 +319,21 @@ def ac_step(obs, reward, learn, greedy, p):
     itself overflows, the non-finite value or mean at the new state is
     reported (DIVERGED) instead of acting on it.
     """
-    if obs.shape[0] != p.lo.shape[0]:
+    (lo, inv_span, n_values, t_inputs, t_ndim, t_res, t_shift, t_stride, t_base, memory, bias_index, seed,
+     u, clip_counts, axes) = tc
+    (W, x, xn, mu, sigma, a_raw, a_out, a_low, a_high, istate, fstate, rng, idx, val, scale, n_arr, pos,
+     decays, alphas, scales, ad, cols) = la
+    (kinds, gamma, log_sigma_c, sigma_min, hold_steps, mean_mode, sigma_mode, threshold) = sc
+    if obs.shape[0] != lo.shape[0]:
         return BAD_SHAPE
-    xn = p.xn
-    if learn and p.istate[1] != 0 and p.n_arr[0] + xn.shape[0] > p.idx.shape[0]:
+    if learn and istate[1] != 0 and n_arr[0] + xn.shape[0] > idx.shape[0]:
         return NEED_GROW  # before anything is written, so the retry repeats nothing
-    s = tile_code(obs, p.lo, p.inv_span, p.n_values, p.t_inputs, p.t_ndim, p.t_res, p.t_shift,
-                  p.t_stride, p.t_base, p.memory, p.bias_index, p.seed, p.u, p.clip_counts, p.axes, xn)
+    s = tile_code(obs, lo, inv_span, n_values, t_inputs, t_ndim, t_res, t_shift,
+                  t_stride, t_base, memory, bias_index, seed, u, clip_counts, axes, xn)
     if s != 0:
         return s
-    pos = p.pos
     for s_ in range(xn.shape[0]):  # the trace rows of xn are looked up next step: fetch them meanwhile
         tr.prefetch_row(pos, xn[s_])
-    W = p.W
-    x = p.x
-    mu = p.mu
-    sigma = p.sigma
-    a_raw = p.a_raw
-    istate = p.istate
-    fstate = p.fstate
     m = xn.shape[0]
     A = mu.shape[0]
     delta = 0.0
@@ -320,35 +341,32 @@ def ac_step(obs, reward, learn, greedy, p):
         if not np.isfinite(reward):
             return BAD_REWARD
         if learn:
-            delta = reward + p.gamma * _dot_col(W, xn, 0) - fstate[0]
+            delta = reward + gamma * _dot_col(W, xn, 0) - fstate[0]
             if not np.isfinite(delta):
                 return DIVERGED
-            scales = p.scales
             scales[0] = 1.0
             for i in range(A):
                 dv = a_raw[i] - mu[i]
                 s2 = sigma[i] * sigma[i]
-                g_mu = dv if p.mean_mode == MEAN_PAPER else dv / s2
-                g_sg = dv * dv / s2 - 1.0 if p.sigma_mode == SIGMA_2011 else dv * dv - s2
+                g_mu = dv if mean_mode == MEAN_PAPER else dv / s2
+                g_sg = dv * dv / s2 - 1.0 if sigma_mode == SIGMA_2011 else dv * dv - s2
                 if not (np.isfinite(g_mu) and np.isfinite(g_sg)):
                     return DIVERGED
                 scales[1 + 2 * i] = g_mu
                 scales[2 + 2 * i] = g_sg
-            ad = p.ad
-            alphas = p.alphas
             for k in range(W.shape[1]):
                 ad[k] = alphas[k] * delta
-            tr.step_apply_into(p.idx, p.val, p.scale, p.n_arr, p.pos, x, p.decays, scales, p.kinds, W,
-                               p.cols, ad, p.threshold, scales, ad)
+            tr.step_apply_into(idx, val, scale, n_arr, pos, x, decays, scales, kinds, W,
+                               cols, ad, threshold, scales, ad)
     for s_ in range(m):
         x[s_] = xn[s_]
     # policy (and critic value) at the new state, in one pass over its features, the sums in registers
-    init = p.scales  # scratch: the sums' starting values [0, 0, log sigma_c, 0, log sigma_c, ...]
+    init = scales  # scratch: the sums' starting values [0, 0, log sigma_c, 0, log sigma_c, ...]
     init[0] = 0.0
     for i in range(A):
         init[1 + 2 * i] = 0.0
-        init[2 + 2 * i] = p.log_sigma_c
-    acc = tr.load_tuple(init, p.kinds)  # the sums in registers (one per column of W)
+        init[2 + 2 * i] = log_sigma_c
+    acc = tr.load_tuple(init, kinds)  # the sums in registers (one per column of W)
     for s_ in range(m):
         acc = tr.add_row(acc, W, x[s_])
     v = acc[0]
@@ -366,25 +384,31 @@ def ac_step(obs, reward, learn, greedy, p):
         if ls > 700.0:
             ls = 700.0
         sg = np.exp(ls)
-        if sg < p.sigma_min:
-            sg = p.sigma_min
+        if sg < sigma_min:
+            sg = sigma_min
         sigma[i] = sg
     if istate[0] <= 0:  # time for a new action (held for hold_steps steps)
         for i in range(A):
-            a_raw[i] = mu[i] if greedy else mu[i] + sigma[i] * normal(p.rng)
-        istate[0] = p.hold_steps
+            a_raw[i] = mu[i] if greedy else mu[i] + sigma[i] * normal(rng)
+        istate[0] = hold_steps
     istate[0] -= 1
-    a_out = p.a_out
     for i in range(A):
         a = a_raw[i]
-        if a < p.a_low[i]:
-            a = p.a_low[i]
-        elif a > p.a_high[i]:
-            a = p.a_high[i]
+        if a < a_low[i]:
+            a = a_low[i]
+        elif a > a_high[i]:
+            a = a_high[i]
         a_out[i] = a
     istate[1] = 1
     istate[2] += 1
     return OK
+
+
+@njit(cache=True, inline="always")
+def ac_step(obs, reward, learn, greedy, p):
+    """:func:`ac_step_core` with the parts of the :class:`ACArgs` ``p``: one full actor-critic step."""
+    tc, la, sc = ac_parts(p)
+    return ac_step_core(obs, reward, learn, greedy, tc, la, sc)
 
 
 @njit(cache=True)
@@ -401,9 +425,10 @@ def ac_run(O, R, learn, greedy, A_out, p):
     t = -1 on success, else the first row that failed (rows before it done).
     """
     O = _unowned(O)  # the row views O[t] then cost no reference counting
-    a_out = p.a_out
+    tc, la, sc = ac_parts(p)  # once: the loop then reads no field of p (see ac_parts)
+    a_out = la[6]
     for t in range(O.shape[0]):
-        s = ac_step(O[t], R[t], learn, greedy, p)
+        s = ac_step_core(O[t], R[t], learn, greedy, tc, la, sc)
         if s != OK:
             return t, s
         for i in range(a_out.shape[0]):
