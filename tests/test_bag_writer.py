@@ -7,6 +7,7 @@ or checks a documented bound at its edge.
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import signal
@@ -170,3 +171,182 @@ def test_durable_fsyncs_each_segments_files_and_folders(tmp_path, monkeypatch):
         want += [str(p) for p in sorted(seg.resolve().iterdir())] + [str(seg.resolve()), str(folder)]
     assert synced[-len(want) :] == want and rec.synced == 2
     assert all(Path(f).name in (".session.json.tmp", "s") for f in synced[: -len(want)])
+
+
+# ---------------------------------------------------------------------------- the ring's accounting at its edges
+_HEADER = 16  # a record's header (writer._REC), then its metadata padded to 8 bytes, then the payload
+
+
+def _declare(ring: Ring, topic: str, kind: str) -> int:
+    """Declare a stream on a bare ring and let the writer take it; the bytes the declaration took."""
+    meta = json.dumps([topic, kind, None, None]).encode()
+    ring.put("declare", 0, 0.0, meta, None, topic)
+    ring.flush()
+    return _HEADER + (len(meta) + 7) // 8 * 8
+
+
+def test_a_record_of_exactly_the_buffers_size_fits(tmp_path):
+    """An array or an event whose record is exactly the ring's capacity is taken; one 8 bytes more is refused."""
+    cap = 2**20
+    ring = Ring(tmp_path / "s", 100.0, cap, 0, timeout=30.0)
+    _declare(ring, "/v", "array")
+    ring.put("declare", 0, 0.0, json.dumps(["/e", "event", None, None]).encode(), None, "/e")
+    ring.put("array", 0, 1.0, b"", np.arange((cap - _HEADER) // 8, dtype=np.float64), "/v")
+    ring.put("event", 1, 2.0, b"e" * (cap - _HEADER), None, "/e")  # no payload: the text is the whole record
+    with pytest.raises(ValueError, match=rf"a '/v' message of {cap + 8} bytes is larger than the recorder's buffer"):
+        ring.put("array", 0, 3.0, b"", np.zeros((cap - _HEADER) // 8 + 1), "/v")
+    assert ring.close() == 2 and ring.waits == 2  # each waited for the ring to be empty
+    v, e = sorted(Playback(tmp_path / "s" / "segment_00000"), key=lambda m: m.topic)[::-1]
+    assert len(v.data) == (cap - _HEADER) // 8 and v.data[-1] == (cap - _HEADER) // 8 - 1
+    assert e.data == "e" * (cap - _HEADER)
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the writer's state from /proc")
+def test_records_up_to_the_rings_end_and_into_its_freed_start_need_no_wait(tmp_path):
+    """The writer stopped: a record ending exactly at the ring's end, then one filling exactly the consumed room
+    at its start, are both taken without a wait; a third waits, times out and names its stream. Later, with
+    every byte consumed (more than the ring's size in all), a small record needs no wait either."""
+    cap = 2**20
+    ring = Ring(tmp_path / "s", 100.0, cap, 0, timeout=0.2)
+    try:
+        h0 = _declare(ring, "/v", "array")  # the ring holds [0, h0), consumed
+        os.kill(ring.pid, signal.SIGSTOP)
+        _wait_until(lambda: _state(ring.pid) == "T", "the writer to stop")
+        ring.put("array", 0, 1.0, b"", np.full((cap - h0 - _HEADER) // 8, 1.0), "/v")  # [h0, cap)
+        ring.put("array", 0, 2.0, b"", np.full((h0 - _HEADER) // 8, 2.0), "/v")  # [0, h0) again
+        assert ring.waits == 0
+        with pytest.raises(RecorderError, match=r"has not freed buffer space for 0.2 s \(writing '/v'\)"):
+            ring.put("array", 0, 3.0, b"", np.zeros(1), "/v")
+        assert ring.waits == 1
+    finally:
+        os.kill(ring.pid, signal.SIGCONT)
+    ring.flush()
+    ring.put("array", 0, 4.0, b"", np.full(2, 4.0), "/v")
+    assert ring.waits == 1  # the timed-out call only
+    assert ring.close() == 3
+    got = [m.data for m in Playback(tmp_path / "s" / "segment_00000")]
+    assert [len(d) for d in got] == [(cap - h0 - _HEADER) // 8, (h0 - _HEADER) // 8, 2]
+    assert [set(d.tolist()) for d in got] == [{1.0}, {2.0}, {4.0}]
+
+
+def test_a_record_larger_than_the_rest_of_the_ring_goes_to_its_start_once_the_ring_is_empty(tmp_path):
+    """0.3 MiB recorded and consumed, then 0.8 MiB of a 1 MiB ring: it does not fit before the end, so it starts at
+    0, where nothing is left to consume. (It used to wait for 0.8 MiB of consumption that could never come, as
+    if the ring held records it did not, and fail after its timeout as "the disk is too slow".)"""
+    cap = 2**20
+    ring = Ring(tmp_path / "s", 100.0, cap, 0, timeout=0.5)
+    _declare(ring, "/v", "array")
+    ring.put("array", 0, 1.0, b"", np.full(int(0.3 * cap) // 8, 1.0), "/v")
+    ring.flush()
+    ring.put("array", 0, 2.0, b"", np.full(int(0.8 * cap) // 8, 2.0), "/v")
+    ring.put("array", 0, 3.0, b"", np.full(int(0.8 * cap) // 8, 3.0), "/v")  # waits for the one before
+    assert ring.close() == 3 and ring.waits == 1
+    got = [m.data for m in Playback(tmp_path / "s" / "segment_00000")]
+    assert [set(d.tolist()) for d in got] == [{1.0}, {2.0}, {3.0}] and len(got[2]) == int(0.8 * cap) // 8
+
+
+def _writer_pipes(pid: int) -> tuple[int, int]:
+    """The writer's ends of its two pipes (its note pipe's read end, its report pipe's write end), opened here
+    through /proc: this process then holds them as a process the writer forked might."""
+    spec = json.loads(Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")[3])
+    return os.open(f"/proc/{pid}/fd/{spec['rx']}", os.O_RDONLY), os.open(f"/proc/{pid}/fd/{spec['back']}", os.O_WRONLY)
+
+
+@pytest.mark.skipif(not Path("/proc/self/fd").exists(), reason="opens the writer's pipes through /proc")
+def test_a_dead_writer_is_found_every_poll_every_calls_by_its_exit_alone(tmp_path):
+    """Each message call counts; every Ring._POLL_EVERY-th checks the writer. Here its pipes outlive it (held
+    open, so no write breaks and its report pipe never closes): the check finds the exit, at the call due."""
+    every = Ring._POLL_EVERY
+    rec = Recorder(tmp_path / "s", writer="process")
+    rec.add_stream("/v", "array")  # call 1
+    for k in range(2, every + 1):  # calls 2 .. every: the last checks, the writer alive
+        rec.array("/v", float(k), [k])
+    held = _writer_pipes(rec.writer_pid)
+    try:
+        os.kill(rec.writer_pid, signal.SIGKILL)
+        _wait_until(lambda: _reapable(rec.writer_pid), "the killed writer to end")
+        for k in range(every + 1, 2 * every):  # not due: handed over (to nobody)
+            rec.array("/v", float(k), [k])
+        with pytest.raises(RecorderError, match=r"writer process has ended \(exit code -9\)"):
+            rec.array("/v", float(2 * every), [2 * every])  # due
+    finally:
+        for fd in held:
+            os.close(fd)
+    with pytest.raises(RecorderError, match="writer process has ended"):
+        rec.close()
+
+
+def _reapable(pid: int) -> bool:
+    try:
+        return os.waitid(os.P_PID, pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) is not None
+    except ChildProcessError:
+        return True
+
+
+# ---------------------------------------------------------------------------- the recorder's messages at their edges
+def _png(frame: np.ndarray) -> bytes:
+    from PIL import Image
+
+    out = io.BytesIO()
+    Image.fromarray(frame, mode="RGB").save(out, format="PNG")
+    return out.getvalue()
+
+
+@pytest.mark.parametrize("writer", ["inline", "process"])
+def test_refusals_name_the_stream_and_what_was_wrong(tmp_path, writer):
+    with Recorder(tmp_path / "s", writer=writer) as rec:
+        rec.add_stream("/cam", "image")
+        rec.add_stream("/v", "array")
+        rec.add_stream("/png", "compressed_image")
+        frame = np.zeros((4, 6, 3), dtype=np.uint8)
+        cases = [
+            (
+                lambda: rec.compressed_image("/cam", 0.0, _png(frame), "png"),
+                "stream '/cam' was declared as 'image' without a compression, not 'compressed_image'",
+            ),
+            (lambda: rec.image("/v", 0.0, frame), "stream '/v' was declared as 'array', not 'image'"),
+            (lambda: rec.array("/v", float("nan"), [1.0]), "time of a '/v' message is not finite"),
+            (lambda: rec.compressed_image("/png", 0.0, 123, "png"), "data of a '/png' frame must be bytes, got int"),
+            (
+                lambda: rec.compressed_image("/png", 0.0, b"\x89PNG\r\n\x1a\nrest", "jpeg"),
+                r"data of a '/png' frame is not JPEG \(it starts with b'\\x89PNG\\r\\n\\x1a\\n', a PNG\)",
+            ),
+            (
+                lambda: rec.compressed_image("/png", 0.0, b"GIF89a-and-more", "png"),
+                r"data of a '/png' frame is not PNG \(it starts with b'GIF89a-a'\)$",
+            ),
+            (lambda: rec.image("/cam", 0.0, np.zeros((4, 6, 4), dtype=np.uint8)), r"got uint8 \(4, 6, 4\)"),
+            (lambda: rec.image("/cam", 0.0, np.zeros((4, 6), dtype=np.uint8)), r"got uint8 \(4, 6\)"),
+            (lambda: rec.image("/cam", 0.0, np.zeros((4, 6, 3))), r"got float64 \(4, 6, 3\)"),
+        ]
+        for call, message in cases:
+            with pytest.raises(ValueError, match=message):
+                call()
+        rec.image("/cam", 1.0, frame)  # refusals leave the recorder working
+    assert [m.topic for m in Playback(tmp_path / "s")] == ["/cam"]
+
+
+def test_the_thread_writer_records_the_callers_bytes_as_they_were_at_the_call(tmp_path, monkeypatch):
+    """The thread writer writes later, so it keeps its own copy: the caller may reuse its buffer at once (here
+    before the writer thread writes anything: each write waits for the test's go-ahead)."""
+    import threading
+
+    from myolearn.io.rosbag.segments import SegmentWriter
+
+    go = threading.Event()
+    write = SegmentWriter.write
+
+    def held(self, *args):
+        assert go.wait(30.0), "the test never let the writer go on"
+        write(self, *args)
+
+    monkeypatch.setattr(SegmentWriter, "write", held)
+    frame = (np.arange(4 * 6 * 3) % 251).astype(np.uint8).reshape(4, 6, 3)
+    encoded = bytearray(_png(frame))
+    with Recorder(tmp_path / "s", writer="thread") as rec:
+        rec.add_stream("/png", "compressed_image")
+        rec.compressed_image("/png", 0.0, encoded, "png")
+        encoded[:] = bytes(len(encoded))  # reused: zeros now
+        go.set()
+    (m,) = list(Playback(tmp_path / "s"))
+    assert np.array_equal(m.data, frame)

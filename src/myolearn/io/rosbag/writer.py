@@ -349,10 +349,11 @@ class Ring:
                 pass
         return RecorderError(f"the recorder's writer process has ended (exit code {code})")
 
-    def _space(self, end: int, topic: str) -> None:
+    def _space(self, upto: int, topic: str) -> None:
+        """Wait until the writer has consumed every record before the absolute position ``upto``."""
         self.waits += 1
         deadline = time.monotonic() + self.timeout
-        while end - self._consumed > self.capacity:
+        while upto > self._consumed:
             if time.monotonic() > deadline:
                 raise RecorderError(
                     f"the recorder's writer has not freed buffer space for {self.timeout:g} s "
@@ -372,8 +373,11 @@ class Ring:
         start = self._head
         if start % self.capacity + n > self.capacity:  # does not fit before the end: start at 0
             start += self.capacity - start % self.capacity
-        if start + n - self._consumed > self.capacity:
-            self._space(start + n, topic)
+        # its bytes were last used a lap before; the records there, and only those, must have been consumed
+        # (none lies at or past the head: a record skipped to the ring's start needs only the ring empty)
+        need = min(start + n - self.capacity, self._head)
+        if need > self._consumed:
+            self._space(need, topic)
         o = start % self.capacity
         _REC.pack_into(self._mm, o, CODES[kind], index, len(meta), t)
         m = o + _REC.size
