@@ -350,3 +350,53 @@ def test_the_thread_writer_records_the_callers_bytes_as_they_were_at_the_call(tm
         go.set()
     (m,) = list(Playback(tmp_path / "s"))
     assert np.array_equal(m.data, frame)
+
+
+def test_messages_counts_what_was_handed_over(tmp_path):
+    with Recorder(tmp_path / "s", writer="process") as rec:
+        rec.add_stream("/v", "array")
+        rec.add_stream("/e", "event")
+        assert rec.messages == 0  # declarations are not messages
+        for k in range(5):
+            rec.array("/v", float(k), [k])
+        rec.event("/e", 5.0, "cue")
+        with pytest.raises(ValueError):
+            rec.array("/v", float("inf"), [0])  # refused: not counted
+        assert rec.messages == 6
+    assert len(list(Playback(tmp_path / "s"))) == 6
+
+
+def test_report_frames_split_anywhere_are_read_whole():
+    """The writer's reports may reach the recorder in pieces: a frame is read only once all of it is there."""
+    from myolearn.io.rosbag.writer import _frame, _unframe
+
+    stream = _frame(b"C", (1234).to_bytes(8, "little")) + _frame(b"E", b'{"message": "m"}') + _frame(b"D")
+    want = [(b"C", (1234).to_bytes(8, "little")), (b"E", b'{"message": "m"}'), (b"D", b"")]
+    for cut in range(len(stream) + 1):
+        buf = bytearray(stream[:cut])
+        got = list(_unframe(buf))
+        buf += stream[cut:]
+        got += list(_unframe(buf))
+        assert got == want and not buf, cut
+
+
+@pytest.mark.skipif(not Path("/dev/shm").is_dir(), reason="the ring lives in /dev/shm where there is one")
+def test_the_writers_ring_is_shared_memory_all_resident_from_the_start(tmp_path):
+    """The ring is a file of /dev/shm (memory, not a disk), unlinked once both ends have it mapped, and the
+    writer's mapping is populated at once (no page faults while it writes)."""
+    cap = 4 * 2**20
+    ring = Ring(tmp_path / "s", 1.0, cap, 0, timeout=5.0)
+    try:
+        maps, entry = [], None
+        for line in Path(f"/proc/{ring.pid}/smaps").read_text().splitlines():
+            fields = line.split()
+            if "-" in fields[0] and not fields[0].endswith(":"):
+                entry = {"path": " ".join(fields[5:])}
+                maps.append(entry)
+            elif fields[0] == "Rss:":
+                entry["rss"] = int(fields[1]) * 1024
+        (shm,) = [m for m in maps if "myolearn-recorder-" in m["path"]]
+        assert shm["path"].startswith("/dev/shm/myolearn-recorder-") and shm["path"].endswith("(deleted)")
+        assert shm["rss"] == cap
+    finally:
+        ring.close()
