@@ -214,3 +214,44 @@ def test_2013_on_two_workers_is_one_worker_bit_for_bit(tmp_path):
             assert x[k].dtype == y[k].dtype and np.array_equal(x[k], y[k]), (f, k)
         assert read_checkpoint(one / "checkpoints" / f)[0] == read_checkpoint(two / "checkpoints" / f)[0]
     assert Path(two / "report.html").is_file()
+
+
+# ---------------------------------------------------------------------------- 2011: workers 2 == workers 1
+@pytest.mark.slow
+def test_2011_on_two_workers_is_one_worker_bit_for_bit(tmp_path):
+    """Two trials of the goal, human, long-trace and four-EMG runs (short), and the study after them: the library
+    on one worker, the command line on two; the checkpoints are trial 1's as ``<run>.npz``, trial 2's as
+    ``<run>-trial2.npz``."""
+    from myolearn.experiments.pilarski2011 import Config2011, run_2011
+
+    cfg = Config2011.quick(
+        trials=2,
+        session_s=40.0,
+        goal_steps=6000,
+        human_steps=4000,
+        stage_steps=1000,
+        study={"behaviours": ["sparse presses"], "heat_x_values": [0.01], "heat_y_values": [0.0], "steps": 2000},
+    )
+    one, two = tmp_path / "one", tmp_path / "two"
+    run_2011(cfg, one, progress=False, echo=_quiet)
+    (tmp_path / "config.json").write_text(json.dumps(cfg.to_json()))
+    argv = ["replicate", "pilarski2011", "--config", str(tmp_path / "config.json"), "--out", str(two)]
+    assert main([*argv, "--workers", "2", "--no-progress"]) == 0
+    a = json.loads((one / "metrics.json").read_text())
+    b = json.loads((two / "metrics.json").read_text())
+    assert _without_date(a) == _without_date(b)
+    files = sorted(p.name for p in (one / "checkpoints").iterdir())
+    assert files == sorted(p.name for p in (two / "checkpoints").iterdir())
+    runs = ["goal", "human", "human_long_trace", "goal_four_emg"]
+    assert files == sorted(f"{r.replace('_', '-')}{t}.npz" for r in runs for t in ("", "-trial2"))
+    for f in files:
+        x, y = np.load(one / "checkpoints" / f), np.load(two / "checkpoints" / f)
+        assert sorted(x.files) == sorted(y.files) and len(x.files) > 2, f
+        for k in x.files:
+            assert x[k].dtype == y[k].dtype and np.array_equal(x[k], y[k]), (f, k)
+    for f in files:
+        extra = read_checkpoint(one / "checkpoints" / f)[0]["extra"]
+        assert (
+            extra["trial"] == (2 if "trial2" in f else 1)
+            and extra == read_checkpoint(two / "checkpoints" / f)[0]["extra"]
+        )

@@ -283,22 +283,36 @@ class Pilarski2011(Replication[Config2011]):
             ) * (cfg.study.steps or cfg.human_steps)
         return who * cfg.trials * sum(v[1] for v in _runs(cfg).values()) + study
 
-    def simulate(self, run: Run[Config2011]) -> Results2011:
-        """Each trial trains the goal, human, long-trace (and four-EMG) runs from fresh learners, saves each
-        (after training, before the evaluation) and evaluates it on the training and the test session; then
-        the study, on every participant's sessions and the simulated subject's."""
+    def trial_count(self, cfg: Config2011) -> int:
+        """One trial per participant read and trial index: each trains every run from fresh learners
+        (``myolearn replicate pilarski2011 --workers N``)."""
+        return len(_who(cfg)) * cfg.trials
+
+    def trial(self, run: Run[Config2011], k: int) -> dict[str, Any]:
+        """Trial ``k % trials`` on participant ``k // trials`` (of :func:`_who`): the goal, human, long-trace
+        (and four-EMG) runs from fresh learners, each saved (the first participant's only: after training,
+        before the evaluation) and evaluated on the training and the test session. The first trial of each
+        participant also gives back its two sessions."""
         cfg = run.cfg
-        who = _who(cfg)
-        train_rec, test_rec = sessions(cfg, run.seed, who[0])
-        results = self._trials(run, train_rec, test_rec, save=True)
-        others = {}
-        for p in who[1:]:  # the other participants: the same runs, not saved (the checkpoints are the first's)
-            tr, te = sessions(cfg, run.seed, p)
-            others[p] = (tr, te, self._trials(run, tr, te, save=False))
+        p, t = divmod(k, cfg.trials)
+        train_rec, test_rec = sessions(cfg, run.seed, _who(cfg)[p])
+        runs = self._trials(run, train_rec, test_rec, save=p == 0, trials=[t])
+        return {"runs": runs, "sessions": (train_rec, test_rec) if t == 0 else None}
+
+    def combine(self, run: Run[Config2011], results: list[dict[str, Any]]) -> Results2011:
+        """The trials' runs per participant, in trial order; then the study (in this process), on every
+        participant's sessions and the simulated subject's."""
+        cfg = run.cfg
+        per: list[tuple[Recording, Recording, dict[str, list]]] = []
+        for p in range(len(results) // cfg.trials):
+            mine = results[p * cfg.trials : (p + 1) * cfg.trials]
+            train_rec, test_rec = mine[0]["sessions"]
+            per.append((train_rec, test_rec, {key: [r["runs"][key][0] for r in mine] for key in mine[0]["runs"]}))
+        train_rec, test_rec, first = per[0]
+        others = dict(zip(_who(cfg)[1:], per[1:], strict=True))
         study = None
         if cfg.study.enabled:  # the run's data (each participant's), and the simulated subject beside recorded data
-            datasets = {dataset_name(train_rec): (train_rec, test_rec)}
-            datasets.update({dataset_name(tr): (tr, te) for tr, te, _ in others.values()})
+            datasets = {dataset_name(tr): (tr, te) for tr, te, _ in per}
             if cfg.data:
                 datasets["simulated 2011 subject"] = (
                     simulated_session(cfg.session_s, run.seed(0, 1)),
@@ -307,16 +321,18 @@ class Pilarski2011(Replication[Config2011]):
             study = run_study(
                 cfg, cfg.study, datasets, cfg.study.steps or cfg.human_steps, run.seed, progress=run.progress
             )
-        return Results2011(train_rec, test_rec, results, study, others)
+        return Results2011(train_rec, test_rec, first, study, others)
 
     @staticmethod
-    def _trials(run: Run[Config2011], train_rec: Recording, test_rec: Recording, save: bool) -> dict[str, list]:
+    def _trials(
+        run: Run[Config2011], train_rec: Recording, test_rec: Recording, save: bool, trials: list[int]
+    ) -> dict[str, list]:
         cfg = run.cfg
         runs = _runs(cfg)
         results: dict[str, list] = {k: [] for k in runs}
         joints = train_rec.metadata["joints"]
         files = {v[0]: (k, v[1]) for k, v in CHECKPOINTS_2011.items()}
-        for trial in range(cfg.trials):
+        for trial in trials:
             for key, (reward, steps, decay, inputs) in runs.items():
                 task = Task2011(train_rec, inputs=inputs, memory_size=cfg.four_emg_memory)
                 ac = learner_2011(cfg, task.tiles(), seed=run.seed(trial))
