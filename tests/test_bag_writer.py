@@ -145,6 +145,8 @@ def test_durable_flushes_every_closed_segment_to_the_disk(tmp_path, writer, dura
         rec.add_stream("/v", "array")
         for k in range(5):
             rec.array("/v", 0.6 * k, [float(k)])  # 0.0 .. 2.4 s: three segments
+        if writer == "process":
+            assert rec.synced == 0  # the writer process reports its count when it finishes
     segments = Playback(tmp_path / "s").paths
     assert len(segments) == 3
     assert rec.synced == (3 if durable else 0)
@@ -196,6 +198,7 @@ def test_a_record_of_exactly_the_buffers_size_fits(tmp_path):
     with pytest.raises(ValueError, match=rf"a '/v' message of {cap + 8} bytes is larger than the recorder's buffer"):
         ring.put("array", 0, 3.0, b"", np.zeros((cap - _HEADER) // 8 + 1), "/v")
     assert ring.close() == 2 and ring.waits == 2  # each waited for the ring to be empty
+    assert ring.synced == 0  # a bare ring is not durable unless asked
     v, e = sorted(Playback(tmp_path / "s" / "segment_00000"), key=lambda m: m.topic)[::-1]
     assert len(v.data) == (cap - _HEADER) // 8 and v.data[-1] == (cap - _HEADER) // 8 - 1
     assert e.data == "e" * (cap - _HEADER)
@@ -400,3 +403,26 @@ def test_the_writers_ring_is_shared_memory_all_resident_from_the_start(tmp_path)
         assert shm["rss"] == cap
     finally:
         ring.close()
+
+
+def test_the_rings_file_is_the_users_alone(tmp_path, monkeypatch):
+    """The shared-memory file holds everything recorded: it is created readable and writable by its owner only
+    (mode 0600, whatever the umask), and afresh (an existing file of that name is an error, not reused)."""
+    made: list[tuple[int, int]] = []
+    real = os.open
+
+    def open_(path, flags, *args, **kwargs):
+        fd = real(path, flags, *args, **kwargs)
+        if "myolearn-recorder-" in str(path):
+            made.append((flags, os.fstat(fd).st_mode & 0o777))
+        return fd
+
+    monkeypatch.setattr(os, "open", open_)
+    old = os.umask(0)
+    try:
+        ring = Ring(tmp_path / "s", 1.0, 2**20, 0, timeout=5.0)
+    finally:
+        os.umask(old)
+    ring.close()
+    ((flags, mode),) = made
+    assert mode == 0o600 and flags & os.O_CREAT and flags & os.O_EXCL
