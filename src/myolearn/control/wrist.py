@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from ..arms.servo import servo_update
-from ..learn import ActorCritic, ac_step
+from ..learn.actor_critic import AC_A_OUT, ActorCritic, ac_parts, ac_step_core
 
 __all__ = ["WristActuator", "run_wrist"]
 
@@ -80,17 +80,19 @@ def _wrist_loop(
     delay_steps = L - 1
     theta, vel, r, head = state[0], state[1], state[2], int(state[3])
     obs = np.empty(O.shape[1])
+    tc, la, sc = ac_parts(p)  # once (p is rebuilt, and this loop called again, after a status)
+    a_out = la[AC_A_OUT]
     for t in range(start, T):
         if mode[t] == 1:
             for j in range(O.shape[1]):
                 obs[j] = O[t, j]
             if w_col >= 0:
                 obs[w_col] = theta
-            s = ac_step(obs, r, learn, False, p)
+            s = ac_step_core(obs, r, learn, False, tc, la, sc)
             if s != 0:
                 state[0], state[1], state[2], state[3] = theta, vel, r, head
                 return t, s
-            cmd = p.a_out[0]
+            cmd = a_out[0]
         else:
             cmd = gain * (goal[t] - theta)
         if cmd > v_max:

@@ -271,6 +271,10 @@ def make_ac_args(
     )
 
 
+#: ``la[AC_A_OUT]`` is the action array ``a_out`` (in the learner's tuple of :func:`ac_parts`)
+AC_A_OUT = 6
+
+
 @njit(cache=True, inline="always")
 def ac_parts(p):
     """An :class:`ACArgs`'s fields as the three tuples :func:`ac_step_core` takes: ``(tc, la, sc)``.
@@ -426,7 +430,7 @@ def ac_run(O, R, learn, greedy, A_out, p):
     """
     O = _unowned(O)  # the row views O[t] then cost no reference counting
     tc, la, sc = ac_parts(p)  # once: the loop then reads no field of p (see ac_parts)
-    a_out = la[6]
+    a_out = la[AC_A_OUT]
     for t in range(O.shape[0]):
         s = ac_step_core(O[t], R[t], learn, greedy, tc, la, sc)
         if s != OK:

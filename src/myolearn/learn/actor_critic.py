@@ -46,13 +46,21 @@ from .base import Learner, check_fraction, check_positive, status_error, weight_
 from .rng import seed_state
 from .traces import ACCUMULATING, PRUNE_THRESHOLD, REPLACING, TRACE_DECAYS, TRACE_KINDS, SparseTrace
 
-__all__ = ["ActorCritic", "MEAN_UPDATES", "SIGMA_UPDATES", "ac_step"]
+__all__ = ["ActorCritic", "MEAN_UPDATES", "SIGMA_UPDATES", "ac_step", "ac_parts", "ac_step_core", "AC_A_OUT"]
 
-#: The compiled step, for compiled loops elsewhere that drive an actor-critic (the 2013 wrist loop):
+#: The compiled step, for compiled code elsewhere that drives an actor-critic a step at a time:
 #: ``status = ac_step(obs, reward, learn, greedy, learner.kernel_args)`` learns from the last transition
 #: and writes the next action into ``learner.kernel_args.a_out``; a status other than 0 goes to
 #: :meth:`ActorCritic.handle_status`, which grows the trace (then repeat the step) or raises.
 ac_step = K.ac_step
+#: The same step for a loop of many (the 2013 wrist loop): ``tc, la, sc = ac_parts(learner.kernel_args)`` once,
+#: before the loop (each read of a field of ``kernel_args`` costs two calls), then ``ac_step_core(obs, reward,
+#: learn, greedy, tc, la, sc)`` each step, the next action in ``la[AC_A_OUT]``. The parts are views: take them
+#: again after a status that grew the trace (``kernel_args`` is rebuilt then), and keep ``kernel_args`` alive
+#: while they are used.
+ac_parts = K.ac_parts
+ac_step_core = K.ac_step_core
+AC_A_OUT = K.AC_A_OUT
 
 MEAN_UPDATES = {"paper": K.MEAN_PAPER, "score": K.MEAN_SCORE}
 SIGMA_UPDATES = {"pilarski2011": K.SIGMA_2011, "pilarski2013": K.SIGMA_2013}
