@@ -7,10 +7,12 @@ or checks a documented bound at its edge.
 
 from __future__ import annotations
 
+import errno
 import io
 import json
 import os
 import signal
+import tempfile
 import time
 from pathlib import Path
 
@@ -426,3 +428,74 @@ def test_the_rings_file_is_the_users_alone(tmp_path, monkeypatch):
     ring.close()
     ((flags, mode),) = made
     assert mode == 0o600 and flags & os.O_CREAT and flags & os.O_EXCL
+
+
+@pytest.mark.skipif(not hasattr(os, "posix_fallocate"), reason="the ring's room is reserved with posix_fallocate")
+def test_no_room_for_the_ring_is_a_clear_error_at_the_start(tmp_path):
+    """The ring's memory is reserved when the recorder starts: no room (here the file size limit, below the
+    ring's size) is an error then, naming the size, the folder and the reason, not a SIGBUS mid-recording."""
+    import resource
+
+    from myolearn.io.rosbag.segments import disk_problem
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (2**19, hard))  # CPython ignores SIGXFSZ: an EFBIG error instead
+    try:
+        with pytest.raises(RecorderError) as got:
+            Ring(tmp_path / "s", 1.0, 2**20, 0, timeout=5.0)
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+    e = got.value
+    base = Path("/dev/shm") if Path("/dev/shm").is_dir() else Path(tempfile.gettempdir())
+    problem = disk_problem(OSError(errno.EFBIG, os.strerror(errno.EFBIG)))
+    assert str(e) == f"no room for the recorder's buffer of 1048576 bytes in {base}: {problem} (lower buffer_bytes)"
+    assert e.path == base and e.problem == problem and problem.startswith("file size limit reached")
+    assert not [p for p in base.iterdir() if p.name.startswith(f"myolearn-recorder-{os.getpid()}-")]  # removed
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the writer's state from /proc")
+def test_a_stopped_writer_never_blocks_the_recording_process_while_the_ring_has_room(tmp_path):
+    """Each record's note goes through a pipe: it holds the notes of 20,000 small records (the ring's room), so
+    handing them to a writer that is not reading (stopped here) does not block the caller."""
+    import threading
+
+    ring = Ring(tmp_path / "s", 100.0, 16 * 2**20, 0, timeout=5.0)
+    _declare(ring, "/v", "array")
+    done = threading.Event()
+
+    def hand_over() -> None:
+        for k in range(20_000):
+            ring.put("array", 0, k * 1e-3, b"", np.full(1, float(k)), "/v")
+        done.set()
+
+    os.kill(ring.pid, signal.SIGSTOP)
+    _wait_until(lambda: _state(ring.pid) == "T", "the writer to stop")
+    worker = threading.Thread(target=hand_over, daemon=True)
+    worker.start()
+    try:
+        finished = done.wait(30.0)
+    finally:
+        os.kill(ring.pid, signal.SIGCONT)
+        worker.join(60.0)
+    assert finished and ring.waits == 0, "the caller blocked on the note pipe"
+    assert ring.close() == 20_000
+    assert [int(m.data[0]) for m in Playback(tmp_path / "s" / "segment_00000")] == list(range(20_000))
+
+
+@pytest.mark.skipif(not Path("/proc/self/fd").exists(), reason="reads the writer's files from /proc")
+def test_the_writer_process_does_not_hold_the_terminal(tmp_path):
+    """The writer's standard input is /dev/null: it never shares a terminal the session reads keys from (here
+    this process's standard input is a pipe while the writer starts)."""
+    r, w = os.pipe()
+    saved = os.dup(0)
+    os.dup2(r, 0)
+    try:
+        ring = Ring(tmp_path / "s", 1.0, 2**20, 0, timeout=5.0)
+    finally:
+        os.dup2(saved, 0)
+        for fd in (saved, r, w):
+            os.close(fd)
+    try:
+        assert os.readlink(f"/proc/{ring.pid}/fd/0") == "/dev/null"
+    finally:
+        ring.close()
