@@ -96,7 +96,7 @@ def test_a_killed_writer_is_named_with_its_exit_status(tmp_path):
     _wait_until(lambda: ring._proc.poll() is not None, "the writer to die")
     with pytest.raises(RecorderError, match=r"writer process has ended \(exit code -9\)"):
         ring.check()
-    with pytest.raises(RecorderError):
+    with pytest.raises(RecorderError, match=r"writer process has ended \(exit code -9\)"):  # at once, not timed out
         ring.close()
 
 
@@ -497,5 +497,49 @@ def test_the_writer_process_does_not_hold_the_terminal(tmp_path):
             os.close(fd)
     try:
         assert os.readlink(f"/proc/{ring.pid}/fd/0") == "/dev/null"
+    finally:
+        ring.close()
+
+
+def test_a_writer_that_does_not_start_is_an_error_and_leaves_nothing_behind(tmp_path, monkeypatch):
+    """A writer process that never answers (stopped here as soon as it is started; the clock made to run so
+    that the 60 s pass at once) is killed, and the recorder says it did not start; no file, pipe or process
+    is left."""
+    import subprocess
+
+    started: list[subprocess.Popen] = []
+
+    class Stopped(subprocess.Popen):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            os.kill(self.pid, signal.SIGSTOP)
+            started.append(self)
+
+    fds = set(os.listdir("/proc/self/fd"))
+    now = [time.monotonic()]
+
+    def clock() -> float:
+        now[0] += 61.0
+        return now[0]
+
+    with monkeypatch.context() as m:
+        m.setattr(subprocess, "Popen", Stopped)
+        m.setattr(time, "monotonic", clock)
+        with pytest.raises(RecorderError, match=r"^the recorder's writer process did not start within 60 s$"):
+            Ring(tmp_path / "s", 1.0, 2**20, 0, timeout=5.0)
+    (proc,) = started
+    assert proc.returncode == -signal.SIGKILL  # killed and reaped
+    assert set(os.listdir("/proc/self/fd")) <= fds
+    shm = Path("/dev/shm") if Path("/dev/shm").is_dir() else Path(tempfile.gettempdir())
+    assert not [p for p in shm.iterdir() if p.name.startswith(f"myolearn-recorder-{os.getpid()}-")]
+
+
+@pytest.mark.skipif(not hasattr(os, "getsid"), reason="process sessions")
+def test_the_writer_runs_in_a_session_of_its_own(tmp_path):
+    """The writer leads its own session and process group: a hang-up of the session's terminal, or a signal to
+    the recording's process group, does not reach it, so it still finishes what was handed over."""
+    ring = Ring(tmp_path / "s", 1.0, 2**20, 0, timeout=5.0)
+    try:
+        assert os.getsid(ring.pid) == ring.pid == os.getpgid(ring.pid) != os.getpgid(0)
     finally:
         ring.close()
