@@ -543,3 +543,50 @@ def test_the_writer_runs_in_a_session_of_its_own(tmp_path):
         assert os.getsid(ring.pid) == ring.pid == os.getpgid(ring.pid) != os.getpgid(0)
     finally:
         ring.close()
+
+
+@pytest.mark.skipif(not hasattr(os, "posix_fallocate"), reason="RLIMIT_FSIZE and EFBIG as on Linux")
+def test_the_writer_processs_failure_reaches_the_recorder_whole(tmp_path):
+    """The writer process fails on the disk (its file size limit, inherited at its start, below a segment's
+    size): the recorder raises the writer's own error, its message, file and problem as the writer made them,
+    and every later call raises that same error."""
+    import resource
+
+    from myolearn.io.rosbag.segments import disk_problem
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (3 << 19, hard))  # the writer inherits it; this process not for long
+    try:
+        rec = Recorder(tmp_path / "s", segment_seconds=1.25, writer="process", buffer_bytes=2**20)
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+    rec.add_stream("/v", "array")
+    rec.add_stream("/cam", "image")
+    with pytest.raises(RecorderError) as got:
+        for k in range(200):  # ten messages a segment: three segments of small ones, then 230 kB frames too
+            rec.array("/v", k * 0.125, [k])
+            if k >= 30:
+                rec.image("/cam", k * 0.125, np.full((240, 320, 3), k % 251, np.uint8))
+        rec.flush()
+    e = got.value
+    failed = tmp_path / "s" / "segment_00003" / "segment_00003.mcap"
+    problem = disk_problem(OSError(errno.EFBIG, os.strerror(errno.EFBIG)))
+    assert (e.path, e.problem) == (failed, problem)
+    assert (
+        str(e)
+        == f"recording failed writing {failed}: {problem}; the segments before segment_00003 are closed and readable"
+    )
+    for call in (lambda: rec.image("/cam", 99.0, np.zeros((2, 2, 3), np.uint8)), rec.flush, rec.close):
+        with pytest.raises(RecorderError) as again:
+            call()
+        assert again.value is e
+    assert len(Playback(tmp_path / "s").paths) == 3
+
+
+def test_a_durable_rings_writer_reports_both_its_counts(tmp_path):
+    """The writer's last report carries the messages written and the segments flushed, each its own number."""
+    ring = Ring(tmp_path / "s", 1.0, 2**20, 0, timeout=5.0, durable=True)
+    _declare(ring, "/v", "array")
+    for k in range(7):
+        ring.put("array", 0, 0.5 * k, b"", np.full(1, float(k)), "/v")  # 0 .. 3 s: four segments
+    assert ring.close() == 7 and ring.synced == 4
