@@ -38,9 +38,9 @@ $(MUTATE_STAMP): pyproject.toml $(STAMP)
 	touch $(MUTATE_STAMP)
 
 # mutation testing of the safety and integrity modules (not in CI): counts per module, then every survivor;
-# ONLY=checkpoint|dynamixel|loop|recorder|config runs one group; RESUME=1 keeps an earlier run's results
+# ONLY=checkpoint|dynamixel|loop|recorder|config runs one group; RESUME=1 keeps an earlier run's results (RERUN="NAME ..." runs those again)
 mutate: $(MUTATE_STAMP)
-	nice -n 10 $(PY) tools/mutate.py --jobs $(or $(JOBS),1) $(if $(ONLY),--only $(ONLY)) $(if $(RESUME),--resume)
+	nice -n 10 $(PY) tools/mutate.py --jobs $(or $(JOBS),1) $(if $(ONLY),--only $(ONLY)) $(if $(RESUME),--resume) $(if $(RERUN),--rerun $(RERUN))
 
 clean:
 	rm -rf $(VENV) build *.egg-info src/*.egg-info .pytest_cache bench.json runs site

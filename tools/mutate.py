@@ -40,7 +40,7 @@ CLI) import the mutant too. Prints, per module, the mutants, killed,
 survived, timeouts and those no test reached, then every survivor's diff.
 Exit status 0 whatever survives (it is a report); 2 for a bad argument.
 
-Usage: ``python tools/mutate.py [--only GROUP ...] [--workdir DIR] [--jobs N] [--resume] [--list]``
+Usage: ``python tools/mutate.py [--only GROUP ...] [--workdir DIR] [--jobs N] [--resume [--rerun NAME ...]] [--list]``
 """
 
 from __future__ import annotations
@@ -226,15 +226,25 @@ def _results(workdir: Path, group: Group) -> dict[str, dict[str, str]]:
 
 
 def run_mutmut_group(
-    name: str, group: Group, workdir: Path, jobs: int, resume: bool = False
+    name: str, group: Group, workdir: Path, jobs: int, resume: bool = False, rerun: tuple[str, ...] = ()
 ) -> tuple[dict[str, dict[str, str]], dict[str, str]]:
-    """Run mutmut over one group in its own copy: each module's statuses, and each survivor's diff."""
+    """Run mutmut over one group in its own copy: each module's statuses, and each survivor's diff.
+
+    ``resume``: keep an earlier run's results and run only the mutants without one (mutmut drops the results
+    of a function whose code changed) and those ``rerun`` names (mutant names or fnmatch patterns: a survivor
+    a new test should kill, say). mutmut itself reruns every mutant a pattern it is given matches, so the
+    group's patterns are not given it then: a first call with one mutant makes the mutants and the test
+    statistics, and the second names the mutants to run one by one.
+    """
     try:
         import mutmut  # noqa: F401
     except ImportError:
         raise SystemExit("mutmut is not installed here: pip install -e '.[mutate]' (or make mutate)") from None
+    before = _results(workdir, group) if resume else {}
     _stage(workdir, group, resume)
-    with open(workdir / "mutmut.log", "a" if resume else "w") as log:
+    if any(before.values()):
+        return _resume(group, workdir, jobs, rerun)
+    with open(workdir / "mutmut.log", "w") as log:
         code = _mutmut(["run", "--max-children", str(jobs), *group.functions], workdir, log)
     if code != 0:
         print(f"  mutmut run ended with status {code}: see {workdir / 'mutmut.log'}", flush=True)
@@ -250,7 +260,34 @@ def run_mutmut_group(
             code = _mutmut(["run", "--max-children", str(jobs), *untested], workdir, log) if untested else 0
         if code != 0:
             print(f"  mutmut's rerun of the spawned functions ended with status {code}", flush=True)
+    return _results(workdir, group), _diffs(workdir, _results(workdir, group))
+
+
+def _resume(group: Group, workdir: Path, jobs: int, rerun: tuple[str, ...]) -> tuple[dict, dict[str, str]]:
+    """:func:`run_mutmut_group` with ``resume``, once the copy is staged (see there)."""
+    import fnmatch
+
+    first = sorted(m for statuses in _results(workdir, group).values() for m in statuses)[0]
+    with open(workdir / "mutmut.log", "a") as log:
+        _mutmut(["run", "--max-children", "1", first], workdir, log)  # the mutants, the statistics
+        if group.spawned:
+            _give_spawned_their_tests(workdir, group)
+        names = [
+            m
+            for statuses in _results(workdir, group).values()
+            for m, status in statuses.items()
+            if status in ("no tests", "not checked") or any(fnmatch.fnmatch(m, p) for p in rerun)
+        ]
+        print(f"  resumed: {len(names)} mutants to run", flush=True)
+        code = _mutmut(["run", "--max-children", str(jobs), *names], workdir, log) if names else 0
+    if code != 0:
+        print(f"  mutmut run ended with status {code}: see {workdir / 'mutmut.log'}", flush=True)
     results = _results(workdir, group)
+    return results, _diffs(workdir, results)
+
+
+def _diffs(workdir: Path, results: dict[str, dict[str, str]]) -> dict[str, str]:
+    """Each mutant not killed: its diff (mutmut show)."""
     diffs = {}
     for statuses in results.values():
         for mutant, status in statuses.items():
@@ -263,7 +300,7 @@ def run_mutmut_group(
                     text=True,
                 )
                 diffs[mutant] = p.stdout.strip() or p.stderr.strip()
-    return results, diffs
+    return diffs
 
 
 def _give_spawned_their_tests(workdir: Path, group: Group) -> bool:
@@ -300,6 +337,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--resume", action="store_true", help="keep an earlier run's results: run only the mutants it did not"
     )
+    ap.add_argument(
+        "--rerun",
+        nargs="+",
+        default=(),
+        metavar="NAME",
+        help="with --resume: these mutants (names or fnmatch patterns) again, though they have a result",
+    )
     args = ap.parse_args(argv)
     if args.list:
         for m in config_mutants(REPO):
@@ -311,7 +355,9 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.monotonic()
         print(f"== {name}: {', '.join(group.modules)} against {', '.join(group.tests)}", flush=True)
         if group.tool == "mutmut":
-            results, diffs = run_mutmut_group(name, group, args.workdir / name, args.jobs, args.resume)
+            results, diffs = run_mutmut_group(
+                name, group, args.workdir / name, args.jobs, args.resume, tuple(args.rerun)
+            )
         else:
             results, diffs = run_config_group(
                 REPO, group.modules, group.tests, args.workdir / name, args.jobs, _env_for=_env, last=group.last
