@@ -40,7 +40,8 @@ CLI) import the mutant too. Prints, per module, the mutants, killed,
 survived, timeouts and those no test reached, then every survivor's diff.
 Exit status 0 whatever survives (it is a report); 2 for a bad argument.
 
-Usage: ``python tools/mutate.py [--only GROUP ...] [--workdir DIR] [--jobs N] [--resume [--rerun NAME ...]] [--list]``
+Usage: ``python tools/mutate.py [--only GROUP ...] [--workdir DIR] [--jobs N] [--list]
+[--resume [--rerun NAME ... [--rerun-only]]]``
 """
 
 from __future__ import annotations
@@ -226,15 +227,22 @@ def _results(workdir: Path, group: Group) -> dict[str, dict[str, str]]:
 
 
 def run_mutmut_group(
-    name: str, group: Group, workdir: Path, jobs: int, resume: bool = False, rerun: tuple[str, ...] = ()
+    name: str,
+    group: Group,
+    workdir: Path,
+    jobs: int,
+    resume: bool = False,
+    rerun: tuple[str, ...] = (),
+    rerun_only: bool = False,
 ) -> tuple[dict[str, dict[str, str]], dict[str, str]]:
     """Run mutmut over one group in its own copy: each module's statuses, and each survivor's diff.
 
     ``resume``: keep an earlier run's results and run only the mutants without one (mutmut drops the results
-    of a function whose code changed) and those ``rerun`` names (mutant names or fnmatch patterns: a survivor
-    a new test should kill, say). mutmut itself reruns every mutant a pattern it is given matches, so the
-    group's patterns are not given it then: a first call with one mutant makes the mutants and the test
-    statistics, and the second names the mutants to run one by one.
+    of a function whose code changed, and those a changed test reaches) and those ``rerun`` names (mutant
+    names or fnmatch patterns: a survivor a new test should kill, say; ``rerun_only``: those alone). mutmut
+    itself reruns every mutant a pattern it is given matches, so the group's patterns are not given it then: a
+    first call with one mutant makes the mutants and the test statistics, and the second names the mutants to
+    run one by one.
     """
     try:
         import mutmut  # noqa: F401
@@ -243,7 +251,7 @@ def run_mutmut_group(
     before = _results(workdir, group) if resume else {}
     _stage(workdir, group, resume)
     if any(before.values()):
-        return _resume(group, workdir, jobs, rerun)
+        return _resume(group, workdir, jobs, rerun, rerun_only)
     with open(workdir / "mutmut.log", "w") as log:
         code = _mutmut(["run", "--max-children", str(jobs), *group.functions], workdir, log)
     if code != 0:
@@ -263,7 +271,9 @@ def run_mutmut_group(
     return _results(workdir, group), _diffs(workdir, _results(workdir, group))
 
 
-def _resume(group: Group, workdir: Path, jobs: int, rerun: tuple[str, ...]) -> tuple[dict, dict[str, str]]:
+def _resume(
+    group: Group, workdir: Path, jobs: int, rerun: tuple[str, ...], rerun_only: bool = False
+) -> tuple[dict, dict[str, str]]:
     """:func:`run_mutmut_group` with ``resume``, once the copy is staged (see there)."""
     import fnmatch
 
@@ -276,7 +286,7 @@ def _resume(group: Group, workdir: Path, jobs: int, rerun: tuple[str, ...]) -> t
             m
             for statuses in _results(workdir, group).values()
             for m, status in statuses.items()
-            if status in ("no tests", "not checked") or any(fnmatch.fnmatch(m, p) for p in rerun)
+            if (status in ("no tests", "not checked") and not rerun_only) or any(fnmatch.fnmatch(m, p) for p in rerun)
         ]
         print(f"  resumed: {len(names)} mutants to run", flush=True)
         code = _mutmut(["run", "--max-children", str(jobs), *names], workdir, log) if names else 0
@@ -344,6 +354,7 @@ def main(argv: list[str] | None = None) -> int:
         metavar="NAME",
         help="with --resume: these mutants (names or fnmatch patterns) again, though they have a result",
     )
+    ap.add_argument("--rerun-only", action="store_true", help="with --rerun: those mutants alone")
     args = ap.parse_args(argv)
     if args.list:
         for m in config_mutants(REPO):
@@ -356,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"== {name}: {', '.join(group.modules)} against {', '.join(group.tests)}", flush=True)
         if group.tool == "mutmut":
             results, diffs = run_mutmut_group(
-                name, group, args.workdir / name, args.jobs, args.resume, tuple(args.rerun)
+                name, group, args.workdir / name, args.jobs, args.resume, tuple(args.rerun), args.rerun_only
             )
         else:
             results, diffs = run_config_group(
