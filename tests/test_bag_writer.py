@@ -590,3 +590,16 @@ def test_a_durable_rings_writer_reports_both_its_counts(tmp_path):
     for k in range(7):
         ring.put("array", 0, 0.5 * k, b"", np.full(1, float(k)), "/v")  # 0 .. 3 s: four segments
     assert ring.close() == 7 and ring.synced == 4
+
+
+@pytest.mark.parametrize("writer", ["inline", "thread", "process"])
+def test_a_closed_recorder_stays_closed(tmp_path, writer):
+    """close is idempotent, and a message after it is an error naming the recording, never lost in silence."""
+    rec = Recorder(tmp_path / "s", writer=writer)
+    rec.add_stream("/v", "array")
+    rec.array("/v", 0.0, [1.0])
+    rec.close()
+    rec.close()
+    with pytest.raises(RuntimeError, match=f"the recorder of {tmp_path / 's'} is closed"):
+        rec.array("/v", 1.0, [2.0])
+    assert [m.data.tolist() for m in Playback(tmp_path / "s")] == [[1.0]]
