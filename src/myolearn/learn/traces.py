@@ -379,12 +379,10 @@ def step_apply_into(idx, val, scale, n_arr, pos, x, decays, scales, kinds, W, gr
         else:
             for c in range(G):
                 W[f, c] += coef[c] * val[i, group[c]]
-        keep = False
+        mx = 0.0  # the row's largest magnitude, without a branch per column (a break there measured slower)
         for k in range(Kt):
-            if abs(e[k]) * sc[k] >= threshold:
-                keep = True
-                break
-        if keep:
+            mx = max(mx, abs(e[k]) * sc[k])
+        if mx >= threshold:
             i += 1
             continue
         pos[f] = 0
