@@ -603,3 +603,17 @@ def test_a_closed_recorder_stays_closed(tmp_path, writer):
     with pytest.raises(RuntimeError, match=f"the recorder of {tmp_path / 's'} is closed"):
         rec.array("/v", 1.0, [2.0])
     assert [m.data.tolist() for m in Playback(tmp_path / "s")] == [[1.0]]
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the writer's state from /proc")
+def test_a_writer_that_does_not_finish_in_time_is_named_and_killed(tmp_path):
+    """close waits ``timeout`` s for the writer to finish (stopped here): then it says so and kills it, leaving
+    no process behind; a ring that was handed nothing reports 0 messages."""
+    empty = Ring(tmp_path / "e", 1.0, 2**20, 0, timeout=5.0)
+    assert empty.close() == 0
+    ring = Ring(tmp_path / "s", 1.0, 2**20, 0, timeout=5.0)
+    os.kill(ring.pid, signal.SIGSTOP)
+    _wait_until(lambda: _state(ring.pid) == "T", "the writer to stop")
+    with pytest.raises(RecorderError, match=r"^the recorder's writer process did not finish writing within 0.2 s$"):
+        ring.close(timeout=0.2)
+    assert ring._proc.returncode == -signal.SIGKILL  # killed and reaped
