@@ -181,6 +181,17 @@ def _last_rewards(out: Path, name: str, cfg: Config2013) -> list[np.ndarray]:
     return out_rewards
 
 
+def _one_and_two_workers(tmp_path: Path, name: str, cfg: Any, run: Any) -> tuple[Path, Path, dict, dict]:
+    """``cfg`` run by the library on one worker (``run``) and by the command line on two: the two run folders and
+    their metrics."""
+    one, two = tmp_path / "one", tmp_path / "two"
+    run(cfg, one, progress=False, echo=_quiet)
+    (tmp_path / "config.json").write_text(json.dumps(cfg.to_json()))
+    argv = ["replicate", name, "--config", str(tmp_path / "config.json"), "--out", str(two)]
+    assert main([*argv, "--workers", "2", "--no-progress"]) == 0
+    return one, two, json.loads((one / "metrics.json").read_text()), json.loads((two / "metrics.json").read_text())
+
+
 @pytest.mark.slow
 def test_2013_on_two_workers_is_one_worker_bit_for_bit(tmp_path):
     """Two trials, independent users, two offline logs a trial, one other reading: the library on one worker, the
@@ -188,13 +199,7 @@ def test_2013_on_two_workers_is_one_worker_bit_for_bit(tmp_path):
     cfg = Config2013.quick(
         trials=2, learning_min=1.0, offline_passes=1.0, last_steps=600, logs_per_trial=2, readings=["per_axis_tiles"]
     )
-    one, two = tmp_path / "one", tmp_path / "two"
-    run_2013(cfg, one, progress=False, echo=_quiet)
-    (tmp_path / "config.json").write_text(json.dumps(cfg.to_json()))
-    argv = ["replicate", "pilarski2013", "--config", str(tmp_path / "config.json"), "--out", str(two)]
-    assert main([*argv, "--workers", "2", "--no-progress"]) == 0
-    a = json.loads((one / "metrics.json").read_text())
-    b = json.loads((two / "metrics.json").read_text())
+    one, two, a, b = _one_and_two_workers(tmp_path, "pilarski2013", cfg, run_2013)
     assert _without_date(a) == _without_date(b)  # every metric, claim and checkpoint row, exactly
     assert len(a["checkpoints"]) == 5 * (2 + 4) and a["protocol"]["offline_logs"] == 4
     # the ACRL methods' difference over the two trials, independent users: Kruskal-Wallis on each trial's median
@@ -232,13 +237,7 @@ def test_2011_on_two_workers_is_one_worker_bit_for_bit(tmp_path):
         stage_steps=1000,
         study={"behaviours": ["sparse presses"], "heat_x_values": [0.01], "heat_y_values": [0.0], "steps": 2000},
     )
-    one, two = tmp_path / "one", tmp_path / "two"
-    run_2011(cfg, one, progress=False, echo=_quiet)
-    (tmp_path / "config.json").write_text(json.dumps(cfg.to_json()))
-    argv = ["replicate", "pilarski2011", "--config", str(tmp_path / "config.json"), "--out", str(two)]
-    assert main([*argv, "--workers", "2", "--no-progress"]) == 0
-    a = json.loads((one / "metrics.json").read_text())
-    b = json.loads((two / "metrics.json").read_text())
+    one, two, a, b = _one_and_two_workers(tmp_path, "pilarski2011", cfg, run_2011)
     assert _without_date(a) == _without_date(b)
     files = sorted(p.name for p in (one / "checkpoints").iterdir())
     assert files == sorted(p.name for p in (two / "checkpoints").iterdir())
