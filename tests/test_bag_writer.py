@@ -617,3 +617,16 @@ def test_a_writer_that_does_not_finish_in_time_is_named_and_killed(tmp_path):
     with pytest.raises(RecorderError, match=r"^the recorder's writer process did not finish writing within 0.2 s$"):
         ring.close(timeout=0.2)
     assert ring._proc.returncode == -signal.SIGKILL  # killed and reaped
+
+
+def test_an_unexpected_failure_of_the_writer_process_is_named_with_its_type(tmp_path):
+    """A failure of the writer that is not the disk's (here a declaration whose metadata is not the list the writer
+    expects) reaches the recorder as an error naming the exception, with no file or disk problem."""
+    ring = Ring(tmp_path / "s", 1.0, 2**20, 0, timeout=5.0)
+    ring.put("declare", 0, 0.0, json.dumps({"not": "a list"}).encode(), None, "/v")
+    with pytest.raises(RecorderError) as got:
+        ring.flush()
+    assert str(got.value) == "the recorder's writer failed: KeyError: 0"
+    assert got.value.path is None and got.value.problem == str(got.value)  # no disk problem: the message
+    with pytest.raises(RecorderError):
+        ring.close()
