@@ -581,6 +581,7 @@ def test_the_writer_processs_failure_reaches_the_recorder_whole(tmp_path):
             call()
         assert again.value is e
     assert len(Playback(tmp_path / "s").paths) == 3
+    assert rec._ring._proc.returncode == 1  # the writer ended as failed (status 1), quietly
 
 
 def test_a_durable_rings_writer_reports_both_its_counts(tmp_path):
