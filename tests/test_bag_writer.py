@@ -21,6 +21,7 @@ import pytest
 
 from myolearn.io.rosbag import Playback, Recorder, RecorderError
 from myolearn.io.rosbag.writer import Ring
+from test_bag import _reapable
 
 
 @pytest.mark.parametrize("priority", [0, 19])
@@ -279,13 +280,6 @@ def test_a_dead_writer_is_found_every_poll_every_calls_by_its_exit_alone(tmp_pat
             os.close(fd)
     with pytest.raises(RecorderError, match="writer process has ended"):
         rec.close()
-
-
-def _reapable(pid: int) -> bool:
-    try:
-        return os.waitid(os.P_PID, pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) is not None
-    except ChildProcessError:
-        return True
 
 
 # ---------------------------------------------------------------------------- the recorder's messages at their edges
