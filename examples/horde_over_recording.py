@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from myolearn.experiments.live import run_live
 from myolearn.features import TileCoder, Tiling
 from myolearn.io import Playback
 from myolearn.learn import GVF, Horde, discounted_returns
+from myolearn.live.assembly import run_live
 
 folder = (Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp(prefix="horde-"))) / "session"
 run_live(

@@ -15,7 +15,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from myolearn.experiments.live import run_live
+from myolearn.live.assembly import run_live
 from myolearn.runtime import load_learners
 
 folder = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp(prefix="live-"))

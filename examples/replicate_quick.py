@@ -12,7 +12,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from myolearn.experiments import EXPERIMENTS
+from myolearn.papers import EXPERIMENTS
 
 exp = EXPERIMENTS["pilarski2013"]
 cfg = exp.configure(quick=True, trials=1)  # the quick protocol; a config.json path reruns an earlier run instead

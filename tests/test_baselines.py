@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from myolearn.experiments.baselines import DenseActorCritic
+from myolearn.bench.baselines import DenseActorCritic
 from myolearn.features import TileCoder, Tiling
 from reference import actor_critic as dense_reference
 

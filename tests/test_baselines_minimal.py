@@ -8,9 +8,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from myolearn.experiments.baselines import DenseActorCritic
-from myolearn.experiments.baselines_minimal import MinimalActorCritic
-from myolearn.experiments.bench import pilarski2011_learner, pilarski2011_tiles, smooth_stream
+from myolearn.bench.baselines import DenseActorCritic
+from myolearn.bench.baselines_minimal import MinimalActorCritic
+from myolearn.bench.core import pilarski2011_learner, pilarski2011_tiles, smooth_stream
 from myolearn.features import TileCoder, Tiling
 from myolearn.learn import ActorCritic
 from myolearn.learn.rng import normal_array, seed_state

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from conftest_console import Live, missing
-from myolearn.experiments.bench_console import CHROMIUM, CHROMIUM_ARGS
+from myolearn.bench.console import CHROMIUM, CHROMIUM_ARGS
 from myolearn.io.rosbag import Playback
 
 pytestmark = pytest.mark.slow

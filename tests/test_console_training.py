@@ -101,7 +101,7 @@ import pytest
 
 from conftest_console import Live, missing
 from myolearn.arms.models import SmartArm
-from myolearn.experiments.bench_console import CHROMIUM, CHROMIUM_ARGS
+from myolearn.bench.console import CHROMIUM, CHROMIUM_ARGS
 from myolearn.io.rosbag import Playback
 
 pytestmark = pytest.mark.slow

@@ -366,7 +366,7 @@ def test_bad_input_is_named():
 
 # ---------------------------------------------------------------------------- the benchmark's entry
 def test_bench_entry_measures_every_feature():
-    from myolearn.experiments.bench_features import bench_features, features_plan
+    from myolearn.bench.features import bench_features, features_plan
 
     assert [n for n, _ in features_plan(True)] == ["features_all_8ch_2khz_x_realtime"]
     fig = bench_features(1, 0.5)

@@ -10,16 +10,9 @@ from hypothesis import strategies as st
 
 from myolearn.config import ConfigError
 from myolearn.control.trainer import SimulatedTrainer
-from myolearn.experiments.human_reward import (
-    MAJORITY,
-    NAMED_BEHAVIOURS,
-    HumanRewardStudy,
-    TrainerBehaviour,
-    heat_map_figure,
-    run_study,
-    study_claim,
-)
-from myolearn.experiments.pilarski2011 import Config2011, simulated_session
+from myolearn.papers.pilarski2011.human_reward import MAJORITY, NAMED_BEHAVIOURS, TrainerBehaviour
+from myolearn.papers.pilarski2011.replication import Config2011, simulated_session
+from myolearn.papers.pilarski2011.study import HumanRewardStudy, heat_map_figure, run_study, study_claim
 
 DT = 0.005  # s per step (200 Hz)
 
@@ -215,7 +208,7 @@ def test_a_tiny_study_end_to_end(tmp_path):
 
 
 def test_sigma_per_activity_by_hand():
-    from myolearn.experiments.human_reward import sigma_by_activity
+    from myolearn.papers.pilarski2011.task import sigma_by_activity
 
     labels = np.array([0, 0, 1, 1, 2, 2])  # the training rows' activities
     ms = {

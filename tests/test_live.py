@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from myolearn.config import ConfigError
-from myolearn.experiments.live import build_session, load_live_config, run_live
-from myolearn.experiments.presets import PRESETS
 from myolearn.io.rosbag import Playback
+from myolearn.live.assembly import build_session, load_live_config, run_live
+from myolearn.papers import PRESETS
 from myolearn.runtime import load_learners
 from myolearn.runtime.live.base import Hook
 
@@ -37,7 +37,7 @@ def tracks(path):
 @pytest.mark.parametrize("name", list(PRESETS))
 def test_each_preset_runs_on_its_simulated_subject(name, tmp_path):
     p = PRESETS[name]
-    ctl = {"prelearning_s": 1.0} if p.family == "pilarski2013" else {}
+    ctl = {"prelearning_s": 1.0} if p.paper == "pilarski2013" else {}
     r = live(
         {
             "preset": name,
@@ -58,9 +58,9 @@ def test_each_preset_runs_on_its_simulated_subject(name, tmp_path):
     pos = tr["/arm/joint_states"]
     lim = np.array(json.loads((tmp_path / "rec" / "session.json").read_text())["parts"]["arm"]["limits"])
     assert (pos.values >= lim[:, 0] - 1e-9).all() and (pos.values <= lim[:, 1] + 1e-9).all()
-    if p.family == "pilarski2011":
+    if p.paper == "pilarski2011":
         assert (np.abs(sent) <= 1023).all() and np.array_equal(sent, np.round(sent))  # AX-12 integer units
-    if p.family != "pilarski2011":
+    if p.paper != "pilarski2011":
         assert np.isfinite(tr["/controller/predictions"].values).all()
     learned = load_learners(tmp_path / "ck.npz")
     assert set(learned) == set(p.learners(load_live_config({"preset": name})))
@@ -71,7 +71,7 @@ def test_each_preset_runs_on_its_simulated_subject(name, tmp_path):
 def _replication_2011(rec, seed=0):
     """The 2011 learner the replication builds, run over the recorded observations and rewards (its compiled
     whole-recording path, not the live step)."""
-    from myolearn.experiments.presets.pilarski2011 import AC2011Params, coder_2011, learner_2011
+    from myolearn.papers.pilarski2011.system import AC2011Params, coder_2011, learner_2011
 
     tr = tracks(rec)
     js = tr["/arm/joint_states"]
@@ -119,7 +119,7 @@ def test_2011_replay_and_replication_are_bit_for_bit(tmp_path):
 def test_2013_live_equals_the_replications_controllers_on_the_recorded_stream(tmp_path):
     """W-Predictive ACRL live, then the replication's prediction learners (Horde.learn_batch) and its compiled
     wrist loop (run_controllers) over the recorded stream: the same predictions, wrist and learners, to the bit."""
-    from myolearn.experiments.pilarski2013 import Config2013, predictions, run_controllers
+    from myolearn.papers.pilarski2013.replication import Config2013, predictions, run_controllers
 
     live(
         {
@@ -157,7 +157,7 @@ def test_2013_live_equals_the_replications_controllers_on_the_recorded_stream(tm
 
 @pytest.mark.slow
 def test_vasan_predictions_equal_the_replications_learner_on_the_recording(tmp_path):
-    from myolearn.experiments.presets.vasan2017 import VasanParams, coder_vasan, horde_vasan
+    from myolearn.papers.vasan2017.system import VasanParams, coder_vasan, horde_vasan
 
     live(
         {
@@ -779,7 +779,7 @@ def test_the_consoles_requests_pause_save_mark_and_stage_reach_the_session(tmp_p
     tr = tracks(tmp_path / "rec")
     td = tr["/controller/td_error"].values[:, 0]
     assert np.all(td[200:] == 0) and np.any(td[101:200] != 0)  # paused at step 200: no TD error, no learning
-    from myolearn.experiments.presets.pilarski2011 import follow_2011
+    from myolearn.papers.pilarski2011.system import follow_2011
 
     js, tg, cmd = tr["/arm/joint_states"], tr["/task/targets"].values, tr["/controller/command"].values
     w = list(js.labels).index("wrist_flexion")

@@ -243,7 +243,7 @@ class _Witness(Hook):
 def test_the_safe_stop_stops_the_arm_before_the_checkpoint_the_hooks_and_their_close(tmp_path, monkeypatch):
     """Session.run's order: the arm at zero velocity and torque off first; then the checkpoint is written, the
     hooks hear of the stop and are closed (a recorder's close may wait up to 60 s: the arm must not)."""
-    from myolearn.experiments.live import run_live
+    from myolearn.live.assembly import run_live
     from myolearn.runtime.live.session import Session
 
     write = Session._write_checkpoint

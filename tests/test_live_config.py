@@ -17,7 +17,7 @@ import pytest
 from pydantic import BaseModel
 
 from myolearn.config import ConfigError
-from myolearn.experiments.live import LiveConfig, load_live_config
+from myolearn.live.assembly import LiveConfig, load_live_config
 
 # required siblings of a union branch or an optional section, so that only the field under test is wrong
 BASES = {

@@ -17,7 +17,7 @@ import os
 import pytest
 
 from myolearn.config import ConfigError
-from myolearn.experiments.live import load_live_config
+from myolearn.live.assembly import load_live_config
 
 DXL = {"kind": "dynamixel", "profile": "smart_arm", "port": "/dev/ttyUSB0"}
 LSL = {"kind": "lsl", "type": "EMG"}

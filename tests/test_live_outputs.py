@@ -10,8 +10,8 @@ import sys
 import pytest
 
 from myolearn.config import ConfigError, load_config, read_json
-from myolearn.experiments.live import LiveConfig, build_session, load_live_config
-from myolearn.experiments.live_checks import check_outputs
+from myolearn.live.assembly import LiveConfig, build_session, load_live_config
+from myolearn.live.checks import check_outputs
 from myolearn.runtime.live.base import Hook
 
 

@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from myolearn.config import ConfigError
-from myolearn.experiments.live import build_session, load_live_config, run_live
-from myolearn.experiments.pilarski2011 import (
+from myolearn.learn import ActorCritic
+from myolearn.live.assembly import build_session, load_live_config, run_live
+from myolearn.papers import PRESETS
+from myolearn.papers.pilarski2011.replication import (
     MYO_POSES,
     REPLICATION,
     Config2011,
@@ -20,9 +22,7 @@ from myolearn.experiments.pilarski2011 import (
     myo_session,
     simulated_session,
 )
-from myolearn.experiments.presets import PRESETS
-from myolearn.experiments.presets.pilarski2011 import AC2011Params, learner_2011
-from myolearn.learn import ActorCritic
+from myolearn.papers.pilarski2011.system import AC2011Params, learner_2011
 from myolearn.runtime import load_learners
 from myolearn.runtime.checkpoint import compatibility, read_checkpoint
 
@@ -232,7 +232,7 @@ def test_the_lab_goes_live_with_what_the_replication_learned(short_run, tmp_path
 
 # ---------------------------------------------------------------------------- issue 12: the data
 def test_the_smoothing_keeps_the_papers_time_constant():
-    from myolearn.experiments.pilarski2011_data import paper_tau
+    from myolearn.papers.pilarski2011.data import paper_tau
     from myolearn.signals import Smoother
 
     assert paper_tau(2000.0) == pytest.approx(0.05) and paper_tau(200.0) == pytest.approx(1 - 0.95**10)
@@ -257,7 +257,7 @@ def _fake_myo(root, who: str, sessions=(1, 2, 3), seed=0, reps=6):
 
 
 def test_channels_are_chosen_per_participant_from_its_training_sessions(tmp_path):
-    from myolearn.experiments.pilarski2011_data import MYO_FOLDER, choose_pairs, participants
+    from myolearn.papers.pilarski2011.data import MYO_FOLDER, choose_pairs, participants
 
     _fake_myo(tmp_path, "p1")
     _fake_myo(tmp_path, "p2", sessions=(1, 2))  # no test session: not a participant
@@ -309,7 +309,7 @@ def test_every_participant_and_their_median_and_iqr(tmp_path):
 
 # ---------------------------------------------------------------------------- issue 12: the four base EMG signals
 def test_the_four_emg_coder_hashes_the_papers_tilings():
-    from myolearn.experiments.pilarski2011_task import coder_four_emg
+    from myolearn.papers.pilarski2011.task import coder_four_emg
 
     tc = coder_four_emg([(-1.75, 1.75)] * 2)
     # by hand: 25 tilings at each N over six inputs is 25 (5^6 + 8^6 + 12^6 + 20^6) = 1,681,593,825 tiles, hashed
@@ -331,7 +331,7 @@ def test_the_four_emg_coder_hashes_the_papers_tilings():
 
 def test_the_four_base_signals_are_those_the_pairs_are_made_of(tmp_path):
     from myolearn.control import session_2011
-    from myolearn.experiments.pilarski2011_data import MYO_FOLDER
+    from myolearn.papers.pilarski2011.data import MYO_FOLDER
 
     # the simulated subject: the session_2011 channels themselves, s1 = BI - TRI and s2 = WF - WE (Sec. III)
     rec, raw = simulated_session(20.0, 3), session_2011(20.0, seed=3)

@@ -11,9 +11,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from myolearn.config import ConfigError
-from myolearn.experiments import EXPERIMENTS
-from myolearn.experiments.live import build_session, load_live_config, run_live
-from myolearn.experiments.pilarski2013 import (
+from myolearn.learn import ActorCritic, Horde
+from myolearn.live.assembly import build_session, load_live_config, run_live
+from myolearn.papers import EXPERIMENTS, PRESETS
+from myolearn.papers.pilarski2013.replication import (
     ACRL,
     CONTROLLERS,
     Config2013,
@@ -25,9 +26,7 @@ from myolearn.experiments.pilarski2013 import (
     run_controllers,
     user_stream,
 )
-from myolearn.experiments.presets import PRESETS
-from myolearn.experiments.presets.pilarski2013 import CONTROLLER_SLUGS, ACRL2013Params, Prediction2013Params
-from myolearn.learn import ActorCritic, Horde
+from myolearn.papers.pilarski2013.system import CONTROLLER_SLUGS, ACRL2013Params, Prediction2013Params
 from myolearn.runtime import load_learners
 from myolearn.runtime.checkpoint import compatibility, read_checkpoint
 
@@ -246,14 +245,14 @@ def test_the_lab_goes_live_with_what_the_replication_learned(short_run, tmp_path
 
 # ---------------------------------------------------------------------------- the paper's readings side by side
 def test_per_axis_tiles_tile_each_input_alone():
-    from myolearn.experiments.pilarski2013_readings import coder_for
-    from myolearn.experiments.presets.pilarski2013 import STATE
+    from myolearn.papers.pilarski2013.readings import coder_for
+    from myolearn.papers.pilarski2013.system import STATE
 
     # by hand: d inputs x 2 resolutions x the tilings per resolution, plus the bias
     for name, d in (("Full-Reactive ACRL", 7), ("EH-Predictive ACRL", 3), ("W-Predictive ACRL", 2)):
         assert coder_for(STATE[name], (3, 5), 5, "per_axis").n_active == d * 2 * 5 + 1
         assert coder_for(STATE[name], (3, 5), 5, "joint").n_active == acrl_coder(name).n_active == 11
-    from myolearn.experiments.presets.pilarski2013 import PRED_INPUTS
+    from myolearn.papers.pilarski2013.system import PRED_INPUTS
 
     assert coder_for(PRED_INPUTS, (4, 9), 8, "per_axis").n_active == 6 * 2 * 8 + 1
     with pytest.raises(ValueError, match="tiling"):
@@ -269,8 +268,8 @@ def test_per_axis_tiles_tile_each_input_alone():
 def test_per_axis_features_of_an_input_depend_on_it_alone(x, y, moved):
     """Per axis, each input's 2 x 5 active tiles depend on that input alone: two observations that agree on
     k inputs share at least the bias and those k inputs' 10 tiles each."""
-    from myolearn.experiments.pilarski2013_readings import coder_for
-    from myolearn.experiments.presets.pilarski2013 import RANGES, STATE
+    from myolearn.papers.pilarski2013.readings import coder_for
+    from myolearn.papers.pilarski2013.system import RANGES, STATE
 
     names = STATE["Full-Reactive ACRL"]
     lo = np.array([RANGES[n][0] for n in names])
@@ -310,7 +309,7 @@ def test_the_readings_run_beside_the_presets(short_run):
 
 
 def test_a_run_of_another_reading_saves_no_preset_checkpoints():
-    from myolearn.experiments.pilarski2013_readings import acrl_learner_for, is_preset_reading, prediction_learners
+    from myolearn.papers.pilarski2013.readings import acrl_learner_for, is_preset_reading, prediction_learners
 
     cfg = Config2013.quick(trace_decay="lambda")
     assert not is_preset_reading(cfg) and is_preset_reading(Config2013())
@@ -329,7 +328,7 @@ def test_a_run_of_another_reading_saves_no_preset_checkpoints():
 def test_trial_ci_by_hand():
     """Student's t over four trials' medians 1, 2, 3, 4: mean 2.5, s = sqrt(5/3), t(0.975, 3) = 3.182446305
     (the t table), half width t s / sqrt(4)."""
-    from myolearn.experiments.pilarski2013_analysis import trial_ci
+    from myolearn.papers.pilarski2013.analysis import trial_ci
 
     h = 3.182446305284263 * (5 / 3) ** 0.5 / 2
     m, lo, hi = trial_ci(np.array([4.0, 2.0, 1.0, 3.0]))
@@ -341,7 +340,7 @@ def test_trial_ci_by_hand():
 def test_the_acrl_difference_test_by_hand_and_against_scipy():
     from scipy import stats
 
-    from myolearn.experiments.pilarski2013_analysis import acrl_difference
+    from myolearn.papers.pilarski2013.analysis import acrl_difference
 
     # Kruskal-Wallis, no ties: rank sums 6, 15, 24 of 9; H = 12 / (9 x 10) (36 + 225 + 576) / 3 - 30 = 7.2, and
     # the chi-square (2 df) tail exp(-7.2 / 2)
@@ -370,7 +369,7 @@ def test_the_acrl_difference_test_by_hand_and_against_scipy():
 def test_sessions_and_logs_are_the_papers():
     """4 trials x the 4 learning controllers' sessions = the paper's 16 offline logs; more logs a trial are new
     users; paired: one user a trial, then new ones."""
-    from myolearn.experiments.pilarski2013 import sessions
+    from myolearn.papers.pilarski2013.replication import sessions
 
     cfg = Config2013()
     assert (cfg.users, cfg.logs_per_trial, cfg.trials) == ("independent", 4, 4)
@@ -396,8 +395,8 @@ class _Bar:
 
 
 def test_independent_users_differ_per_controller_and_paired_ones_do_not(tmp_path):
-    from myolearn.experiments.driver import Run
-    from myolearn.experiments.pilarski2013 import REPLICATION
+    from myolearn.papers.pilarski2013.replication import REPLICATION
+    from myolearn.replicate.driver import Run
 
     base = Config2013.quick(trials=2, learning_min=1.0, offline_passes=1.0, last_steps=600, readings=[])
     T = 3060 + 1800

@@ -23,14 +23,15 @@ from hypothesis import strategies as st
 from pydantic import Field
 
 from myolearn.config import ConfigError, load_config
-from myolearn.experiments import EXPERIMENTS, Experiment, Replication, ReplicationConfig, checkpoint_name, experiment
-from myolearn.experiments.pilarski2011 import Config2011
-from myolearn.experiments.pilarski2013 import Config2013
-from myolearn.experiments.presets.pilarski2011 import AC2011Params
-from myolearn.experiments.presets.pilarski2013 import ACRL2013Params, Prediction2013Params
-from myolearn.experiments.presets.vasan2017 import VasanParams
-from myolearn.experiments.vasan2017 import ConfigVasan
 from myolearn.learn import TDLambda
+from myolearn.papers import EXPERIMENTS, Experiment, Paper, experiment
+from myolearn.papers.pilarski2011.replication import Config2011
+from myolearn.papers.pilarski2011.system import AC2011Params
+from myolearn.papers.pilarski2013.replication import Config2013
+from myolearn.papers.pilarski2013.system import ACRL2013Params, Prediction2013Params
+from myolearn.papers.vasan2017.replication import ConfigVasan
+from myolearn.papers.vasan2017.system import VasanParams
+from myolearn.replicate import Replication, ReplicationConfig, checkpoint_name
 from myolearn.runtime import load_learners
 from myolearn.runtime.checkpoint import read_checkpoint
 
@@ -594,13 +595,30 @@ class Toy(Replication[ConfigToy]):
         return [f"trial {i + 1}: {p:.4f}" for i, p in enumerate(metrics["predictions"])]
 
 
+class ToyPaper(Paper):
+    """A paper with a replication and no live preset."""
+
+    name = "toy"
+    title = Toy.title
+    replication_module = "toy_paper"
+    rewards = ()
+    presets = ()
+    controller_options = None
+
+    def learners(self, preset, cfg):
+        raise NotImplementedError
+
+    def live_parts(self, preset, cfg, source, learned):
+        raise NotImplementedError
+
+
 def test_a_fourth_paper_is_one_module(tmp_path, monkeypatch, capsys):
     """A module with a configuration and a Replication, and its line in the table: the driver does the rest
     (the progress bar, quick(), the seeds, the checkpoints, the report, metrics.json, config.json, the summary)."""
     module = types.ModuleType("toy_paper")
     module.REPLICATION = Toy()
     monkeypatch.setitem(sys.modules, "toy_paper", module)
-    exp = Experiment("toy", "toy_paper")
+    exp = Experiment(ToyPaper())
     assert exp.config is ConfigToy and exp.title == Toy.title
     cfg = exp.configure(quick=True, seed=4)
     assert (cfg.steps, cfg.seed, cfg.trials) == (600, 4, 2)

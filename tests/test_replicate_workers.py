@@ -15,10 +15,10 @@ from pydantic import Field
 from scipy import stats
 
 from myolearn.cli import main
-from myolearn.experiments import Replication, ReplicationConfig
-from myolearn.experiments.pilarski2013 import Config2013, run_2013
-from myolearn.experiments.trial_pool import TrialError
 from myolearn.learn import TDLambda
+from myolearn.papers.pilarski2013.replication import Config2013, run_2013
+from myolearn.replicate import Replication, ReplicationConfig
+from myolearn.replicate.trial_pool import TrialError
 from myolearn.runtime import load_learners
 from myolearn.runtime.checkpoint import read_checkpoint
 
@@ -167,7 +167,7 @@ def _without_date(m: dict) -> dict:
 def _last_rewards(out: Path, name: str, cfg: Config2013) -> list[np.ndarray]:
     """Each online trial's rewards over the last steps, from a run of the trial's session made here (independent
     users: controller i of trial k learns on the user of seed(k, 50 i), its learner on 100 seed + i)."""
-    from myolearn.experiments.pilarski2013 import CONTROLLERS, predictions, run_controllers, user_stream
+    from myolearn.papers.pilarski2013.replication import CONTROLLERS, predictions, run_controllers, user_stream
 
     i = CONTROLLERS.index(name)
     T, n_pre = 3060 + 1800, 3060
@@ -227,7 +227,7 @@ def test_2011_on_two_workers_is_one_worker_bit_for_bit(tmp_path):
     """Two trials of the goal, human, long-trace and four-EMG runs (short), and the study after them: the library
     on one worker, the command line on two; the checkpoints are trial 1's as ``<run>.npz``, trial 2's as
     ``<run>-trial2.npz``."""
-    from myolearn.experiments.pilarski2011 import Config2011, run_2011
+    from myolearn.papers.pilarski2011.replication import Config2011, run_2011
 
     cfg = Config2011.quick(
         trials=2,

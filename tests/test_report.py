@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from myolearn.experiments.pilarski2011 import Config2011
-from myolearn.experiments.pilarski2013 import Config2013
-from myolearn.experiments.vasan2017 import ConfigVasan
+from myolearn.papers.pilarski2011.replication import Config2011
+from myolearn.papers.pilarski2013.replication import Config2013
+from myolearn.papers.vasan2017.replication import ConfigVasan
 
 
 def test_an_existing_run_folder_is_refused_without_force(tmp_path):

@@ -9,7 +9,7 @@ import shutil
 import numpy as np
 import pytest
 
-from myolearn.experiments.live import build_session, load_live_config
+from myolearn.live.assembly import build_session, load_live_config
 from myolearn.runtime import load_learners
 from myolearn.runtime.checkpoint import read_checkpoint
 from myolearn.runtime.live.base import Command, Hook

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from myolearn.control import HumanRewardTrace
-from myolearn.experiments.live import build_session, load_live_config, run_live
+from myolearn.live.assembly import build_session, load_live_config, run_live
 from myolearn.runtime import load_learners
 from myolearn.runtime.live.base import Command, Hook
 from myolearn.runtime.live.rewards import HumanRewardPart

@@ -2,7 +2,7 @@
 mid-run, Ray on a local cluster giving the same rows, the report.
 
 The sweeps run the 2013 comparison at a tiny size (one trial, 10 Hz, a minute of learning: about 6 s a run with
-its figures); they run as the command line (``python -m myolearn.experiments.sweep_run``) in a child process, so
+its figures); they run as the command line (``python -m myolearn.sweep.run``) in a child process, so
 that the tests can kill the sweep and its workers with real signals.
 """
 
@@ -23,11 +23,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from myolearn.experiments import EXPERIMENTS
-from myolearn.experiments.sweep import Draw, SpecError, load_spec, plan
-from myolearn.experiments.sweep_pool import TMP_PREFIX, WORKER_MARKER
-from myolearn.experiments.sweep_report import sensitivity, write_report
-from myolearn.experiments.sweep_table import (
+from myolearn.papers import EXPERIMENTS
+from myolearn.sweep.pool import TMP_PREFIX, WORKER_MARKER
+from myolearn.sweep.report import sensitivity, write_report
+from myolearn.sweep.spec import Draw, SpecError, load_spec, plan
+from myolearn.sweep.table import (
     RUN_COLUMNS,
     build_table,
     content,
@@ -68,7 +68,7 @@ def _spec(**kw):
 
 def _sweep_cmd(spec_file: Path, out: Path, *flags: str) -> list[str]:
     # stderr is a pipe, not a terminal: the progress is a line per finished run (the bar needs a terminal)
-    return [sys.executable, "-m", "myolearn.experiments.sweep_run", str(spec_file), "--out", str(out), *flags]
+    return [sys.executable, "-m", "myolearn.sweep.run", str(spec_file), "--out", str(out), *flags]
 
 
 def _start(spec: dict, tmp: Path, out: Path, *flags: str) -> subprocess.Popen:
@@ -215,7 +215,7 @@ def test_draws_stay_in_their_ranges(lo, width, ilo, iw, seed):
 )
 def test_spec_errors_name_the_key_before_anything_runs(tmp_path, spec, names):
     out = tmp_path / "never"
-    from myolearn.experiments.sweep_run import run_sweep
+    from myolearn.sweep.run import run_sweep
 
     with pytest.raises(SpecError) as e:
         run_sweep(spec, out, progress=False)
@@ -256,7 +256,7 @@ def test_spec_files_yaml_and_json(tmp_path):
 
 def test_a_folder_holding_another_sweep_is_refused_before_anything_runs(tmp_path):
     """The same folder for a sweep of other runs: refused, naming the run that differs; the plan is unchanged."""
-    from myolearn.experiments.sweep_run import _prepare
+    from myolearn.sweep.run import _prepare
 
     out = tmp_path / "out"
     _prepare(out, plan(FOUR))

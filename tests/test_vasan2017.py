@@ -12,12 +12,12 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from myolearn.config import ConfigError
-from myolearn.experiments.live import build_session, load_live_config
-from myolearn.experiments.presets import PRESETS
-from myolearn.experiments.presets.vasan2017 import CLASS_RANGE, VasanParams
-from myolearn.experiments.vasan2017 import ConfigVasan, coder_vasan, run_vasan
 from myolearn.features import TileCoder
 from myolearn.learn import Horde, discounted_returns
+from myolearn.live.assembly import build_session, load_live_config
+from myolearn.papers import PRESETS
+from myolearn.papers.vasan2017.replication import ConfigVasan, coder_vasan, run_vasan
+from myolearn.papers.vasan2017.system import CLASS_RANGE, VasanParams
 from myolearn.runtime import load_learners
 from myolearn.runtime.checkpoint import compatibility, read_checkpoint
 

@@ -13,16 +13,16 @@ import numpy as np
 import pytest
 from ruamel.yaml import YAML
 
-from myolearn.experiments.live import run_live
-from myolearn.experiments.presets.vasan2017 import (
+from myolearn.io.rosbag import Playback, PlaybackError, Recorder
+from myolearn.live.assembly import run_live
+from myolearn.papers.vasan2017.replication import ConfigVasan, _learn, demonstrations, run_vasan
+from myolearn.papers.vasan2017.system import (
     ARM_TOPIC,
     DEMO_STREAMS,
     VasanParams,
     play_demonstrations,
     record_demonstrations,
 )
-from myolearn.experiments.vasan2017 import ConfigVasan, _learn, demonstrations, run_vasan
-from myolearn.io.rosbag import Playback, PlaybackError, Recorder
 from myolearn.runtime import load_learners
 from myolearn.signals import ColourClassifier, SceneRenderer
 

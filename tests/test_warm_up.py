@@ -22,7 +22,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from myolearn.experiments.bench import pilarski2011_learner, pilarski2011_tiles
+from myolearn.bench.core import pilarski2011_learner, pilarski2011_tiles
 from myolearn.features import TileCoder, Tiling
 from myolearn.learn import ActorCritic
 
@@ -72,7 +72,7 @@ def test_a_miniature_of_the_2011_learner_has_its_packed_types_and_is_small():
 
 _COLD = """
 import json, sys, tempfile
-from myolearn.experiments.live import run_live
+from myolearn.live.assembly import run_live
 out = []
 for preset in sys.argv[1:]:
     r = run_live({"preset": preset, "duration": 5.0, "input": {"kind": "simulated", "speed": 20},

@@ -17,7 +17,7 @@ loop       runtime/loop.py: FixedRateLoop's checks, feed, stop, the     test_loo
 recorder   io/rosbag/writer.py (the ring, the writer process), and      test_bag.py, test_bag_writer.py
            io/rosbag/recorder.py's message path (_submit, the message
            methods, flush, close)
-config     runtime/live/config.py, experiments/live.py's LiveConfig     test_live_config.py,
+config     runtime/live/config.py, live/assembly.py's LiveConfig     test_live_config.py,
                                                                         test_live_config_edges.py
 ========== ============================================================ =====================================
 
@@ -121,7 +121,7 @@ GROUPS: dict[str, Group] = {
         },
     ),
     "config": Group(
-        ("src/myolearn/runtime/live/config.py", "src/myolearn/experiments/live.py"),
+        ("src/myolearn/runtime/live/config.py", "src/myolearn/live/assembly.py"),
         ("tests/test_live_config.py", "tests/test_live_config_edges.py"),
         tool="config",
         last=(  # the CLI's tests: a subprocess each, 10 of the file's 13 s

@@ -13,7 +13,7 @@ deliberate bug that a test of the configuration should catch:
 * ``raise``: one check disabled (its ``raise`` made ``pass``);
 * ``validator``: a validator that never runs (its ``@field_validator`` / ``@model_validator`` removed).
 
-In ``experiments/live.py`` only ``class LiveConfig`` is mutated. Each mutant
+In ``live/assembly.py`` only ``class LiveConfig`` is mutated. Each mutant
 runs the group's test files in a fresh process (``pytest -x``) in a copy of
 the tree of its own (one per job), with ``PYTHONPATH`` on that copy, in two
 stages: first every test but the group's ``last`` ones (in-process checks of
@@ -42,7 +42,7 @@ from queue import Queue
 
 __all__ = ["ConfigMutant", "config_mutants", "run_config_group"]
 
-SCOPES = {"src/myolearn/experiments/live.py": "LiveConfig"}  # module -> the one class mutated (else all)
+SCOPES = {"src/myolearn/live/assembly.py": "LiveConfig"}  # module -> the one class mutated (else all)
 _BOUND = {"gt": "ge", "ge": "gt", "lt": "le", "le": "lt"}
 _CMP = {
     "<": "<=",
@@ -111,7 +111,7 @@ def _in_scope(tree: ast.Module, module: str) -> list[ast.AST]:
 
 
 def config_mutants(
-    repo: Path, modules: tuple[str, ...] = ("src/myolearn/runtime/live/config.py", "src/myolearn/experiments/live.py")
+    repo: Path, modules: tuple[str, ...] = ("src/myolearn/runtime/live/config.py", "src/myolearn/live/assembly.py")
 ) -> list[ConfigMutant]:
     """Every mutant of the configuration modules (see the module docstring), in source order."""
     out: list[ConfigMutant] = []

@@ -8,7 +8,7 @@ In a page's Markdown,
   the type, the default, the range and the description; a choice of kinds
   (``input``, ``arm``, ``reward``, ``controller``) gets a table per kind;
 * ``<!-- presets -->`` becomes the table of the live presets
-  (:data:`myolearn.experiments.presets.PRESETS`).
+  (:data:`myolearn.papers.PRESETS`).
 
 Needs the package importable (``pip install -e '.[docs]'``).
 """
@@ -157,7 +157,7 @@ def config_keys(module: str, name: str) -> str:
 
 
 def presets() -> str:
-    from myolearn.experiments.presets import PRESETS
+    from myolearn.papers import PRESETS
 
     out = ["| preset | what it is | rate | arm | reward | the console shows |", "| --- | --- | --- | --- | --- | --- |"]
     for p in PRESETS.values():

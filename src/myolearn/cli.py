@@ -12,7 +12,7 @@ from . import __version__
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .experiments import bench
+    from . import bench
 
     figures = bench.run_benchmarks(quick=args.quick, only=args.only or None, progress=not args.no_progress)
     print(bench.report(figures))
@@ -28,7 +28,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_replicate(args: argparse.Namespace) -> int:
     import time
 
-    from .experiments import experiment
+    from .papers import experiment
 
     exp = experiment(args.name)
     cfg = exp.configure(
@@ -84,13 +84,13 @@ def _input_override(spec: str) -> dict:
 
 
 def _cmd_live(args: argparse.Namespace) -> int:
-    from .experiments.presets import PRESETS
+    from .papers import PRESETS
 
     if args.list_presets:
         for name in PRESETS:
             print(name)
         return 0
-    from .experiments.live import build_session, load_live_config
+    from .live.assembly import build_session, load_live_config
 
     overrides: dict = {}
     if args.preset is not None:
@@ -121,7 +121,7 @@ def _cmd_live(args: argparse.Namespace) -> int:
         if value is not None:
             overrides[key] = value
     cfg = load_live_config(args.config or {}, overrides)
-    from .experiments.live_checks import check_outputs
+    from .live.checks import check_outputs
 
     check_outputs(cfg)  # before the console starts: an unwritable output exits 2, naming it
     hooks = []
@@ -183,8 +183,8 @@ def _cmd_arm_virtual(args: argparse.Namespace) -> int:
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:
-    from .experiments import EXPERIMENTS
-    from .experiments.live import LiveConfig
+    from .live.assembly import LiveConfig
+    from .papers import EXPERIMENTS
 
     models = {"live": LiveConfig, **{name: e.config for name, e in EXPERIMENTS.items()}}
     print(json.dumps(models[args.name].model_json_schema(), indent=2))
@@ -192,7 +192,7 @@ def _cmd_schema(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .experiments import EXPERIMENTS
+    from .papers import EXPERIMENTS
 
     p = argparse.ArgumentParser(
         prog="myolearn", description="Real-time prediction and control learning for myoelectric prostheses."
@@ -327,7 +327,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
     d.set_defaults(func=_cmd_demo)
-    from .experiments.sweep_run import add_sweep_parser
+    from .sweep.run import add_sweep_parser
 
     add_sweep_parser(sub)
     return p

@@ -16,7 +16,7 @@ whatever the command stream (a hypothesis test checks both).
 
 The physics is one compiled function, :func:`servo_update` (one joint, one
 ``dt``), used by :class:`ServoModel` and by the 2013 wrist loop
-(:mod:`myolearn.control.wrist`) alike.
+(:mod:`myolearn.papers.pilarski2013.wrist`) alike.
 """
 
 from __future__ import annotations

@@ -191,6 +191,11 @@ class Subject2013:
         self._react_at = 0.0
         self._seen.clear()
 
+    @property
+    def next_cue_at(self) -> float:
+        """s of the subject's time (:attr:`t`) at which the next pose is cued."""
+        return float(self._next_cue)
+
     def _pick_cue(self) -> tuple[str, str]:
         poses = [(e, h) for e in ELBOW_ENDPOINTS for h in HAND_ENDPOINTS if (e, h) != self.cue]
         return poses[int(self.rng.integers(len(poses)))]

@@ -35,7 +35,7 @@ With probability ``inconsistency`` (10 %) a decision has the wrong sign: a
 discrete press, or a whole hold (the wrong key held down).
 
 A reaction time of 0 sees the current step. Every behaviour is a
-constructor argument, so a study can vary it (:mod:`myolearn.experiments.human_reward`).
+constructor argument, so a study can vary it (:mod:`myolearn.papers.pilarski2011.human_reward`).
 """
 
 from __future__ import annotations

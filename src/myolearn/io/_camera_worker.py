@@ -33,7 +33,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..config import ConfigModel, load_config
-from .processes import lower_priority
+from ..processes import lower_priority
 
 __all__ = [
     "CameraError",

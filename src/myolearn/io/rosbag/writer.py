@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ..processes import lower_priority
+from ...processes import lower_priority
 from .segments import RecorderError, SegmentWriter, disk_problem
 
 __all__ = ["Ring", "writer_main", "WRITER_MALLOC", "CODES"]

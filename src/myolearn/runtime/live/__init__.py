@@ -7,6 +7,6 @@ hooks, and the streams each part produces; :mod:`.session` runs them
 :mod:`.controllers`, the hooks (recording, LSL publishing, a button box) in
 :mod:`.hooks`, the calibration phase in :mod:`.calibration`, and the parts'
 configuration models in :mod:`.config`. The papers' systems, built from
-these parts, are the presets of :mod:`myolearn.experiments.presets`; the
+these parts, are the presets of :mod:`myolearn.papers`; the
 runtime imports no experiment module.
 """

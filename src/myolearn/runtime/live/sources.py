@@ -1,11 +1,13 @@
-"""Sources of a live session: simulated subjects, recordings played back, Lab Streaming Layer.
+"""Sources of a live session: precomputed sessions, recordings played back, Lab Streaming Layer, a camera.
+
+(A paper's own simulated subject is its own source: the 2013 user is
+:class:`myolearn.papers.pilarski2013.live.Subject2013Source`.)
 
 =====================  ====================================================  =====================
 source                 what it reads                                         time
 =====================  ====================================================  =====================
 :class:`ArraySource`   a precomputed simulated session, one row per step     the subject's own
                        (cycled): the 2011 subject, Vasan's demonstrations     (one row per step)
-:class:`Subject2013Source`  the 2013 closed-loop user, who sees the arm      one step per step
 :class:`PlaybackSource`  a recording, sample-and-hold in time; raw EMG       the recording's,
                        between two steps fed through an :class:`EMGPipeline`  x ``speed``
 :class:`LSLSource`     a person's EMG from an LSL stream                     wall clock (live)
@@ -24,9 +26,9 @@ import numpy as np
 
 from ...io.rosbag import Track
 from ...signals.pipeline import EMGPipeline
-from .base import ArmState, Source, StreamSpec, joint_indices
+from .base import ArmState, Source, StreamSpec
 
-__all__ = ["ArraySource", "Subject2013Source", "PlaybackSource", "LSLSource", "CameraSource", "MergedSource"]
+__all__ = ["ArraySource", "PlaybackSource", "LSLSource", "CameraSource", "MergedSource"]
 
 
 class ArraySource(Source):
@@ -111,68 +113,6 @@ class ArraySource(Source):
 
     def describe(self) -> dict[str, Any]:
         return {"type": type(self).__name__, "rows": self.T, "rate_hz": self.rate, "cycle": self.cycle, **self.info}
-
-
-class Subject2013Source(Source):
-    """The 2013 closed-loop virtual user (:class:`~myolearn.control.Subject2013`), stepped live.
-
-    Each read the subject sees the arm's elbow and hand (with its visual
-    delay) and produces EMG; the source gives the device's decoded channel
-    differences ``ch12 = MAV_1 - MAV_2`` and ``ch34 = MAV_3 - MAV_4``
-    (normalised MAV, clipped to [-1, 1]), as :class:`~myolearn.control.envs.WristEnv`
-    does, and the cued pose (an event when it changes). ``seed`` is seeded
-    like ``WristEnv.reset(seed=seed)``, so a live run sees the replication's user.
-    """
-
-    def __init__(
-        self, rate: float, seed: int = 0, elbow: str = "elbow", hand: str = "hand", emg=None, **subject_kwargs: Any
-    ) -> None:
-        from gymnasium.utils import seeding
-
-        from ...control import MAV_SCALE, Subject2013
-
-        rng, _ = seeding.np_random(int(seed))
-        self.subject = Subject2013(1.0 / float(rate), emg=emg, seed=int(rng.integers(2**31)), **subject_kwargs)
-        self._mav_scale = MAV_SCALE
-        self.seed, self.rate = int(seed), float(rate)
-        self.joint_names = (elbow, hand)
-        self._ij: tuple[int, int] | None = None
-        self._d = np.zeros(2)
-        self._cue: tuple[str, str] | None = None
-        self.streams = (
-            StreamSpec("emg", ("ch12", "ch34"), "a.u.", description="normalised MAV differences"),
-            StreamSpec("cue", kind="event", description="the cued elbow and hand pose, when it changes"),
-        )
-
-    def bind(self, arm_joints: Sequence[str], streams: Mapping[str, StreamSpec]) -> None:
-        """Where the elbow and hand are among the arm's joints."""
-        self._ij = tuple(int(i) for i in joint_indices(arm_joints, self.joint_names, "the simulated 2013 user"))
-
-    def read(self, t: float, arm: ArmState) -> dict[str, Any]:
-        if self._ij is None:
-            raise RuntimeError("Subject2013Source.bind() was not called")
-        st = self.subject.step(float(arm.position[self._ij[0]]), float(arm.position[self._ij[1]]))
-        mav = np.abs(st.emg).mean(axis=0) / self._mav_scale
-        self._d[0] = min(max(mav[0] - mav[1], -1.0), 1.0)
-        self._d[1] = min(max(mav[2] - mav[3], -1.0), 1.0)
-        cue = None
-        if st.cue != self._cue:
-            self._cue = st.cue
-            cue = f"{st.cue[0]} elbow, {st.cue[1]} hand"
-        return {"emg": self._d, "cue": cue}
-
-    def cue(self, t: float) -> dict[str, Any] | None:
-        if self._cue is None:
-            return None
-        s = self.subject
-        return {
-            "now": f"{self._cue[0]} elbow, {self._cue[1]} hand",
-            "next": None,
-            "next_at": t + max(0.0, s._next_cue - s.t),
-        }
-
-    def describe(self) -> dict[str, Any]:
-        return {"type": type(self).__name__, "subject": "simulated 2013 user", "seed": self.seed, "rate_hz": self.rate}
 
 
 class PlaybackSource(Source):

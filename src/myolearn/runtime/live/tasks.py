@@ -7,7 +7,6 @@ task                       targets
                            training arm's demonstrated angles); the cue from the source
 :class:`CueTargets`        a cue schedule with a target pose per activity (the 2011 protocol with a
                            person: reach, relax, retract, a new one every 10 s)
-:class:`WristTargetTask`   the 2013 wrist target, a function of the elbow's and hand's history
 =========================  ==========================================================================
 
 Every task gives ``targets``, labelled by the arm joints they are for (rad),
@@ -21,11 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from ...control import WristTarget
 from ...control.cues import CueSchedule
-from .base import ArmState, StreamSpec, Task, joint_indices
+from .base import ArmState, StreamSpec, Task
 
-__all__ = ["SourceTargets", "CueTargets", "WristTargetTask"]
+__all__ = ["SourceTargets", "CueTargets"]
 
 
 class SourceTargets(Task):
@@ -96,45 +94,4 @@ class CueTargets(Task):
             "activities": list(self.schedule.activities),
             "interval_s": list(self.schedule.interval),
             "poses": {a: dict(zip(self.joints, p.tolist(), strict=True)) for a, p in self.poses.items()},
-        }
-
-
-class WristTargetTask(Task):
-    """The 2013 wrist target (:class:`~myolearn.control.WristTarget`) from the arm's elbow and hand.
-
-    ``cues``: a source with a ``cue`` method (the simulated user), or a
-    :class:`CueSchedule` of poses for a person, or None.
-    """
-
-    def __init__(
-        self, joints: Sequence[str] = ("elbow", "hand", "wrist"), cues: Any = None, tolerance: float = 0.1
-    ) -> None:
-        self.elbow, self.hand, self.wrist = joints
-        self.target = WristTarget(tolerance)
-        self.cues = cues
-        self._ij: tuple[int, int] | None = None
-        self._out = np.zeros(1)
-        self.streams = (StreamSpec("targets", (self.wrist,), "rad", description="the wrist target"),)
-
-    def bind(self, arm_joints: Sequence[str], streams: Mapping[str, StreamSpec]) -> None:
-        self._ij = tuple(int(i) for i in joint_indices(arm_joints, (self.elbow, self.hand), "the 2013 wrist target"))
-
-    def read(self, t: float, values: Mapping[str, Any], arm: ArmState) -> dict[str, Any]:
-        if self._ij is None:
-            raise RuntimeError("WristTargetTask.bind() was not called")
-        self._out[0] = self.target(float(arm.position[self._ij[0]]), float(arm.position[self._ij[1]]))
-        return {"targets": self._out}
-
-    def cue(self, t: float) -> dict[str, Any] | None:
-        if isinstance(self.cues, CueSchedule):
-            c = self.cues.at(t)
-            return {"now": c.now, "next": c.next, "next_at": c.next_at}
-        f = getattr(self.cues, "cue", None)
-        return f(t) if f is not None else None
-
-    def describe(self) -> dict[str, Any]:
-        return {
-            "type": type(self).__name__,
-            "joints": [self.elbow, self.hand, self.wrist],
-            "tolerance": self.target.tolerance,
         }

@@ -1,0 +1,114 @@
+"""The interface a paper declares (in the manner of dm_env's ``Environment``) and its live presets.
+
+A paper is a package under :mod:`myolearn.papers` holding everything of that
+paper, and one :class:`Paper` registered once (:func:`myolearn.papers.register`).
+The command line, ``myolearn live``, the sweeps and the benchmarks know a paper
+only through what it declares here:
+
+========================  ==================================================================
+member                    what it is
+========================  ==================================================================
+``name``                  the replication's name and the presets' prefix (``pilarski2013``)
+``title``                 one line: authors, year, what the paper does
+``replication_module``    the module whose ``REPLICATION`` is the paper's
+                          :class:`~myolearn.replicate.driver.Replication` (imported on use)
+``rewards``               the live reward kinds its presets accept (``"goal"``, ``"error"``...)
+``presets``               its live systems (:class:`Preset`), named ``<name>/<slug>``
+``controller_options``    the configuration model of a live session's ``controller`` key;
+                          its ``kind`` is the paper's name
+``learners(preset, cfg)`` a live session's fresh learners, by name (what its checkpoint holds)
+``coders(cfg)``           the tile codings of learners that do not hold their own (Hordes)
+``live_parts(...)``       ``(source, task, reward, controller)`` of a live session
+========================  ==================================================================
+"""
+
+from __future__ import annotations
+
+import importlib
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..config import ConfigModel
+    from ..replicate.driver import Replication
+
+__all__ = ["Paper", "Preset"]
+
+
+@dataclass(frozen=True)
+class Preset:
+    """One paper's system, ready to run live.
+
+    ``paper`` is the name of the :class:`Paper` it belongs to (``the_paper``
+    once registered); ``rate`` its
+    loop rate (Hz); ``arm`` the simulated arm model it runs on by default;
+    ``emg`` the names of the EMG features its controller reads and ``pairs``
+    the default channel pairs (bipolar differences) that give them from raw
+    EMG; ``controller`` the paper's controller it runs (where the paper has
+    several); ``sees`` what a person watching it sees.
+    """
+
+    name: str
+    paper: str
+    title: str
+    rate: float
+    arm: str
+    reward: str
+    emg: tuple[str, ...]
+    pairs: tuple[tuple[int, int], ...]
+    controller: str = ""
+    sees: str = ""
+    #: the :class:`Paper` it belongs to, set when the paper is registered
+    the_paper: Paper = field(default=None, repr=False, compare=False)  # type: ignore[assignment]
+
+    def learners(self, cfg) -> dict[str, Any]:
+        """The preset's fresh learners, by name (what a checkpoint of this preset holds)."""
+        return self.the_paper.learners(self, cfg)
+
+    def coders(self, cfg) -> dict[str, Any]:
+        """The tile coders of learners that do not hold their own (Hordes), as configs by learner name."""
+        return self.the_paper.coders(cfg)
+
+    def live_parts(self, cfg, source, learned: dict[str, Any]):
+        """(source, task, reward, controller) of a live session; ``source`` None: the simulated subject."""
+        return self.the_paper.live_parts(self, cfg, source, learned)
+
+
+class Paper(ABC):
+    """What one paper declares: its name, replication, live presets and their parts (see the module's table)."""
+
+    name: ClassVar[str]
+    title: ClassVar[str]
+    replication_module: ClassVar[str]
+    rewards: ClassVar[tuple[str, ...]]
+
+    @property
+    @abstractmethod
+    def presets(self) -> tuple[Preset, ...]:
+        """The paper's live systems."""
+
+    @property
+    @abstractmethod
+    def controller_options(self) -> type[ConfigModel]:
+        """The model of a live configuration's ``controller`` key for this paper's presets."""
+
+    @abstractmethod
+    def learners(self, preset: Preset, cfg) -> dict[str, Any]:
+        """A live session's fresh learners, by name."""
+
+    def coders(self, cfg) -> dict[str, Any]:
+        """Tile codings (as configs) of the learners that do not hold their own, by learner name: none here."""
+        return {}
+
+    @abstractmethod
+    def live_parts(self, preset: Preset, cfg, source, learned: dict[str, Any]):
+        """``(source, task, reward, controller)``; ``source`` None: the paper's simulated input."""
+
+    @property
+    def replication(self) -> Replication:
+        """The :class:`~myolearn.replicate.driver.Replication` of ``replication_module`` (imported here)."""
+        rep = importlib.import_module(self.replication_module).REPLICATION
+        if rep.name != self.name:
+            raise RuntimeError(f"{self.replication_module}.REPLICATION is {rep.name!r}, not {self.name!r}")
+        return rep

@@ -1,0 +1,426 @@
+"""Pilarski et al. 2011: an actor-critic learns two joint velocities of the Smart Arm from EMG.
+
+The learner (the live preset's, :mod:`myolearn.papers.pilarski2011.system`)
+sees ``(joint a, joint b, s1, s2)`` through the paper's tile coder (4,636,426
+features, 101 active) and commands two AX-12 velocities in [-1023, 1023],
+one step per 5 ms of a recording, cycled (:class:`Task2011`, :func:`train`,
+:func:`evaluate`). Per trial, three runs from fresh learners: the goal reward
+(750k steps, staged: each joint alone, then both), the simulated trainer's
+presses through the paper's trace 0.01 (300k) and through a 1 s trace, and
+(``four_emg_run``) the goal reward again with the four base EMG signals as
+the learner's input instead of the two pairs (the paper's one-sentence
+variant; its tile coder is hashed: :mod:`~myolearn.papers.pilarski2011.task`);
+then learning is frozen and the policy runs on an independent test recording.
+
+Data: two simulated sessions (:func:`simulated_session`), or with ``data``
+the myo_readings sessions (:func:`myo_session`) or the dymnz wrist
+recordings (:func:`dymnz_session`, ``dataset="dymnz"``). Each trained learner
+is saved after training as the preset's checkpoint (:data:`CHECKPOINTS_2011`:
+``goal.npz``, ``human.npz``, ``human-long-trace.npz``, ``goal-four-emg.npz``
+(no preset takes it); later trials ``goal-trial2.npz``, ...). With
+``all_participants`` every participant runs these and the human-reward
+study; the checkpoints and the heat map are the first participant's. The readings of the paper are the report's notes
+(:attr:`Pilarski2011.notes`); the protocol, the data and the checkpoints are
+documented in ``docs/replications/pilarski2011.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar, Literal
+
+from pydantic import Field, model_validator
+
+from ...io import Recording
+from ...replicate.driver import Replication, ReplicationConfig, Run
+from ...report.html import is_quick, quick_label
+from .data import (
+    ACTIVITY_NAMES,
+    MYO_PAIRS,
+    MYO_POSES,
+    dataset_name,
+    dymnz_session,
+    myo_session,
+    participants,
+    sessions,
+    simulated_session,
+)
+from .human_reward import TrainerBehaviour
+from .report import PAPER_SIGMA, claims_2011, summary_2011, tables_2011
+from .study import HumanRewardStudy, run_study
+from .system import JOINTS_2011, AC2011Params, learner_2011
+from .task import (
+    FOUR_EMG_MEMORY,
+    Task2011,
+    data_info,
+    evaluate,
+    participant_metrics,
+    run_metrics,
+    still_arm,
+    train,
+)
+
+__all__ = [
+    "Config2011",
+    "Pilarski2011",
+    "REPLICATION",
+    "run_2011",
+    "dymnz_session",
+    "myo_session",
+    "MYO_POSES",
+    "CHECKPOINTS_2011",
+    "ACTIVITY_NAMES",
+    "PAPER_SIGMA",
+    "MYO_PAIRS",
+    "simulated_session",
+    "sessions",
+]
+
+
+class Config2011(AC2011Params, ReplicationConfig):
+    """Everything a 2011 run depends on (written to ``config.json``; ``load_config(Config2011, path)`` reads it).
+
+    The learner's parameters (``alpha_v``, ``alpha_w``, ``gamma``,
+    ``lambda_``, ``sigma_c``, ``sigma_min``) are the live preset's
+    :class:`~myolearn.papers.pilarski2011.system.AC2011Params`.
+    """
+
+    experiment: Literal["pilarski2011"] = "pilarski2011"
+    seed: int = Field(0, ge=0)
+    trials: int = Field(1, ge=1, description="independent repetitions (learner seeds)")
+    session_s: float = Field(
+        300.0,
+        ge=10.0,
+        description='s, each simulated recording ("approximately 5 minutes"; at least one 10 s cued activity)',
+    )
+    goal_steps: int = Field(750_000, ge=1, description="steps of goal-reward training (5 ms each)")
+    human_steps: int = Field(300_000, ge=1, description="steps of human-reward training, each trace")
+    stage_steps: int = Field(
+        100_000,
+        ge=0,
+        description="steps each joint learns alone, the other following its target; 0: both learn from the start",
+    )
+    trace_decay: float = Field(0.01, ge=0, lt=1, description="the human reward's trace r <- decay r + r_h, per step")
+    long_trace_decay: float = Field(0.995, ge=0, lt=1, description="the longer trace run beside it, per step")
+    dataset: Literal["myo_readings", "dymnz"] = Field("myo_readings", description="the recordings used with data")
+    movement: str = Field(
+        "FLXEXTPROSUP",
+        pattern=r"^[A-Z]+$",
+        description="the dymnz recordings (file names raw_S2WA_10_<movement>_<1-3>.txt)",
+    )
+    data: str | None = Field(None, min_length=1, description="the shared recordings folder; None: simulated subject")
+    participant: str | None = Field(
+        None,
+        pattern=r"^[A-Za-z0-9_]+$",
+        description="myo_readings: the participant (its sessions 1-2 train, 3 tests); None: the first found",
+    )
+    all_participants: bool = Field(
+        False, description="myo_readings: every participant found, a table per participant with the median and IQR"
+    )
+    channels: Literal["chosen", "fixed"] = Field(
+        "fixed",
+        description="myo_readings: MYO_PAIRS for everyone, or each "
+        "participant's pairs chosen from its training sessions (measured "
+        "worse: see docs/replications/pilarski2011.md)",
+    )
+    emg_input: Literal["pairs", "four"] = Field(
+        "pairs",
+        description="the learner's EMG input in the goal, human and study runs: the two differential pairs "
+        "s1, s2 (the paper's state) or the four base rectified-smoothed signals (a hashed tile coder)",
+    )
+    four_emg_run: bool = Field(
+        True,
+        description="also run the goal reward with the four base EMG signals as the learner's input "
+        "(run 'goal_four_emg', the paper's four-raw-EMG variant); needs emg_input 'pairs'",
+    )
+    four_emg_memory: int = Field(
+        FOUR_EMG_MEMORY,
+        ge=1024,
+        description="tiles the four-EMG learner's coder hashes into (plus the bias); 40 bytes of weights each, touched "
+        "lazily (the paper's 4,636,425 collide too often: see docs/replications/pilarski2011.md)",
+    )
+    trainer: TrainerBehaviour = Field(
+        default_factory=TrainerBehaviour, description="the simulated trainer of the 'human' and 'human_long_trace' runs"
+    )
+    study: HumanRewardStudy = Field(
+        default_factory=HumanRewardStudy,
+        description="the human-reward study "
+        "(myolearn.papers.pilarski2011.human_reward): named trainer behaviours and a heat map",
+    )
+
+    @model_validator(mode="after")
+    def _participants_need_myo_data(self) -> Config2011:
+        if (self.participant is not None or self.all_participants) and not (
+            self.data and self.dataset == "myo_readings"
+        ):
+            raise ValueError(
+                "participant and all_participants choose myo_readings recordings: they need data "
+                "(and dataset 'myo_readings')"
+            )
+        if self.four_emg_run and self.emg_input == "four":
+            raise ValueError(
+                "four_emg_run: with emg_input 'four' the goal run already reads the four base EMG signals "
+                "(set four_emg_run false)"
+            )
+        return self
+
+    #: the quick run: 2 min recordings, 200k goal and 150k human steps, 30k per stage, a 2 x 3 heat map
+    QUICK: ClassVar[Mapping[str, Any]] = {
+        "session_s": 120.0,
+        "goal_steps": 200_000,
+        "human_steps": 150_000,
+        "stage_steps": 30_000,
+        "study": {"heat_x_values": [0.01, 0.9], "heat_y_values": [0.0, 0.1, 0.5]},
+    }
+
+
+#: checkpoint file (in the run folder's ``checkpoints/``) -> (run, the live preset it is for)
+CHECKPOINTS_2011 = {
+    "goal.npz": ("goal", "pilarski2011/goal"),
+    "human.npz": ("human", "pilarski2011/human"),
+    "human-long-trace.npz": ("human_long_trace", "pilarski2011/human"),
+    "goal-four-emg.npz": ("goal_four_emg", None),  # six inputs, a hashed coder: no live preset's learner
+}
+
+
+# ---------------------------------------------------------------------------- the replication's steps
+#: run -> (reward, steps, the human reward's trace decay, the learner's EMG input)
+def _runs(cfg: Config2011) -> dict[str, tuple[str, int, float, str]]:
+    runs = {
+        "goal": ("goal", cfg.goal_steps, cfg.trace_decay, cfg.emg_input),
+        "human": ("human", cfg.human_steps, cfg.trace_decay, cfg.emg_input),
+        "human_long_trace": ("human", cfg.human_steps, cfg.long_trace_decay, cfg.emg_input),
+    }
+    if cfg.four_emg_run:
+        runs["goal_four_emg"] = ("goal", cfg.goal_steps, cfg.trace_decay, "four")
+    return runs
+
+
+def _who(cfg: Config2011) -> list[str | None]:
+    """The participants a run reads: every one found with ``all_participants``, else ``cfg.participant``."""
+    if cfg.all_participants and cfg.data and cfg.dataset == "myo_readings":
+        return list(participants(cfg.data))
+    return [cfg.participant]
+
+
+@dataclass
+class Results2011:
+    """What :meth:`Pilarski2011.simulate` gives: the two sessions and, per run, each trial's training
+    (rewards, mu/sigma, presses) and evaluations (training data, test data, test data greedily)."""
+
+    train: Recording
+    test: Recording
+    runs: dict[str, list[dict[str, Any]]]
+    study: dict[str, Any] | None = None
+    #: with ``all_participants``: the other participants' (training, test, runs)
+    others: dict[str, tuple[Recording, Recording, dict[str, list]]] | None = None
+
+
+class Pilarski2011(Replication[Config2011]):
+    """The 2011 protocol (see the module docstring). Seeds: trial k's learner ``seed(k)``, its simulated
+    trainer ``seed(k, 17)``; the simulated sessions ``seed(0, 1)`` (training) and ``seed(0, 2)`` (test)."""
+
+    name = "pilarski2011"
+    title = "Pilarski et al. 2011: actor-critic control of a simulated Smart Arm from EMG"
+    config = Config2011
+    notes = [
+        "Traces decay by gamma lambda (0.297 per step); the paper prints lambda alone (0.3): no practical difference.",
+        "The test runs the learned stochastic policy (the paper does not say it acts greedily); the greedy policy's "
+        "on-target fractions are in the table too.",
+        "Staged training: joint a learns alone for the first stage while joint b is driven to its target, then the "
+        "reverse, then both learn (the paper: 'each trained in isolation for 100k time steps').",
+        "The 2011 subject, its activities and EMG are simulated (see README) unless --data is given (the Myo "
+        "recordings of myo_readings, or the dymnz wrist recordings).",
+        "The paper's trace decay 0.01 vanishes within two 5 ms steps, far short of a human's reaction time: the run "
+        "with 0.995 (a 1 s time constant) shows what a longer trace changes.",
+        "Smoothing: the paper's tau = 0.05 is per 2 kHz sample (a 10 ms time constant); the recordings keep that "
+        "time constant: 1 - 0.95^10 = 0.401 per 5 ms sample on the 200 Hz Myo data.",
+        "Myo electrode pairs: electrodes 5 - 2 and 7 - 4 for everyone (channels 'fixed'), or chosen per participant "
+        "from its training sessions alone (channels 'chosen': each joint's pair the one of the 28 whose smoothed "
+        "difference correlates most with the joint's target; the test session is never read to choose); on the "
+        "three participants the chosen pairs did worse.",
+        "Human reward: the simulated trainer's behaviour is a study (myolearn.papers.pilarski2011.human_reward): named "
+        "behaviours, each marked whether a person can plausibly produce it (a median reaction of at least 0.2 s, "
+        "key changes no faster than every 0.1 s, at most 30 auto-repeats/s, at least 2 % wrong presses); the claim "
+        "holds only if such a behaviour tracks for the majority of the test session on every dataset studied.",
+        "The paper's 300k human-reward steps (25 min of 5 ms steps) took under 10 minutes: at least 2.5x faster "
+        "than real time, so a person's reaction time spanned at least 2.5x as many steps as the simulated "
+        "trainer's in session time here (the study's reaction times are in session time).",
+        "With all_participants every participant runs the goal, human and four-EMG runs and the study's named "
+        "behaviours (the per-participant tables: median and IQR over participants); the human-reward claim needs "
+        "one plausible behaviour to reach the majority on every participant and the simulated subject; the "
+        "checkpoints and the heat map are the first participant's.",
+        "The four-raw-EMG variant (the paper: 'learning systems using the four base EMG signals also demonstrated "
+        "the ability to track'): the state (joint a, joint b, e1..e4), the four rectified and smoothed signals the "
+        "pairs are made of; the paper gives no tile coder for it, so the reading keeps its 25 tilings at N = 5, 8, "
+        "12, 20 over all six inputs and a bias (1,681,593,826 features unhashed: 67 GB of weights), hashed into "
+        "four_emg_memory = 2^25 tiles (the paper's 4,636,426 collide too often to learn); 'tracks': both joints on "
+        "target at least 0.2 of the test time more than a still arm.",
+    ]
+
+    def check(self, cfg: Any) -> None:
+        """The driver's checks, and a participant that is not in the data folder (naming those found)."""
+        super().check(cfg)
+        if cfg.data and cfg.dataset == "myo_readings":
+            found = participants(cfg.data)
+            if cfg.participant is not None and cfg.participant not in found:
+                raise ValueError(
+                    f"participant {cfg.participant!r}: not among the myo_readings participants of "
+                    f"{cfg.data} ({', '.join(found) or 'none'})"
+                )
+
+    def work(self, cfg: Config2011) -> int:
+        """Training steps, over every run, trial and participant, and the study's."""
+        try:
+            who = len(_who(cfg)) or 1
+        except FileNotFoundError:  # check() names the missing data
+            who = 1
+        study = 0
+        if cfg.study.enabled:
+            datasets = who + (1 if cfg.data else 0)
+            study = (
+                len(cfg.study.behaviours) * datasets + len(cfg.study.heat_x_values) * len(cfg.study.heat_y_values)
+            ) * (cfg.study.steps or cfg.human_steps)
+        return who * cfg.trials * sum(v[1] for v in _runs(cfg).values()) + study
+
+    def trial_count(self, cfg: Config2011) -> int:
+        """One trial per participant read and trial index: each trains every run from fresh learners
+        (``myolearn replicate pilarski2011 --workers N``)."""
+        return len(_who(cfg)) * cfg.trials
+
+    def trial(self, run: Run[Config2011], k: int) -> dict[str, Any]:
+        """Trial ``k % trials`` on participant ``k // trials`` (of :func:`_who`): the goal, human, long-trace
+        (and four-EMG) runs from fresh learners, each saved (the first participant's only: after training,
+        before the evaluation) and evaluated on the training and the test session. The first trial of each
+        participant also gives back its two sessions."""
+        cfg = run.cfg
+        p, t = divmod(k, cfg.trials)
+        train_rec, test_rec = sessions(cfg, run.seed, _who(cfg)[p])
+        runs = self._trials(run, train_rec, test_rec, save=p == 0, trials=[t])
+        return {"runs": runs, "sessions": (train_rec, test_rec) if t == 0 else None}
+
+    def combine(self, run: Run[Config2011], results: list[dict[str, Any]]) -> Results2011:
+        """The trials' runs per participant, in trial order; then the study (in this process), on every
+        participant's sessions and the simulated subject's."""
+        cfg = run.cfg
+        per: list[tuple[Recording, Recording, dict[str, list]]] = []
+        for p in range(len(results) // cfg.trials):
+            mine = results[p * cfg.trials : (p + 1) * cfg.trials]
+            train_rec, test_rec = mine[0]["sessions"]
+            per.append((train_rec, test_rec, {key: [r["runs"][key][0] for r in mine] for key in mine[0]["runs"]}))
+        train_rec, test_rec, first = per[0]
+        others = dict(zip(_who(cfg)[1:], per[1:], strict=True))
+        study = None
+        if cfg.study.enabled:  # the run's data (each participant's), and the simulated subject beside recorded data
+            datasets = {dataset_name(tr): (tr, te) for tr, te, _ in per}
+            if cfg.data:
+                datasets["simulated 2011 subject"] = (
+                    simulated_session(cfg.session_s, run.seed(0, 1)),
+                    simulated_session(cfg.session_s, run.seed(0, 2)),
+                )
+            study = run_study(
+                cfg, cfg.study, datasets, cfg.study.steps or cfg.human_steps, run.seed, progress=run.progress
+            )
+        return Results2011(train_rec, test_rec, first, study, others)
+
+    @staticmethod
+    def _trials(
+        run: Run[Config2011], train_rec: Recording, test_rec: Recording, save: bool, trials: list[int]
+    ) -> dict[str, list]:
+        cfg = run.cfg
+        runs = _runs(cfg)
+        results: dict[str, list] = {k: [] for k in runs}
+        joints = train_rec.metadata["joints"]
+        files = {v[0]: (k, v[1]) for k, v in CHECKPOINTS_2011.items()}
+        for trial in trials:
+            for key, (reward, steps, decay, inputs) in runs.items():
+                task = Task2011(train_rec, inputs=inputs, memory_size=cfg.four_emg_memory)
+                ac = learner_2011(cfg, task.tiles(), seed=run.seed(trial))
+                tr = train(
+                    cfg,
+                    task,
+                    ac,
+                    steps,
+                    reward,
+                    seed=run.seed(trial, 17),
+                    trace_decay=decay,
+                    progress=run.progress,
+                    trainer=cfg.trainer.trainer(task.arm.dt, run.seed(trial, 17)),
+                )
+                file, preset = files[key]
+                # the live preset's learner when the joints (elbow, wrist flexion) and the inputs are its own
+                preset = preset if tuple(joints) == JOINTS_2011 and inputs == "pairs" else None
+                if save:
+                    run.save(
+                        file,
+                        trial,
+                        {"actor_critic": ac},
+                        {
+                            "preset": preset,
+                            "run": key,
+                            "trial": trial + 1,
+                            "reward": reward,
+                            "steps": steps,
+                            "trace_decay": decay,
+                            "emg_input": inputs,
+                            "joints": list(joints),
+                            "data": train_rec.metadata["source"],
+                            "participant": train_rec.metadata.get("participant"),
+                        },
+                        run=key,
+                    )
+                test_task = Task2011(test_rec, inputs=inputs)
+                results[key].append(
+                    {
+                        "train": tr,
+                        "train_eval": evaluate(task, ac),
+                        "test": evaluate(test_task, ac),
+                        "test_greedy": evaluate(test_task, ac, greedy=True),
+                    }
+                )
+        return results
+
+    def describe(self, cfg: Config2011, results: Results2011) -> str:
+        return (
+            "Online human training of a myoelectric prosthesis controller via actor-critic reinforcement "
+            f"learning (ICORR 2011); data: {results.train.metadata['source']}."
+        )
+
+    def analyse(self, cfg: Config2011, results: Results2011) -> dict[str, Any]:
+        """Per run, the mean over trials of the test's and the training's on-target fractions, the final
+        reward, the presses and sigma at the start and the end; the still arm's; per participant; the study;
+        the claims (:func:`~myolearn.papers.pilarski2011.report.claims_2011`)."""
+        base = still_arm(Task2011(results.test))
+        metrics: dict[str, Any] = {
+            "joints": list(results.train.metadata["joints"]),
+            "still_arm_test": base,
+            "data": results.train.metadata["source"],
+            "emg_input": cfg.emg_input,
+            **data_info(results.train),
+        }
+        metrics.update(run_metrics(results.runs, results.train))
+        if results.others:
+            metrics["participants"] = participant_metrics(metrics, results)
+        if results.study is not None:
+            metrics["study"] = results.study
+        metrics["claims"] = claims_2011(metrics, results.study)
+        metrics["quick"] = is_quick(cfg)
+        metrics["claims"] = quick_label(metrics["claims"], metrics["quick"])
+        return metrics
+
+    def tables(self, cfg: Config2011, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
+        return tables_2011(metrics, _runs(cfg))
+
+    def figures(self, cfg: Config2011, results: Results2011, metrics: dict[str, Any], report: Any) -> None:
+        from .figures import figures
+
+        figures(results, metrics, report)
+
+    def summary(self, cfg: Config2011, metrics: dict[str, Any]) -> list[str]:
+        return summary_2011(metrics, _runs(cfg))
+
+
+REPLICATION = Pilarski2011()
+#: ``run_2011(cfg, out, progress=True, echo=print)``: :meth:`Pilarski2011.run` (the driver's template)
+run_2011 = REPLICATION.run

@@ -1,0 +1,489 @@
+"""Pilarski, Dick and Sutton 2013: real-time prediction learning feeding five wrist controllers.
+
+At 30 Hz, 1.7 min of pre-learning under Direct W-Reactive, then 21 min of
+learning, per trial (the paper: 4), then the offline study (2.5 passes
+through each of 16 logged sessions). Each trial simulates the closed-loop
+users (:func:`user_stream`; ``users``: one per controller, the paper's, or
+one for all five), learns the three predictions over each
+(:func:`predictions`), runs the controllers through them
+(:func:`run_controllers`, the compiled wrist loop) and then the offline
+study over its logs (:func:`sessions`); the trials are independent
+(``replicate --workers N``). :func:`analyse` gives the metrics and the
+claims. The tile coders and learners are the live presets'
+(:mod:`myolearn.papers.pilarski2013.system`); each controller's
+learners are saved as its preset's checkpoint (``w-predictive-acrl.npz``,
+``...-trial2.npz``, ``...-offline.npz``, ``...-offline-log2.npz``).
+
+The protocol, the readings of the paper and the checkpoints are documented
+in ``docs/replications/pilarski2013.md``.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+from pydantic import Field, ValidationInfo, field_validator, model_validator
+from pydantic_core import PydanticCustomError
+
+from ...control import WristTarget
+from ...control.envs import WristEnv
+from ...control.subject import SplicedEMG
+from ...learn import Horde
+from ...replicate.driver import Replication, ReplicationConfig, Run
+from ...report.html import PAPER_HERE_HEADING, is_quick, paper_here_rows, quick_label
+from .analysis import LEAD_MIN, analyse, kept_for_analysis, lead_times, summary_rows
+from .readings import (
+    NOTES,
+    READINGS,
+    READINGS_HEADING,
+    WRITTEN_BEFORE_USERS,
+    acrl_learner_for,
+    is_preset_reading,
+    prediction_learners,
+    reading_rows,
+    reading_summary,
+    session_limits,
+    session_name,
+    session_seeds,
+    sessions,
+)
+from .system import (
+    ACRL,
+    CONTROLLER_SLUGS,
+    CONTROLLERS,
+    PRED_INPUTS,
+    RANGES,
+    STATE,
+    ACRL2013Params,
+    Prediction2013Params,
+    acrl_coder,
+    prediction_coder,
+)
+from .wrist import WristActuator, run_wrist
+
+__all__ = [
+    "Config2013",
+    "Pilarski2013",
+    "REPLICATION",
+    "CONTROLLERS",
+    "ACRL",
+    "run_2013",
+    "sessions",
+    "user_stream",
+    "predictions",
+    "run_controllers",
+    "analyse",
+    "lead_times",
+    "acrl_coder",
+    "prediction_coder",
+]
+
+
+class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
+    """Everything a 2013 run depends on (written to ``config.json``; ``load_config(Config2013, path)`` reads it).
+
+    The learners' parameters are the live presets' models:
+    :class:`~myolearn.papers.pilarski2013.system.Prediction2013Params`
+    (``lambda_p``, ``gamma_p``, ``alpha_p``) and
+    :class:`~myolearn.papers.pilarski2013.system.ACRL2013Params`
+    (``alpha_v``, ``alpha_mu``, ``alpha_sigma`` -- the online fraction --, ``gamma``, ``lambda_w``,
+    ``lambda_v``, ``sigma_min``, ``hold_steps``, ``direct_gain``, ``v_max``). A ``config.json`` of an earlier
+    version (``alpha_sigma_online``, an empty ``extra``; no ``users``) still loads.
+
+    ``users`` defaults to ``"independent"``, the paper's reading: each of its trials ran one controller with its
+    own session ("four independent trials" per method), so here each controller of a trial has its own simulated
+    user; ``logs_per_trial`` = 4 gives the paper's 16 offline logs ("the 16 online data files": 4 trials x the
+    four learning controllers' sessions). See :mod:`.pilarski2013_readings`.
+    """
+
+    experiment: Literal["pilarski2013"] = "pilarski2013"
+    trials: int = Field(4, ge=1, description="online trials (the paper: 4), each a new simulated session")
+    seed: int = Field(0, ge=0)
+    rate: float = Field(30.0, ge=1.0, le=1000.0, description="Hz, the protocol's step rate (the paper: 30)")
+    prelearning_min: float = Field(1.7, gt=0, description="min under Direct W-Reactive first (the paper: 1.7)")
+    learning_min: float = Field(21.0, ge=1.0, description="min of learning (the paper: 21)")
+    offline_passes: float = Field(2.5, gt=0, description="passes through each learning phase offline (the paper: 2.5)")
+    users: Literal["independent", "paired"] = Field(
+        "independent",
+        description="independent: each controller's trial its own simulated user (the paper: a trial ran one "
+        "controller); paired: one user per trial runs all five",
+    )
+    logs_per_trial: int = Field(
+        4,
+        ge=1,
+        description="offline logs from each trial (the paper: 4, its learning controllers' sessions; x 4 trials = "
+        "the paper's 16 logs); the trial's online sessions first, then new simulated users",
+    )
+    emg: Literal["synthetic", "spliced"] = Field(
+        "synthetic", description="spliced: real myo_readings segments (needs data)"
+    )
+    data: str | None = Field(None, min_length=1, description="the shared recordings folder (for emg 'spliced')")
+    alpha_sigma_offline: float = Field(0.25, ge=0, description="x alpha_mu, the offline study's (the paper: 0.25)")
+    wrist_delay: float = Field(
+        1 / 30, ge=0, le=1.0, description="s, the simulated wrist actuator's transport delay (one step)"
+    )
+    bin_steps: int = Field(100, ge=1, description="steps per bin of the learning curves")
+    last_steps: int = Field(3000, ge=1, description="the final period compared (the paper: the last 3000 steps)")
+    tiling: Literal["joint", "per_axis"] = Field(
+        "joint",
+        description="'two levels on each signal axis': joint "
+        "tilings of all inputs (the live presets'), or each input alone",
+    )
+    trace_decay: Literal["gamma_lambda", "lambda"] = Field(
+        "gamma_lambda", description="traces decay by gamma lambda, or by lambda alone (the printed pseudocode)"
+    )
+    readings: list[Literal["per_axis_tiles", "printed_trace_decay"]] = Field(
+        default_factory=lambda: ["per_axis_tiles", "printed_trace_decay"],
+        description="other readings run beside this one over the same users (pilarski2013_readings.READINGS)",
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _legacy(cls, data: Any) -> Any:
+        """Read a config.json of an earlier version: ``alpha_sigma_online`` is ``alpha_sigma``; an empty
+        ``extra`` (never used) is dropped; one written before ``users`` (every key an earlier version wrote, and
+        no ``users``) reruns as it ran: paired users, one offline log a trial."""
+        if not isinstance(data, dict):
+            return data
+        data = dict(data)
+        if "users" not in data and WRITTEN_BEFORE_USERS <= set(data):
+            data.update(users="paired", logs_per_trial=data.get("logs_per_trial", 1))
+        if "alpha_sigma_online" in data and "alpha_sigma" not in data:
+            data["alpha_sigma"] = data.pop("alpha_sigma_online")
+        if data.get("extra") == {}:
+            del data["extra"]
+        return data
+
+    @field_validator("data")
+    @classmethod
+    def _spliced_needs_data(cls, v: str | None, info: ValidationInfo) -> str | None:
+        if v is None and info.data.get("emg") == "spliced":
+            raise PydanticCustomError("needs_data", "emg 'spliced' needs the shared recordings folder")
+        if v is not None and info.data.get("emg") == "synthetic":  # no config records data it did not read
+            raise PydanticCustomError(
+                "no_data",
+                "emg 'synthetic' reads no recordings (set emg 'spliced' to splice real myo_readings segments)",
+            )
+        return v
+
+    @field_validator("logs_per_trial")
+    @classmethod
+    def _logs_fit_the_seeds(cls, v: int, info: ValidationInfo) -> int:
+        if {"trials", "users"} <= set(info.data):  # else an earlier field is wrong: that error is reported
+            problem = session_limits(info.data["trials"], info.data["users"], v)
+            if problem:
+                raise PydanticCustomError("logs", problem)
+        return v
+
+    @field_validator("last_steps")
+    @classmethod
+    def _enough_steps(cls, v: int, info: ValidationInfo) -> int:
+        d = info.data
+        if not {"rate", "prelearning_min", "learning_min", "offline_passes", "bin_steps"} <= set(d):
+            return v  # an earlier field is wrong: that error is reported
+        n_pre = round(d["prelearning_min"] * 60 * d["rate"])
+        n_learn = round(d["learning_min"] * 60 * d["rate"])
+        n_off = round(d["offline_passes"] * n_learn)
+        if n_pre < 1:
+            raise PydanticCustomError("steps", "pre-learning (prelearning_min x 60 x rate) gives no step")
+        if v > n_learn or d["bin_steps"] > n_learn:
+            raise PydanticCustomError(
+                "steps",
+                f"last_steps and bin_steps ({d['bin_steps']}) must fit in the "
+                f"{n_learn} steps of learning (learning_min x 60 x rate)",
+            )
+        if v > n_off:
+            raise PydanticCustomError(
+                "steps", f"must fit in the {n_off} steps of the offline study (offline_passes x the learning steps)"
+            )
+        return v
+
+    #: the quick run (tests, CI): 2 trials of 8 min, 1.5 offline passes (over 2 x 4 logs)
+    QUICK: ClassVar[Mapping[str, Any]] = {"trials": 2, "learning_min": 8.0, "offline_passes": 1.5}
+
+
+# ---------------------------------------------------------------------------- the user's stream
+def user_stream(cfg: Config2013, seed: int, progress=None) -> dict[str, np.ndarray]:
+    """Simulate the closed-loop user for pre-learning + learning; returns per-step signals."""
+    emg = None
+    if cfg.emg == "spliced":  # the model makes sure data is given
+        folder = Path(cfg.data) / "myo_readings" / "_readings_right_hand" / "12345-1"
+        emg = SplicedEMG.from_myo_session(folder, seed=seed)
+    env = WristEnv(dt=1.0 / cfg.rate, emg=emg)
+    env.reset(seed=seed)
+    target = WristTarget()
+    T = int(round((cfg.prelearning_min + cfg.learning_min) * 60 * cfg.rate))
+    out = {k: np.zeros(T) for k in ("elbow", "hand", "d_elbow", "d_hand", "ch12", "ch34", "target")}
+    arm = env.arm
+    for t in range(T):
+        v_user, _ = env.user_step()
+        arm.step([v_user[0], v_user[1], 0.0])
+        p, v = arm.servo.position, arm.servo.velocity
+        out["elbow"][t], out["hand"][t] = p[0], p[1]
+        out["d_elbow"][t], out["d_hand"][t] = v[0], v[1]
+        out["ch12"][t], out["ch34"][t] = env.emg_diff
+        out["target"][t] = target(p[0], p[1])
+        if progress is not None and t % 1000 == 0:
+            progress(1000)
+    out["n_pre"] = np.array(int(round(cfg.prelearning_min * 60 * cfg.rate)))
+    return out
+
+
+def _held_after_divergence(
+    e: FloatingPointError, O: np.ndarray, target: np.ndarray, mode: np.ndarray, goal: np.ndarray, **kw: Any
+) -> dict[str, Any]:
+    """A run whose learner (``kw["learner"]``, a fresh one) diverged at step t (``e``, from :func:`run_wrist`):
+    the steps before t again (the same seed: the same steps; the learner left as before t), then the controller
+    stops and the wrist holds its angle to the end, rewarded ``-|next target - wrist|`` as in the loop;
+    ``diverged_at`` = t."""
+    m = re.search(r"at step (\d+)", str(e))
+    if m is None or int(m.group(1)) < 1:
+        raise e
+    t = int(m.group(1))
+    r = run_wrist(O[:t], target[:t], mode[:t], goal=goal[:t], **kw)
+    theta = np.r_[r["theta"], np.full(len(target) - t, r["theta"][-1])]
+    nxt = np.r_[target[1:], target[-1:]]
+    return {"theta": theta, "reward": -np.abs(nxt - theta), "diverged_at": t}
+
+
+def predictions(cfg: Config2013, s: dict[str, np.ndarray], order: np.ndarray) -> tuple[np.ndarray, Horde]:
+    """Online normalised predictions P (1 - gamma_p) of elbow, hand and wrist target along ``order``, and the
+    prediction learners (:func:`~myolearn.papers.pilarski2013.system.prediction_horde`) that made them.
+
+    ``order`` lists the stream's steps in the order they are experienced
+    (one pass online; pre-learning then several passes offline). The
+    prediction learners start at the first step (in pre-learning).
+    """
+    coder, h = prediction_learners(cfg)  # the live preset's, or the configured reading's
+    X = coder.indices_batch(np.stack([s[k][order] for k in PRED_INPUTS], axis=1))
+    sig = np.stack([s["elbow"][order], s["hand"][order], s["target"][order]], axis=1)
+    P = h.learn_batch(X, sig[1:])  # cumulant of step t -> t+1 is the signal at t+1
+    return P * (1.0 - cfg.gamma_p), h
+
+
+def run_controllers(
+    cfg: Config2013,
+    s: dict[str, np.ndarray],
+    order: np.ndarray,
+    n_pre: int,
+    P: np.ndarray,
+    sigma_frac: float,
+    seed: int,
+    only: Sequence[str] = CONTROLLERS,
+) -> dict[str, dict[str, np.ndarray]]:
+    """The controllers ``only`` (default: every one) through the steps ``order`` (the first ``n_pre`` under
+    Direct W-Reactive); an ACRL controller's result holds its trained learner as ``"learner"``; controller i of
+    :data:`CONTROLLERS` draws from ``100 seed + i``."""
+    target = s["target"][order]
+    cols = {k: s[k][order] for k in RANGES if k != "wrist"}
+    cols.update({"P_elbow": P[:, 0], "P_hand": P[:, 1], "P_wrist": P[:, 2], "wrist": np.zeros(len(order))})
+    act = WristActuator(dt=1.0 / cfg.rate, gain=cfg.direct_gain, delay=cfg.wrist_delay, v_max=cfg.v_max)
+    T = len(order)
+    res = {}
+    for i, name in enumerate(CONTROLLERS):
+        if name not in only:
+            continue
+        mode = np.zeros(T, dtype=np.int64)
+        goal = target.copy()
+        if name == "Direct W-Predictive":
+            goal[n_pre:] = P[n_pre:, 2]
+        learner = None
+        O = np.zeros((T, 1))
+        w_col = -1
+        if name in ACRL:
+            mode[n_pre:] = 1
+            names = STATE[name]
+            O = np.stack([cols[k] for k in names], axis=1)
+            w_col = names.index("wrist")
+            learner = acrl_learner_for(cfg, name, seed * 100 + i, sigma_frac)
+        try:
+            r = run_wrist(O, target, mode, goal=goal, learner=learner, w_col=w_col, actuator=act)
+        except FloatingPointError as e:  # the learner diverged: its controller stops, the wrist holds
+            learner = acrl_learner_for(cfg, name, seed * 100 + i, sigma_frac)
+            r = _held_after_divergence(e, O, target, mode, goal, learner=learner, w_col=w_col, actuator=act)
+        r["target"] = target
+        r["prediction"] = P[:, 2]
+        if learner is not None:
+            r["sigma_end"] = learner.sigma.copy()
+            r["learner"] = learner
+        res[name] = r
+    return res
+
+
+# ---------------------------------------------------------------------------- the replication's steps
+@dataclass
+class Results2013:
+    """What :meth:`Pilarski2013.simulate` gives: per trial each controller's online results, per offline log
+    (trial-major) each controller's (:func:`run_controllers`; after the first log, the wrist and its target over
+    the last 5 min only), and the number of pre-learning steps."""
+
+    online: list[dict[str, dict[str, Any]]]
+    offline: list[dict[str, dict[str, Any]]]
+    n_pre: int
+    #: the other readings' (``cfg.readings``) online and offline results, over the same users
+    readings: dict[str, tuple[list, list]] | None = None
+
+
+class Pilarski2013(Replication[Config2013]):
+    """The 2013 protocol (see the module docstring), on the driver's per-trial path. Seeds: session q of trial
+    k (:func:`sessions`) draws its user from ``u = seed(k, 50 q)`` (paired: q = 0, ``seed(k)``), the ACRL
+    learners run on it ``100 u + i`` (i: the controller's place in :data:`CONTROLLERS`) online and ``100 (u +
+    500) + i`` offline."""
+
+    name = "pilarski2013"
+    title = "Pilarski, Dick and Sutton 2013: prediction learning for multi-joint control"
+    paper = (
+        "Real-time prediction learning for the simultaneous actuation of multiple prosthetic joints (ICORR "
+        "2013), replicated with a simulated user and arm."
+    )
+    config = Config2013
+    notes = NOTES
+
+    def work(self, cfg: Config2013) -> int:
+        """Steps of the simulated users, over every trial's sessions (:func:`sessions`)."""
+        T = int(round((cfg.prelearning_min + cfg.learning_min) * 60 * cfg.rate))
+        return T * sum(len(session_seeds(cfg, k, lambda k, o: o)) for k in range(cfg.trials))
+
+    def trial_count(self, cfg: Config2013) -> int:
+        """The online trials: each is independent (``myolearn replicate pilarski2013 --workers N``)."""
+        return cfg.trials
+
+    def trial(self, run: Run[Config2013], k: int) -> dict[str, Any]:
+        """Trial ``k``: its users' sessions (:func:`sessions`), the controllers online each on its session,
+        then the offline study over the trial's logs; this reading's learners saved when each phase ends, the
+        other readings' run over the same sessions."""
+        cfg = run.cfg
+        n_pre = int(round(cfg.prelearning_min * 60 * cfg.rate))
+        n_learn = int(round(cfg.learning_min * 60 * cfg.rate))
+        T = n_pre + n_learn
+        n_off = int(round(cfg.offline_passes * n_learn))
+        off_order = np.concatenate([np.arange(n_pre), n_pre + (np.arange(n_off) % n_learn)])
+        online_q, logs = sessions(cfg, k)
+        seeds = session_seeds(cfg, k, run.seed)
+        streams = {q: user_stream(cfg, sd, progress=run.progress) for q, sd in seeds.items()}
+        others = {name: cfg.with_updates(**READINGS[name][0], readings=[]) for name in cfg.readings}
+        keep = int(LEAD_MIN * 60 * cfg.rate)
+        out: dict[str, Any] = {"readings": {}}
+        for name, c in [("", cfg), *others.items()]:
+            on: dict[str, dict[str, Any]] = {}
+            for q in sorted(set(online_q.values())):
+                P, horde = predictions(c, streams[q], np.arange(T))
+                names = [n for n in CONTROLLERS if online_q[n] == q]
+                res = run_controllers(c, streams[q], np.arange(T), n_pre, P, c.alpha_sigma, seeds[q], names)
+                if not name:
+                    self._save(run, k, "online", horde, res, T)
+                on.update(kept_for_analysis(res, True, keep))
+            off = []
+            for j, q in logs:
+                P, horde = predictions(c, streams[q], off_order)
+                res = run_controllers(c, streams[q], off_order, n_pre, P, c.alpha_sigma_offline, seeds[q] + 500)
+                if not name:
+                    self._save(run, k, "offline", horde, res, len(off_order), log=(j, session_name(cfg, k, q)))
+                off.append(kept_for_analysis(res, not name and j == 0, keep))
+            pair = ({n: on[n] for n in CONTROLLERS}, off)
+            if name:
+                out["readings"][name] = pair
+            else:
+                out["online"], out["offline"] = pair
+        return out
+
+    def combine(self, run: Run[Config2013], results: list[dict[str, Any]]) -> Results2013:
+        """The trials' results (in trial order) as :class:`Results2013`: the offline logs in their order."""
+        readings = {
+            name: ([r["readings"][name][0] for r in results], [x for r in results for x in r["readings"][name][1]])
+            for name in run.cfg.readings
+        }
+        n_pre = int(round(run.cfg.prelearning_min * 60 * run.cfg.rate))
+        offline = [x for r in results for x in r["offline"]]
+        return Results2013([r["online"] for r in results], offline, n_pre, readings)
+
+    @staticmethod
+    def _save(
+        run: Run[Config2013],
+        trial: int,
+        phase: str,
+        horde: Horde,
+        res: dict[str, dict[str, Any]],
+        steps: int,
+        log: tuple[int, str] | None = None,
+    ) -> None:
+        """Save each controller's (of ``res``) trained learners as its live preset's (``predictions``, and
+        ``acrl`` for an ACRL controller): ``checkpoints/<preset slug>.npz`` online (``-trialK`` later), offline
+        ``<slug>-offline.npz`` for the first log, ``-offline-logJ.npz`` (``log``: its 0-based index and its user
+        session). The result's learners are dropped once saved."""
+        slugs = {name: slug for slug, name in CONTROLLER_SLUGS.items()}
+        coder = prediction_learners(run.cfg)[0].config()
+        preset = is_preset_reading(run.cfg)  # a live preset takes the learners of its own reading only
+        for name in res:
+            learners: dict[str, Any] = {"predictions": horde}
+            ac = res[name].pop("learner", None)
+            if ac is not None:
+                learners["acrl"] = ac
+            slug = slugs[name]
+            where = {} if log is None else {"log": log[0] + 1, "session": log[1]}
+            run.save(
+                f"{slug}.npz" if phase == "online" else f"{slug}-offline.npz",
+                trial,
+                learners,
+                {
+                    "preset": f"pilarski2013/{slug}" if preset else None,
+                    "controller": name,
+                    "trial": trial + 1,
+                    "phase": phase,
+                    "steps": steps,
+                    **where,
+                    "coders": {"predictions": coder},
+                },
+                number=None if log is None else ("log", log[0]),
+                phase=phase,
+                **where,
+            )
+
+    def analyse(self, cfg: Config2013, results: Results2013) -> dict[str, Any]:
+        """:func:`analyse`, and each other reading's summary under ``"readings"`` (this run's first)."""
+        m = analyse(cfg, results.online, results.offline, results.n_pre)
+        if results.readings:
+            m["readings"] = {f"{cfg.tiling} tiles, {cfg.trace_decay} decay (this run)": reading_summary(m)}
+            for name, (on, off) in results.readings.items():
+                m["readings"][name] = reading_summary(
+                    analyse(cfg.with_updates(**READINGS[name][0]), on, off, results.n_pre)
+                )
+        m["quick"] = is_quick(cfg)
+        m["claims"] = quick_label(m["claims"], m["quick"])
+        return m
+
+    def tables(self, cfg: Config2013, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
+        readings = metrics.get("readings")
+        return [
+            (PAPER_HERE_HEADING, paper_here_rows(metrics["claims"])),
+            (f"Summary (reward per step = -|wrist error| in rad; last {cfg.last_steps} steps)", summary_rows(metrics)),
+        ] + ([(READINGS_HEADING, reading_rows(readings))] if readings else [])
+
+    def figures(self, cfg: Config2013, results: Results2013, metrics: dict[str, Any], report: Any) -> None:
+        from .figures import figures
+
+        figures(cfg, report, results.online, results.offline, metrics, results.n_pre)
+
+    def summary(self, cfg: Config2013, metrics: dict[str, Any]) -> list[str]:
+        """Per controller: the pooled medians (rad), the online trials' t 95% CI and the lead (s)."""
+        on, off = metrics["online"], metrics["offline"]
+        lines = [
+            f"{'controller':22s} {'online median':>14s} {'offline median':>15s} {'trials CI':>17s} {'lead (s)':>9s}"
+        ]
+        for n in CONTROLLERS:
+            lead, ci = on[n]["lead_s_median"], on[n]["trials_ci95"]
+            lines.append(
+                f"{n:22s} {on[n]['last_median']:14.3f} {off[n]['last_median']:15.3f} "
+                f"{'' if ci is None else f'[{ci[0]:.3f}, {ci[1]:.3f}]':>17s} {'' if lead is None else f'{lead:9.2f}'}"
+            )
+        return lines
+
+
+REPLICATION = Pilarski2013()
+#: ``run_2013(cfg, out, progress=True, echo=print)``: :meth:`Pilarski2013.run` (the driver's template)
+run_2013 = REPLICATION.run

@@ -1,0 +1,21 @@
+"""Vasan and Pilarski: learning from demonstration, a camera's colour context telling apart synergies whose EMG
+looks the same.
+
+====================  ============================================================================
+module                what of the paper it holds
+====================  ============================================================================
+:mod:`.demonstrator`  the simulated demonstrator: the objects, their poses, the demonstrations
+:mod:`.system`        the three GVFs (a Horde) and their tile coder, the live source and controller
+:mod:`.replication`   the replication (configuration and steps, run by the driver)
+====================  ============================================================================
+"""
+
+from __future__ import annotations
+
+from ..registry import register
+from .paper import Vasan2017
+
+__all__ = ["Vasan2017", "PAPER"]
+
+#: the paper, registered once
+PAPER = register(Vasan2017())

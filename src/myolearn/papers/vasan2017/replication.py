@@ -1,0 +1,500 @@
+"""Vasan and Pilarski: context-aware learning from demonstration with a camera's colour context.
+
+Grasp an object, lift it by flexing the elbow, extend the arm, drop it: the
+elbow follows the user's EMG (proportional control) alike for the three
+objects, while the demonstrated wrist rotation, wrist flexion and hand
+differ per object. Three GVFs (the live preset's,
+:mod:`myolearn.papers.vasan2017.system`: hashed tile coding, 32
+tilings, N = 10, 8192 + bias, alpha 0.1/m, lambda 0.7, gamma 0.99 at 100 Hz:
+a 1 s time scale) predict those targets from the elbow angle and velocity,
+the object class (rendered camera frames classified by colour) and the EMG;
+"without vision" holds the class at 0. Per trial: simulated demonstrations
+in blocks (:func:`demonstrations`; 15 min per object to train, two passes,
+5 to test, learning going on), the GVFs with and without vision, saved after
+training as ``checkpoints/vision.npz`` and ``no-vision.npz``
+(:data:`CHECKPOINTS_VASAN`).
+
+Two readings are configuration (:class:`ConfigVasan`). ``vision_encoding``
+(the GVFs' :class:`~myolearn.papers.vasan2017.system.VasanParams`):
+``"continuous"`` (the default, because it is the paper's: "4 continuous
+signals were provided to the tile coder") tiles the class over [0, 3] like
+the other inputs; ``"context"`` (the project's earlier reading) gives each
+class its own slab of each tiling. At N = 10 both partition the inputs alike;
+only the hash collisions differ (each run reports the other encoding's
+error too). ``source``: ``"arrays"`` (the default) learns from the simulated
+arrays; ``"rosbag2"`` is the paper's workflow: each demonstration recorded
+to a rosbag2/MCAP session in ``recordings/`` (a live session's topics) and
+learned from its time-synchronised playback: bit for bit the arrays. The
+paper's readings are the report's notes (:attr:`Vasan2017.notes`); the
+protocol, checkpoints and costs are in ``docs/replications/vasan2017.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Mapping
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+from pydantic import Field, ValidationInfo, field_validator
+from pydantic_core import PydanticCustomError
+
+from ...learn import Horde, discounted_returns
+from ...replicate.driver import Replication, ReplicationConfig, Run
+from ...report.html import PAPER_HERE_HEADING, is_quick, paper_here_rows, quick_label
+from ...signals import ColourClassifier, SceneRenderer
+from . import system as lfd
+from .demonstrator import DEMO_JOINTS, OBJECT_NAMES, OBJECT_POSES, Demonstrator
+from .system import ELBOW_RANGE, VasanParams, camera_classes, coder_vasan, horde_vasan
+
+__all__ = [
+    "ConfigVasan",
+    "Vasan2017",
+    "REPLICATION",
+    "run_vasan",
+    "demonstrations",
+    "OBJECT_POSES",
+    "coder_vasan",
+    "CHECKPOINTS_VASAN",
+]
+
+JOINTS = DEMO_JOINTS
+NAMES = OBJECT_NAMES
+#: checkpoint file (in the run folder's ``checkpoints/``) -> the GVFs it holds
+CHECKPOINTS_VASAN = {"vision.npz": "with the camera's object class", "no-vision.npz": "the object class held at 0"}
+
+
+class ConfigVasan(VasanParams, ReplicationConfig):
+    """Everything a Vasan and Pilarski run depends on (written to ``config.json``; ``load_config(ConfigVasan,
+    path)`` reads it).
+
+    The GVFs' parameters (``gamma``, ``lambda_``, ``alpha``, ``tilings``,
+    ``resolution``, ``memory``, ``vision_encoding``) are the live preset's
+    :class:`~myolearn.papers.vasan2017.system.VasanParams`; ``source``
+    is described in the module docstring.
+    """
+
+    experiment: Literal["vasan2017"] = "vasan2017"
+    seed: int = Field(0, ge=0)
+    trials: int = Field(1, ge=1, description="independent repetitions of the whole study (seeds)")
+    rate: float = Field(
+        100.0,
+        ge=10.0,
+        le=1000.0,
+        description="Hz (100: gamma 0.99 is the paper's 1 s; at least "
+        "10, a step per 0.1 s of the demonstrations' phases)",
+    )
+    train_min: float = Field(15.0, ge=0.5, description="min of demonstration per object, to train (the paper: 15)")
+    test_min: float = Field(5.0, gt=0, description="min of demonstration per object, to test (the paper: 5)")
+    passes: int = Field(2, ge=1, description="passes through the training demonstrations")
+    camera_fps: float = Field(
+        50.0, gt=0, description="frames per second classified (held between frames; the paper's camera: 50)"
+    )
+    frame_height: int = Field(60, ge=20, le=2160, description="pixels of each rendered frame")
+    frame_width: int = Field(80, ge=20, le=3840, description="pixels of each rendered frame")
+    data: None = Field(None, description="no recordings: the demonstrations and frames are simulated")
+    source: Literal["arrays", "rosbag2"] = Field(
+        "arrays",
+        description="learn from the demonstrations' arrays, or record them to rosbag2 sessions (recordings/ "
+        "in the run folder) and learn from their time-synchronised playback (the paper's workflow)",
+    )
+
+    @field_validator("data", mode="before")
+    @classmethod
+    def _no_recordings(cls, v: Any) -> Any:
+        if v is not None:
+            raise PydanticCustomError(
+                "no_data", "takes no recordings: the demonstrations and camera frames are simulated"
+            )
+        return v
+
+    @field_validator("test_min")
+    @classmethod
+    def _longer_than_the_horizon(cls, v: float, info: ValidationInfo) -> float:
+        d = info.data
+        if {"rate", "gamma"} <= set(d):
+            steps, need = 3 * v * 60 * d["rate"], 5 / (1 - d["gamma"])
+            if steps <= need:
+                raise PydanticCustomError(
+                    "horizon",
+                    f"the test's {steps:.0f} steps must outlast 5 time scales of "
+                    f"the predictions (5 / (1 - gamma) = {need:.0f} steps)",
+                )
+        return v
+
+    @field_validator("camera_fps")
+    @classmethod
+    def _at_most_the_rate(cls, v: float, info: ValidationInfo) -> float:
+        rate = info.data.get("rate")
+        if rate is not None and v > rate:
+            raise PydanticCustomError("fps", f"at most one frame a step (the rate, {rate:g} Hz)")
+        return v
+
+    #: the quick run: 3 min per object to train, 1 to test
+    QUICK: ClassVar[Mapping[str, Any]] = {"train_min": 3.0, "test_min": 1.0}
+
+
+def demonstrations(cfg: ConfigVasan, minutes: float, seed: int, classifier: ColourClassifier) -> dict[str, np.ndarray]:
+    """Simulated demonstrations of each object in turn (:class:`~myolearn.papers.vasan2017.demonstrator.Demonstrator`):
+    the elbow, the class seen by the camera, the EMG difference and the targets.
+
+    The demonstrator closes its loop on a simple elbow: the proportional
+    control's velocity integrated and clipped to [0, 1.6] rad.
+    """
+    dem = Demonstrator(cfg.rate, minutes, seed)
+    dt = dem.dt
+    T = dem.T
+    d = {
+        "intent": dem.intent,
+        "wrist_rotation": dem.targets[:, 0],
+        "wrist_flexion": dem.targets[:, 1],
+        "hand": dem.targets[:, 2],
+        "object": dem.object,
+    }
+    elbow = np.empty(T)
+    d_elbow = np.empty(T)
+    diff = np.empty(T)
+    theta = dem.rest
+    for t in range(T):
+        diff[t] = dem.step(theta)
+        v = dem.control(diff[t])
+        theta = float(np.clip(theta + v * dt, 0.0, 1.6))
+        elbow[t], d_elbow[t] = theta, v
+    # the camera: a rendered frame every 1/camera_fps s, classified by colour, held between frames
+    cam = SceneRenderer(cfg.frame_height, cfg.frame_width, seed=seed + 11)
+    cls, conf = camera_classes(d["object"], cfg.rate, cfg.camera_fps, classifier, cam)
+    d.update({"elbow": elbow, "d_elbow": d_elbow, "emg_diff": diff, "class": cls, "class_confidence": conf})
+    return d
+
+
+def _inputs(d, vision: bool) -> np.ndarray:
+    cls = d["class"] if vision else np.zeros_like(d["class"])
+    return np.stack([d["elbow"], np.clip(d["d_elbow"], -1.5, 1.5), cls, np.clip(d["emg_diff"], -1, 1)], axis=1)
+
+
+def _learn(cfg: ConfigVasan, train, test, vision: bool, save=None) -> dict[str, Any]:
+    """The GVFs (:func:`~myolearn.papers.vasan2017.system.horde_vasan`) trained on ``train`` then run on
+    ``test``; ``save(horde)`` is called with the trained GVFs before the test."""
+    coder = coder_vasan(cfg)
+    m = coder.n_active
+    h = horde_vasan(cfg, coder)
+    Xtr = coder.indices_batch(_inputs(train, vision))
+    C = np.stack([train[j] for j in JOINTS], axis=1)
+    online = []
+    for _ in range(cfg.passes):
+        online.append(h.learn_batch(Xtr, C[1:]) * (1 - cfg.gamma))
+    if save is not None:
+        save(h)
+    Xte = coder.indices_batch(_inputs(test, vision))
+    frozen = np.zeros((len(Xte), len(JOINTS)))
+    for t in range(len(Xte)):  # the trained weights, not learning: exposes interference between blocks
+        frozen[t] = h.predict(Xte[t])
+    Cte = np.stack([test[j] for j in JOINTS], axis=1)
+    P = h.learn_batch(Xte, Cte[1:])  # the test pass: real-time sampling and learning continue
+    return {"train": np.concatenate(online), "test": P * (1 - cfg.gamma), "frozen": frozen * (1 - cfg.gamma), "m": m}
+
+
+def _session_of_vasan(path) -> bool:
+    """Whether ``path`` is a session of :func:`~myolearn.papers.vasan2017.system.record_demonstrations`."""
+    try:
+        return json.loads((path / "session.json").read_text()).get("experiment") == "vasan2017"
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def _other(cfg: ConfigVasan) -> str:
+    """The ``vision_encoding`` the run does not use (its row in the report)."""
+    return "context" if cfg.vision_encoding == "continuous" else "continuous"
+
+
+# ---------------------------------------------------------------------------- the replication's steps
+class Vasan2017(Replication[ConfigVasan]):
+    """The study (see the module docstring). Seeds, per trial k: the training demonstrations ``seed(k)``
+    (their camera ``seed(k) + 11``), the test's ``seed(k) + 1`` (``+ 12``), the classifier's labelled
+    frames ``seed(k) + 101``."""
+
+    name = "vasan2017"
+    title = "Vasan and Pilarski: context-aware learning from demonstration"
+    paper = (
+        "Context-aware learning from demonstration: using camera data to support the synergistic control of a "
+        "multi-joint prosthetic arm; replicated with simulated demonstrations and rendered camera frames."
+    )
+    config = ConfigVasan
+    unit = "phase"
+    notes = [
+        "Rate 100 Hz, so gamma = 0.99 is the paper's 1 s time scale.",
+        "Demonstrations are simulated and camera frames are rendered (no public frames fit); the object class comes "
+        "from the colour classifier on those frames, calibrated on separately rendered labelled frames.",
+        "Training: two passes over 15 min per object (blocks); testing: one pass over 5 min per object with learning "
+        "continuing (the paper replays recordings to 'simulate real-time sampling and learning'). The report also "
+        "gives the test error with the trained weights frozen: demonstrated in blocks, the always-active bias unit "
+        "(shared by every object) drifts towards the last object, which pulls every object's predictions.",
+        "Without vision = the same learner with the object-class input held at 0.",
+        "The paper's 'feature vector of length 5,000,000 hashed to 8192' cannot be 32 tilings of 10^4 tiles; the "
+        "coder hashes each (tiling, tile) into 8192 and adds a bias: m = 33.",
+        "The object class is one of the tile coder's '4 continuous signals' (vision_encoding 'continuous', the "
+        "default): tiled over [0, 3] at N = 10, a tile spans 0.3 of a class step, so no two classes share a tile "
+        "and the partition is that of a per-class context input ('context'); only the hash collisions differ.",
+        "source 'rosbag2': the demonstrations are recorded to rosbag2 (MCAP) sessions and learned from their "
+        "time-synchronised playback, as the paper's rosbags; float64 streams stamped in ns play back bit for bit.",
+        "Error against the true discounted return excludes the last 5 time scales of each test recording, where "
+        "the recorded future is too short.",
+    ]
+
+    def work(self, cfg: ConfigVasan) -> int:
+        """Phases: per trial, the two demonstrations and the three learners (with and without vision, and with
+        vision under the other ``vision_encoding``)."""
+        return cfg.trials * 5
+
+    def trial_count(self, cfg: ConfigVasan) -> int:
+        """The trials are independent (``replicate --workers N`` runs them on N processes)."""
+        return cfg.trials
+
+    def prepare(self, run: Run[ConfigVasan]) -> None:
+        """``source="rosbag2"``: the run folder's earlier ``recordings/`` (this replication's) is the earlier
+        run's: replaced; one holding anything else is refused (FileExistsError naming it), left alone."""
+        folder = run.out / "recordings"
+        if run.cfg.source == "rosbag2" and folder.exists():
+            if not all(_session_of_vasan(p) for p in (folder.iterdir() if folder.is_dir() else [folder])):
+                raise FileExistsError(f"{folder}: holds files that are not this replication's recordings")
+            shutil.rmtree(folder)
+
+    def trial(self, run: Run[ConfigVasan], trial: int) -> dict[str, Any]:
+        """One trial: the classifier calibrated, the training and test demonstrations, then the GVFs with and
+        without vision (saved after training, before the test), and with the other vision encoding."""
+        cfg = run.cfg
+        seed = run.seed(trial)
+        calib = SceneRenderer(cfg.frame_height, cfg.frame_width, seed=seed + 101)
+        frames, labels = zip(*[(calib.render(k % 4), k % 4) for k in range(120)], strict=True)
+        clf = ColourClassifier().fit(frames, labels)
+        train = self._source(run, "train", trial, demonstrations(cfg, cfg.train_min, seed, clf))
+        run.progress()
+        test = self._source(run, "test", trial, demonstrations(cfg, cfg.test_min, seed + 1, clf))
+        run.progress()
+        res = {"train": train, "test": test, "class_accuracy": float(np.mean(test["class"] == test["object"]))}
+        for vision in (True, False):
+
+            def save(h: Horde, vision: bool = vision, steps: int = len(train["elbow"])) -> None:
+                run.save(
+                    "vision.npz" if vision else "no-vision.npz",
+                    trial,
+                    {"predictions": h},
+                    dict(
+                        preset="vasan2017/lfd",
+                        vision=vision,
+                        trial=trial + 1,
+                        steps=cfg.passes * steps,
+                        elbow_range=list(ELBOW_RANGE),
+                        coders={"predictions": coder_vasan(cfg).config()},
+                    ),
+                    vision=vision,
+                )
+
+            res["vision" if vision else "no_vision"] = _learn(cfg, train, test, vision, save)
+            run.progress()
+        res["vision_other"] = _learn(cfg.model_copy(update={"vision_encoding": _other(cfg)}), train, test, True)
+        run.progress()
+        return res
+
+    @staticmethod
+    def _source(run: Run[ConfigVasan], phase: str, trial: int, d: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """``d`` itself (``source="arrays"``), or ``d`` recorded to ``recordings/<phase>[-trialK]`` and played
+        back (``"rosbag2"``; :meth:`prepare` cleared the earlier run's)."""
+        cfg = run.cfg
+        if cfg.source == "arrays":
+            return d
+        path = run.out / "recordings" / (phase if trial == 0 else f"{phase}-trial{trial + 1}")
+        meta = {"phase": phase, "trial": trial + 1, "config": cfg.to_json()}
+        return lfd.play_demonstrations(lfd.record_demonstrations(d, path, cfg.rate, cfg.camera_fps, meta), cfg.rate)
+
+    def analyse(self, cfg: ConfigVasan, results: list[dict[str, Any]]) -> dict[str, Any]:
+        """Per joint, the test's error against the true discounted return and the target, with and without
+        vision (and with the weights frozen); when the predictions became accurate; the claims."""
+        metrics: dict[str, Any] = {"joints": {}, "class_accuracy": [r["class_accuracy"] for r in results]}
+        for j, name in enumerate(JOINTS):
+            row = {}
+            for key in ("vision", "no_vision", "vision_other"):
+                rr, rt, rf = [], [], []
+                for r in results:
+                    G = discounted_returns(r["test"][name], cfg.gamma) * (1 - cfg.gamma)
+                    keep = slice(0, len(G) - int(5 / (1 - cfg.gamma)))  # drop the last 5 time scales: G is cut there
+                    P = r[key]["test"][:, j]
+                    rr.append(np.sqrt(np.mean((P[keep] - G[keep]) ** 2)))
+                    rt.append(np.sqrt(np.mean((P - r["test"][name]) ** 2)))
+                    rf.append(np.sqrt(np.mean((r[key]["frozen"][keep, j] - G[keep]) ** 2)))
+                row[key] = {
+                    "rmse_vs_return": float(np.mean(rr)),
+                    "rmse_vs_target": float(np.mean(rt)),
+                    "frozen_rmse_vs_return": float(np.mean(rf)),
+                }
+            row["ratio"] = row["vision"]["rmse_vs_return"] / row["no_vision"]["rmse_vs_return"]
+            row["encoding_ratio"] = row["vision_other"]["rmse_vs_return"] / row["vision"]["rmse_vs_return"]
+            consts = []  # a constant prediction, the test return's mean: what "anticipating" must beat
+            for r in results:
+                G = discounted_returns(r["test"][name], cfg.gamma) * (1 - cfg.gamma)
+                G = G[: len(G) - int(5 / (1 - cfg.gamma))]
+                consts.append(np.sqrt(np.mean((G - G.mean()) ** 2)))
+            row["constant_rmse"] = float(np.mean(consts))
+            metrics["joints"][name] = row
+        # when the vision predictions became accurate, per object block of the first training pass (so the check
+        # covers all three objects, not the first block alone): minutes from the block's start until the 1-min
+        # RMSE against the true return first comes within 1.5x that of the block's last minute
+        r0 = results[0]
+        n_tr = len(r0["train"]["hand"])
+        G_tr = np.stack([discounted_returns(r0["train"][n], cfg.gamma) * (1 - cfg.gamma) for n in JOINTS], axis=1)
+        err = np.sqrt(((r0["vision"]["train"][:n_tr] - G_tr[:n_tr]) ** 2).mean(axis=1))
+        win = int(60 * cfg.rate)
+        per_object: dict[str, float | None] = {}
+        for k, name in NAMES.items():
+            rows = np.flatnonzero(r0["train"]["object"] == k)
+            e = err[rows[0] : rows[-1] + 1] if len(rows) else err[:0]
+            roll = np.array([e[i : i + win].mean() for i in range(0, len(e) - win + 1, win)])
+            per_object[name] = float(np.flatnonzero(roll <= 1.5 * roll[-1])[0] + 1) if len(roll) else None
+        t_acc = None if None in per_object.values() else max(per_object.values())
+        metrics["minutes_to_accurate"] = {"per_object": per_object, "all_objects": t_acc}
+        ratios = {n: metrics["joints"][n]["ratio"] for n in JOINTS}
+        metrics["claims"] = [
+            {
+                "claim": "accurate predictions after about 5-6 min of real-time sampling and learning, for each of the "
+                "three objects",
+                "held": t_acc is not None and t_acc <= 7.0,
+                "values": {
+                    "here": per_object,
+                    "paper": "5-6 min",
+                    "threshold": "every object's block: <= 7 min until "
+                    "the 1-min RMSE vs the true return is within 1.5x its last minute's",
+                    "training_minutes_per_object": cfg.train_min,
+                },
+            },
+            {
+                "claim": "the system anticipates the joint trajectories for all three objects: each joint's test "
+                "prediction is closer to the true return than a constant (the mean) is",
+                "held": all(
+                    metrics["joints"][n]["vision"]["rmse_vs_return"] < metrics["joints"][n]["constant_rmse"]
+                    for n in JOINTS
+                ),
+                "values": {
+                    "here": {
+                        n: [metrics["joints"][n]["vision"]["rmse_vs_return"], metrics["joints"][n]["constant_rmse"]]
+                        for n in JOINTS
+                    },
+                    "paper": "successfully anticipate the joint trajectories for all three objects (Fig. 4)",
+                    "threshold": "RMSE (with vision) < the RMSE of the test return's mean",
+                },
+            },
+            {
+                "claim": "(this project's comparison, not the paper's) vision context lets the GVFs tell apart "
+                "synergies with the same EMG: prediction error with vision at least 20 % below the "
+                "no-vision GVFs' for every joint",
+                "held": all(v < 0.8 for v in ratios.values()),
+                "values": {
+                    "here": ratios,
+                    "paper": "(not in the paper: it reports no run without vision)",
+                    "threshold": "RMSE ratio with / without vision < 0.8",
+                },
+            },
+            {
+                "claim": "(this project's check) the object class tiled as one of the paper's four continuous "
+                "signals or as a per-class context input gives the same test error within 5 % on every joint (at "
+                "N = 10 both partition the inputs alike; only the hash collisions differ)",
+                "held": all(abs(metrics["joints"][n]["encoding_ratio"] - 1) < 0.05 for n in JOINTS),
+                "values": {
+                    "here": {
+                        n: {
+                            cfg.vision_encoding: metrics["joints"][n]["vision"]["rmse_vs_return"],
+                            _other(cfg): metrics["joints"][n]["vision_other"]["rmse_vs_return"],
+                        }
+                        for n in JOINTS
+                    },
+                    "paper": "'4 continuous signals were provided to the tile coder', the class among them",
+                    "threshold": f"|RMSE ({_other(cfg)}) / RMSE ({cfg.vision_encoding}) - 1| < 0.05, with vision",
+                },
+            },
+        ]
+        metrics["quick"] = is_quick(cfg)
+        metrics["claims"] = quick_label(metrics["claims"], metrics["quick"])
+        return metrics
+
+    def tables(self, cfg: ConfigVasan, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
+        js = metrics["joints"]
+        return [
+            (PAPER_HERE_HEADING, paper_here_rows(metrics["claims"])),
+            (
+                "Test error of the normalised predictions P (1 - gamma), rad (hand: open fraction)",
+                [
+                    {
+                        "joint": n,
+                        "with vision vs return": js[n]["vision"]["rmse_vs_return"],
+                        "without vs return": js[n]["no_vision"]["rmse_vs_return"],
+                        "with vision vs target": js[n]["vision"]["rmse_vs_target"],
+                        "without vs target": js[n]["no_vision"]["rmse_vs_target"],
+                        "ratio": js[n]["ratio"],
+                        "frozen weights, with / without vision": [
+                            js[n]["vision"]["frozen_rmse_vs_return"],
+                            js[n]["no_vision"]["frozen_rmse_vs_return"],
+                        ],
+                        f"with vision vs return, the class {_other(cfg)}": js[n]["vision_other"]["rmse_vs_return"],
+                    }
+                    for n in JOINTS
+                ],
+            ),
+        ]
+
+    def figures(self, cfg: ConfigVasan, results: list[dict[str, Any]], metrics: dict[str, Any], report: Any) -> None:
+        import matplotlib.pyplot as plt
+
+        r0 = results[0]
+        for j, name in enumerate(JOINTS):
+            fig, axes = plt.subplots(1, 2, figsize=(13, 3.4), sharey=True)
+            span = int(40 * cfg.rate)
+            for ax, phase in zip(axes, ("train", "test"), strict=True):
+                data = r0[phase]
+                n = len(data[name])
+                if phase == "train":  # the end of the second pass, last object
+                    tgt, pv, pn = (
+                        data[name][-span:],
+                        r0["vision"]["train"][-span:, j],
+                        r0["no_vision"]["train"][-span:, j],
+                    )
+                else:  # the start of each object's test block
+                    each = min(span // 3, n // 3)  # 40 s in all, or each block whole when the test is shorter
+                    idx = np.concatenate([np.arange(int(k * n / 3), int(k * n / 3) + each) for k in range(3)])
+                    tgt, pv, pn = data[name][idx], r0["vision"]["test"][idx, j], r0["no_vision"]["test"][idx, j]
+                t = np.arange(len(tgt)) / cfg.rate
+                ax.plot(t, tgt, color="0.6", lw=2, label="target")
+                ax.plot(t, pv, color="#d62728", lw=1.1, label="prediction, with vision")
+                ax.plot(t, pn, color="#1f77b4", lw=1, ls="--", label="prediction, without vision (this project's)")
+                ax.set_title(
+                    f"{name.replace('_', ' ')}: {'training (end)' if phase == 'train' else 'testing (3 objects)'}"
+                )
+                ax.set_xlabel("time (s)" if phase == "train" else "time, 3 object blocks joined (s)")
+            axes[0].set_ylabel("open fraction" if name == "hand" else f"{name.replace('_', ' ')} (rad)")
+            axes[1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)  # off the data
+            fig.tight_layout()
+            report.figure(
+                fig,
+                f"predictions_{name}",
+                f"Like Fig. {4 + j}: target (grey) and normalised predictions "
+                f"P (1 - gamma) at a 1 s time scale, with (red) and without (blue) the vision input.",
+            )
+
+    def summary(self, cfg: ConfigVasan, metrics: dict[str, Any]) -> list[str]:
+        js = metrics["joints"]
+        return (
+            [
+                "test RMSE of P (1 - gamma) against the true return (rad; hand: open fraction)",
+                f"{'joint':16s} {'with vision':>12s} {'without':>9s} {'ratio':>6s}",
+            ]
+            + [
+                f"{n:16s} {js[n]['vision']['rmse_vs_return']:12.3f} {js[n]['no_vision']['rmse_vs_return']:9.3f} "
+                f"{js[n]['ratio']:6.2f}"
+                for n in JOINTS
+            ]
+            + [f"class accuracy {np.mean(metrics['class_accuracy']):.3f}"]
+        )
+
+
+REPLICATION = Vasan2017()
+#: ``run_vasan(cfg, out, progress=True, echo=print)``: :meth:`Vasan2017.run` (the driver's template)
+run_vasan = REPLICATION.run
