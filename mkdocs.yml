@@ -68,6 +68,7 @@ nav:
       - The console: live/console.md
       - Configuration keys: live/configuration.md
       - The loop and the recorder: loop-and-recording.md
+  - Architecture: architecture.md
   - Environments: environments.md
   - Examples: examples.md
   - Mutation testing: mutation.md
@@ -81,6 +82,10 @@ nav:
       - control: api/control.md
       - runtime: api/runtime.md
       - web: api/web.md
-      - experiments: api/experiments.md
-      - report and config: api/report.md
+      - papers: api/papers.md
+      - replicate: api/replicate.md
+      - live: api/live.md
+      - sweep: api/sweep.md
+      - bench: api/bench.md
+      - report, config, processes, cli: api/report.md
   - Changelog: changelog.md

@@ -2,7 +2,8 @@
 # track the targets for the majority of the test session? The report's heat map is over the first two
 # parameters below (a held key auto-repeating, and the reaction delay).
 #
-# Uses Config2011.trainer (experiments/human_reward.py TrainerBehaviour: SimulatedTrainer's arguments, issue 12):
+# Uses Pilarski2011Config.trainer (papers/pilarski2011/human_reward.py TrainerBehaviour: SimulatedTrainer's
+# arguments, issue 12):
 #   trainer.hold             a held key auto-repeating (repeat_rate 30 /s after repeat_delay 0.5 s)
 #   trainer.reaction_median  s, the reaction delay's median
 #   trainer.on_target_rate   approval of a held pose, as a fraction of the full rate (1.0: full rate)
@@ -19,7 +20,7 @@ grid:
   trainer.reaction_median: [0.0, 0.25, 0.5]
   trainer.on_target_rate: [0.25, 1.0]
   trainer.inconsistency: [0.0, 0.05, 0.1]
-  trace_decay: [0.01, 0.9, 0.995]
+  reward_trace_decay: [0.01, 0.9, 0.995]
   lambda_: [0.3, 0.7]
 seeds: 2
 report:

@@ -1,6 +1,6 @@
 # Issue 12, 2013: trace decay. The predictions' lambda_p (the paper: 0.999) against the ACRL learners'
 # trace decays (actor lambda_w, critic lambda_v; a random draw per grid point), each under both forms of
-# the decay: trace_decay gamma_lambda (today's: e <- gamma lambda e + x) or lambda (the printed pseudocode:
+# the decay: trace_form gamma_lambda (today's: e <- gamma lambda e + x) or lambda (the printed pseudocode:
 # e <- lambda e + x), on the paper's protocol (4 trials of 21 min). Each run is one reading (readings: [],
 # issue 12's field: the sweep runs the others).
 experiment: pilarski2013
@@ -9,7 +9,7 @@ base: paper
 config:
   readings: []
 grid:
-  trace_decay: [gamma_lambda, lambda]
+  trace_form: [gamma_lambda, lambda]
   lambda_p: [0.9, 0.97, 0.99, 0.999]
   lambda_w: [0.0, 0.3, 0.7, 0.9]
 random:

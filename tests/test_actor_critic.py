@@ -22,7 +22,7 @@ variants = st.fixed_dictionaries(
         "critic_trace": st.sampled_from(["accumulating", "replacing"]),
         "mean_update": st.sampled_from(["paper", "score"]),
         "sigma_update": st.sampled_from(["pilarski2011", "pilarski2013"]),
-        "trace_decay": st.sampled_from(["gamma_lambda", "lambda"]),
+        "trace_form": st.sampled_from(["gamma_lambda", "lambda"]),
         "hold_steps": st.integers(1, 3),
         "n_actions": st.integers(1, 2),
     }
@@ -54,7 +54,7 @@ def test_matches_dense_reference(v, seed, T):
         critic_trace=v["critic_trace"],
         mean_update=v["mean_update"],
         sigma_update=v["sigma_update"],
-        trace_decay=v["trace_decay"],
+        trace_form=v["trace_form"],
         hold_steps=v["hold_steps"],
         **kw,
     )
@@ -86,7 +86,7 @@ def test_matches_dense_reference(v, seed, T):
         low=-1.0,
         high=1.5,
         hold=v["hold_steps"],
-        decay_uses_gamma=v["trace_decay"] == "gamma_lambda",
+        decay_uses_gamma=v["trace_form"] == "gamma_lambda",
         threshold=1e-8,
         deltas=ref_deltas,
     )

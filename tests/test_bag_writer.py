@@ -21,6 +21,7 @@ import pytest
 
 from myolearn.io.rosbag import Playback, Recorder, RecorderError
 from myolearn.io.rosbag.writer import Ring
+from myolearn.processes.ring import CONTROL
 from test_bag import _reapable
 
 
@@ -37,7 +38,9 @@ def test_writer_priority_edges_are_accepted(tmp_path, priority):
     [
         (dict(writer_priority=20), "writer_priority"),
         (dict(writer_priority=-1), "writer_priority"),
-        (dict(buffer_bytes=2**20 - 1), "buffer_bytes must be at least 1 MiB"),
+        (dict(buffer_bytes=2**20 - 1), "buffer_bytes must be a multiple of 8 from 1 MiB"),
+        (dict(buffer_bytes=2**20 + 4), "buffer_bytes must be a multiple of 8 from 1 MiB"),  # the ring's words
+        (dict(buffer_bytes=2**32), "buffer_bytes must be a multiple of 8 from 1 MiB to under 4 GiB"),
         (dict(segment_seconds=0.0), "segment_seconds must be > 0"),
         (dict(writer_cpus=[]), "writer_cpus"),
     ],
@@ -179,7 +182,7 @@ def test_durable_fsyncs_each_segments_files_and_folders(tmp_path, monkeypatch):
 
 
 # ---------------------------------------------------------------------------- the ring's accounting at its edges
-_HEADER = 16  # a record's header (writer._REC), then its metadata padded to 8 bytes, then the payload
+_HEADER = 24  # a record's headers (the ring's 8 bytes, writer._REC), then its metadata padded to 8, then the payload
 
 
 def _declare(ring: Ring, topic: str, kind: str) -> int:
@@ -401,20 +404,6 @@ def test_messages_counts_what_was_handed_over(tmp_path):
     assert len(list(Playback(tmp_path / "s"))) == 6
 
 
-def test_report_frames_split_anywhere_are_read_whole():
-    """The writer's reports may reach the recorder in pieces: a frame is read only once all of it is there."""
-    from myolearn.io.rosbag.writer import _frame, _unframe
-
-    stream = _frame(b"C", (1234).to_bytes(8, "little")) + _frame(b"E", b'{"message": "m"}') + _frame(b"D")
-    want = [(b"C", (1234).to_bytes(8, "little")), (b"E", b'{"message": "m"}'), (b"D", b"")]
-    for cut in range(len(stream) + 1):
-        buf = bytearray(stream[:cut])
-        got = list(_unframe(buf))
-        buf += stream[cut:]
-        got += list(_unframe(buf))
-        assert got == want and not buf, cut
-
-
 @pytest.mark.skipif(not Path("/dev/shm").is_dir(), reason="the ring lives in /dev/shm where there is one")
 def test_the_writers_ring_is_shared_memory_all_resident_from_the_start(tmp_path):
     """The ring is a file of /dev/shm (memory, not a disk), unlinked once both ends have it mapped, and the
@@ -432,7 +421,7 @@ def test_the_writers_ring_is_shared_memory_all_resident_from_the_start(tmp_path)
                 entry["rss"] = int(fields[1]) * 1024
         (shm,) = [m for m in maps if "myolearn-recorder-" in m["path"]]
         assert shm["path"].startswith("/dev/shm/myolearn-recorder-") and shm["path"].endswith("(deleted)")
-        assert shm["rss"] == cap
+        assert shm["rss"] == cap + CONTROL  # the ring's records and its control page (its positions)
     finally:
         ring.close()
 

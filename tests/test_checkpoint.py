@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-import myolearn.runtime.checkpoint as ck
+import myolearn.runtime.checkpoint.read as ck
 from myolearn.features import TileCoder, Tiling
 from myolearn.learn import GVF, ActorCritic, Horde, TDLambda, TrueOnlineTDLambda
 from myolearn.runtime import CheckpointError, load_checkpoint, read_checkpoint, save_checkpoint

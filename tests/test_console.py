@@ -26,10 +26,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from conftest_console import EMG, JOINTS, Driver, Page, session_info, values_at, wait_until
+from myolearn.processes import Ring
 from myolearn.runtime.live.base import Command
 from myolearn.web import ConsoleError, ConsoleHook, is_loopback
 from myolearn.web.protocol import Decimator, parse_message
-from myolearn.web.ring import ByteRing, Layout, SharedRegion
+from myolearn.web.ring import Layout, SharedRegion
 
 
 @pytest.fixture
@@ -461,7 +462,7 @@ def test_decimator_keeps_spikes_and_the_last_joint_values():
 def test_byte_ring_keeps_order_and_never_overwrites(records, reads):
     region = SharedRegion(Layout(msg_bytes=4096), create=True)
     try:
-        ring: ByteRing = region.msg
+        ring: Ring = region.msg
         model: deque = deque()
         used = 0  # bytes the reader has not freed, by a model of the ring (records, padding, skipped ends)
         head = 0
@@ -470,7 +471,7 @@ def test_byte_ring_keeps_order_and_never_overwrites(records, reads):
             off = head % 4096
             need = n + (4096 - off if off + n > 4096 else 0)
             ok = ring.put(kind, payload)
-            assert ok == (used + need <= 4096)
+            assert ok == (used + need <= 4096 or used == 0)  # a record skipped to the start needs the ring empty
             if ok:
                 model.append((kind, payload))
                 used += need

@@ -116,7 +116,7 @@ CONFIG = {
     "preset": "pilarski2011/human",
     "duration": 1800.0,  # a bound: the trainer stops the run
     "input": {"kind": "simulated", "speed": SPEED},
-    "reward": {"kind": "human", "decay": DECAY},
+    "reward": {"kind": "human", "reward_trace_decay": DECAY},
     "loop": {"watchdog_periods": 1e6},
 }
 TRAINER_CFG = {

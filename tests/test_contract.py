@@ -128,7 +128,7 @@ class TDCase(Case):
             (lambda: TDLambda(N, alpha=0.1, gamma=1.5, lambda_=0.5), "gamma"),
             (lambda: TDLambda(N, alpha=-0.1, gamma=0.9, lambda_=0.5), "alpha"),
             (lambda: TDLambda(N, alpha=0.1, gamma=0.9, lambda_=0.5, trace="dutch"), "trace"),
-            (lambda: TDLambda(N, alpha=0.1, gamma=0.9, lambda_=0.5, trace_decay="gamma"), "trace_decay"),
+            (lambda: TDLambda(N, alpha=0.1, gamma=0.9, lambda_=0.5, trace_form="gamma"), "trace_form"),
         ]
 
 

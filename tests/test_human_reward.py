@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from myolearn.config import ConfigError
 from myolearn.control.trainer import SimulatedTrainer
 from myolearn.papers.pilarski2011.human_reward import MAJORITY, NAMED_BEHAVIOURS, TrainerBehaviour
-from myolearn.papers.pilarski2011.replication import Config2011, simulated_session
+from myolearn.papers.pilarski2011.replication import Pilarski2011Config, simulated_session
 from myolearn.papers.pilarski2011.study import HumanRewardStudy, heat_map_figure, run_study, study_claim
 
 DT = 0.005  # s per step (200 Hz)
@@ -119,7 +119,7 @@ def test_bad_behaviours_are_refused():
     with pytest.raises(ValueError, match="repeat_rate"):
         SimulatedTrainer(hold=True, repeat_rate=0.0)
     with pytest.raises(ConfigError, match="trainer.inconsistency"):
-        Config2011.load({"trainer": {"inconsistency": -0.1}})
+        Pilarski2011Config.load({"trainer": {"inconsistency": -0.1}})
 
 
 def test_what_a_person_can_plausibly_produce():
@@ -134,7 +134,7 @@ def test_what_a_person_can_plausibly_produce():
 
 
 def test_the_study_is_configured_by_keys_a_sweep_can_vary():
-    cfg = Config2011.load(
+    cfg = Pilarski2011Config.load(
         {},
         overrides={
             "study.heat_x": "lambda_",
@@ -145,14 +145,14 @@ def test_the_study_is_configured_by_keys_a_sweep_can_vary():
     )
     assert cfg.study.heat_x == "lambda_" and cfg.trainer.hold and cfg.trainer.trainer(DT, 0).hold
     cell = cfg.study.cell(0.9, 0.25)  # lambda 0.9, reaction 0.25 s, around the base behaviour
-    assert (cell.lambda_, cell.trainer.reaction_median, cell.trace_decay) == (0.9, 0.25, 0.9)
+    assert (cell.lambda_, cell.trainer.reaction_median, cell.reward_trace_decay) == (0.9, 0.25, 0.9)
     for bad, key in (
         ({"behaviours": ["no such"]}, "study"),
-        ({"heat_y": "trace_decay"}, "study"),
+        ({"heat_y": "reward_trace_decay"}, "study"),
         ({"heat_x_values": [1.5]}, "study"),
     ):
         with pytest.raises(ConfigError, match=key):
-            Config2011.load({"study": bad})
+            Pilarski2011Config.load({"study": bad})
 
 
 def _results(on: dict[str, dict[str, list[float]]]) -> dict:
@@ -175,16 +175,16 @@ def test_the_claim_needs_a_plausible_behaviour_on_every_dataset():
         _results({"sim": {person: [0.6, 0.7], oracle: [0.9, 0.9]}, "myo": {person: [0.55, 0.51], oracle: [0.9, 0.9]}}),
         joints,
     )
-    assert held["held"] and held["values"]["reaching"] == [person] and "> 0.5" in held["values"]["threshold"]
-    assert held["values"]["best_plausible_on_target"]["myo"] == {"elbow": 0.55, "wrist_flexion": 0.51}
+    assert held.held and held.values["reaching"] == [person] and "> 0.5" in held.values["threshold"]
+    assert held.values["best_plausible_on_target"]["myo"] == {"elbow": 0.55, "wrist_flexion": 0.51}
     only_oracle = study_claim(_results({"sim": {person: [0.6, 0.4], oracle: [0.9, 0.9]}}), joints)
-    assert not only_oracle["held"] and only_oracle["values"]["best_plausible"] == person
+    assert not only_oracle.held and only_oracle.values["best_plausible"] == person
     one_dataset = study_claim(_results({"sim": {person: [0.6, 0.7]}, "myo": {person: [0.6, 0.5]}}), joints)
-    assert not one_dataset["held"]  # 0.5 is not more than half
+    assert not one_dataset.held  # 0.5 is not more than half
 
 
 def test_a_tiny_study_end_to_end(tmp_path):
-    cfg = Config2011.quick(session_s=20.0, stage_steps=200)
+    cfg = Pilarski2011Config.quick(session_s=20.0, stage_steps=200)
     study = HumanRewardStudy(
         behaviours=["sparse presses", "held +/- keys"], heat_x_values=[0.01, 0.9], heat_y_values=[0.0]
     )

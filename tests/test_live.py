@@ -119,7 +119,7 @@ def test_2011_replay_and_replication_are_bit_for_bit(tmp_path):
 def test_2013_live_equals_the_replications_controllers_on_the_recorded_stream(tmp_path):
     """W-Predictive ACRL live, then the replication's prediction learners (Horde.learn_batch) and its compiled
     wrist loop (run_controllers) over the recorded stream: the same predictions, wrist and learners, to the bit."""
-    from myolearn.papers.pilarski2013.replication import Config2013, predictions, run_controllers
+    from myolearn.papers.pilarski2013.replication import Pilarski2013Config, predictions, run_controllers
 
     live(
         {
@@ -145,7 +145,7 @@ def test_2013_live_equals_the_replications_controllers_on_the_recorded_stream(tm
         "target": tr["/task/targets"].values[:, 0],
     }
     order = np.arange(len(s["elbow"]))
-    cfg = Config2013()
+    cfg = Pilarski2013Config()
     P, horde = predictions(cfg, s, order)
     assert np.array_equal(P, tr["/controller/predictions"].values)
     res = run_controllers(cfg, s, order, 5 * 30, P, cfg.alpha_sigma, seed=0)["W-Predictive ACRL"]

@@ -141,8 +141,8 @@ TABLE = [
     ("reward[goal].miss", None, "reward.miss", NUM),
     ("reward[error].kind", "eror", "reward.kind", "unknown kind 'eror'"),
     ("reward[human].kind", "person", "reward.kind", "unknown kind 'person'"),
-    ("reward[human].decay", 1.0, "reward.decay", "less than 1"),
-    ("reward[human].decay", -0.1, "reward.decay", GE0),
+    ("reward[human].reward_trace_decay", 1.0, "reward.reward_trace_decay", "less than 1"),
+    ("reward[human].reward_trace_decay", -0.1, "reward.reward_trace_decay", GE0),
     ("reward[human].threshold", -1e-3, "reward.threshold", GE0),
     ("reward[human].press", 0.0, "reward.press", GT0),
     ("reward[human].markers.name", "", "reward.markers.name", "at least 1 character"),
@@ -227,6 +227,35 @@ TABLE = [
     ("console.port", -1, "console.port", GE0),
     ("console.token", "short", "console.token", "at least 8 characters"),
     ("console.token", "with spaces in it", "console.token", "should match pattern"),
+    ("console.origins", ["lab.example"], "console.origins[0]", "should match pattern"),
+    ("console.origins", "https://lab.example", "console.origins", "input should be a valid array"),
+    ("console.stream_hz", 0.5, "console.stream_hz", "greater than or equal to 1"),
+    ("console.stream_hz", 2000, "console.stream_hz", "less than or equal to 1000"),
+    ("console.frame_hz", 121, "console.frame_hz", "less than or equal to 120"),
+    ("console.frame_hz", "25", "console.frame_hz", NUM),
+    ("console.window_s", 0.0, "console.window_s", "greater than or equal to 1"),
+    ("console.window_s", 601, "console.window_s", "less than or equal to 600"),
+    ("console.history_s", 0.5, "console.history_s", "greater than or equal to 1"),
+    ("console.client_window_s", 0.01, "console.client_window_s", "greater than or equal to 0.05"),
+    ("console.client_queue", 1, "console.client_queue", "greater than or equal to 2"),
+    ("console.client_queue", 64.5, "console.client_queue", INT),
+    ("console.message_rate", 0, "console.message_rate", "greater than or equal to 1"),
+    ("console.message_burst", 0, "console.message_burst", "greater than or equal to 1"),
+    ("console.max_bad", 0, "console.max_bad", "greater than or equal to 1"),
+    ("console.http_timeout", 0.0, "console.http_timeout", "greater than or equal to 0.05"),
+    ("console.max_connections", 3, "console.max_connections", "greater than or equal to 4"),
+    ("console.priority", 20, "console.priority", "less than or equal to 19"),
+    ("console.priority", "low", "console.priority", "input should be 'idle'"),
+    ("console.cpus", [4096], "console.cpus", "must be CPUs available here"),
+    ("console.cpus", [], "console.cpus", "must be CPUs available here"),
+    ("console.layout.stats_bytes", 0, "console.layout.stats_bytes", "greater than or equal to 4096"),
+    ("console.layout.msg_bytes", 5000, "console.layout.msg_bytes", "multiple of 4096"),
+    ("console.layout.cmd_bytes", 1 << 31, "console.layout.cmd_bytes", "less than or equal to 1073741824"),
+    ("console.layout.rows_bytes", "8M", "console.layout.rows_bytes", INT),
+    ("console.start_timeout", 0.0, "console.start_timeout", GT0),
+    ("console.end_timeout", -1.0, "console.end_timeout", GE0),
+    ("console.poll_s", 0.0, "console.poll_s", "greater than or equal to 0.001"),
+    ("console.ack_every", 0, "console.ack_every", "greater than or equal to 1"),
     ("loop.realtime", 1, "loop.realtime", "input should be a valid boolean or 'auto'"),
     ("loop.realtime", "always", "loop.realtime", "input should be a valid boolean or 'auto', got \"always\""),
     ("loop.cpu", 4096, "loop.cpu", "must be one of the CPUs available here"),
@@ -345,7 +374,10 @@ def test_defaults_are_the_presets_and_the_papers():
         c.controller.learner.sigma_c,
     ) == (0.1, 0.01, 0.99, 0.3, 1023.0)
     h = load_live_config({"preset": "pilarski2011/human"})
-    assert h.reward.kind == "human" and (h.reward.decay, h.reward.press) == (0.01, 0.5)  # the paper's trace, +-0.5
+    assert h.reward.kind == "human" and (h.reward.reward_trace_decay, h.reward.press) == (
+        0.01,
+        0.5,
+    )  # the paper's trace, +-0.5
     t = load_live_config({"preset": "pilarski2013/eh-predictive-acrl"})
     assert t.controller.prelearning_s == pytest.approx(1.7 * 60) and t.reward.kind == "error"
     assert (t.controller.predictions.lambda_p, t.controller.predictions.gamma_p) == (0.999, 0.97)

@@ -43,7 +43,7 @@ EDGES = [
     ({"arm": {**DXL, "watchdog_ms": 2540}}, None),  # le 2540
     ({"arm": {**DXL, "heartbeat_timeout_s": 0.1}}, None),  # ge 0.1
     ({"arm": {**DXL, "heartbeat_timeout_s": 60.0}}, None),  # le 60
-    ({**HUMAN, "reward": {"kind": "human", "decay": 0.0}}, None),  # ge 0
+    ({**HUMAN, "reward": {"kind": "human", "reward_trace_decay": 0.0}}, None),  # ge 0
     ({**HUMAN, "reward": {"kind": "human", "threshold": 0.0}}, None),  # ge 0
     ({"task": {"interval": [0.0, 5.0]}}, "task.interval"),  # each end gt 0
     ({"console": {"port": 65535}}, None),  # le 65535

@@ -15,7 +15,7 @@ from myolearn.papers import PRESETS
 from myolearn.papers.pilarski2011.replication import (
     MYO_POSES,
     REPLICATION,
-    Config2011,
+    Pilarski2011Config,
     Task2011,
     dymnz_session,
     evaluate,
@@ -30,7 +30,7 @@ QUIET = {"console": {"enabled": False}, "loop": {"watchdog_periods": 1000}}
 
 
 def test_papers_configuration():
-    cfg = Config2011()
+    cfg = Pilarski2011Config()
     task = Task2011(simulated_session(10.0, 0))
     tiles = task.tiles()
     assert (tiles.n_features, tiles.n_active) == (4_636_426, 101)
@@ -55,7 +55,7 @@ def test_dymnz_session(shared_data):
 
 @pytest.mark.slow
 def test_goal_policy_beats_a_still_arm(tmp_path):
-    cfg = Config2011.quick(goal_steps=160_000, human_steps=20_000, stage_steps=25_000, study={"enabled": False})
+    cfg = Pilarski2011Config.quick(goal_steps=160_000, human_steps=20_000, stage_steps=25_000, study={"enabled": False})
     m = REPLICATION.run(cfg, tmp_path / "run", progress=False, echo=lambda s: None)
     still = m["still_arm_test"]["on_target"]
     got = m["goal"]["test_on_target"]
@@ -81,7 +81,7 @@ def test_myo_session(shared_data):
 @pytest.mark.slow
 @pytest.mark.data
 def test_goal_policy_on_real_myo_emg(shared_data, tmp_path):
-    cfg = Config2011.quick(
+    cfg = Pilarski2011Config.quick(
         goal_steps=160_000,
         human_steps=10_000,
         stage_steps=25_000,
@@ -106,7 +106,7 @@ def _without_seed(params: dict) -> dict:
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
     """20 s sessions, 3000 goal steps (500 per stage), 1000 of each human reward run."""
-    cfg = Config2011.quick(session_s=20.0, goal_steps=3000, human_steps=1000, stage_steps=500)
+    cfg = Pilarski2011Config.quick(session_s=20.0, goal_steps=3000, human_steps=1000, stage_steps=500)
     out = tmp_path_factory.mktemp("run2011")
     printed: list[str] = []
     return cfg, out, REPLICATION.run(cfg, out, progress=False, echo=printed.append), printed
@@ -271,17 +271,17 @@ def test_channels_are_chosen_per_participant_from_its_training_sessions(tmp_path
     for f in (root / "p1-3").iterdir():
         f.write_text("\n".join(["1,2,3,4,5,6,7,8,0"] * 10))
     assert choose_pairs([root / "p1-1", root / "p1-2"]) == pairs
-    cfg = Config2011.quick(data=str(tmp_path), participant="p1")
+    cfg = Pilarski2011Config.quick(data=str(tmp_path), participant="p1")
     with pytest.raises(ValueError, match=r"participant 'p9': not among the myo_readings participants of .* \(p1\)"):
         REPLICATION.check(cfg.with_updates(participant="p9"))
     with pytest.raises(ConfigError, match="participant and all_participants choose myo_readings recordings"):
-        Config2011.quick(participant="p1")  # no data: nothing would be read
+        Pilarski2011Config.quick(participant="p1")  # no data: nothing would be read
 
 
 def test_every_participant_and_their_median_and_iqr(tmp_path):
     for k, who in enumerate(("a1", "b2")):
         _fake_myo(tmp_path / "data", who, seed=k)
-    cfg = Config2011.quick(
+    cfg = Pilarski2011Config.quick(
         data=str(tmp_path / "data"),
         all_participants=True,
         goal_steps=1500,
@@ -326,7 +326,7 @@ def test_the_four_emg_coder_hashes_the_papers_tilings():
     # the paper's own length is a configuration away (it collides too often to learn: see the docs)
     assert coder_four_emg([(-1.75, 1.75)] * 2, memory_size=4_636_425).n_features == 4_636_426
     task = Task2011(simulated_session(10.0, 0), inputs="four", memory_size=4096)
-    assert task.tiles().n_features == 4097 and Config2011().four_emg_memory == 2**25
+    assert task.tiles().n_features == 4097 and Pilarski2011Config().four_emg_memory == 2**25
 
 
 def test_the_four_base_signals_are_those_the_pairs_are_made_of(tmp_path):
@@ -373,8 +373,8 @@ def test_the_four_emg_reading_refuses_what_it_cannot_read():
     with pytest.raises(ValueError, match="inputs: 'raw' is not one of"):
         Task2011(bare, inputs="raw")
     with pytest.raises(ConfigError, match="four_emg_run: with emg_input 'four'"):
-        Config2011.quick(emg_input="four")
-    cfg = Config2011.quick(emg_input="four", four_emg_run=False)  # every run's learner reads the four signals
+        Pilarski2011Config.quick(emg_input="four")
+    cfg = Pilarski2011Config.quick(emg_input="four", four_emg_run=False)  # every run's learner reads the four signals
     assert cfg.emg_input == "four"
 
 
@@ -383,7 +383,7 @@ def test_the_human_reward_study_per_participant(tmp_path):
     subject's), the per-participant tables give each one's numbers, their median and IQR."""
     for k, who in enumerate(("a1", "b2", "c3")):
         _fake_myo(tmp_path / "data", who, seed=k, reps=1)
-    cfg = Config2011.quick(
+    cfg = Pilarski2011Config.quick(
         data=str(tmp_path / "data"),
         all_participants=True,
         session_s=20.0,

@@ -17,7 +17,7 @@ from myolearn.papers import EXPERIMENTS, PRESETS
 from myolearn.papers.pilarski2013.replication import (
     ACRL,
     CONTROLLERS,
-    Config2013,
+    Pilarski2013Config,
     acrl_coder,
     lead_times,
     prediction_coder,
@@ -45,7 +45,7 @@ def test_tile_codings_are_the_papers():
 def test_protocol_steps():
     """1.7 min of pre-learning and 21 min of learning at 30 Hz; 4 trials (the paper's Sec. II-D)."""
     rep = EXPERIMENTS["pilarski2013"].replication
-    cfg = Config2013()
+    cfg = Pilarski2013Config()
     assert round(cfg.prelearning_min * 60 * cfg.rate) == 3060 and round(cfg.learning_min * 60 * cfg.rate) == 37800
     # the progress bar counts the simulated users' steps: 4 trials x 5 controllers, each its own user (the 16
     # offline logs are the four learning controllers' sessions of each trial: no more users)
@@ -68,7 +68,7 @@ def test_lead_times_by_hand():
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_quick_run_holds_across_seeds(seed, tmp_path):
-    cfg = Config2013.quick(trials=1, learning_min=6.0, offline_passes=1.0, seed=seed)
+    cfg = Pilarski2013Config.quick(trials=1, learning_min=6.0, offline_passes=1.0, seed=seed)
     m = run_2013(cfg, tmp_path / "run", progress=False, echo=lambda s: None)
     on = m["online"]
     # Direct W-Predictive clearly above Full-Reactive ACRL over the last bins
@@ -92,7 +92,7 @@ def test_config_reruns_identically(tmp_path):
     exp.run(exp.configure(quick=True, trials=1), first, progress=False, echo=lambda s: None)
     again = tmp_path / "b"
     cfg = exp.configure(first / "config.json")
-    assert cfg == Config2013.quick(trials=1)
+    assert cfg == Pilarski2013Config.quick(trials=1)
     exp.run(cfg, again, progress=False, echo=lambda s: None)
     a = json.loads((first / "metrics.json").read_text())
     b = json.loads((again / "metrics.json").read_text())
@@ -110,7 +110,7 @@ def _without_seed(params: dict) -> dict:
 def short_run(tmp_path_factory):
     """1 min of learning (1800 steps at 30 Hz) after the 1.7 min (3060 steps) of pre-learning; 1.5 passes offline;
     one user through the five controllers and one offline log (the protocol before issue 12)."""
-    cfg = Config2013.quick(
+    cfg = Pilarski2013Config.quick(
         trials=1, learning_min=1.0, offline_passes=1.5, last_steps=600, users="paired", logs_per_trial=1
     )
     out = tmp_path_factory.mktemp("run2013")
@@ -311,17 +311,17 @@ def test_the_readings_run_beside_the_presets(short_run):
 def test_a_run_of_another_reading_saves_no_preset_checkpoints():
     from myolearn.papers.pilarski2013.readings import acrl_learner_for, is_preset_reading, prediction_learners
 
-    cfg = Config2013.quick(trace_decay="lambda")
-    assert not is_preset_reading(cfg) and is_preset_reading(Config2013())
+    cfg = Pilarski2013Config.quick(trace_form="lambda")
+    assert not is_preset_reading(cfg) and is_preset_reading(Pilarski2013Config())
     coder, horde = prediction_learners(cfg)
-    assert horde.trace_decay == "lambda" and coder.n_active == 17
+    assert horde.trace_form == "lambda" and coder.n_active == 17
     ac = acrl_learner_for(cfg, "W-Predictive ACRL", 0, cfg.alpha_sigma)
-    assert ac.trace_decay == "lambda" and ac.tiles.n_active == 11
-    per = cfg.with_updates(tiling="per_axis", trace_decay="gamma_lambda")
-    assert prediction_learners(per)[0].n_active == 97 and prediction_learners(per)[1].trace_decay == "gamma_lambda"
+    assert ac.trace_form == "lambda" and ac.tiles.n_active == 11
+    per = cfg.with_updates(tiling="per_axis", trace_form="gamma_lambda")
+    assert prediction_learners(per)[0].n_active == 97 and prediction_learners(per)[1].trace_form == "gamma_lambda"
     assert acrl_learner_for(per, "W-Predictive ACRL", 0, 0.5).tiles.n_active == 21
     with pytest.raises(ConfigError, match="readings"):
-        Config2013.load({"readings": ["no such reading"]})
+        Pilarski2013Config.load({"readings": ["no such reading"]})
 
 
 # ---------------------------------------------------------------------------- trials: users, logs, statistics
@@ -371,7 +371,7 @@ def test_sessions_and_logs_are_the_papers():
     users; paired: one user a trial, then new ones."""
     from myolearn.papers.pilarski2013.replication import sessions
 
-    cfg = Config2013()
+    cfg = Pilarski2013Config()
     assert (cfg.users, cfg.logs_per_trial, cfg.trials) == ("independent", 4, 4)
     for k in range(4):
         online, logs = sessions(cfg, k)
@@ -398,7 +398,7 @@ def test_independent_users_differ_per_controller_and_paired_ones_do_not(tmp_path
     from myolearn.papers.pilarski2013.replication import REPLICATION
     from myolearn.replicate.driver import Run
 
-    base = Config2013.quick(trials=2, learning_min=1.0, offline_passes=1.0, last_steps=600, readings=[])
+    base = Pilarski2013Config.quick(trials=2, learning_min=1.0, offline_passes=1.0, last_steps=600, readings=[])
     T = 3060 + 1800
     for users in ("independent", "paired"):
         cfg = base.with_updates(users=users, logs_per_trial=1)
@@ -428,7 +428,7 @@ def test_independent_users_differ_per_controller_and_paired_ones_do_not(tmp_path
 def test_a_diverging_learner_stops_its_controller_and_the_wrist_holds():
     """alpha_mu = 1000 diverges within steps of the learning phase: the wrist then holds its angle to the end, its
     reward still -|next target - wrist| (the loop's own reward, checked on the run that does not diverge)."""
-    cfg = Config2013.quick(trials=1, learning_min=1.0, offline_passes=1.0, last_steps=600)
+    cfg = Pilarski2013Config.quick(trials=1, learning_min=1.0, offline_passes=1.0, last_steps=600)
     s = user_stream(cfg, 5)
     T, n_pre = 4860, 3060
     P, _ = predictions(cfg, s, np.arange(T))

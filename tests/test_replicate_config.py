@@ -1,6 +1,6 @@
 """The replications' configurations: every key checked, with its path, before anything runs.
 
-Each field of Config2011, Config2013 and ConfigVasan has a wrong-type and an
+Each field of Pilarski2011Config, Pilarski2013Config and Vasan2017Config has a wrong-type and an
 out-of-range case below, each with the message it must give (stated here,
 not derived from the models); a test checks that the table covers every
 field, so a new field without its cases fails.
@@ -22,14 +22,15 @@ from hypothesis import given
 from hypothesis import strategies as st
 from pydantic import Field
 
+from myolearn.claims import Claim
 from myolearn.config import ConfigError, load_config
 from myolearn.learn import TDLambda
 from myolearn.papers import EXPERIMENTS, Experiment, Paper, experiment
-from myolearn.papers.pilarski2011.replication import Config2011
+from myolearn.papers.pilarski2011.replication import Pilarski2011Config
 from myolearn.papers.pilarski2011.system import AC2011Params
-from myolearn.papers.pilarski2013.replication import Config2013
+from myolearn.papers.pilarski2013.replication import Pilarski2013Config
 from myolearn.papers.pilarski2013.system import ACRL2013Params, Prediction2013Params
-from myolearn.papers.vasan2017.replication import ConfigVasan
+from myolearn.papers.vasan2017.replication import Vasan2017Config
 from myolearn.papers.vasan2017.system import VasanParams
 from myolearn.replicate import Replication, ReplicationConfig, checkpoint_name
 from myolearn.runtime import load_learners
@@ -53,7 +54,7 @@ def other(name: str) -> str:
 
 #: model -> key -> ((wrong type, its message), (out of range, its message)); a message ends with ', got <value>'
 CASES: dict[type[ReplicationConfig], dict[str, tuple[tuple, tuple]]] = {
-    Config2011: {
+    Pilarski2011Config: {
         "experiment": ((3, other("pilarski2011")), ("pilarski2013", other("pilarski2011"))),
         "alpha_v": (("0.1", NUM), (0, GT0)),
         "alpha_w": ((True, NUM), (-0.01, GT0)),
@@ -67,8 +68,8 @@ CASES: dict[type[ReplicationConfig], dict[str, tuple[tuple, tuple]]] = {
         "goal_steps": ((100000.0, INT), (0, GE1)),
         "human_steps": (("300000", INT), (-5, GE1)),
         "stage_steps": ((2.5, INT), (-1, GE0)),
-        "trace_decay": (("0.01", NUM), (1.0, LT1)),
-        "long_trace_decay": ((False, NUM), (-0.5, GE0)),
+        "reward_trace_decay": (("0.01", NUM), (1.0, LT1)),
+        "long_reward_trace_decay": ((False, NUM), (-0.5, GE0)),
         "dataset": (
             (1, "input should be 'myo_readings' or 'dymnz'"),
             ("ninapro", "input should be 'myo_readings' or 'dymnz'"),
@@ -81,9 +82,9 @@ CASES: dict[type[ReplicationConfig], dict[str, tuple[tuple, tuple]]] = {
         "four_emg_run": (("maybe", "input should be a valid boolean"), (2, "input should be a valid boolean")),
         "four_emg_memory": ((2.5**25, INT), (1023, "input should be greater than or equal to 1024")),
     },
-    Config2013: {
+    Pilarski2013Config: {
         "tiling": ((3, "input should be 'joint' or 'per_axis'"), ("diagonal", "input should be 'joint' or 'per_axis'")),
-        "trace_decay": (
+        "trace_form": (
             (None, "input should be 'gamma_lambda' or 'lambda'"),
             ("gamma", "input should be 'gamma_lambda' or 'lambda'"),
         ),
@@ -116,7 +117,7 @@ CASES: dict[type[ReplicationConfig], dict[str, tuple[tuple, tuple]]] = {
         "bin_steps": ((100.5, INT), (0, GE1)),
         "last_steps": (("3000", INT), (0, GE1)),
     },
-    ConfigVasan: {
+    Vasan2017Config: {
         "experiment": ((2017, other("vasan2017")), ("pilarski2011", other("vasan2017"))),
         "gamma": (("0.99", NUM), (1.0, LT1)),
         "lambda_": ((None, NUM), (1.5, LE1)),
@@ -150,7 +151,11 @@ ROWS = [
 
 
 #: fields that are objects or lists of choices: their errors name the key inside (``trainer.hold``, ``readings[0]``)
-NESTED = {Config2011: {"trainer", "study", "all_participants"}, Config2013: {"readings"}, ConfigVasan: set()}
+NESTED = {
+    Pilarski2011Config: {"trainer", "study", "all_participants"},
+    Pilarski2013Config: {"readings"},
+    Vasan2017Config: set(),
+}
 
 
 @pytest.mark.parametrize("model", list(CASES), ids=lambda m: m.__name__)
@@ -160,59 +165,64 @@ def test_the_table_covers_every_field(model):
 
 def test_nested_keys_are_refused_naming_the_key_inside():
     cases = [
-        (Config2011, {"trainer": 5}, "trainer", "config key 'trainer': must be a JSON object, not a JSON number"),
         (
-            Config2011,
+            Pilarski2011Config,
+            {"trainer": 5},
+            "trainer",
+            "config key 'trainer': must be a JSON object, not a JSON number",
+        ),
+        (
+            Pilarski2011Config,
             {"trainer": {"hold_negative": True}},
             "trainer",
             "config key 'trainer': value error, hold_negative needs hold (a held '-' key beside the held '+')",
         ),
         (
-            Config2011,
+            Pilarski2011Config,
             {"trainer": {"inconsistency": 1.5}},
             "trainer.inconsistency",
             "config key 'trainer.inconsistency': input should be less than or equal to 1, got 1.5",
         ),
         (
-            Config2011,
+            Pilarski2011Config,
             {"trainer": {"hold": True, "holds": 3}},
             "trainer.holds",
             "config key 'trainer.holds': unknown key (known: hold, hold_negative, inconsistency, min_key, "
             "on_target_rate, press_rate, reaction_median, reaction_spread, refractory, repeat_delay, repeat_rate)",
         ),
         (
-            Config2011,
+            Pilarski2011Config,
             {"study": {"heat_x": "lambda_", "heat_y": "lambda_"}},
             "study",
             "config key 'study': value error, heat_x and heat_y are both 'lambda_'",
         ),
         (
-            Config2011,
+            Pilarski2011Config,
             {"study": {"steps": 0}},
             "study.steps",
             "config key 'study.steps': input should be greater than or equal to 1, got 0",
         ),
         (
-            Config2011,
+            Pilarski2011Config,
             {"all_participants": "yes"},
             "all_participants",
             "config key 'all_participants': input should be a valid boolean, got \"yes\"",
         ),
         (
-            Config2011,
+            Pilarski2011Config,
             {"all_participants": True},
             None,
             "the configuration: value error, participant and "
             "all_participants choose myo_readings recordings: they need data (and dataset 'myo_readings')",
         ),
         (
-            Config2013,
+            Pilarski2013Config,
             {"readings": "per_axis_tiles"},
             "readings",
             "config key 'readings': input should be a valid array, got \"per_axis_tiles\"",
         ),
         (
-            Config2013,
+            Pilarski2013Config,
             {"readings": ["x"]},
             "readings[0]",
             "config key 'readings[0]': input should be 'per_axis_tiles' or 'printed_trace_decay', got \"x\"",
@@ -243,7 +253,11 @@ def test_each_key_refuses_a_wrong_type_and_an_out_of_range_value(model, key, kin
 
 @pytest.mark.parametrize(
     ("model", "parts"),
-    [(Config2011, [AC2011Params]), (Config2013, [Prediction2013Params, ACRL2013Params]), (ConfigVasan, [VasanParams])],
+    [
+        (Pilarski2011Config, [AC2011Params]),
+        (Pilarski2013Config, [Prediction2013Params, ACRL2013Params]),
+        (Vasan2017Config, [VasanParams]),
+    ],
     ids=lambda m: getattr(m, "__name__", ""),
 )
 def test_the_replications_learners_are_the_live_presets_by_default(model, parts):
@@ -286,44 +300,44 @@ def test_a_config_of_another_experiment_is_refused_naming_it(mine, theirs, tmp_p
 def test_cross_field_ranges_name_their_key():
     cases = [
         (
-            Config2013,
+            Pilarski2013Config,
             {"emg": "spliced"},
             "config key 'data': emg 'spliced' needs the shared recordings folder, got null",
         ),
         (
-            Config2013,
+            Pilarski2013Config,
             {"data": "/somewhere"},
             "config key 'data': emg 'synthetic' reads no recordings (set emg "
             "'spliced' to splice real myo_readings segments), got \"/somewhere\"",
         ),
         # 1 min at 30 Hz is 1800 steps: the last 3000 do not fit
         (
-            Config2013,
+            Pilarski2013Config,
             {"learning_min": 1.0},
             "config key 'last_steps': last_steps and bin_steps (100) must fit in "
             "the 1800 steps of learning (learning_min x 60 x rate), got 3000",
         ),
         (
-            Config2013,
+            Pilarski2013Config,
             {"learning_min": 1.0, "last_steps": 500, "bin_steps": 2000},
             "config key 'last_steps': last_steps and bin_steps (2000) must fit in the 1800 steps of learning "
             "(learning_min x 60 x rate), got 500",
         ),
         # 0.05 passes of 37800 learning steps: 1890 offline steps
         (
-            Config2013,
+            Pilarski2013Config,
             {"offline_passes": 0.05},
             "config key 'last_steps': must fit in the 1890 steps of the offline "
             "study (offline_passes x the learning steps), got 3000",
         ),
         # session q of trial k draws from seed(k, 50 q), q < 20
         (
-            Config2013,
+            Pilarski2013Config,
             {"logs_per_trial": 20},
             "config key 'logs_per_trial': at most 19 offline logs a trial (independent users), got 20",
         ),
         (
-            Config2013,
+            Pilarski2013Config,
             {"trials": 51},
             "config key 'logs_per_trial': with more than one user session a trial (independent users, or paired "
             "with more than one log a trial) at most 50 trials (session q of trial k draws from seed(k, 50 q)), "
@@ -331,19 +345,19 @@ def test_cross_field_ranges_name_their_key():
         ),
         # 0.0002 min at 30 Hz: 0.36 of a step
         (
-            Config2013,
+            Pilarski2013Config,
             {"prelearning_min": 0.0002},
             "config key 'last_steps': pre-learning (prelearning_min x 60 x rate) gives no step, got 3000",
         ),
         # 3 objects x 0.02 min x 60 s x 100 Hz = 360 steps, less than 5 / (1 - 0.99) = 500
         (
-            ConfigVasan,
+            Vasan2017Config,
             {"test_min": 0.02},
             "config key 'test_min': the test's 360 steps must outlast 5 time scales "
             "of the predictions (5 / (1 - gamma) = 500 steps), got 0.02",
         ),
         (
-            ConfigVasan,
+            Vasan2017Config,
             {"camera_fps": 200.0},
             "config key 'camera_fps': at most one frame a step (the rate, 100 Hz), got 200.0",
         ),
@@ -353,15 +367,17 @@ def test_cross_field_ranges_name_their_key():
             load_config(model, data)
         assert str(e.value) == msg
     # and the neighbours that fit are accepted
-    assert load_config(Config2013, {"emg": "spliced", "data": "/somewhere"}).emg == "spliced"
-    assert load_config(Config2013, {"learning_min": 1.0, "last_steps": 1800, "bin_steps": 1800}).last_steps == 1800
-    assert load_config(Config2013, {"trials": 51, "users": "paired", "logs_per_trial": 1}).trials == 51
-    assert load_config(ConfigVasan, {"test_min": 0.03}).test_min == 0.03  # 540 steps
-    assert load_config(ConfigVasan, {"camera_fps": 100.0}).camera_fps == 100.0
+    assert load_config(Pilarski2013Config, {"emg": "spliced", "data": "/somewhere"}).emg == "spliced"
+    assert (
+        load_config(Pilarski2013Config, {"learning_min": 1.0, "last_steps": 1800, "bin_steps": 1800}).last_steps == 1800
+    )
+    assert load_config(Pilarski2013Config, {"trials": 51, "users": "paired", "logs_per_trial": 1}).trials == 51
+    assert load_config(Vasan2017Config, {"test_min": 0.03}).test_min == 0.03  # 540 steps
+    assert load_config(Vasan2017Config, {"camera_fps": 100.0}).camera_fps == 100.0
 
 
 def test_updates_are_validated():
-    cfg = Config2013.quick(trials=1)
+    cfg = Pilarski2013Config.quick(trials=1)
     assert (cfg.trials, cfg.learning_min, cfg.offline_passes) == (1, 8.0, 1.5)
     new = cfg.with_updates(seed=4, alpha_sigma=0.3)
     assert (new.seed, new.alpha_sigma, new.trials) == (4, 0.3, 1) and cfg.seed == 0  # a copy
@@ -375,15 +391,15 @@ def test_updates_are_validated():
             cfg.with_updates(**changes)
         assert e.value.key == key and str(e.value).startswith(f"config key {key!r}: ")
     with pytest.raises(ConfigError, match="config key 'goal_steps': input should be greater than or equal to 1"):
-        Config2011.quick(goal_steps=0)
+        Pilarski2011Config.quick(goal_steps=0)
     with pytest.raises(Exception, match="frozen"):
         cfg.trials = 3  # immutable: updates go through with_updates
 
 
 def test_configure_is_the_command_lines_configuration(tmp_path):
     exp = experiment("pilarski2013")
-    assert exp.configure() == Config2013() and exp.configure(quick=True) == Config2013.quick()
-    assert exp.configure(quick=True, seed=3, trials=1) == Config2013.quick(seed=3, trials=1)
+    assert exp.configure() == Pilarski2013Config() and exp.configure(quick=True) == Pilarski2013Config.quick()
+    assert exp.configure(quick=True, seed=3, trials=1) == Pilarski2013Config.quick(seed=3, trials=1)
     with pytest.raises(ConfigError) as e:  # the synthetic EMG reads no data: no config records data it did not read
         exp.configure(data=tmp_path)
     assert str(e.value).startswith("--data: config key 'data': emg 'synthetic' reads no recordings")
@@ -397,8 +413,8 @@ def test_configure_is_the_command_lines_configuration(tmp_path):
     with pytest.raises(FileNotFoundError, match="--data .*nope: no such folder"):
         exp.configure(data=tmp_path / "nope")
     path = tmp_path / "config.json"
-    path.write_text(json.dumps(Config2013.quick(seed=7).to_json()))
-    assert exp.configure(path, trials=2) == Config2013.quick(seed=7, trials=2)  # the file, then the flags
+    path.write_text(json.dumps(Pilarski2013Config.quick(seed=7).to_json()))
+    assert exp.configure(path, trials=2) == Pilarski2013Config.quick(seed=7, trials=2)  # the file, then the flags
     with pytest.raises(ConfigError, match="no such configuration file"):
         exp.configure(tmp_path / "missing.json")
     with pytest.raises(
@@ -409,10 +425,10 @@ def test_configure_is_the_command_lines_configuration(tmp_path):
 
 def test_the_table_of_experiments():
     assert list(EXPERIMENTS) == ["pilarski2011", "pilarski2013", "vasan2017"]
-    assert [e.config for e in EXPERIMENTS.values()] == [Config2011, Config2013, ConfigVasan]
+    assert [e.config for e in EXPERIMENTS.values()] == [Pilarski2011Config, Pilarski2013Config, Vasan2017Config]
     assert "2013" in EXPERIMENTS["pilarski2013"].title and "Vasan" in EXPERIMENTS["vasan2017"].title
-    with pytest.raises(TypeError, match="pilarski2011 runs a Config2011, not a Config2013"):
-        EXPERIMENTS["pilarski2011"].run(Config2013(), "unused")
+    with pytest.raises(TypeError, match="pilarski2011 runs a Pilarski2011Config, not a Pilarski2013Config"):
+        EXPERIMENTS["pilarski2011"].run(Pilarski2013Config(), "unused")
     assert checkpoint_name("goal.npz", 0) == "goal.npz" and checkpoint_name("goal.npz", 1) == "goal-trial2.npz"
     # the JSON Schema an editor reads: every field, with its range
     schema = EXPERIMENTS["pilarski2011"].config.model_json_schema()
@@ -452,10 +468,12 @@ def test_a_config_json_of_the_earlier_version_still_loads(tmp_path):
     path = tmp_path / "config.json"
     path.write_text(json.dumps(old, indent=2))
     # written before users and logs_per_trial: it reruns as it ran, one user and one offline log a trial
-    assert load_config(Config2013, path) == Config2013.quick(alpha_sigma=0.4, users="paired", logs_per_trial=1)
+    assert load_config(Pilarski2013Config, path) == Pilarski2013Config.quick(
+        alpha_sigma=0.4, users="paired", logs_per_trial=1
+    )
     path.write_text(json.dumps({**old, "extra": {"note": 1}}))  # extra never did anything: refused if not empty
     with pytest.raises(ConfigError, match="config key 'extra': unknown key"):
-        load_config(Config2013, path)
+        load_config(Pilarski2013Config, path)
 
 
 finite = st.floats(allow_nan=False, allow_infinity=False)
@@ -469,17 +487,17 @@ finite = st.floats(allow_nan=False, allow_infinity=False)
     steps=st.integers(1, 10**12),
 )
 def test_a_written_config_json_round_trips_2011(tmp_path_factory, alpha_v, gamma, seed, trace, steps):
-    cfg = Config2011(alpha_v=alpha_v, gamma=gamma, seed=seed, trace_decay=trace, goal_steps=steps)
+    cfg = Pilarski2011Config(alpha_v=alpha_v, gamma=gamma, seed=seed, reward_trace_decay=trace, goal_steps=steps)
     path = tmp_path_factory.mktemp("c") / "config.json"
     path.write_text(json.dumps(cfg.to_json(), indent=2, default=float) + "\n")  # as the report writes it
-    back = load_config(Config2011, path)
+    back = load_config(Pilarski2011Config, path)
     assert back == cfg and back.alpha_v == alpha_v and back.seed == seed  # exactly, not approximately
 
 
 @given(rate=st.floats(10, 1000), alpha_sigma=st.floats(0, 1e6), wrist_delay=st.floats(0, 1))
 def test_a_written_config_json_round_trips_2013_and_vasan(tmp_path_factory, rate, alpha_sigma, wrist_delay):
-    cfg = Config2013(rate=rate, alpha_sigma=alpha_sigma, wrist_delay=wrist_delay, last_steps=1, bin_steps=1)
-    v = ConfigVasan(gamma=1 - 1 / rate, rate=rate, camera_fps=min(5.0, rate), test_min=30.0)
+    cfg = Pilarski2013Config(rate=rate, alpha_sigma=alpha_sigma, wrist_delay=wrist_delay, last_steps=1, bin_steps=1)
+    v = Vasan2017Config(gamma=1 - 1 / rate, rate=rate, camera_fps=min(5.0, rate), test_min=30.0)
     for c in (cfg, v):
         path = tmp_path_factory.mktemp("c") / "config.json"
         path.write_text(json.dumps(c.to_json(), indent=2, default=float) + "\n")
@@ -573,11 +591,11 @@ class Toy(Replication[ConfigToy]):
         return {
             "predictions": [p for _, p in results],
             "claims": [
-                {
-                    "claim": "the prediction reaches c / (1 - gamma)",
-                    "held": all(abs(p - w) < 1e-6 for (_, p), w in zip(results, want, strict=True)),
-                    "values": {"want": want},
-                }
+                Claim(
+                    claim="the prediction reaches c / (1 - gamma)",
+                    held=all(abs(p - w) < 1e-6 for (_, p), w in zip(results, want, strict=True)),
+                    values={"want": want},
+                )
             ],
         }
 
@@ -662,10 +680,10 @@ def test_a_fourth_paper_is_one_module(tmp_path, monkeypatch, capsys):
 
 
 def test_the_driver_refuses_what_cannot_run(tmp_path):
-    with pytest.raises(TypeError, match="toy runs a ConfigToy, not a Config2013"):
-        Toy().run(Config2013(), tmp_path / "unused")
+    with pytest.raises(TypeError, match="toy runs a ConfigToy, not a Pilarski2013Config"):
+        Toy().run(Pilarski2013Config(), tmp_path / "unused")
     with pytest.raises(FileNotFoundError, match="data .*nowhere: no such folder"):
-        EXPERIMENTS["pilarski2011"].run(Config2011(data=str(tmp_path / "nowhere")), tmp_path / "unused")
+        EXPERIMENTS["pilarski2011"].run(Pilarski2011Config(data=str(tmp_path / "nowhere")), tmp_path / "unused")
     assert not (tmp_path / "unused").exists()  # refused before anything was written
 
     class NoClaims(Toy):

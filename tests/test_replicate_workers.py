@@ -14,9 +14,10 @@ import pytest
 from pydantic import Field
 from scipy import stats
 
+from myolearn.claims import Claim
 from myolearn.cli import main
 from myolearn.learn import TDLambda
-from myolearn.papers.pilarski2013.replication import Config2013, run_2013
+from myolearn.papers.pilarski2013.replication import Pilarski2013Config, run_2013
 from myolearn.replicate import Replication, ReplicationConfig
 from myolearn.replicate.trial_pool import TrialError
 from myolearn.runtime import load_learners
@@ -70,7 +71,7 @@ class Trials(Replication[ConfigTrials]):
         return {
             "predictions": [r["p"] for r in results],
             "pids": sorted({r["pid"] for r in results}),
-            "claims": [{"claim": "predicts c / (1 - gamma)", "held": True, "values": {}}],
+            "claims": [Claim("predicts c / (1 - gamma)", True)],
         }
 
     def tables(self, cfg, metrics):
@@ -164,7 +165,7 @@ def _without_date(m: dict) -> dict:
     return m
 
 
-def _last_rewards(out: Path, name: str, cfg: Config2013) -> list[np.ndarray]:
+def _last_rewards(out: Path, name: str, cfg: Pilarski2013Config) -> list[np.ndarray]:
     """Each online trial's rewards over the last steps, from a run of the trial's session made here (independent
     users: controller i of trial k learns on the user of seed(k, 50 i), its learner on 100 seed + i)."""
     from myolearn.papers.pilarski2013.replication import CONTROLLERS, predictions, run_controllers, user_stream
@@ -196,7 +197,7 @@ def _one_and_two_workers(tmp_path: Path, name: str, cfg: Any, run: Any) -> tuple
 def test_2013_on_two_workers_is_one_worker_bit_for_bit(tmp_path):
     """Two trials, independent users, two offline logs a trial, one other reading: the library on one worker, the
     command line on two."""
-    cfg = Config2013.quick(
+    cfg = Pilarski2013Config.quick(
         trials=2, learning_min=1.0, offline_passes=1.0, last_steps=600, logs_per_trial=2, readings=["per_axis_tiles"]
     )
     one, two, a, b = _one_and_two_workers(tmp_path, "pilarski2013", cfg, run_2013)
@@ -227,9 +228,9 @@ def test_2011_on_two_workers_is_one_worker_bit_for_bit(tmp_path):
     """Two trials of the goal, human, long-trace and four-EMG runs (short), and the study after them: the library
     on one worker, the command line on two; the checkpoints are trial 1's as ``<run>.npz``, trial 2's as
     ``<run>-trial2.npz``."""
-    from myolearn.papers.pilarski2011.replication import Config2011, run_2011
+    from myolearn.papers.pilarski2011.replication import Pilarski2011Config, run_2011
 
-    cfg = Config2011.quick(
+    cfg = Pilarski2011Config.quick(
         trials=2,
         session_s=40.0,
         goal_steps=6000,

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from myolearn.papers.pilarski2011.replication import Config2011
-from myolearn.papers.pilarski2013.replication import Config2013
-from myolearn.papers.vasan2017.replication import ConfigVasan
+from myolearn.papers.pilarski2011.replication import Pilarski2011Config
+from myolearn.papers.pilarski2013.replication import Pilarski2013Config
+from myolearn.papers.vasan2017.replication import Vasan2017Config
 
 
 def test_an_existing_run_folder_is_refused_without_force(tmp_path):
@@ -74,7 +74,11 @@ def test_provenance_and_the_quick_label():
     )
     assert p["commit"] == (head.stdout.strip() if head.returncode == 0 else None)  # git's own answer
     assert p["date"].endswith("+00:00") and p["date"][:4].isdigit()
-    assert is_quick(Config2013.quick()) and is_quick(Config2013.quick(seed=4)) and not is_quick(Config2013())
-    assert is_quick(Config2011(goal_steps=1000)) and not is_quick(ConfigVasan(seed=2))
+    assert (
+        is_quick(Pilarski2013Config.quick())
+        and is_quick(Pilarski2013Config.quick(seed=4))
+        and not is_quick(Pilarski2013Config())
+    )
+    assert is_quick(Pilarski2011Config(goal_steps=1000)) and not is_quick(Vasan2017Config(seed=2))
     claims = [{"claim": "x", "held": True, "values": {}}]
     assert quick_label(claims, True)[0]["claim"] == QUICK_LABEL + "x" and quick_label(claims, False) == claims

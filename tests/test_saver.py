@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import shutil
+import sys
 
 import numpy as np
 import pytest
@@ -169,9 +170,7 @@ def test_a_write_that_fails_is_said_and_the_next_save_still_works(tmp_path, dire
 def test_a_writer_that_does_not_start_leaves_the_session_running_and_its_saves_refused(tmp_path, monkeypatch):
     """The writer cannot start (here: its interpreter exits at once): the session says so and runs; the
     console's saves are refused (counted), and the checkpoint at the end is still written."""
-    import myolearn.runtime.saver as saver
-
-    monkeypatch.setattr(saver.sys, "executable", "/bin/false")
+    monkeypatch.setattr(sys, "executable", "/bin/false")  # (the helper-process kit starts the writer with it)
     said: list[str] = []
     cfg = load_live_config(
         {**QUIET, "preset": "vasan2017/lfd", "duration": 0.5, "input": {"kind": "simulated", "speed": 4.0},

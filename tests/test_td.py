@@ -36,7 +36,7 @@ def test_td_matches_dense(stream, lam, replacing, with_gamma):
         gamma=0.9,
         lambda_=lam,
         trace="replacing" if replacing else "accumulating",
-        trace_decay="gamma_lambda" if with_gamma else "lambda",
+        trace_form="gamma_lambda" if with_gamma else "lambda",
     )
     ref = td_lambda(
         N, X, C, G, alpha=0.05, lam=lam, gamma0=0.9, replacing=replacing, decay_uses_gamma=with_gamma, threshold=THR

@@ -16,21 +16,21 @@ from myolearn.features import TileCoder
 from myolearn.learn import Horde, discounted_returns
 from myolearn.live.assembly import build_session, load_live_config
 from myolearn.papers import PRESETS
-from myolearn.papers.vasan2017.replication import ConfigVasan, coder_vasan, run_vasan
+from myolearn.papers.vasan2017.replication import Vasan2017Config, coder_vasan, run_vasan
 from myolearn.papers.vasan2017.system import CLASS_RANGE, VasanParams
 from myolearn.runtime import load_learners
 from myolearn.runtime.checkpoint import compatibility, read_checkpoint
 
 
 def test_papers_configuration():
-    cfg = ConfigVasan()
+    cfg = Vasan2017Config()
     c = coder_vasan(cfg)
     assert c.n_active == 33 and c.n_features == 8193  # 32 tilings hashed into 8192, plus the bias
     assert 1 / (1 - cfg.gamma) / cfg.rate == pytest.approx(1.0)  # the paper's 1 s time scale
     assert c.ranges[0] == (0.0, 1.6)  # the replication's elbow moves in [0, 1.6] rad
     # the paper's "4 continuous signals were provided to the tile coder": the class among them, over [0, 3]
     assert cfg.vision_encoding == "continuous" and c.integer_inputs == {} and c.ranges[2] == CLASS_RANGE == (0, 3)
-    ctx = coder_vasan(ConfigVasan(vision_encoding="context"))
+    ctx = coder_vasan(Vasan2017Config(vision_encoding="context"))
     assert ctx.integer_inputs == {2: 4} and (ctx.n_active, ctx.n_features) == (33, 8193)
 
 
@@ -83,7 +83,7 @@ def test_discounted_returns_by_hand():
 
 @pytest.mark.slow
 def test_vision_separates_synergies(tmp_path):
-    m = run_vasan(ConfigVasan.quick(), tmp_path / "run", progress=False, echo=lambda s: None)
+    m = run_vasan(Vasan2017Config.quick(), tmp_path / "run", progress=False, echo=lambda s: None)
     assert json.loads((tmp_path / "run" / "config.json").read_text())["vision_encoding"] == "continuous"
     j = m["joints"]
     assert np.mean(m["class_accuracy"]) > 0.95
@@ -106,7 +106,7 @@ def test_vision_separates_synergies(tmp_path):
 def short_run(tmp_path_factory):
     """Half a minute per object to train (3 x 0.5 x 60 x 100 = 9000 steps, two passes), 0.2 min to test; the class
     as a context input, the encoding of the code before the driver."""
-    cfg = ConfigVasan.quick(train_min=0.5, test_min=0.2, vision_encoding="context")
+    cfg = Vasan2017Config.quick(train_min=0.5, test_min=0.2, vision_encoding="context")
     out = tmp_path_factory.mktemp("vasan")
     return cfg, out, run_vasan(cfg, out, progress=False, echo=lambda s: None)
 
@@ -141,7 +141,7 @@ def test_the_metrics_are_those_of_the_code_before_the_driver(short_run):
         assert m["joints"][j]["vision"]["rmse_vs_return"] < m["joints"][j]["constant_rmse"]
 
 
-def _live(cfg: ConfigVasan, vision: bool):
+def _live(cfg: Vasan2017Config, vision: bool):
     return load_live_config(
         {
             "preset": "vasan2017/lfd",

@@ -15,14 +15,9 @@ from ruamel.yaml import YAML
 
 from myolearn.io.rosbag import Playback, PlaybackError, Recorder
 from myolearn.live.assembly import run_live
-from myolearn.papers.vasan2017.replication import ConfigVasan, _learn, demonstrations, run_vasan
-from myolearn.papers.vasan2017.system import (
-    ARM_TOPIC,
-    DEMO_STREAMS,
-    VasanParams,
-    play_demonstrations,
-    record_demonstrations,
-)
+from myolearn.papers.vasan2017.demonstrations import ARM_TOPIC, DEMO_STREAMS, play_demonstrations, record_demonstrations
+from myolearn.papers.vasan2017.replication import Vasan2017Config, _learn, demonstrations, run_vasan
+from myolearn.papers.vasan2017.system import VasanParams
 from myolearn.runtime import load_learners
 from myolearn.signals import ColourClassifier, SceneRenderer
 
@@ -42,7 +37,7 @@ KEYS = (
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
     """0.1 min per object at 100 Hz (3 x 600 = 1800 steps), the camera at 50 fps; recorded to a session."""
-    cfg = ConfigVasan.quick(train_min=0.5, test_min=0.2)
+    cfg = Vasan2017Config.quick(train_min=0.5, test_min=0.2)
     calib = SceneRenderer(cfg.frame_height, cfg.frame_width, seed=101)
     frames, labels = zip(*[(calib.render(k % 4), k % 4) for k in range(120)], strict=True)
     clf = ColourClassifier().fit(frames, labels)
@@ -162,7 +157,7 @@ def test_a_run_from_rosbag2_gives_the_arrays_runs_metrics_and_checkpoints(tmp_pa
         out = tmp_path / source
         runs[source] = (
             out,
-            run_vasan(ConfigVasan.quick(source=source, **kw), out, progress=False, echo=lambda s: None),
+            run_vasan(Vasan2017Config.quick(source=source, **kw), out, progress=False, echo=lambda s: None),
         )
     (oa, ma), (ob, mb) = runs["arrays"], runs["rosbag2"]
     assert ma["joints"] == mb["joints"] and ma["class_accuracy"] == mb["class_accuracy"]  # exactly
@@ -176,13 +171,15 @@ def test_a_run_from_rosbag2_gives_the_arrays_runs_metrics_and_checkpoints(tmp_pa
     assert sorted(p.name for p in (ob / "recordings").iterdir()) == ["test", "train"]
     assert Playback(ob / "recordings" / "test").metadata["steps"] == 3 * 1200  # 0.2 min x 60 s x 100 Hz an object
     # --force into the same folder replaces the recordings with the new run's
-    run_vasan(ConfigVasan.quick(source="rosbag2", seed=1, **kw), ob, progress=False, echo=lambda s: None, force=True)
+    run_vasan(
+        Vasan2017Config.quick(source="rosbag2", seed=1, **kw), ob, progress=False, echo=lambda s: None, force=True
+    )
     assert json.loads((ob / "recordings" / "train" / "session.json").read_text())["config"]["seed"] == 1
     # a recordings/ folder that is not this replication's is left alone: the run refuses, naming it
     theirs = tmp_path / "theirs"
     (theirs / "recordings" / "alice-1").mkdir(parents=True)
     with pytest.raises(FileExistsError, match="recordings: holds files that are not this replication's"):
-        run_vasan(ConfigVasan.quick(source="rosbag2", **kw), theirs, progress=False, echo=lambda s: None)
+        run_vasan(Vasan2017Config.quick(source="rosbag2", **kw), theirs, progress=False, echo=lambda s: None)
     assert (theirs / "recordings" / "alice-1").is_dir()
 
 

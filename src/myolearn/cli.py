@@ -83,15 +83,8 @@ def _input_override(spec: str) -> dict:
     return {"kind": "xdf" if path.suffix.lower() == ".xdf" else "playback", "path": str(path)}
 
 
-def _cmd_live(args: argparse.Namespace) -> int:
-    from .papers import PRESETS
-
-    if args.list_presets:
-        for name in PRESETS:
-            print(name)
-        return 0
-    from .live.assembly import build_session, load_live_config
-
+def _live_overrides(args: argparse.Namespace) -> dict:
+    """``myolearn live``'s flags as overrides of the configuration's keys (dotted: ``console.port``)."""
     overrides: dict = {}
     if args.preset is not None:
         overrides["preset"] = args.preset
@@ -102,6 +95,8 @@ def _cmd_live(args: argparse.Namespace) -> int:
         ("input.speed", args.speed),
         ("input.seed", args.seed),
         ("save", args.save),
+        ("console.host", args.host),
+        ("console.port", args.port),
     ):
         if value is not None:
             overrides[key] = value
@@ -109,6 +104,19 @@ def _cmd_live(args: argparse.Namespace) -> int:
         overrides["record"] = {"path": args.record}
     if args.no_console:
         overrides["console.enabled"] = False
+    return overrides
+
+
+def _cmd_live(args: argparse.Namespace) -> int:
+    """``myolearn live``: the flags over the config file, one session built (:func:`myolearn.live.build_session`,
+    the console included) and run; exit 2 before anything moves for a bad config or console token."""
+    from .papers import PRESETS
+
+    if args.list_presets:
+        for name in PRESETS:
+            print(name)
+        return 0
+    overrides = _live_overrides(args)
     if args.token is not None:  # a token on the command line shows in ps and /proc/PID/cmdline
         print(
             "myolearn live: error: --token is refused (a command line is readable by every user: ps): give the "
@@ -117,30 +125,16 @@ def _cmd_live(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    for key, value in (("console.host", args.host), ("console.port", args.port)):
-        if value is not None:
-            overrides[key] = value
+    from .live import build_session, load_live_config
+    from .web.access import TokenError
+    from .web.hook import ConsoleError
+
     cfg = load_live_config(args.config or {}, overrides)
-    from .live.checks import check_outputs
-
-    check_outputs(cfg)  # before the console starts: an unwritable output exits 2, naming it
-    hooks = []
-    if cfg.console.enabled:
-        import os
-
-        from .web.access import ENV, TokenError, resolve_token
-        from .web.hook import ConsoleError, ConsoleHook
-
-        cpu = cfg.loop.cpu
-        others = None if cpu is None else sorted(os.sched_getaffinity(0) - {cpu}) or None
-        try:
-            token, _ = resolve_token(args.token_file, os.environ, cfg.console.token)
-            os.environ.pop(ENV, None)  # not inherited by the recorder's or the checkpoint's processes
-            hooks.append(ConsoleHook(cfg.console.host, cfg.console.port, token, cpus=others))
-        except (ConsoleError, TokenError) as e:  # no token off loopback, a bad token file: the run does not begin
-            print(f"myolearn live: error: {e}", file=sys.stderr)
-            return 2
-    session = build_session(cfg, hooks=hooks)
+    try:
+        session = build_session(cfg, token_file=args.token_file)
+    except (ConsoleError, TokenError) as e:  # no token off loopback, a bad token file: the run does not begin
+        print(f"myolearn live: error: {e}", file=sys.stderr)
+        return 2
     try:
         result = session.run()
     except Exception as e:  # a fault, after the safe stop: its summary too (the reason in it), exit 1
@@ -183,7 +177,7 @@ def _cmd_arm_virtual(args: argparse.Namespace) -> int:
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:
-    from .live.assembly import LiveConfig
+    from .live import LiveConfig
     from .papers import EXPERIMENTS
 
     models = {"live": LiveConfig, **{name: e.config for name, e in EXPERIMENTS.items()}}

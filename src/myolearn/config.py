@@ -15,8 +15,14 @@ Values are validated as JSON would give them (strict JSON mode: a list may
 fill a tuple, a string a path). A file with a key twice in one object is
 refused (naming the key, the file and the line of the second), and so is a
 configuration nested deeper than :data:`MAX_DEPTH` levels (no configuration
-is; a crafted one would exhaust the parser's recursion). This module imports nothing else of the
-package, so every layer can use it.
+is; a crafted one would exhaust the parser's recursion). A key renamed since (a model's
+:attr:`ConfigModel.RENAMED`) or a value renamed since (:attr:`ConfigModel.RENAMED_VALUES`) is refused
+before validation, naming the new name::
+
+    config key 'reward.decay' was renamed 'reward_trace_decay'
+    config key 'study.heat_x': 'trace_decay' is now 'reward_trace_decay'
+
+This module imports nothing else of the package, so every layer can use it.
 """
 
 from __future__ import annotations
@@ -27,11 +33,21 @@ import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-__all__ = ["ConfigModel", "ConfigError", "load_config", "config_error", "read_json", "check_depth", "MAX_DEPTH"]
+__all__ = [
+    "ConfigModel",
+    "ConfigError",
+    "load_config",
+    "config_error",
+    "read_json",
+    "check_depth",
+    "check_renamed",
+    "renamed_key",
+    "MAX_DEPTH",
+]
 
 M = TypeVar("M", bound="ConfigModel")
 
@@ -51,6 +67,11 @@ class ConfigModel(BaseModel):
     """Base of every configuration model: unknown keys forbidden, strict types, finite numbers, immutable."""
 
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True, validate_default=True, allow_inf_nan=False)
+
+    #: keys renamed since, old -> new: a configuration that still uses an old key is refused, naming the new one
+    RENAMED: ClassVar[Mapping[str, str]] = {}
+    #: values renamed since, key -> {old -> new} (a key whose values are names: a string or a list of them)
+    RENAMED_VALUES: ClassVar[Mapping[str, Mapping[str, str]]] = {}
 
     def to_json(self) -> dict[str, Any]:
         """The configuration as JSON values, every default filled in."""
@@ -102,10 +123,69 @@ def load_config(
                 node[k] = {}
             node = node[k]
         node[last] = value
+    check_renamed(model, data, where)
     try:
         return model.model_validate_json(json.dumps(model.prepare(data)))
     except ValidationError as e:
         raise config_error(model, e, where) from None
+
+
+def renamed_key(model: type[BaseModel], key: str) -> str | None:
+    """The new name of ``key`` (dotted: ``"study.heat_x"``) if it is one that ``model`` renamed since, else None."""
+    node: Any = model
+    *head, last = key.split(".")
+    for part in head:
+        node = _strip(node)
+        if not (isinstance(node, type) and issubclass(node, BaseModel)) or part not in node.model_fields:
+            return None
+        node = node.model_fields[part].annotation
+    node = _strip(node)
+    if isinstance(node, type) and issubclass(node, ConfigModel) and last not in node.model_fields:
+        return node.RENAMED.get(last)
+    return None
+
+
+def check_renamed(model: type[BaseModel], data: Any, where: str = "") -> None:
+    """ConfigError if ``data`` (JSON values for ``model``) uses a key or a value renamed since
+    (:attr:`ConfigModel.RENAMED`, :attr:`ConfigModel.RENAMED_VALUES`, at any depth), naming its path and the
+    new name. A tagged union is followed into the branch its ``kind`` names (every branch without one)."""
+    prefix = f"{where}: " if where else ""
+    todo: list[tuple[Any, Any, str]] = [(model, data, "")]
+    while todo:
+        node, value, path = todo.pop()
+        branches = _branches(node)
+        node = _strip(node)
+        if branches is not None:
+            kind = value.get("kind") if isinstance(value, dict) else None
+            todo += [(m, value, path) for tag, m in branches.items() if kind is None or tag == kind]
+        elif isinstance(node, type) and issubclass(node, BaseModel):
+            if not isinstance(value, dict):
+                continue
+            renamed = node.RENAMED if issubclass(node, ConfigModel) else {}
+            renamed_values = node.RENAMED_VALUES if issubclass(node, ConfigModel) else {}
+            for k, v in value.items():
+                at = f"{path}.{k}" if path else k
+                if k in renamed and k not in node.model_fields:
+                    raise ConfigError(f"{prefix}config key {at!r} was renamed {renamed[k]!r}", at)
+                new = renamed_values.get(k, {})
+                for i, item in enumerate(v if isinstance(v, list) else [v]):
+                    if isinstance(item, str) and item in new:
+                        where_item = f"{at}[{i}]" if isinstance(v, list) else at
+                        raise ConfigError(
+                            f"{prefix}config key {where_item!r}: {item!r} is now {new[item]!r}", where_item
+                        )
+                if k in node.model_fields:
+                    todo.append((node.model_fields[k].annotation, v, at))
+        elif typing.get_origin(node) in (typing.Union, types.UnionType):
+            todo += [(a, value, path) for a in typing.get_args(node)]
+        elif typing.get_origin(node) in (list, tuple) and isinstance(value, list):
+            args = [a for a in typing.get_args(node) if a is not Ellipsis]
+            if args:
+                todo += [(args[min(i, len(args) - 1)], v, f"{path}[{i}]") for i, v in enumerate(value)]
+        elif typing.get_origin(node) is dict and isinstance(value, dict):
+            args = typing.get_args(node)
+            if args:
+                todo += [(args[-1], v, f"{path}.{k}" if path else str(k)) for k, v in value.items()]
 
 
 def _depth_error(where: str, path: str) -> ConfigError:

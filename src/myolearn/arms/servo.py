@@ -55,17 +55,17 @@ def servo_update(
 
 
 @njit(cache=True)
-def servo_step(queue, head, lag_steps, command, position, velocity, k, vmax, low, high, dt) -> int:
+def servo_step(queue, head, delay_steps, command, position, velocity, k, vmax, low, high, dt) -> int:
     """Every joint over one ``dt`` (:func:`servo_update`), in place: ``command`` enters the delay line
     ``queue`` (rows of commands, one column per joint) at ``head``, each joint takes the command given
-    ``lag_steps[j]`` steps ago. Returns the delay line's next head."""
+    ``delay_steps[j]`` steps ago. Returns the delay line's next head."""
     L = queue.shape[0]
     n = command.shape[0]
     for j in range(n):
         queue[head, j] = command[j]
     for j in range(n):
         position[j], velocity[j] = servo_update(
-            position[j], velocity[j], queue[(head - lag_steps[j]) % L, j], k[j], vmax[j], low[j], high[j], dt
+            position[j], velocity[j], queue[(head - delay_steps[j]) % L, j], k[j], vmax[j], low[j], high[j], dt
         )
     return (head + 1) % L
 
@@ -101,6 +101,8 @@ class ServoModel:
     Attributes
     ----------
     position, velocity : ndarray (n_joints,) in rad and rad/s.
+    delay_steps : int64 ndarray (n_joints,): each joint's command delay in steps of ``dt``
+        (its :attr:`JointSpec.delay` / ``dt``, rounded).
     """
 
     def __init__(self, joints: Sequence[JointSpec], dt: float) -> None:
@@ -113,8 +115,8 @@ class ServoModel:
         self.vmax = np.array([j.max_velocity for j in self.joints])
         tau = np.array([j.tau for j in self.joints])
         self.k = np.where(tau > 0, 1.0 - np.exp(-self.dt / np.where(tau > 0, tau, 1.0)), 1.0)
-        self.lag_steps = np.array([int(round(j.delay / self.dt)) for j in self.joints], dtype=np.int64)
-        self._queue = np.zeros((int(self.lag_steps.max()) + 1, len(self.joints)))
+        self.delay_steps = np.array([int(round(j.delay / self.dt)) for j in self.joints], dtype=np.int64)
+        self._queue = np.zeros((int(self.delay_steps.max()) + 1, len(self.joints)))
         self._head = 0
         self.reset()
 
@@ -134,7 +136,7 @@ class ServoModel:
     def warm_up(self) -> None:
         """Compile (or load) the servo step before a clock starts: one step on copies, the state untouched."""
         servo_step(
-            self._queue.copy(), self._head, self.lag_steps, np.zeros(self.n_joints), self.position.copy(),
+            self._queue.copy(), self._head, self.delay_steps, np.zeros(self.n_joints), self.position.copy(),
             self.velocity.copy(), self.k, self.vmax, self.low, self.high, self.dt,
         )  # fmt: skip
 
@@ -152,7 +154,7 @@ class ServoModel:
             raise ValueError(f"command for joint {self.joints[j].name!r} is not finite ({c[j]!r})")
         p, v = self.position.copy(), self.velocity.copy()  # new arrays each step, as callers may hold the last
         self._head = servo_step(
-            self._queue, self._head, self.lag_steps, c, p, v, self.k, self.vmax, self.low, self.high, self.dt
+            self._queue, self._head, self.delay_steps, c, p, v, self.k, self.vmax, self.low, self.high, self.dt
         )
         self.position, self.velocity = p, v
         return p

@@ -47,7 +47,7 @@ class DenseActorCritic:
         self.em = np.zeros((n_actions, n))
         self.es = np.zeros((n_actions, n))
         self.alpha_v, self.alpha_w, self.gamma, self.lam = alpha_v, alpha_w, gamma, lambda_
-        self.decay = gamma * lambda_  # ActorCritic's trace_decay="gamma_lambda"
+        self.decay = gamma * lambda_  # ActorCritic's trace_form="gamma_lambda"
         self.log_sc, self.sigma_min, self.low, self.high = np.log(sigma_c), sigma_min, low, high
         self.rng = np.random.default_rng(seed)
         self.x = None

@@ -296,7 +296,7 @@ class MinimalActorCritic:
             and len({t.n_tilings for t in tc.tilings}) == 1
             and all(t.inputs == (0, 1, 2, 3) for t in tc.tilings)
             and ac.critic_trace == "accumulating"
-            and (ac.mean_update, ac.sigma_update, ac.trace_decay) == ("paper", "pilarski2011", "gamma_lambda")
+            and (ac.mean_update, ac.sigma_update, ac.trace_form) == ("paper", "pilarski2011", "gamma_lambda")
             and ac.hold_steps == 1
             and ac.alpha_sigma == ac.alpha_mu
             and ac.lambda_v == ac.lambda_w

@@ -1,5 +1,6 @@
-"""Control: rewards, cue schedules and targets, simulated subjects, demonstrator and trainer, the 2013 compiled
-wrist loop (:mod:`.wrist`) and the papers' Gymnasium environments (:mod:`.envs`)."""
+"""Control: rewards, cue schedules and targets, simulated subjects, the trainer and the papers' Gymnasium
+environments (:mod:`.envs`). The papers' own pieces are theirs: the 2013 compiled wrist loop in
+:mod:`myolearn.papers.pilarski2013.wrist`, Vasan's demonstrator in :mod:`myolearn.papers.vasan2017.demonstrator`."""
 
 from .rewards import ErrorReward, GoalReward, HumanRewardTrace
 from .subject import MAV_SCALE, SplicedEMG, Subject2013, SubjectStep, SyntheticEMG, session_2011

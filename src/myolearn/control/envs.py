@@ -68,7 +68,7 @@ class SmartArmEnv(gym.Env):
     targets after the step, else -0.5
     (:class:`~myolearn.control.GoalReward`). ``reward="human"``: the
     simulated trainer's presses (+/-0.5, :class:`SimulatedTrainer`) through
-    the paper's trace ``r <- trace_decay r + r_h``
+    the paper's trace ``r <- reward_trace_decay r + r_h``
     (:class:`~myolearn.control.HumanRewardTrace`).
 
     ## Starting State
@@ -85,7 +85,7 @@ class SmartArmEnv(gym.Env):
 
     ``session`` (a :func:`~myolearn.control.session_2011` recording; default:
     ``session_seconds`` s of seed 0), ``reward`` (``"goal"`` or
-    ``"human"``), ``trace_decay`` (per step, in [0, 1)), ``episode_steps``.
+    ``"human"``), ``reward_trace_decay`` (the human reward's trace, per step, in [0, 1)), ``episode_steps``.
 
     ## Info
 
@@ -101,16 +101,16 @@ class SmartArmEnv(gym.Env):
         self,
         session=None,
         reward: str = "goal",
-        trace_decay: float = 0.01,
+        reward_trace_decay: float = 0.01,
         episode_steps: int = 20_000,
         session_seconds: float = 120.0,
     ) -> None:
         if reward not in ("goal", "human"):
             raise ValueError(f"reward must be 'goal' or 'human', got {reward!r}")
-        if not 0.0 <= trace_decay < 1.0:
-            raise ValueError(f"trace_decay must be in [0, 1), got {trace_decay!r}")
+        if not 0.0 <= reward_trace_decay < 1.0:
+            raise ValueError(f"reward_trace_decay must be in [0, 1), got {reward_trace_decay!r}")
         self.session = session if session is not None else session_2011(session_seconds, seed=0)
-        self.reward_kind, self.trace_decay, self.episode_steps = reward, trace_decay, int(episode_steps)
+        self.reward_kind, self.reward_trace_decay, self.episode_steps = reward, reward_trace_decay, int(episode_steps)
         self.arm = SmartArm(dt=1.0 / self.session.rate)
         lim = self.arm.limits
         #: the arm's indices of the controlled joints, in the action's and the observation's order
@@ -137,7 +137,7 @@ class SmartArmEnv(gym.Env):
         self._t = 0
         self.arm.reset()
         self.trainer = SimulatedTrainer(dt=self.arm.dt, seed=int(self.np_random.integers(2**31)))
-        self.trace = HumanRewardTrace(self.trace_decay)
+        self.trace = HumanRewardTrace(self.reward_trace_decay)
         return self._obs(), {"targets": self._tg[self._k].copy()}
 
     def step(self, action):

@@ -8,7 +8,8 @@ Everything here runs in the camera process except the calibration functions, whi
          width, height, published, skipped, oversize, CPU s since the first frame (_HEAD)
     128  two JPEG slots of ``slot_bytes`` each; the header's slot holds its frame's JPEG
 
-Reports to the parent on its pipe, each a tag byte, a 4-byte length and a JSON or text body:
+Reports to the parent on its pipe, each a frame (:mod:`myolearn.processes.framing`: a tag byte, a
+4-byte length) of a JSON or text body:
 ``R`` (ready: the source's facts), ``E`` (an error, then the process exits 1), ``D`` (a file's
 or recording's end, with the counters). The parent's end of the other pipe closing (it closed the
 camera, or died) ends the process.
@@ -33,7 +34,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..config import ConfigModel, load_config
-from ..processes import lower_priority
+from ..processes import lower_priority, run_on, send_frame
 
 __all__ = [
     "CameraError",
@@ -126,13 +127,6 @@ def fit_rendered(seed: int = 101, n: int = 120, height: int = 120, width: int = 
 # ------------------------------------------------------------------------------- in the camera process
 class _ParentGone(Exception):
     pass
-
-
-def _send(fd: int, tag: bytes, body: bytes = b"") -> None:
-    try:
-        os.write(fd, tag + len(body).to_bytes(4, "little") + body)
-    except OSError:  # the parent has gone
-        pass
 
 
 class _Video:
@@ -269,15 +263,14 @@ def _camera_main(spec: str) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
     cfg = json.loads(spec)
     lower_priority(cfg["priority"])
-    if cfg["cpus"] is not None:
-        os.sched_setaffinity(0, cfg["cpus"])
+    run_on(cfg["cpus"])
     code = 0
     try:
         _run(cfg, cfg["rx"], cfg["back"])
     except _ParentGone:
         pass
     except BaseException as e:
-        _send(cfg["back"], b"E", (str(e) if isinstance(e, CameraError) else f"{type(e).__name__}: {e}").encode())
+        send_frame(cfg["back"], b"E", (str(e) if isinstance(e, CameraError) else f"{type(e).__name__}: {e}").encode())
         code = 1
     finally:
         Path(cfg["shm"]).unlink(missing_ok=True)
@@ -315,7 +308,7 @@ def _run(cfg: dict[str, Any], rx: int, back: int) -> None:
         "slot_bytes": slot,
         "topic": getattr(src, "topic", None),
     }
-    _send(back, b"R", json.dumps(info).encode())
+    send_frame(back, b"R", json.dumps(info).encode())
     params = [cv2.IMWRITE_JPEG_QUALITY, cfg["jpeg_quality"]]
     seq, cur, published, skipped, oversize = 0, 1, 0, 0, 0
     t0, pos0, cpu0 = time.monotonic(), pos, time.process_time()  # CPU from here on: per frame, no start-up
@@ -364,7 +357,7 @@ def _run(cfg: dict[str, Any], rx: int, back: int) -> None:
                     "oversize": oversize,
                     "cpu_s": time.process_time() - cpu0,
                 }
-                return _send(back, b"D", json.dumps(stats).encode())
+                return send_frame(back, b"D", json.dumps(stats).encode())
             k += 1
             wait = t0 + (pos - pos0) / speed - time.monotonic() if paced else 0.0
             if select.select([rx], [], [], max(0.0, wait))[0]:

@@ -2,7 +2,7 @@
 
 The Vasan and Pilarski learners take the object class a camera sees (a webcam at 50 fps in the
 paper: HSV pixel counts -> an integer class). The control loop (30-200 Hz) never touches video: a
-:class:`CameraProcess`, started with :mod:`subprocess` in its own session (a Ctrl-C to the terminal
+:class:`CameraProcess`, started by :func:`myolearn.processes.spawn` in its own session (a Ctrl-C to the terminal
 does not reach it) at a lower priority, reads frames from a V4L2 device (``0``, ``"0"`` or
 ``"/dev/video0"``), a video file (at its own frame rate times ``speed``, or as fast as possible,
 looping or not) or the image topic of a recording (a myolearn session folder, a rosbag2 bag or a
@@ -31,15 +31,13 @@ import json
 import math
 import mmap
 import os
-import subprocess
 import sys
-import tempfile
 import threading
-import time
 from pathlib import Path
 from typing import Any
 
 from ..config import load_config
+from ..processes import FrameError, Frames, shm_path, spawn
 from ._camera_worker import (
     _FAST,
     _HEAD,
@@ -151,8 +149,7 @@ class CameraProcess:
             "jpeg_quality": jpeg_quality,
             "classify_width": classify_width,
         }
-        base = Path("/dev/shm") if Path("/dev/shm").is_dir() else Path(tempfile.gettempdir())
-        self._shm = base / f"myolearn-camera-{os.getpid()}-{time.monotonic_ns()}"
+        self._shm = shm_path("myolearn-camera")
         self._fd = os.open(self._shm, os.O_CREAT | os.O_EXCL | os.O_RDWR, 0o600)
         self._mm: mmap.mmap | None = None
         self._seq, self._last, self._jpeg = -1, (-1, math.nan, 0, 0.0), None
@@ -183,17 +180,13 @@ class CameraProcess:
             rx=rx,
             back=back_tx,
         )
-        env = dict(os.environ)  # frame-sized buffers kept on the heap, not mapped afresh for each frame
-        env.setdefault("MALLOC_MMAP_THRESHOLD_", str(16 << 20))
-        env.setdefault("MALLOC_TRIM_THRESHOLD_", str(64 << 20))
-        code = "import sys; from myolearn.io._camera_worker import _camera_main; _camera_main(sys.argv[1])"
-        try:
-            self._proc = subprocess.Popen(
-                [sys.executable, "-c", code, json.dumps(spec)],
+        try:  # (heap: frame-sized buffers kept on the heap, not mapped afresh for each frame)
+            self._proc = spawn(
+                "myolearn.io._camera_worker:_camera_main",
+                json.dumps(spec),
+                name="myolearn-camera",
+                heap=True,
                 pass_fds=(rx, back_tx),
-                stdin=subprocess.DEVNULL,
-                start_new_session=True,
-                env=env,
             )
         except BaseException:
             for f in (self._tx, self._back, self._fd):
@@ -224,12 +217,15 @@ class CameraProcess:
 
     def _watch(self) -> None:
         """The report pipe's reader (a thread, asleep in read() but for R, E, D and the process's end)."""
-        buf = bytearray()
+        frames = Frames(f"the camera process of {self.name}'s reports")
         while chunk := _read(self._back):
-            buf += chunk
-            while len(buf) >= 5 and len(buf) >= 5 + (n := int.from_bytes(buf[1:5], "little")):
-                tag, body = bytes(buf[:1]), bytes(buf[5 : 5 + n])
-                del buf[: 5 + n]
+            try:
+                got = frames.feed(chunk)
+            except FrameError as e:  # a corrupt report pipe: the process is stopped, and said dead
+                self._error = str(e)
+                self._proc.kill()
+                break
+            for tag, body in got:
                 if tag == b"R":
                     self.info = json.loads(body)
                     self._ready.set()

@@ -6,7 +6,7 @@ from .base import LEARNERS, Learner
 from .horde import GVF, Horde
 from .returns import discounted_returns
 from .td import TDLambda, TrueOnlineTDLambda
-from .traces import ACCUMULATING, PRUNE_THRESHOLD, REPLACING, TRACE_DECAYS, SparseTrace
+from .traces import ACCUMULATING, PRUNE_THRESHOLD, REPLACING, TRACE_FORMS, SparseTrace
 
 __all__ = [
     "ActorCritic",
@@ -22,5 +22,5 @@ __all__ = [
     "ACCUMULATING",
     "REPLACING",
     "PRUNE_THRESHOLD",
-    "TRACE_DECAYS",
+    "TRACE_FORMS",
 ]

@@ -13,8 +13,8 @@ Sutton 2013 (Sec. II-A), one Gaussian actor per action dimension::
     e_sig_i = d_w e_sig_i + g_sigma_i x(s);    w_sigma_i += alpha_sigma delta e_sig_i
 
 with the decays ``d_v = gamma lambda_v`` and ``d_w = gamma lambda_w``
-(``trace_decay="gamma_lambda"``) or ``lambda_v`` and ``lambda_w`` as the papers
-print them (``trace_decay="lambda"``), and the actor gradients chosen by name:
+(``trace_form="gamma_lambda"``) or ``lambda_v`` and ``lambda_w`` as the papers
+print them (``trace_form="lambda"``), and the actor gradients chosen by name:
 
 * ``mean_update="paper"``: ``g_mu = a - mu`` (both papers' text);
   ``"score"``: ``g_mu = (a - mu) / sigma^2`` (the Gaussian score);
@@ -41,29 +41,30 @@ from typing import Any
 import numpy as np
 
 from ..features import TileCoder
+from . import _ac_kernels as AK
 from . import _kernels as K
 from .base import Learner, check_fraction, check_positive, status_error, weight_matrix
 from .rng import seed_state
-from .traces import ACCUMULATING, PRUNE_THRESHOLD, REPLACING, TRACE_DECAYS, TRACE_KINDS, SparseTrace
+from .traces import ACCUMULATING, PRUNE_THRESHOLD, REPLACING, TRACE_FORMS, TRACE_KINDS, SparseTrace
 
-__all__ = ["ActorCritic", "MEAN_UPDATES", "SIGMA_UPDATES", "ac_step", "ac_parts", "ac_step_core", "AC_A_OUT"]
+__all__ = ["ActorCritic", "MEAN_UPDATES", "SIGMA_UPDATES", "ac_step", "ac_parts", "ac_step_core"]
 
 #: The compiled step, for compiled code elsewhere that drives an actor-critic a step at a time:
 #: ``status = ac_step(obs, reward, learn, greedy, learner.kernel_args)`` learns from the last transition
-#: and writes the next action into ``learner.kernel_args.a_out``; a status other than 0 goes to
+#: and writes the next action into ``learner.kernel_args.arrays.a_out``; a status other than 0 goes to
 #: :meth:`ActorCritic.handle_status`, which grows the trace (then repeat the step) or raises.
-ac_step = K.ac_step
+ac_step = AK.ac_step
 #: The same step for a loop of many (the 2013 wrist loop): ``tc, la, sc = ac_parts(learner.kernel_args)`` once,
-#: before the loop (each read of a field of ``kernel_args`` costs two calls), then ``ac_step_core(obs, reward,
-#: learn, greedy, tc, la, sc)`` each step, the next action in ``la[AC_A_OUT]``. The parts are views: take them
-#: again after a status that grew the trace (``kernel_args`` is rebuilt then), and keep ``kernel_args`` alive
-#: while they are used.
-ac_parts = K.ac_parts
-ac_step_core = K.ac_step_core
-AC_A_OUT = K.AC_A_OUT
+#: before the loop (each read of a field of ``kernel_args`` costs two calls per array), then
+#: ``ac_step_core(obs, reward, learn, greedy, tc, la, sc)`` each step, the next action in ``la.a_out`` (the
+#: named tuples :class:`~myolearn.learn._kernels.ACTiles`, ``ACArrays``, ``ACScalars``). The parts are views:
+#: take them again after a status that grew the trace (``kernel_args`` is rebuilt then), and keep
+#: ``kernel_args`` alive while they are used.
+ac_parts = AK.ac_parts
+ac_step_core = AK.ac_step_core
 
-MEAN_UPDATES = {"paper": K.MEAN_PAPER, "score": K.MEAN_SCORE}
-SIGMA_UPDATES = {"pilarski2011": K.SIGMA_2011, "pilarski2013": K.SIGMA_2013}
+MEAN_UPDATES = {"paper": AK.MEAN_PAPER, "score": AK.MEAN_SCORE}
+SIGMA_UPDATES = {"pilarski2011": AK.SIGMA_2011, "pilarski2013": AK.SIGMA_2013}
 
 
 class ActorCritic(Learner):
@@ -93,7 +94,8 @@ class ActorCritic(Learner):
         Actuator range; actions are clipped into it (default unbounded).
     hold_steps : int
         Steps each drawn action is held (2013: 3).
-    trace_decay : {"gamma_lambda", "lambda"}
+    trace_form : {"gamma_lambda", "lambda"}
+        How the traces decay each step: ``d = gamma lambda`` or ``lambda`` alone (see above).
     seed : int
         Seed of the learner's own random generator (part of the state).
     threshold : float
@@ -132,6 +134,7 @@ class ActorCritic(Learner):
         "rng",
         "clip_counts",
     )
+    RENAMED = {"trace_decay": "trace_form"}
 
     def __init__(
         self,
@@ -152,7 +155,7 @@ class ActorCritic(Learner):
         action_low: float | Sequence[float] = -np.inf,
         action_high: float | Sequence[float] = np.inf,
         hold_steps: int = 1,
-        trace_decay: str = "gamma_lambda",
+        trace_form: str = "gamma_lambda",
         seed: int = 0,
         threshold: float = PRUNE_THRESHOLD,
         prefault: bool = False,
@@ -174,12 +177,12 @@ class ActorCritic(Learner):
             ("critic_trace", critic_trace, TRACE_KINDS),
             ("mean_update", mean_update, MEAN_UPDATES),
             ("sigma_update", sigma_update, SIGMA_UPDATES),
-            ("trace_decay", trace_decay, TRACE_DECAYS),
+            ("trace_form", trace_form, TRACE_FORMS),
         ):
             if val not in allowed:
                 raise ValueError(f"{name} must be one of {sorted(allowed)}, got {val!r}")
         self.critic_trace, self.mean_update, self.sigma_update = critic_trace, mean_update, sigma_update
-        self.trace_decay = trace_decay
+        self.trace_form = trace_form
         self.sigma_c = check_positive("sigma_c", sigma_c)
         self.sigma_min = check_positive("sigma_min", sigma_min, allow_zero=True)
         self.action_low = np.broadcast_to(np.asarray(action_low, dtype=np.float64), (A,)).copy()
@@ -211,7 +214,7 @@ class ActorCritic(Learner):
         self._scales = np.zeros(Kc)
         self._ad = np.zeros(Kc)
         self._cols = np.arange(Kc, dtype=np.int64)
-        g = self.gamma if trace_decay == "gamma_lambda" else 1.0
+        g = self.gamma if trace_form == "gamma_lambda" else 1.0
         self._decays = np.array([g * self.lambda_v] + [g * self.lambda_w] * (2 * A))
         self._alphas = np.array([self.alpha_v] + [self.alpha_mu, self.alpha_sigma] * A)
         self._kinds = ((REPLACING if critic_trace == "replacing" else ACCUMULATING),) + (ACCUMULATING,) * (2 * A)
@@ -222,41 +225,41 @@ class ActorCritic(Learner):
     def _bind(self) -> None:
         """Build the kernel's arguments (arrays are shared, so this is done once per reallocation)."""
         t = self.trace
-        self._args = (
-            *self.tiles.kernel_args,
-            self.W,
-            self._x,
-            self._xn,
-            self._mu,
-            self._sigma,
-            self._a_raw,
-            self._a,
-            self.action_low,
-            self.action_high,
-            self._istate,
-            self._fstate,
-            self._rng,
-            t.idx,
-            t.val,
-            t.scale,
-            t.n,
-            t.pos,
-            self._decays,
-            self._alphas,
-            self._kinds,
-            self._scales,
-            self._ad,
-            self._cols,
-            self.gamma,
-            float(np.log(self.sigma_c)),
-            self.sigma_min,
-            self.hold_steps,
-            MEAN_UPDATES[self.mean_update],
-            SIGMA_UPDATES[self.sigma_update],
-            t.threshold,
+        arrays = AK.ACArrays(
+            W=self.W,
+            x=self._x,
+            xn=self._xn,
+            mu=self._mu,
+            sigma=self._sigma,
+            a_raw=self._a_raw,
+            a_out=self._a,
+            a_low=self.action_low,
+            a_high=self.action_high,
+            istate=self._istate,
+            fstate=self._fstate,
+            rng=self._rng,
+            idx=t.idx,
+            val=t.val,
+            scale=t.scale,
+            n_arr=t.n,
+            pos=t.pos,
+            decays=self._decays,
+            alphas=self._alphas,
+            scales=self._scales,
+            ad=self._ad,
+            cols=self._cols,
         )
-        assert len(self._args) == len(K.AC_ARG_NAMES)
-        self._packed = K.make_ac_args(*self._args)
+        scalars = AK.ACScalars(
+            kinds=self._kinds,
+            gamma=self.gamma,
+            log_sigma_c=float(np.log(self.sigma_c)),
+            sigma_min=self.sigma_min,
+            hold_steps=self.hold_steps,
+            mean_mode=MEAN_UPDATES[self.mean_update],
+            sigma_mode=SIGMA_UPDATES[self.sigma_update],
+            threshold=t.threshold,
+        )
+        self._packed = AK.make_ac_args(AK.ACTiles(*self.tiles.kernel_args), arrays, scalars)
 
     # ------------------------------------------------------------------ stepping
     def start(self, obs: np.ndarray) -> np.ndarray:
@@ -288,7 +291,7 @@ class ActorCritic(Learner):
         if o.ndim != 1:  # (the length is checked in the kernel)
             raise ValueError(f"observation must have shape ({self.tiles.n_inputs},), got {o.shape}")
         while True:
-            s = K.ac_step_packed(o, float(reward), self.learning, self.greedy, self._packed)
+            s = AK.ac_step_packed(o, float(reward), self.learning, self.greedy, self._packed)
             if s == K.OK:
                 return self._a
             self._handle(s, o, f"at step {int(self._istate[2])}")
@@ -315,7 +318,7 @@ class ActorCritic(Learner):
         out = np.zeros((O.shape[0], self.n_actions))
         start = 0
         while start < O.shape[0]:
-            t, s = K.ac_run(O[start:], R[start:], self.learning, self.greedy, out[start:], self._packed)
+            t, s = AK.ac_run(O[start:], R[start:], self.learning, self.greedy, out[start:], self._packed)
             if s == K.OK:
                 break
             self._handle(s, O[start + t], f"at row {start + t}", row=start + t)
@@ -405,7 +408,7 @@ class ActorCritic(Learner):
             "action_low": self.action_low.tolist(),
             "action_high": self.action_high.tolist(),
             "hold_steps": self.hold_steps,
-            "trace_decay": self.trace_decay,
+            "trace_form": self.trace_form,
             "seed": self.seed,
             "threshold": self.trace.threshold,
             "prefault": self.prefault,
@@ -420,7 +423,7 @@ class ActorCritic(Learner):
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any]) -> ActorCritic:
-        p = dict(params)
+        p = cls.current_params(params)
         return cls(p.pop("tiles"), p.pop("n_actions"), **p)
 
     def get_state(self, weights: bool = True) -> dict[str, np.ndarray]:

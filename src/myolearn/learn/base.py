@@ -3,6 +3,7 @@ arrays, and turning kernel status codes into exceptions."""
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -15,6 +16,19 @@ __all__ = ["Learner", "LEARNERS", "check_fraction", "check_positive", "weight_ma
 
 #: class name -> class, for rebuilding a learner from a checkpoint
 LEARNERS: dict[str, type[Learner]] = {}
+
+
+def _refusing_renamed(init: Any, owner: str, renamed: Mapping[str, str]) -> Any:
+    """``init`` that raises TypeError for a keyword argument renamed since, naming its new name."""
+
+    @functools.wraps(init)
+    def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
+        old = sorted(kwargs.keys() & renamed.keys())
+        if old:
+            raise TypeError(f"{owner}() argument {old[0]!r} was renamed {renamed[old[0]]!r}")
+        init(self, *args, **kwargs)
+
+    return __init__
 
 
 class Learner:
@@ -32,10 +46,23 @@ class Learner:
     """
 
     STATE_KEYS: ClassVar[tuple[str, ...]] = ()
+    #: constructor arguments (and ``params()`` keys) renamed since, old -> new: the old name given to the
+    #: constructor is a TypeError naming the new one; a checkpoint's params under an old name load as the new
+    #: (:meth:`current_params`)
+    RENAMED: ClassVar[Mapping[str, str]] = {}
 
     def __init_subclass__(cls, **kw: Any) -> None:
         super().__init_subclass__(**kw)
         LEARNERS[cls.__name__] = cls
+        if cls.RENAMED and "__init__" in cls.__dict__:
+            cls.__init__ = _refusing_renamed(cls.__init__, cls.__name__, cls.RENAMED)
+
+    @classmethod
+    def current_params(cls, params: Mapping[str, Any]) -> dict[str, Any]:
+        """``params`` (saved by an earlier version) with every key :attr:`RENAMED` since under its new name."""
+        return {
+            (cls.RENAMED[k] if k in cls.RENAMED and cls.RENAMED[k] not in params else k): v for k, v in params.items()
+        }
 
     def make_resident(self) -> None:
         """Write every page of the learner's large arrays (weights, trace positions) now, values unchanged.
@@ -57,7 +84,7 @@ class Learner:
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any]) -> Learner:
-        return cls(**params)
+        return cls(**cls.current_params(params))
 
     def get_state(self, weights: bool = True) -> dict[str, np.ndarray]:  # pragma: no cover - abstract
         """The state as a dict of arrays; ``weights=False`` leaves out the weights' ``W_rows``/``W_vals``

@@ -10,7 +10,7 @@ same x), so a Horde of 1000 GVFs with one time scale keeps one trace.
 The update of every GVF is the papers' TD(lambda)::
 
     delta_i = c_i + gamma_i w_i.x' - w_i.x
-    e_g     = gamma_i lambda_i e_g + x     (replacing: min(1, ...); see trace_decay)
+    e_g     = gamma_i lambda_i e_g + x     (replacing: min(1, ...); see trace_form)
     w_i     = w_i + alpha_i delta_i e_g
 
 Reading of the papers (fidelity note): the 2013 paper prints the prediction
@@ -19,7 +19,7 @@ trace as ``e <- min(1, lambda e + x)`` without gamma, the Vasan paper as
 gamma_p = 0.97) the gamma-less form would weight 18,000 steps of history
 into a 33-step prediction, so the default here is ``gamma * lambda``
 (standard TD(lambda), as in RLPark, which both papers' groups used);
-``trace_decay="lambda"`` reproduces the printed form.
+``trace_form="lambda"`` reproduces the printed form.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ import numpy as np
 
 from . import _kernels as K
 from .base import Learner, check_fraction, check_positive, status_error, weight_matrix
-from .traces import PRUNE_THRESHOLD, TRACE_DECAYS, TRACE_KINDS, SparseTrace
+from .traces import PRUNE_THRESHOLD, TRACE_FORMS, TRACE_KINDS, SparseTrace
 
 __all__ = ["GVF", "Horde"]
 
@@ -76,8 +76,8 @@ class Horde(Learner):
     n_features : int
         Length of the feature vector (``TileCoder.n_features``).
     gvfs : sequence of GVF
-    trace_decay : {"gamma_lambda", "lambda"}
-        Trace decay factor (see the module docstring).
+    trace_form : {"gamma_lambda", "lambda"}
+        How the traces decay each step: by gamma lambda or lambda alone (see the module docstring).
     threshold : float
         Trace pruning threshold.
     prefault : bool
@@ -96,27 +96,28 @@ class Horde(Learner):
     """
 
     STATE_KEYS = ("W_rows", "W_vals", "trace_idx", "trace_val", "trace_scale", "gamma_prev", "steps")
+    RENAMED = {"trace_decay": "trace_form"}
 
     def __init__(
         self,
         n_features: int,
         gvfs: Sequence[GVF | Mapping[str, Any]],
         *,
-        trace_decay: str = "gamma_lambda",
+        trace_form: str = "gamma_lambda",
         threshold: float = PRUNE_THRESHOLD,
         prefault: bool = False,
     ) -> None:
         gvfs = [g if isinstance(g, GVF) else GVF(**g) for g in gvfs]
         if not gvfs:
             raise ValueError("a Horde needs at least one GVF")
-        if trace_decay not in TRACE_DECAYS:
-            raise ValueError(f"trace_decay must be one of {TRACE_DECAYS}, got {trace_decay!r}")
+        if trace_form not in TRACE_FORMS:
+            raise ValueError(f"trace_form must be one of {TRACE_FORMS}, got {trace_form!r}")
         n_features = int(n_features)
         if n_features < 1:
             raise ValueError(f"n_features must be >= 1, got {n_features}")
         self.n_features = n_features
         self.gvfs = tuple(gvfs)
-        self.trace_decay = trace_decay
+        self.trace_form = trace_form
         G = len(gvfs)
         keys: list[tuple] = []
         group = np.zeros(G, dtype=np.int64)
@@ -156,7 +157,7 @@ class Horde(Learner):
             self._group,
             self._group_first,
             self._kinds,
-            self.trace_decay == "gamma_lambda",
+            self.trace_form == "gamma_lambda",
             t.idx,
             t.val,
             t.scale,
@@ -257,7 +258,7 @@ class Horde(Learner):
         return {
             "n_features": self.n_features,
             "gvfs": [asdict(g) for g in self.gvfs],
-            "trace_decay": self.trace_decay,
+            "trace_form": self.trace_form,
             "threshold": self.trace.threshold,
             "prefault": self.prefault,
         }

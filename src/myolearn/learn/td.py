@@ -46,7 +46,8 @@ class TDLambda(Learner):
     lambda_ : float
         Trace decay in [0, 1].
     trace : {"replacing", "accumulating"}
-    trace_decay : {"gamma_lambda", "lambda"}
+    trace_form : {"gamma_lambda", "lambda"}
+        How the trace decays each step (see :class:`~myolearn.learn.Horde`).
     threshold : float
         Trace pruning threshold.
     prefault : bool
@@ -56,6 +57,7 @@ class TDLambda(Learner):
     """
 
     STATE_KEYS = Horde.STATE_KEYS
+    RENAMED = {"trace_decay": "trace_form"}
 
     def __init__(
         self,
@@ -65,14 +67,14 @@ class TDLambda(Learner):
         gamma: float,
         lambda_: float,
         trace: str = "replacing",
-        trace_decay: str = "gamma_lambda",
+        trace_form: str = "gamma_lambda",
         threshold: float = PRUNE_THRESHOLD,
         prefault: bool = False,
     ) -> None:
         self._h = Horde(
             n_features,
             [GVF("v", gamma, lambda_, alpha, trace)],
-            trace_decay=trace_decay,
+            trace_form=trace_form,
             threshold=threshold,
             prefault=prefault,
         )
@@ -125,7 +127,7 @@ class TDLambda(Learner):
             "gamma": g.gamma,
             "lambda_": g.lambda_,
             "trace": g.trace,
-            "trace_decay": self._h.trace_decay,
+            "trace_form": self._h.trace_form,
             "threshold": self._h.trace.threshold,
             "prefault": self._h.prefault,
         }

@@ -40,7 +40,7 @@ __all__ = [
     "REPLACING",
     "PRUNE_THRESHOLD",
     "TRACE_KINDS",
-    "TRACE_DECAYS",
+    "TRACE_FORMS",
     "SparseTrace",
     "decay",
     "add",
@@ -52,9 +52,10 @@ ACCUMULATING = 0
 REPLACING = 1
 PRUNE_THRESHOLD = 1e-8
 TRACE_KINDS = {"accumulating": ACCUMULATING, "replacing": REPLACING}
-#: how a trace decays each step: by gamma * lambda (standard TD(lambda), the default) or by lambda alone (the
-#: 2011 and 2013 papers' printed pseudocode; see :mod:`myolearn.learn.horde`)
-TRACE_DECAYS = ("gamma_lambda", "lambda")
+#: the trace's form, how it decays each step (a learner's ``trace_form``): by gamma * lambda (standard
+#: TD(lambda), the default) or by lambda alone (the 2011 and 2013 papers' printed pseudocode; see
+#: :mod:`myolearn.learn.horde`)
+TRACE_FORMS = ("gamma_lambda", "lambda")
 
 
 @njit(cache=True)

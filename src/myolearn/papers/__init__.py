@@ -3,7 +3,12 @@
 ``myolearn replicate``, ``myolearn live``, the sweeps and the benchmarks know
 a paper only through the registry (:mod:`.registry`) and the interface it
 declares (:class:`~myolearn.papers.base.Paper`). A new paper is a package
-beside these and one :func:`register` call (``docs/architecture.md``).
+beside these and one :func:`register` call (``docs/architecture.md``). A
+paper installed as a distribution of its own names its module in the
+``myolearn.papers`` entry-point group (``[project.entry-points."myolearn.papers"]
+toy = "toy_paper"`` in its pyproject.toml): the module is imported here, after
+the built-in papers, and registers its paper; one that fails to import is
+skipped with a RuntimeWarning naming it.
 
 The built-in papers' live systems (presets):
 
@@ -31,6 +36,7 @@ from .experiment import Experiment
 from .registry import EXPERIMENTS, PAPERS, PRESETS, experiment, paper, preset, register
 
 __all__ = [
+    "discover",
     "Paper",
     "Preset",
     "Experiment",
@@ -42,3 +48,31 @@ __all__ = [
     "PRESETS",
     "EXPERIMENTS",
 ]
+
+
+def discover() -> list[str]:
+    """Import the modules of the ``myolearn.papers`` entry points not imported yet (each registers its paper);
+    returns the entry points' names loaded. One that fails is skipped with a RuntimeWarning naming it."""
+    import importlib
+    import sys
+    import warnings
+    from importlib.metadata import entry_points
+
+    loaded = []
+    for ep in entry_points(group="myolearn.papers"):
+        if ep.module in sys.modules:
+            continue
+        try:
+            importlib.import_module(ep.module)
+        except Exception as e:  # a broken plugin must not stop the built-in papers
+            warnings.warn(
+                f"the paper {ep.name!r} (entry point {ep.value!r}) did not load: {type(e).__name__}: {e}",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            continue
+        loaded.append(ep.name)
+    return loaded
+
+
+discover()

@@ -14,12 +14,21 @@ member                    what it is
                           :class:`~myolearn.replicate.driver.Replication` (imported on use)
 ``rewards``               the live reward kinds its presets accept (``"goal"``, ``"error"``...)
 ``presets``               its live systems (:class:`Preset`), named ``<name>/<slug>``
-``controller_options``    the configuration model of a live session's ``controller`` key;
-                          its ``kind`` is the paper's name
+``controller_options``    the configuration model of a live session's ``controller`` key:
+                          ``kind: Literal["<name>"]`` and ``checkpoint: Path | None``
+                          (the session starts from that file) at least
 ``learners(preset, cfg)`` a live session's fresh learners, by name (what its checkpoint holds)
 ``coders(cfg)``           the tile codings of learners that do not hold their own (Hordes)
 ``live_parts(...)``       ``(source, task, reward, controller)`` of a live session
 ========================  ==================================================================
+
+What a paper cannot add by itself (each is a change below it): a reward kind
+(``rewards`` names kinds of :mod:`myolearn.runtime.live.config`), a simulated
+arm (``Preset.arm`` names one of :data:`myolearn.runtime.live.arms.SIMULATED_MODELS`)
+and an input kind. A paper registered after :mod:`myolearn.live` is first
+imported has no live presets there (the configuration's presets and
+controllers are read from the registry then); ``myolearn replicate`` finds it
+whenever it is registered.
 """
 
 from __future__ import annotations

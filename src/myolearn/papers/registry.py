@@ -5,12 +5,17 @@
 
 A name taken, a preset outside the paper's prefix or a preset name taken is
 refused. :data:`EXPERIMENTS` and :data:`PRESETS` are views of the registry
-(a paper registered later shows in both).
+(a paper registered later shows in both). ``myolearn live``'s configuration
+reads the presets once, when :mod:`myolearn.live` is first imported: a paper
+with presets registered after that is registered with a RuntimeWarning saying
+so (register it first).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import sys
+import warnings
 from collections.abc import Iterator, Mapping
 
 from .base import Paper, Preset
@@ -25,19 +30,29 @@ _PRESETS: dict[str, Preset] = {}
 
 def register(p: Paper) -> Paper:
     """Register a paper (its presets with it); returns it. ValueError for a name or preset already taken, or a
-    preset named outside ``<paper name>/``; TypeError for what is not a :class:`Paper`."""
+    preset named outside ``<paper name>/``; TypeError for what is not a :class:`Paper`; a RuntimeWarning for
+    presets that ``myolearn live`` will not know (:mod:`myolearn.live` imported already)."""
     if not isinstance(p, Paper):
         raise TypeError(f"register() takes a myolearn.papers.Paper, not {type(p).__name__}")
     if p.name in PAPERS:
         raise ValueError(f"a paper named {p.name!r} is registered already")
     presets = tuple(dataclasses.replace(s, the_paper=p) for s in p.presets)
+    seen: set[str] = set()
     for s in presets:
         if s.paper != p.name or not s.name.startswith(p.name + "/"):
             raise ValueError(f"the preset {s.name!r} of the paper {p.name!r} must be named {p.name}/<slug>")
-        if s.name in _PRESETS:
+        if s.name in _PRESETS or s.name in seen:  # by another paper, or twice by this one
             raise ValueError(f"a preset named {s.name!r} is registered already")
+        seen.add(s.name)
     PAPERS[p.name] = p
     _PRESETS.update({s.name: s for s in presets})
+    if presets and hasattr(sys.modules.get("myolearn.live.config"), "PRESET_NAMES"):  # read from here already
+        warnings.warn(
+            f"the paper {p.name!r} is registered after myolearn.live was imported: myolearn live does not know "
+            f"its presets ({', '.join(s.name for s in presets)}); register it before importing myolearn.live",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     return p
 
 

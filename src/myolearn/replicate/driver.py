@@ -8,8 +8,9 @@ owns the loop and its subclasses the steps:
   trained learners (through the :class:`Run` it is given) and returns its
   results, whatever they are;
 * :meth:`Replication.analyse` turns the results into the metrics (JSON
-  values), with ``"claims"``: the paper's claims, each ``{"claim": str,
-  "held": bool, "values": {...}}``;
+  values), with ``"claims"``: the paper's claims, each a
+  :class:`~myolearn.claims.Claim` (written to ``metrics.json`` as
+  :meth:`~myolearn.claims.Claim.to_json` gives it);
 * :meth:`Replication.tables` gives the report's summary tables, and
   :meth:`Replication.figures` draws the figures into the
   :class:`~myolearn.report.Report`;
@@ -51,6 +52,7 @@ from typing import Any, ClassVar, Generic, TypeVar
 from pydantic import field_validator
 from pydantic_core import PydanticCustomError
 
+from ..claims import Claim
 from ..config import ConfigModel, load_config
 from .run import (
     CHECKPOINT_FOLDER,
@@ -74,6 +76,7 @@ __all__ = [
     "save_learners",
     "checkpoint_rows",
     "claims_summary",
+    "checked_claims",
 ]
 
 P = TypeVar("P", bound=ConfigModel)
@@ -130,14 +133,33 @@ class ReplicationConfig(ConfigModel):
         return model.model_validate({k: getattr(self, k) for k in model.model_fields})
 
 
-# ---------------------------------------------------------------------------- checkpoints of a run
-def claims_summary(claims: list[Mapping[str, Any]]) -> list[str]:
+# ---------------------------------------------------------------------------- the claims of a run
+#: how :func:`claims_summary` prints each verdict
+_PRINTED = {"held": "HELD", "not held": "not held", "cannot tell": "cannot tell"}
+
+
+def claims_summary(claims: list[Claim]) -> list[str]:
     """The printed lines of the claims: ``claims: H of N held``, then ``  HELD      <claim>`` or
-    ``  not held  <claim>`` for each."""
-    held = sum(bool(c["held"]) for c in claims)
-    return [f"claims: {held} of {len(claims)} held"] + [
-        f"  {'HELD' if c['held'] else 'not held':8s}  {c['claim']}" for c in claims
-    ]
+    ``  not held  <claim>`` for each (``  cannot tell  <claim>`` when its negative control held too)."""
+    held = sum(c.verdict == "held" for c in claims)
+    return [f"claims: {held} of {len(claims)} held"] + [f"  {_PRINTED[c.verdict]:8s}  {c.claim}" for c in claims]
+
+
+def checked_claims(replication: str, metrics: Mapping[str, Any]) -> list[Claim]:
+    """``metrics["claims"]``, checked: a list of :class:`~myolearn.claims.Claim` (RuntimeError when there is
+    none; TypeError naming ``replication`` and the claim's place for anything else, a dict included)."""
+    if "claims" not in metrics:
+        raise RuntimeError(f"{replication}.analyse gave no 'claims'")
+    claims = metrics["claims"]
+    if not isinstance(claims, (list, tuple)):
+        raise TypeError(f"{replication}.analyse gave 'claims' as a {type(claims).__name__}, not a list of Claims")
+    for i, c in enumerate(claims):
+        if not isinstance(c, Claim):
+            raise TypeError(
+                f"{replication}.analyse gave claims[{i}] as a {type(c).__name__}, not a myolearn.claims.Claim "
+                "(build each claim as Claim(claim=..., held=..., values=...))"
+            )
+    return list(claims)
 
 
 # ---------------------------------------------------------------------------- the template
@@ -205,7 +227,10 @@ class Replication(ABC, Generic[C]):
 
     @abstractmethod
     def analyse(self, cfg: C, results: Any) -> dict[str, Any]:
-        """The metrics (JSON values) with ``"claims"``; ``"checkpoints"`` is added by the driver."""
+        """The metrics (JSON values) with ``"claims"``, a list of :class:`~myolearn.claims.Claim`;
+        ``"checkpoints"`` is added by the driver. The tables, figures and summary see these metrics; what is
+        written to ``metrics.json`` and returned by :meth:`run` holds each claim's
+        :meth:`~myolearn.claims.Claim.to_json`."""
 
     @abstractmethod
     def tables(self, cfg: C, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
@@ -254,7 +279,9 @@ class Replication(ABC, Generic[C]):
         Raises ValueError for ``workers`` < 1, TypeError for a configuration of another replication,
         FileNotFoundError for a ``data`` folder that does not exist and
         FileExistsError for an ``out`` that holds an earlier run, unless ``force`` (then that run's files are
-        removed first: :func:`myolearn.report.html.prepare_out`).
+        removed first: :func:`myolearn.report.html.prepare_out`); once the trials have run, RuntimeError for
+        metrics without ``"claims"`` and TypeError for a claim that is not a :class:`~myolearn.claims.Claim`
+        (:func:`checked_claims`).
         """
         from ..report import Report
         from ..report.html import prepare_out
@@ -286,15 +313,16 @@ class Replication(ABC, Generic[C]):
         finally:
             bar.close()
         metrics = self.analyse(cfg, results)
-        if "claims" not in metrics:
-            raise RuntimeError(f"{type(self).__name__}.analyse gave no 'claims'")
+        claims = checked_claims(type(self).__name__, metrics)
         report = Report(self.title, out, paper=self.describe(cfg, results))
         for heading, rows in self.tables(cfg, metrics):
             report.table(heading, rows)
-        report.claims(metrics["claims"])
+        report.claims(claims)
         self.figures(cfg, results, metrics, report)
         metrics["checkpoints"] = run.saved
         report.table(CHECKPOINT_HEADING, checkpoint_rows(run.saved))
+        printed = [*self.summary(cfg, metrics), *claims_summary(claims)]
+        metrics["claims"] = [c.to_json() for c in claims]
         report.write(metrics, cfg.to_json(), list(self.notes))
-        echo("\n".join([*self.summary(cfg, metrics), *claims_summary(metrics["claims"])]))
+        echo("\n".join(printed))
         return metrics

@@ -16,6 +16,7 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ..processes import die_with_parent, exit_reason, start_process
 from .run import Run
 
 if TYPE_CHECKING:
@@ -52,8 +53,6 @@ def _trial_worker(conn: Any, parent: int, replication: Replication, cfg: Replica
     import signal
     import traceback
 
-    from ..processes import die_with_parent
-
     die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     while True:
@@ -86,8 +85,6 @@ class TrialPool:
         self.replication, self.cfg, self.out, self.workers = replication, cfg, out, workers
 
     def _start(self, ctx: Any, i: int) -> tuple[Any, Any]:
-        from ..processes import start_process
-
         args = (os.getpid(), self.replication, self.cfg, str(self.out))
         return start_process(ctx, _trial_worker, args, f"myolearn-{self.replication.name}-{i + 1}")
 
@@ -98,8 +95,6 @@ class TrialPool:
         workers are stopped)."""
         import multiprocessing as mp
         from multiprocessing.connection import wait
-
-        from ..processes import exit_reason
 
         ctx = mp.get_context("spawn")
         todo = list(range(n))

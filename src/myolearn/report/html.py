@@ -15,6 +15,7 @@ import json
 import shutil
 import subprocess
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+from ..claims import Claim  # noqa: E402
 
 __all__ = [
     "Report",
@@ -127,34 +130,55 @@ def is_quick(cfg: Any) -> bool:
     return any(got.get(k) != paper.get(k) for k in quick)
 
 
-def quick_label(claims: list[dict[str, Any]], quick: bool) -> list[dict[str, Any]]:
-    """The claims, each labelled :data:`QUICK_LABEL` when ``quick``."""
+def quick_label(claims: list[Any], quick: bool) -> list[Any]:
+    """The claims (each a :class:`~myolearn.claims.Claim` or its JSON), each labelled :data:`QUICK_LABEL`
+    when ``quick`` (once: a claim labelled already is kept); each comes back as it was given, Claim or JSON."""
     if not quick:
         return claims
     return [
-        {**c, "claim": c["claim"] if c["claim"].startswith(QUICK_LABEL) else QUICK_LABEL + c["claim"]} for c in claims
+        c.labelled(QUICK_LABEL) if isinstance(c, Claim) else Claim.from_json(c).labelled(QUICK_LABEL).to_json()
+        for c in claims
     ]
 
 
-def paper_here_rows(claims: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The "paper / here" table: per claim, the paper's number (``values["paper"]``), the threshold used
-    (``values["threshold"]``), what was measured (``values["here"]``, else the values but those two) and
-    whether it held."""
+def _claim(c: Claim | Mapping[str, Any], i: int) -> Claim:
+    return Claim.from_json(c, where=f"claims[{i}]")
+
+
+def paper_here_rows(claims: list[Claim | Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """The "paper / here" table: per claim (a :class:`~myolearn.claims.Claim` or its JSON), the paper's number
+    (:attr:`~myolearn.claims.Claim.paper`, else ``values["paper"]``), the threshold used
+    (:attr:`~myolearn.claims.Claim.threshold`, else ``values["threshold"]``), what was measured
+    (``values["here"]``, else the values but those two), the verdict and, when any claim has one, its negative
+    control's verdict."""
+    claims = [_claim(c, i) for i, c in enumerate(claims)]
+    controls = any(c.control is not None for c in claims)
     rows = []
     for c in claims:
-        v = dict(c.get("values", {}))
+        v = dict(c.values)
         paper, threshold = v.pop("paper", "(not stated)"), v.pop("threshold", "(none)")
         here = v.pop("here", None)
-        rows.append(
-            {
-                "claim": c["claim"],
-                "paper": paper,
-                "threshold": threshold,
-                "here": here if here is not None else v,
-                "held": "held" if c["held"] else "not held",
-            }
-        )
+        row = {
+            "claim": c.claim,
+            "paper": paper if c.paper is None else c.paper,
+            "threshold": threshold if c.threshold is None else c.threshold,
+            "here": here if here is not None else v,
+            "held": c.verdict,
+        }
+        if controls:
+            row["negative control"] = "(none)" if c.control is None else f"{c.control.verdict}: {c.control.claim}"
+        rows.append(row)
     return rows
+
+
+def _extra_cell(c: Claim, key: str) -> str:
+    """A claim's optional field as the claims table shows it (``(none)`` when unset)."""
+    v = getattr(c, key)
+    if v is None:
+        return "(none)"
+    if key == "control":
+        return f"{v.verdict}: {html.escape(v.claim)} <code>{html.escape(json.dumps(v.values, default=float))}</code>"
+    return _fmt(v)
 
 
 @dataclass
@@ -199,21 +223,26 @@ class Report:
         body = "".join("<tr>" + "".join(f"<td>{_fmt(r.get(c, ''))}</td>" for c in cols) + "</tr>" for r in rows)
         self.sections.append((heading, f"<table><tr>{head}</tr>{body}</table>"))
 
-    def claims(self, claims: list[dict[str, Any]]) -> None:
-        """Add the paper's claims: each ``{"claim": str, "held": bool, "values": {...}}``, its values shown as
-        JSON."""
+    def claims(self, claims: list[Claim | Mapping[str, Any]]) -> None:
+        """Add the paper's claims (each a :class:`~myolearn.claims.Claim` or its JSON): the claim, its verdict
+        and its values shown as JSON; the paper's number, the threshold and the negative control as columns
+        when any claim has them."""
+        claims = [_claim(c, i) for i, c in enumerate(claims)]
+        extra = [k for k in ("paper", "threshold", "control") if any(getattr(c, k) is not None for c in claims)]
         rows = []
         for c in claims:
-            cls = "held" if c["held"] else "not"
-            vals = html.escape(json.dumps(c.get("values", {}), default=float))
+            cls = "held" if c.verdict == "held" else "not"
+            vals = html.escape(json.dumps(c.values, default=float))
+            cells = "".join(f"<td>{_extra_cell(c, k)}</td>" for k in extra)
             rows.append(
-                f"<tr><td>{html.escape(c['claim'])}</td><td class='{cls}'>"
-                f"{'held' if c['held'] else 'not held'}</td><td><code>{vals}</code></td></tr>"
+                f"<tr><td>{html.escape(c.claim)}</td><td class='{cls}'>"
+                f"{c.verdict}</td><td><code>{vals}</code></td>{cells}</tr>"
             )
+        head = "".join(f"<th>{'negative control' if k == 'control' else k}</th>" for k in extra)
         self.sections.append(
             (
                 "The paper's claims, checked",
-                "<table><tr><th>claim</th><th>result</th><th>measured</th></tr>" + "".join(rows) + "</table>",
+                f"<table><tr><th>claim</th><th>result</th><th>measured</th>{head}</tr>" + "".join(rows) + "</table>",
             )
         )
 

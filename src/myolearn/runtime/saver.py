@@ -45,13 +45,14 @@ import json
 import mmap
 import os
 import subprocess
-import sys
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from ..processes import spawn
 
 __all__ = ["Saver", "BYTES_PER_STEP"]
 
@@ -173,12 +174,15 @@ class Saver:
         self._fd = os.memfd_create("myolearn-checkpoint", os.MFD_CLOEXEC)
         spec = {"pid": os.getpid(), "probe": self._probe.ctypes.data, "bytes": self._big, "fd": self._fd}
         spec["cpus"] = self.cpus
-        self._proc = subprocess.Popen(
-            [sys.executable, "-m", "myolearn.runtime.saver_writer", json.dumps(spec)],
+        self._proc = spawn(
+            "myolearn.runtime.saver_writer:main",
+            json.dumps(spec),
+            name="myolearn-saver",
+            drop_env=("MYOLEARN_CONSOLE_TOKEN",),  # (no secret inherited)
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             pass_fds=(self._fd,),
-            env={k: v for k, v in os.environ.items() if k != "MYOLEARN_CONSOLE_TOKEN"},  # (no secret inherited)
+            new_session=False,
         )
         if self.direct:
             _allow_reads_by(self._proc.pid)

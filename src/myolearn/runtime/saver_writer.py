@@ -1,7 +1,7 @@
 """The checkpoint writer: a process of its own, started before a session's clock (:mod:`myolearn.runtime.saver`).
 
-``python -m myolearn.runtime.saver_writer SPEC`` (SPEC: JSON with the session's ``pid``, the address and
-size of a ``probe`` array of the session's, ``bytes``: the learners' weights in bytes, ``fd``: a shared
+:func:`main` (or ``python -m myolearn.runtime.saver_writer SPEC``; SPEC: JSON with the session's ``pid``, the
+address and size of a ``probe`` array of the session's, ``bytes``: the learners' weights in bytes, ``fd``: a shared
 memory buffer's descriptor, ``cpus``: where to run, or None; it runs at nice 10). It waits for ``go`` on
 stdin (the session has let it read its memory; ``no``: the session copies), then answers one line:
 ``{"direct": true}`` when it can read the session's memory itself (``process_vm_readv``, Linux: the same
@@ -25,7 +25,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["read_process", "serve"]
+from ..processes import lower_priority, run_on
+
+__all__ = ["read_process", "serve", "main"]
 
 
 class _IOVec(ctypes.Structure):
@@ -90,10 +92,9 @@ def serve(spec: dict[str, Any]) -> int:
     """The writer's life: the probe, then one job after another until stdin closes (the module docstring)."""
     out = sys.stdout.buffer
     pid, fd = int(spec["pid"]), int(spec["fd"])
-    try:  # never in the loop's way: another CPU than the loop's, a lower priority
-        os.nice(10)
-        if spec.get("cpus"):
-            os.sched_setaffinity(0, spec["cpus"])
+    lower_priority(10)  # never in the loop's way: a lower priority, another CPU than the loop's
+    try:
+        run_on(spec.get("cpus") or None)
     except (OSError, AttributeError):  # pragma: no cover - not Linux, or CPUs taken away
         pass
     go = sys.stdin.buffer.readline().strip() == b"go"  # the session has granted the read (or copies itself)
@@ -134,5 +135,10 @@ def serve(spec: dict[str, Any]) -> int:
     return 0
 
 
+def main(spec: str) -> None:
+    """The writer process's entry point (:func:`myolearn.processes.spawn`): ``spec`` as JSON."""
+    sys.exit(serve(json.loads(spec)))
+
+
 if __name__ == "__main__":
-    sys.exit(serve(json.loads(sys.argv[1])))
+    main(sys.argv[1])

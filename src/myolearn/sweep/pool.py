@@ -56,8 +56,6 @@ __all__ = [
 WORKER_MARKER = ".worker.json"
 #: the prefix of a running attempt's folder in ``DIR/runs``
 TMP_PREFIX = ".tmp-"
-#: a local worker's thread pools (OpenMP, OpenBLAS, MKL): one thread each, as Ray sets for a task of one CPU (two
-#: workers each running BLAS on both of two cores slow each other down); a variable already set is kept
 
 
 @dataclass

@@ -62,7 +62,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, ValidationError, model_validator
 
-from ..config import ConfigError, ConfigModel, config_error, read_json
+from ..config import ConfigError, ConfigModel, config_error, read_json, renamed_key
 
 __all__ = [
     "SpecError",
@@ -273,6 +273,9 @@ def plan(source: str | os.PathLike | Mapping[str, Any] | SweepSpec) -> Plan:
     known = sorted(k for k in model.model_fields if k != "experiment")
 
     def unknown(key: str, name: str) -> SpecError:
+        new = renamed_key(model, name)
+        if new is not None:
+            return SpecError(f"{where}: key '{key}': parameter {name!r} was renamed {new!r}", key)
         return SpecError(
             f"{where}: key '{key}': unknown parameter {name!r} of {spec.experiment}'s configuration "
             f"(known: {', '.join(known)})",

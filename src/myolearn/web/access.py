@@ -1,8 +1,8 @@
 """Who may use the console: loopback addresses, and the token (where it may come from, how it is kept out
 of everything else; issue 20).
 
-A token is read from a file (``myolearn live --token-file PATH``, or the
-config's ``console.token_file``) or from the environment variable
+A token is read from a file (``myolearn live --token-file PATH``,
+``build_session(cfg, token_file=PATH)``) or from the environment variable
 :data:`ENV`, never from the command line: a process's arguments are
 readable by every user (``ps``, ``/proc/PID/cmdline``). A token file must
 be the owner's alone (no permission for group or others, as ``chmod 600``

@@ -41,18 +41,20 @@ import secrets
 import select
 import socket
 import subprocess
-import sys
 import time
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
+from ..config import ConfigError, load_config
+from ..processes import spawn
 from ..runtime.live.base import Command, Hook, SessionInfo
 from .access import ENV, REDACTED, TOKEN, is_loopback, redact
 from .protocol import MSG_END, MSG_EVENT, MSG_STATUS, dumps, row_layout
 from .ring import Layout, SharedRegion
+from .settings import ConsoleConfig
 
 __all__ = ["ConsoleHook", "ConsoleError", "is_loopback"]
 
@@ -61,60 +63,41 @@ class ConsoleError(RuntimeError):
     """The console cannot start (a missing token for a non-loopback address, a port in use, a server failure)."""
 
 
+def _settings(settings: ConsoleConfig | None, overrides: Mapping[str, Any]) -> ConsoleConfig:
+    """``settings`` (None: the defaults) with ``overrides`` of its keys on top, checked as a config file's are."""
+    overrides = dict(overrides)
+    if isinstance(overrides.get("layout"), Layout):
+        overrides["layout"] = overrides["layout"].to_json()
+    if settings is not None and not overrides:
+        return settings
+    try:
+        return load_config(ConsoleConfig, settings or {}, overrides=overrides)
+    except ConfigError as e:
+        raise ConsoleError(f"console settings: {e}") from None
+
+
 class ConsoleHook(Hook):
     """Serve the trainer's console for a live session (see the module docstring).
 
     Parameters
     ----------
-    host, port : the address to bind (port 0: a free one, known after :meth:`start`).
-    token : the access token (generated on loopback when None; required elsewhere).
-    origins : extra WebSocket Origins to accept (for example an HTTPS reverse proxy's).
-    stream_hz : rows per second of session time sent to the pages (thinned, see :mod:`.protocol`).
-    frame_hz : data frames per second sent to each page.
-    window_s : seconds of history the page plots (10-30).
-    history_s : seconds of thinned rows kept for a page that connects later.
-    client_window_s : a page that has not acknowledged frames for this long has the newer ones dropped.
-    client_queue : messages queued for one page at most (more are dropped and counted).
-    message_rate, message_burst : messages a page may send per second on average, and at once.
-    max_bad : refused messages after which a page's connection is closed.
-    http_timeout : seconds a connection may take to send a request's headers, or stay idle between requests.
-    max_connections : open connections at most (more: HTTP 503).
-    priority : the server's nice increment (0-19) or ``"idle"`` (SCHED_IDLE).
-    cpus : the CPUs the server process may run on (None: any).
-    layout : sizes of the shared memory regions (:class:`~myolearn.web.ring.Layout`).
-    start_timeout : seconds to wait for the server to start, and to take a session.
-    end_timeout : seconds :meth:`end` waits for the server to take the end (so the pages show it).
+    settings : the console's settings (:class:`~myolearn.web.settings.ConsoleConfig`: the address, the rates
+        and windows of what the pages are sent, the pages' limits, the server's priority, CPUs and shared
+        memory, the timeouts); None: its defaults.
+    token : the access token (None: the settings' ``token``; none there either: generated on loopback,
+        refused elsewhere).
+    overrides : any keys of :class:`~myolearn.web.settings.ConsoleConfig` on top of ``settings``
+        (``ConsoleHook(host="0.0.0.0", token=t, stream_hz=200)``; ``layout`` may be a
+        :class:`~myolearn.web.ring.Layout`). A bad value is a :class:`ConsoleError` naming the key.
     """
 
     name = "console"
 
-    def __init__(
-        self,
-        host: str = "127.0.0.1",
-        port: int = 0,
-        token: str | None = None,
-        *,
-        origins: Sequence[str] = (),
-        stream_hz: float = 50.0,
-        frame_hz: float = 25.0,
-        window_s: float = 20.0,
-        history_s: float = 30.0,
-        client_window_s: float = 2.0,
-        client_queue: int = 64,
-        message_rate: float = 60.0,
-        message_burst: int = 120,
-        max_bad: int = 1000,
-        http_timeout: float = 10.0,
-        max_connections: int = 256,
-        priority: str | int = 10,
-        cpus: Sequence[int] | None = None,
-        layout: Layout | None = None,
-        start_timeout: float = 30.0,
-        end_timeout: float = 2.0,
-    ) -> None:
-        if not isinstance(port, int) or not 0 <= port <= 65535:
-            raise ConsoleError(f"console port must be an integer in 0-65535, got {port!r}")
+    def __init__(self, settings: ConsoleConfig | None = None, *, token: str | None = None, **overrides: Any) -> None:
+        s = _settings(settings, overrides)
+        host, port = s.host, s.port
         self.loopback = is_loopback(host)
+        token = s.token if token is None else token
         if token is None:
             if not self.loopback:
                 raise ConsoleError(
@@ -124,39 +107,19 @@ class ConsoleHook(Hook):
             token = secrets.token_urlsafe(18)
         elif not isinstance(token, str) or not TOKEN.fullmatch(token):
             raise ConsoleError("console token must be 8-256 URL-safe characters (letters, digits, '-', '_', '.', '~')")
-        numbers = {}
-        for name, v, lo, hi, kind in (
-            ("stream_hz", stream_hz, 1, 1000, float),
-            ("frame_hz", frame_hz, 1, 120, float),
-            ("window_s", window_s, 1, 600, float),
-            ("history_s", history_s, 1, 600, float),
-            ("client_window_s", client_window_s, 0.05, 600, float),
-            ("client_queue", client_queue, 2, 1e5, int),
-            ("message_rate", message_rate, 1, 1e4, float),
-            ("message_burst", message_burst, 1, 1e5, float),
-            ("max_bad", max_bad, 1, 1e9, int),
-            ("http_timeout", http_timeout, 0.05, 3600, float),
-            ("max_connections", max_connections, 4, 1e5, int),
-        ):
-            if isinstance(v, bool) or not isinstance(v, int | float) or not lo <= v <= hi:
-                raise ConsoleError(f"console {name} must be a number in [{lo:g}, {hi:g}], got {v!r}")
-            numbers[name] = kind(v)
-        if priority != "idle" and not (isinstance(priority, int) and 0 <= priority <= 19):
-            raise ConsoleError(f"console priority must be 'idle' or a nice increment 0-19, got {priority!r}")
+        self.settings = s
         self.host, self.port, self.token = host.strip(), port, token
-        self.layout = layout or Layout()
-        self.start_timeout, self.end_timeout = float(start_timeout), float(end_timeout)
+        self.layout = Layout(**s.layout.to_json())
+        self.start_timeout, self.end_timeout = float(s.start_timeout), float(s.end_timeout)
+        server = s.to_json()  # the server process takes the settings under their own names
+        for k in ("enabled", "token", "layout", "start_timeout", "end_timeout"):  # (the hook's, or not the server's)
+            del server[k]
         self._cfg = {
+            **server,
             "host": self.host.strip("[]"),
-            "port": port,
             "token": token,
-            "origins": list(origins),
             "loopback": self.loopback,
-            **numbers,
-            "priority": priority,
-            "cpus": None if cpus is None else list(cpus),
-            "poll_s": 0.01,
-            "ack_every": 5,
+            "message_burst": float(s.message_burst),  # (a token bucket's size: a number of messages, as a float)
         }
         self._secret = token.encode()
         self.url: str | None = None  # with the token: printed once by the session, never recorded
@@ -209,14 +172,12 @@ class ConsoleHook(Hook):
         try:
             os.set_blocking(back_rx, False)
             cfg = dict(self._cfg, shm=str(self._region.path), layout=self.layout.to_json(), back=back_tx)
-            code = "from myolearn.web.server import main; main()"
-            env = {k: v for k, v in os.environ.items() if k != ENV}  # the token goes on the pipe only
-            self._proc = subprocess.Popen(
-                [sys.executable, "-c", code],
+            self._proc = spawn(  # the token goes on the pipe only: not in its arguments, nor its environment
+                "myolearn.web.server:main",
+                name="myolearn-console",
+                drop_env=(ENV,),
                 stdin=subprocess.PIPE,
                 pass_fds=(back_tx,),
-                start_new_session=True,
-                env=env,
             )
             self._send(cfg)
             got = self._wait("ready")

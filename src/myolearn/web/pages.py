@@ -98,7 +98,12 @@ class Client:
 
 
 class Console:
-    """The server's state: the session's description, recent data and events, the pages."""
+    """The server's state: the session's description, recent data and events, the pages.
+
+    ``cfg``: the console's settings as the hook hands them on (the keys of
+    :class:`~myolearn.web.settings.ConsoleConfig`, with the token and
+    ``loopback``, whether the address is a loopback one).
+    """
 
     def __init__(self, cfg: dict[str, Any], region: SharedRegion) -> None:
         self.cfg, self.region = cfg, region

@@ -6,13 +6,14 @@ it) holds, in this order:
 =================  =====================================================================
 region             what
 =================  =====================================================================
-control page       the six ring positions, the statistics' sequence number and length,
+control page       the ring positions (three for each byte ring, two for the rows), the
+                   statistics' sequence number and length,
                    and six counts (pages open, frames dropped, messages refused, HTTP
                    requests and WebSockets refused, connections timed out),
                    each an int64 on a cache line of its own
 statistics         the server's last statistics (JSON), behind a sequence lock
-messages           a :class:`ByteRing`, loop -> server: events, status, end
-commands           a :class:`ByteRing`, server -> loop: the pages' requests
+messages           a :class:`~myolearn.processes.Ring`, loop -> server: events, status, end
+commands           a :class:`~myolearn.processes.Ring`, server -> loop: the pages' requests
 rows               a :class:`RowRing`, loop -> server: one float64 row per step
 =================  =====================================================================
 
@@ -33,9 +34,7 @@ neither process takes a page fault in its hot path.
 from __future__ import annotations
 
 import json
-import mmap
 import os
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,7 +42,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Layout", "ByteRing", "RowRing", "SharedRegion", "pad8"]
+from ..processes import Ring, map_shared, shared_file
+
+__all__ = ["Layout", "RowRing", "SharedRegion"]
 
 _LINE = 64  # bytes between control cells (one cache line each)
 _CELLS = (
@@ -51,8 +52,10 @@ _CELLS = (
     "rows_r",
     "msg_w",
     "msg_r",
+    "msg_skip",
     "cmd_w",
     "cmd_r",
+    "cmd_skip",
     "stats_seq",
     "stats_len",
     "pages",
@@ -70,12 +73,6 @@ _COUNTS = (  # (cell and the key of counts(), the key in the server's statistics
     ("ws_refused", "ws_refused_total"),
     ("timeouts", "http_timeouts"),
 )
-_SKIP = 0xFFFFFFFF  # a byte-ring header length meaning "the rest of the ring is unused: go to 0"
-
-
-def pad8(n: int) -> int:
-    """``n`` rounded up to a multiple of 8 (bytes)."""
-    return (n + 7) & ~7
 
 
 @dataclass(frozen=True)
@@ -121,27 +118,23 @@ class SharedRegion:
     def __init__(self, layout: Layout, path: str | os.PathLike | None = None, create: bool = False) -> None:
         self.layout = layout
         if create:
-            base = Path("/dev/shm") if Path("/dev/shm").is_dir() else Path(tempfile.gettempdir())
-            path = base / f"myolearn-console-{os.getpid()}-{time.monotonic_ns()}"
-            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_RDWR, 0o600)
-            try:
-                os.ftruncate(fd, layout.total)
-            finally:
-                os.close(fd)
+            path = shared_file("myolearn-console", layout.total)
         if path is None:
             raise ValueError("SharedRegion: a path is needed to open an existing region")
         self.path = Path(path)
-        flags = mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0)
-        with open(self.path, "r+b") as f:
-            self.mm = mmap.mmap(f.fileno(), layout.total, flags=flags)
+        self.mm = map_shared(self.path, layout.total, touch=create)  # created: every page mapped for writing now
         self.bytes = np.frombuffer(self.mm, dtype=np.uint8)
-        if create:
-            self.bytes[:: mmap.PAGESIZE] = 0  # every page mapped for writing now, not in the loop
         self.cells = np.frombuffer(self.mm, dtype=np.int64, count=len(_CELLS) * _LINE // 8)[:: _LINE // 8]
         self.index = {name: i for i, name in enumerate(_CELLS)}
         off = layout.offsets
-        self.msg = ByteRing(self, off["msg"], layout.msg_bytes, "msg_w", "msg_r")
-        self.cmd = ByteRing(self, off["cmd"], layout.cmd_bytes, "cmd_w", "cmd_r")
+        self.msg = self._ring(off["msg"], layout.msg_bytes, "msg_w")
+        self.cmd = self._ring(off["cmd"], layout.cmd_bytes, "cmd_w")
+
+    def _ring(self, offset: int, nbytes: int, first: str) -> Ring:
+        """A byte ring (``kind`` 1-254, bytes) whose cells are ``first`` and the two after it (written, read,
+        skipped): when it is full a record is dropped (:meth:`Ring.put` returns False), nobody waits."""
+        i = self.index[first]
+        return Ring(self.bytes[offset : offset + nbytes], self.cells[i : i + 3])
 
     def unlink(self) -> None:
         self.path.unlink(missing_ok=True)
@@ -191,74 +184,12 @@ class SharedRegion:
 
     def close(self) -> None:
         for ring in (self.msg, self.cmd):
-            ring.release()
+            ring.release_memory()
         del self.cells, self.bytes
         try:
             self.mm.close()
         except BufferError:  # a view still alive somewhere (a traceback): the process exit unmaps it
             pass
-
-
-class ByteRing:
-    """Variable-size records (``kind`` 1-254, bytes) in a ring of ``capacity`` bytes, one writer, one reader.
-
-    A record is an 8-byte header (length, kind) and its bytes padded to 8;
-    a record never wraps: when it does not fit before the end, a skip marker
-    sends the reader to the start. :meth:`put` returns False (nothing
-    written) when the reader has not freed enough room.
-    """
-
-    def __init__(self, region: SharedRegion, offset: int, capacity: int, w: str, r: str) -> None:
-        self.cap = capacity
-        self._buf = region.bytes[offset : offset + capacity]
-        self._hdr = np.frombuffer(region.mm, dtype=np.uint32, count=capacity // 4, offset=offset)
-        self._cells = region.cells
-        self._w, self._r = region.index[w], region.index[r]
-        self._read_cache = 0
-
-    def release(self) -> None:
-        del self._buf, self._hdr
-
-    def put(self, kind: int, payload: bytes) -> bool:
-        n = 8 + pad8(len(payload))
-        if n > self.cap or not 0 < kind < 255:
-            return False
-        w = int(self._cells[self._w])
-        off = w % self.cap
-        end = w + n + (self.cap - off if off + n > self.cap else 0)
-        if end - self._read_cache > self.cap:
-            self._read_cache = int(self._cells[self._r])
-            if end - self._read_cache > self.cap:
-                return False
-        if off + n > self.cap:  # to the start: mark the rest unused
-            self._hdr[off // 4] = _SKIP
-            w += self.cap - off
-            off = 0
-        self._hdr[off // 4] = len(payload)
-        self._hdr[off // 4 + 1] = kind
-        self._buf[off + 8 : off + 8 + len(payload)] = np.frombuffer(payload, dtype=np.uint8)
-        self._cells[self._w] = w + n  # publish
-        return True
-
-    def pending(self) -> bool:
-        return int(self._cells[self._w]) != int(self._cells[self._r])
-
-    def take(self, limit: int = 1 << 30) -> list[tuple[int, bytes]]:
-        """Every published record not yet read (at most ``limit``), oldest first, as (kind, bytes)."""
-        w = int(self._cells[self._w])
-        r = int(self._cells[self._r])
-        out = []
-        while r < w and len(out) < limit:
-            off = r % self.cap
-            ln = int(self._hdr[off // 4])
-            if ln == _SKIP:
-                r += self.cap - off
-                continue
-            kind = int(self._hdr[off // 4 + 1])
-            out.append((kind, bytes(self._buf[off + 8 : off + 8 + ln])))
-            r += 8 + pad8(ln)
-        self._cells[self._r] = r  # free
-        return out
 
 
 class RowRing:

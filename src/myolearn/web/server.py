@@ -1,6 +1,6 @@
 """The console's server process: Starlette on uvicorn, fed by the loop through shared memory.
 
-Started by :class:`myolearn.web.ConsoleHook` (``python -c "...main()"``)
+Started by :class:`myolearn.web.ConsoleHook` (:func:`myolearn.processes.spawn`)
 in a session of its own: it reads its configuration, then the session's
 description, as JSON lines on its standard input, answers on the pipe
 named ``back`` (``ready`` with the port, ``begun``, or ``error``), and
@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import parse_qs
 
+from ..processes import lower_priority, run_on
 from .pages import Console
 from .protocol import MAX_FRAME
 from .ring import Layout, SharedRegion
@@ -178,19 +179,6 @@ def _bind(host: str, port: int) -> socket.socket:
     return sock
 
 
-def _lower_priority(priority: str | int) -> None:
-    if priority == "idle":
-        try:
-            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-            return
-        except (AttributeError, OSError):
-            priority = 19
-    try:
-        os.nice(int(priority))
-    except OSError:
-        pass
-
-
 def _say(fd: int, msg: dict[str, Any]) -> None:
     try:
         os.write(fd, (json.dumps(msg) + "\n").encode())
@@ -277,9 +265,8 @@ def main() -> None:
     cfg["_rest"] = rest
     back = cfg["back"]
     try:
-        _lower_priority(cfg["priority"])
-        if cfg["cpus"] is not None:
-            os.sched_setaffinity(0, cfg["cpus"])
+        lower_priority(cfg["priority"])
+        run_on(cfg["cpus"])
         region = SharedRegion(Layout(**cfg["layout"]), cfg["shm"])
         sock = _bind(cfg["host"], int(cfg["port"]))
         cfg["port"] = sock.getsockname()[1]

@@ -112,8 +112,8 @@ class Recorder:
             raise ValueError(f"segment_seconds must be > 0, got {segment_seconds}")
         if writer not in WRITERS:
             raise ValueError(f"writer must be one of {', '.join(map(repr, WRITERS))}, got {writer!r}")
-        if writer == "process" and not buffer_bytes >= 2**20:
-            raise ValueError(f"buffer_bytes must be at least 1 MiB, got {buffer_bytes}")
+        if writer == "process" and not (2**20 <= buffer_bytes < 2**32 and buffer_bytes % 8 == 0):
+            raise ValueError(f"buffer_bytes must be a multiple of 8 from 1 MiB to under 4 GiB, got {buffer_bytes}")
         if writer_cpus is not None:
             writer_cpus = sorted(int(c) for c in writer_cpus)
             avail = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()

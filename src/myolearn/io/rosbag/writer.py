@@ -1,32 +1,45 @@
-"""The recorder's writer process and the shared-memory ring that feeds it.
+"""The recorder's writer process and the recording process's end of the shared-memory hand-off to it.
 
 The recording process (:class:`Ring`) copies each message into a ring of
-shared memory and writes a 12-byte note (where, how long) to a pipe; the
-writer process (:func:`writer_main`) reads the notes, builds and
-serialises the ROS messages from the ring and writes the segments at a
-low priority, and answers through another pipe how far it has consumed,
-or that it failed (:class:`~.segments.RecorderError`, with the file and
-the reason) or finished. When the recording process's end of the pipe
-closes, because it closed the recorder or died (even by ``kill -9``), the
-writer writes everything handed over, finalises the open segment and exits.
+shared memory (:class:`myolearn.processes.Ring`, ``told``) and writes the
+position after it (8 bytes) to a pipe; the writer process
+(:func:`writer_main`) reads the positions, builds and serialises the ROS
+messages from the ring and writes the segments at a low priority, and
+answers through another pipe (frames of :mod:`myolearn.processes.framing`)
+how far it has consumed, or that it failed (:class:`~.segments.RecorderError`,
+with the file and the reason) or finished. The pipes carry the positions
+both ways (a system call is a memory barrier: no record is read before it
+is whole, nor overwritten before it has been read, on any CPU). When the
+recording process's end of the pipe closes, because it closed the recorder
+or died (even by ``kill -9``), the writer writes everything handed over,
+finalises the open segment and exits.
 """
 
 from __future__ import annotations
 
 import json
-import mmap
 import os
 import signal
 import struct
-import tempfile
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ...processes import lower_priority
+from ...processes import (
+    HEAP_ENV,
+    FrameError,
+    Frames,
+    frame,
+    lower_priority,
+    map_shared,
+    run_on,
+    send_frame,
+    shared_file,
+    spawn,
+)
+from ...processes import Ring as Records
 from .segments import RecorderError, SegmentWriter, disk_problem
 
 __all__ = ["Ring", "writer_main", "WRITER_MALLOC", "CODES"]
@@ -34,68 +47,19 @@ __all__ = ["Ring", "writer_main", "WRITER_MALLOC", "CODES"]
 CODES = {"declare": 0, "joint_state": 1, "array": 2, "image": 3, "event": 4, "compressed_image": 5}
 """A ring record's kind code."""
 _KIND = {v: k for k, v in CODES.items()}
-_REC = struct.Struct("<BxHId")  # a ring record's header: kind code, topic index, meta length, time (s)
-_NOTE = struct.Struct("<qI")  # a notification: the record's absolute start in the ring, its length
+_REC = struct.Struct("<IId")  # after the ring's record header: metadata length, topic index, time (s)
+_POS = 8  # bytes of a position on the note pipe (little-endian)
+_HEAD = 8 + _REC.size  # bytes before a record's metadata: the ring's header (kind, length), then _REC
 
-WRITER_MALLOC = {"MALLOC_MMAP_THRESHOLD_": str(16 << 20), "MALLOC_TRIM_THRESHOLD_": str(64 << 20)}
-"""glibc's malloc settings for the writer process (unless the environment sets them).
-
-Each camera frame passes through a few buffers of its size (the message,
-its CDR serialisation, the MCAP chunk). By default glibc maps every
-allocation of over 128 KiB afresh and returns it to the kernel when freed,
-so each frame's buffers are new pages: about 17,000 page faults a second at
-30 frames of 640 x 480 (measured), each a zeroed page and, on a virtual
-machine, often a page the host must back again. Served from the heap and
-kept there (allocations up to 16 MiB, up to 64 MiB of free heap kept), the
-same pages are reused: about 100 faults a second, and the writer's CPU time
-falls from about 11 % of a core to 6-8 %. Other C libraries ignore these
-variables. (The thread and inline writers serialise in the caller's
-process, whose malloc is the caller's to set.)
-"""
-
-
-def _shm_path() -> Path:
-    base = Path("/dev/shm") if Path("/dev/shm").is_dir() else Path(tempfile.gettempdir())
-    return base / f"myolearn-recorder-{os.getpid()}-{time.monotonic_ns()}"
-
-
-def _map(path: str | Path, size: int) -> mmap.mmap:
-    flags = mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0)  # populated: no page faults in the loop
-    with open(path, "r+b") as f:
-        return mmap.mmap(f.fileno(), size, flags=flags)
-
-
-def _frame(tag: bytes, body: bytes = b"") -> bytes:
-    return tag + len(body).to_bytes(4, "little") + body
-
-
-def _unframe(buf: bytearray) -> Iterator[tuple[bytes, bytes]]:
-    """Complete (tag, body) frames at the head of ``buf`` (removed from it)."""
-    while len(buf) >= 5:
-        n = int.from_bytes(buf[1:5], "little")
-        if len(buf) < 5 + n:
-            return
-        tag, body = bytes(buf[:1]), bytes(buf[5 : 5 + n])
-        del buf[: 5 + n]
-        yield tag, body
+WRITER_MALLOC = HEAP_ENV
+"""glibc's malloc settings for the writer process (unless the environment sets them): frame-sized buffers
+served from the heap and kept there, rather than mapped afresh for each frame
+(:data:`myolearn.processes.HEAP_ENV`). (The thread and inline writers serialise in the caller's process,
+whose malloc is the caller's to set.)"""
 
 
 def _pad8(n: int) -> int:
     return (n + 7) & ~7
-
-
-def _writer_env() -> dict[str, str]:
-    env = dict(os.environ)
-    for k, v in WRITER_MALLOC.items():
-        env.setdefault(k, v)
-    return env
-
-
-def _report(fd: int, frame: bytes) -> None:
-    try:
-        os.write(fd, frame)
-    except OSError:  # the recorder has gone (killed): nobody to tell
-        pass
 
 
 def _failure(e: BaseException) -> bytes:
@@ -103,11 +67,11 @@ def _failure(e: BaseException) -> bytes:
         body = {"message": str(e), "path": None if e.path is None else str(e.path), "problem": e.problem}
     else:
         body = {"message": f"the recorder's writer failed: {type(e).__name__}: {e}", "path": None, "problem": None}
-    return _frame(b"E", json.dumps(body).encode())
+    return json.dumps(body).encode()
 
 
 def writer_main(spec: str) -> None:
-    """The writer process (``spec``: JSON from :class:`Ring`): notes in, segments out, reports back.
+    """The writer process (``spec``: JSON from :class:`Ring`): positions in, segments out, reports back.
 
     SIGINT and SIGTERM are ignored (the recorder decides when to stop) and
     so is SIGXFSZ, so that a file past ``RLIMIT_FSIZE`` is an EFBIG error,
@@ -117,58 +81,63 @@ def writer_main(spec: str) -> None:
         if sig is not None:
             signal.signal(sig, signal.SIG_IGN)
     cfg = json.loads(spec)
-    rx, back, capacity = cfg["rx"], cfg["back"], cfg["capacity"]
+    rx, back = cfg["rx"], cfg["back"]
     lower_priority(cfg["priority"])
-    if cfg["cpus"] is not None:
-        os.sched_setaffinity(0, cfg["cpus"])
+    run_on(cfg["cpus"])
     segs = SegmentWriter(Path(cfg["folder"]), cfg["segment_seconds"], cfg["durable"])
-    mm = _map(cfg["shm"], capacity)
-    ring = np.frombuffer(mm, dtype=np.uint8)
+    mm = map_shared(cfg["shm"], Records.footprint(cfg["capacity"]))
+    ring = Records.create(mm, cfg["capacity"], told=True)
     topics: list[str] = []
     notes = bytearray()
-    os.write(back, _frame(b"R"))
+    upto = ring.tail
+    os.write(back, frame(b"R"))
     try:
         while True:
             chunk = os.read(rx, 1 << 16)
-            if not chunk:  # the recorder closed, or died
+            if chunk:
+                notes += chunk
+                k = len(notes) // _POS
+                if not k:
+                    continue
+                upto = int.from_bytes(notes[(k - 1) * _POS : k * _POS], "little")
+                del notes[: k * _POS]
+            else:  # the recorder closed, or died: every record it published (a kill between one and its note too)
+                upto = max(upto, ring.published())
+            before = ring.tail
+            for code, o, n in ring.records(upto):
+                _write_record(segs, topics, ring.buf, code, o, n)
+            if ring.release() != before:
+                send_frame(back, b"C", ring.tail.to_bytes(8, "little"))
+            if not chunk:
                 break
-            notes += chunk
-            done = None
-            for k in range(len(notes) // _NOTE.size):
-                start, n = _NOTE.unpack_from(notes, k * _NOTE.size)
-                _write_record(segs, topics, mm, ring, start % capacity, n)
-                done = _pad8(start + n)
-            del notes[: len(notes) // _NOTE.size * _NOTE.size]
-            if done is not None:
-                _report(back, _frame(b"C", done.to_bytes(8, "little")))
         segs.close()
     except RecorderError as e:  # the disk: reported; the open segment is abandoned, the closed ones are whole
-        _report(back, _failure(e))
+        send_frame(back, b"E", _failure(e))
         raise SystemExit(1) from None  # quietly: the recorder raises it
     except BaseException as e:
-        _report(back, _failure(e))
+        send_frame(back, b"E", _failure(e))
         raise
     finally:
-        del ring
+        ring.release_memory()
         try:
             mm.close()
         except BufferError:  # a failed record's views live on in the traceback: the exit unmaps it
             pass
-    _report(back, _frame(b"D", segs.written.to_bytes(8, "little") + segs.synced.to_bytes(8, "little")))
+    send_frame(back, b"D", segs.written.to_bytes(8, "little") + segs.synced.to_bytes(8, "little"))
 
 
-def _write_record(segs: SegmentWriter, topics: list[str], mm: mmap.mmap, ring: np.ndarray, o: int, n: int) -> None:
-    code, idx, mlen, t = _REC.unpack_from(mm, o)
+def _write_record(segs: SegmentWriter, topics: list[str], buf: np.ndarray, code: int, o: int, n: int) -> None:
+    mlen, idx, t = _REC.unpack_from(buf, o)
     m = o + _REC.size
     p = m + _pad8(mlen)
     kind = _KIND[code]
-    raw = mm[m : m + mlen]
+    raw = bytes(buf[m : m + mlen])
     meta = raw.decode() if kind in ("event", "compressed_image") else json.loads(raw) if mlen else None
     if kind == "declare":
         topics.append(meta[0])
         segs.declare(*meta)
         return
-    body = ring[p : o + n]
+    body = buf[p : o + n]
     payload: Any = None
     if kind == "array":
         payload = body.view(np.float64)
@@ -186,13 +155,13 @@ def _write_record(segs: SegmentWriter, topics: list[str], mm: mmap.mmap, ring: n
 class Ring:
     """The recording process's end of the shared-memory hand-off to its writer process.
 
-    Records (a 16-byte header, metadata padded to 8 bytes, the raw payload)
-    lie back to back in a ring of ``capacity`` bytes, each starting on 8
-    bytes and never wrapping (one that does not fit before the end starts at
-    0). The writer is sent each record's position and length through a pipe
-    (the wake-up, and a synchronisation point); it answers through another
-    how far it has consumed. When the ring is full the caller waits (counted
-    in :attr:`waits`) up to ``timeout`` s: nothing handed over is dropped.
+    Records (the ring's 8-byte header, a 16-byte one of the recorder's,
+    metadata padded to 8 bytes, the raw payload) go into a
+    :class:`myolearn.processes.Ring` of ``capacity`` bytes. The writer is
+    sent the position after each record through a pipe (the wake-up, and a
+    synchronisation point); it answers through another how far it has
+    consumed. When the ring is full the caller waits (counted in
+    :attr:`waits`) up to ``timeout`` s: nothing handed over is dropped.
     The writer's reports are read when space runs short, at flush and close,
     and every ``_POLL_EVERY`` calls; a writer that has stopped (it stops at
     once on a failure) fails the very next call, its pipe being broken.
@@ -211,40 +180,31 @@ class Ring:
         durable: bool = False,
     ) -> None:
         import fcntl
-        import subprocess
-        import sys
 
         self.capacity, self.timeout = int(capacity), float(timeout)
         self.waits = 0
         self._calls = 0
-        self._head = 0
-        self._consumed = 0
         self._written: int | None = None
         self.synced = 0  # segments the writer flushed to the disk (durable), known once it has finished
-        self._inbox = bytearray()
-        path = _shm_path()
-        fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_RDWR, 0o600)
+        self._reports = Frames("the recorder's writer's reports", limit=1 << 20)
+        self._ended_seen = False
         try:
-            try:
-                if hasattr(os, "posix_fallocate"):
-                    os.posix_fallocate(fd, 0, self.capacity)  # no room: an error now, not a SIGBUS in the loop
-                os.ftruncate(fd, self.capacity)
-            except OSError as e:
-                raise RecorderError(
-                    f"no room for the recorder's buffer of {self.capacity} bytes in {path.parent}: "
-                    f"{disk_problem(e)} (lower buffer_bytes)",
-                    path.parent,
-                    disk_problem(e),
-                ) from e
-            finally:
-                os.close(fd)
-            self._mm = _map(path, self.capacity)
-            self._ring = np.frombuffer(self._mm, dtype=np.uint8)
-            self._ring[:: mmap.PAGESIZE] = 0  # every page mapped for writing now, not in the loop
+            path = shared_file("myolearn-recorder", Records.footprint(self.capacity))
+        except OSError as e:
+            base = Path(e.filename).parent
+            raise RecorderError(
+                f"no room for the recorder's buffer of {self.capacity} bytes in {base}: "
+                f"{disk_problem(e)} (lower buffer_bytes)",
+                base,
+                disk_problem(e),
+            ) from e
+        try:
+            self._mm = map_shared(path, Records.footprint(self.capacity), touch=True)  # no page fault in the loop
+            self._ring = Records.create(self._mm, self.capacity, told=True)
             rx, self._tx = os.pipe()
             self._back, back_tx = os.pipe()
             try:
-                fcntl.fcntl(self._tx, fcntl.F_SETPIPE_SZ, 1 << 20)  # room for ~87,000 notes
+                fcntl.fcntl(self._tx, fcntl.F_SETPIPE_SZ, 1 << 20)  # room for 131,072 positions
             except (AttributeError, OSError):
                 pass
             os.set_blocking(self._back, False)
@@ -261,13 +221,8 @@ class Ring:
                     "back": back_tx,
                 }
             )
-            code = "import sys; from myolearn.io.rosbag.writer import writer_main; writer_main(sys.argv[1])"
-            self._proc = subprocess.Popen(
-                [sys.executable, "-c", code, spec],
-                pass_fds=(rx, back_tx),
-                stdin=subprocess.DEVNULL,
-                start_new_session=True,
-                env=_writer_env(),
+            self._proc = spawn(
+                "myolearn.io.rosbag.writer:writer_main", spec, name="myolearn-writer", heap=True, pass_fds=(rx, back_tx)
             )
             os.close(rx)
             os.close(back_tx)
@@ -286,27 +241,33 @@ class Ring:
     def pid(self) -> int:
         return self._proc.pid
 
-    def _receive(self) -> list[tuple[bytes, bytes]]:
+    def _receive(self) -> list[bytes]:
+        """The tags of the writer's reports since the last call (``X``: its end of the pipe closed)."""
+        got = []
         while True:
             try:
                 chunk = os.read(self._back, 1 << 16)
             except BlockingIOError:
                 break
             if not chunk:
-                self._inbox += _frame(b"X")  # the writer's end closed: it has ended
+                self._ended_seen = True
                 break
-            self._inbox += chunk
-        got = []
-        for tag, body in _unframe(self._inbox):
-            if tag == b"C":
-                self._consumed = int.from_bytes(body, "little")
-            elif tag == b"D":
-                self._written = int.from_bytes(body[:8], "little")
-                self.synced = int.from_bytes(body[8:16], "little")
-            elif tag == b"E":
-                e = json.loads(body)
-                raise RecorderError(e["message"], e["path"], e["problem"])
-            got.append((tag, body))
+            try:
+                frames = self._reports.feed(chunk)
+            except FrameError as e:  # (a corrupt report pipe: the writer cannot be trusted to have written)
+                raise RecorderError(str(e)) from None
+            for tag, body in frames:
+                if tag == b"C":
+                    self._ring.freed_to(int.from_bytes(body, "little"))
+                elif tag == b"D":
+                    self._written = int.from_bytes(body[:8], "little")
+                    self.synced = int.from_bytes(body[8:16], "little")
+                elif tag == b"E":
+                    e = json.loads(body)
+                    raise RecorderError(e["message"], e["path"], e["problem"])
+                got.append(tag)
+        if self._ended_seen:
+            got.append(b"X")
         return got
 
     def _wait_for(self, tag: bytes, timeout: float, what: str) -> None:
@@ -314,7 +275,7 @@ class Ring:
 
         deadline = time.monotonic() + timeout
         while True:
-            tags = [t for t, _ in self._receive()]
+            tags = self._receive()
             if tag in tags:
                 return
             if b"X" in tags:
@@ -337,7 +298,7 @@ class Ring:
         The end is seen either way: its report pipe closing or the process having exited (a kernel
         may show a killed process as exited before it releases the pipes it held).
         """
-        if any(t == b"X" for t, _ in self._receive()) or self._proc.poll() is not None:
+        if b"X" in self._receive() or self._proc.poll() is not None:
             raise self._ended()
 
     def _ended(self) -> RecorderError:
@@ -349,11 +310,11 @@ class Ring:
                 pass
         return RecorderError(f"the recorder's writer process has ended (exit code {code})")
 
-    def _space(self, upto: int, topic: str) -> None:
-        """Wait until the writer has consumed every record before the absolute position ``upto``."""
+    def _space(self, nbytes: int, topic: str) -> int:
+        """Wait until the writer has consumed the records a record of ``nbytes`` needs gone; where it goes."""
         self.waits += 1
         deadline = time.monotonic() + self.timeout
-        while upto > self._consumed:
+        while (o := self._ring.reserve(nbytes)) is None:
             if time.monotonic() > deadline:
                 raise RecorderError(
                     f"the recorder's writer has not freed buffer space for {self.timeout:g} s "
@@ -361,39 +322,37 @@ class Ring:
                 )
             time.sleep(0.0005)
             self.check()
+        return o
 
     def put(self, kind: str, index: int, t: float, meta: bytes, payload: np.ndarray | None, topic: str) -> None:
         """Copy one record into the ring and notify the writer (waits while the ring is full)."""
-        n = _REC.size + _pad8(len(meta)) + (0 if payload is None else payload.nbytes)
-        if n > self.capacity:
+        body = _REC.size + _pad8(len(meta)) + (0 if payload is None else payload.nbytes)
+        if 8 + body > self.capacity:
             raise ValueError(
-                f"a {topic!r} message of {n} bytes is larger than the recorder's buffer "
+                f"a {topic!r} message of {8 + body} bytes is larger than the recorder's buffer "
                 f"({self.capacity} bytes): raise buffer_bytes"
             )
-        start = self._head
-        if start % self.capacity + n > self.capacity:  # does not fit before the end: start at 0
-            start += self.capacity - start % self.capacity
-        # its bytes were last used a lap before; the records there, and only those, must have been consumed
-        # (none lies at or past the head: a record skipped to the ring's start needs only the ring empty)
-        need = min(start + n - self.capacity, self._head)
-        if need > self._consumed:
-            self._space(need, topic)
-        o = start % self.capacity
-        _REC.pack_into(self._mm, o, CODES[kind], index, len(meta), t)
+        ring = self._ring
+        o = ring.reserve(body)
+        if o is None:
+            o = self._space(body, topic)
+        buf = ring.buf
+        _REC.pack_into(buf, o, len(meta), index, t)
         m = o + _REC.size
-        self._mm[m : m + len(meta)] = meta
+        if meta:
+            buf[m : m + len(meta)] = np.frombuffer(meta, dtype=np.uint8)
         if payload is not None:
-            self._ring[m + _pad8(len(meta)) : o + n] = payload.reshape(-1).view(np.uint8)
-        self._head = _pad8(start + n)  # first: a call interrupted after the note must not let the next overwrite
+            buf[m + _pad8(len(meta)) : o + body] = payload.reshape(-1).view(np.uint8)
+        end = ring.commit(CODES[kind], body)  # first: a call interrupted after the note must not let the next overwrite
         try:
-            os.write(self._tx, _NOTE.pack(start, n))
+            os.write(self._tx, end.to_bytes(_POS, "little"))
         except OSError:  # a broken pipe: the writer has gone
             self.check()
             raise self._ended() from None
 
     def flush(self) -> None:
         """Wait until the writer has consumed every record handed over."""
-        while self._consumed < self._head:
+        while self._ring.freed < self._ring.head:
             time.sleep(0.001)
             self.check()
 
@@ -408,6 +367,9 @@ class Ring:
                 self._proc.kill()
                 self._proc.wait()
             os.close(self._back)
-            del self._ring
-            self._mm.close()
+            self._ring.release_memory()
+            try:
+                self._mm.close()
+            except BufferError:  # a view lives on in a traceback (a failed put's): unmapped with it
+                pass
         return int(self._written or 0)

@@ -5,8 +5,8 @@ The paper's person trained the arm by +/-0.5 key presses for 300k steps
 the trainer's behaviour is a variable (:class:`TrainerBehaviour`, one
 :class:`~myolearn.control.trainer.SimulatedTrainer` each), together with the
 learner's side of the credit assignment: the human reward's trace decay
-(``r <- decay r + r_h`` per 5 ms step, the paper's 0.01 up to 0.995) and
-lambda. The behaviours:
+(``reward_trace_decay``: ``r <- reward_trace_decay r + r_h`` per 5 ms step, the
+paper's 0.01 up to 0.995) and lambda. The behaviours:
 
 * discrete presses, or a held key auto-repeating (30 presses/s after 0.5 s,
   a keyboard's) while the arm is on target or closing in (``hold``), with
@@ -107,11 +107,12 @@ class TrainerBehaviour(ConfigModel):
 
 @dataclass(frozen=True)
 class NamedBehaviour:
-    """A behaviour of the study: the trainer's, the learner's trace decay (per 5 ms step) and lambda."""
+    """A behaviour of the study: the trainer's, the human reward's trace decay ``reward_trace_decay`` (per
+    5 ms step) and the learner's lambda."""
 
     description: str
     trainer: TrainerBehaviour
-    trace_decay: float = 0.01
+    reward_trace_decay: float = 0.01
     lambda_: float = 0.3
 
     def implausible(self) -> list[str]:
@@ -142,19 +143,19 @@ NAMED_BEHAVIOURS: dict[str, NamedBehaviour] = {
     "held +/- keys, 0.9 trace": NamedBehaviour(
         "held +/- keys through a trace of 0.9 per step (a 50 ms time constant: the auto-repeat's presses merge)",
         _TB(hold=True, hold_negative=True, on_target_rate=1.0),
-        trace_decay=0.9,
+        reward_trace_decay=0.9,
     ),
     "fast held +/- keys, 0.9 trace": NamedBehaviour(
         "held +/- keys 0.2 s late, 2 % wrong, through a 0.9 trace: the fastest and steadiest a person plausibly "
         "keeps up for 10 minutes",
         _TB(hold=True, hold_negative=True, on_target_rate=1.0, reaction_median=0.2, inconsistency=0.02),
-        trace_decay=0.9,
+        reward_trace_decay=0.9,
     ),
     "instant, never wrong (not a person)": NamedBehaviour(
         "held +/- keys with no reaction delay and no slips, 0.9 trace: an upper bound, not a person",
         _TB(hold=True, hold_negative=True, on_target_rate=1.0, reaction_median=0.0, inconsistency=0.0),
-        trace_decay=0.9,
+        reward_trace_decay=0.9,
     ),
 }
 
-#: what a heat map's axis may vary: a trainer field, or the learner's trace decay or lambda
+#: what a heat map's axis may vary: a trainer field, or the human reward's trace decay or the learner's lambda

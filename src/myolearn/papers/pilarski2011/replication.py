@@ -62,7 +62,7 @@ from .task import (
 )
 
 __all__ = [
-    "Config2011",
+    "Pilarski2011Config",
     "Pilarski2011",
     "REPLICATION",
     "run_2011",
@@ -78,8 +78,9 @@ __all__ = [
 ]
 
 
-class Config2011(AC2011Params, ReplicationConfig):
-    """Everything a 2011 run depends on (written to ``config.json``; ``load_config(Config2011, path)`` reads it).
+class Pilarski2011Config(AC2011Params, ReplicationConfig):
+    """Everything a 2011 run depends on (written to ``config.json``; ``load_config(Pilarski2011Config, path)``
+    reads it).
 
     The learner's parameters (``alpha_v``, ``alpha_w``, ``gamma``,
     ``lambda_``, ``sigma_c``, ``sigma_min``) are the live preset's
@@ -101,8 +102,10 @@ class Config2011(AC2011Params, ReplicationConfig):
         ge=0,
         description="steps each joint learns alone, the other following its target; 0: both learn from the start",
     )
-    trace_decay: float = Field(0.01, ge=0, lt=1, description="the human reward's trace r <- decay r + r_h, per step")
-    long_trace_decay: float = Field(0.995, ge=0, lt=1, description="the longer trace run beside it, per step")
+    reward_trace_decay: float = Field(
+        0.01, ge=0, lt=1, description="the human reward's trace r <- reward_trace_decay r + r_h, per step"
+    )
+    long_reward_trace_decay: float = Field(0.995, ge=0, lt=1, description="the longer trace run beside it, per step")
     dataset: Literal["myo_readings", "dymnz"] = Field("myo_readings", description="the recordings used with data")
     movement: str = Field(
         "FLXEXTPROSUP",
@@ -150,7 +153,7 @@ class Config2011(AC2011Params, ReplicationConfig):
     )
 
     @model_validator(mode="after")
-    def _participants_need_myo_data(self) -> Config2011:
+    def _participants_need_myo_data(self) -> Pilarski2011Config:
         if (self.participant is not None or self.all_participants) and not (
             self.data and self.dataset == "myo_readings"
         ):
@@ -173,6 +176,10 @@ class Config2011(AC2011Params, ReplicationConfig):
         "stage_steps": 30_000,
         "study": {"heat_x_values": [0.01, 0.9], "heat_y_values": [0.0, 0.1, 0.5]},
     }
+    RENAMED: ClassVar[Mapping[str, str]] = {
+        "trace_decay": "reward_trace_decay",
+        "long_trace_decay": "long_reward_trace_decay",
+    }
 
 
 #: checkpoint file (in the run folder's ``checkpoints/``) -> (run, the live preset it is for)
@@ -186,18 +193,18 @@ CHECKPOINTS_2011 = {
 
 # ---------------------------------------------------------------------------- the replication's steps
 #: run -> (reward, steps, the human reward's trace decay, the learner's EMG input)
-def _runs(cfg: Config2011) -> dict[str, tuple[str, int, float, str]]:
+def _runs(cfg: Pilarski2011Config) -> dict[str, tuple[str, int, float, str]]:
     runs = {
-        "goal": ("goal", cfg.goal_steps, cfg.trace_decay, cfg.emg_input),
-        "human": ("human", cfg.human_steps, cfg.trace_decay, cfg.emg_input),
-        "human_long_trace": ("human", cfg.human_steps, cfg.long_trace_decay, cfg.emg_input),
+        "goal": ("goal", cfg.goal_steps, cfg.reward_trace_decay, cfg.emg_input),
+        "human": ("human", cfg.human_steps, cfg.reward_trace_decay, cfg.emg_input),
+        "human_long_trace": ("human", cfg.human_steps, cfg.long_reward_trace_decay, cfg.emg_input),
     }
     if cfg.four_emg_run:
-        runs["goal_four_emg"] = ("goal", cfg.goal_steps, cfg.trace_decay, "four")
+        runs["goal_four_emg"] = ("goal", cfg.goal_steps, cfg.reward_trace_decay, "four")
     return runs
 
 
-def _who(cfg: Config2011) -> list[str | None]:
+def _who(cfg: Pilarski2011Config) -> list[str | None]:
     """The participants a run reads: every one found with ``all_participants``, else ``cfg.participant``."""
     if cfg.all_participants and cfg.data and cfg.dataset == "myo_readings":
         return list(participants(cfg.data))
@@ -217,13 +224,13 @@ class Results2011:
     others: dict[str, tuple[Recording, Recording, dict[str, list]]] | None = None
 
 
-class Pilarski2011(Replication[Config2011]):
+class Pilarski2011(Replication[Pilarski2011Config]):
     """The 2011 protocol (see the module docstring). Seeds: trial k's learner ``seed(k)``, its simulated
     trainer ``seed(k, 17)``; the simulated sessions ``seed(0, 1)`` (training) and ``seed(0, 2)`` (test)."""
 
     name = "pilarski2011"
     title = "Pilarski et al. 2011: actor-critic control of a simulated Smart Arm from EMG"
-    config = Config2011
+    config = Pilarski2011Config
     notes = [
         "Traces decay by gamma lambda (0.297 per step); the paper prints lambda alone (0.3): no practical difference.",
         "The test runs the learned stochastic policy (the paper does not say it acts greedily); the greedy policy's "
@@ -270,7 +277,7 @@ class Pilarski2011(Replication[Config2011]):
                     f"{cfg.data} ({', '.join(found) or 'none'})"
                 )
 
-    def work(self, cfg: Config2011) -> int:
+    def work(self, cfg: Pilarski2011Config) -> int:
         """Training steps, over every run, trial and participant, and the study's."""
         try:
             who = len(_who(cfg)) or 1
@@ -284,12 +291,12 @@ class Pilarski2011(Replication[Config2011]):
             ) * (cfg.study.steps or cfg.human_steps)
         return who * cfg.trials * sum(v[1] for v in _runs(cfg).values()) + study
 
-    def trial_count(self, cfg: Config2011) -> int:
+    def trial_count(self, cfg: Pilarski2011Config) -> int:
         """One trial per participant read and trial index: each trains every run from fresh learners
         (``myolearn replicate pilarski2011 --workers N``)."""
         return len(_who(cfg)) * cfg.trials
 
-    def trial(self, run: Run[Config2011], k: int) -> dict[str, Any]:
+    def trial(self, run: Run[Pilarski2011Config], k: int) -> dict[str, Any]:
         """Trial ``k % trials`` on participant ``k // trials`` (of :func:`_who`): the goal, human, long-trace
         (and four-EMG) runs from fresh learners, each saved (the first participant's only: after training,
         before the evaluation) and evaluated on the training and the test session. The first trial of each
@@ -300,7 +307,7 @@ class Pilarski2011(Replication[Config2011]):
         runs = self._trials(run, train_rec, test_rec, save=p == 0, trials=[t])
         return {"runs": runs, "sessions": (train_rec, test_rec) if t == 0 else None}
 
-    def combine(self, run: Run[Config2011], results: list[dict[str, Any]]) -> Results2011:
+    def combine(self, run: Run[Pilarski2011Config], results: list[dict[str, Any]]) -> Results2011:
         """The trials' runs per participant, in trial order; then the study (in this process), on every
         participant's sessions and the simulated subject's."""
         cfg = run.cfg
@@ -326,7 +333,7 @@ class Pilarski2011(Replication[Config2011]):
 
     @staticmethod
     def _trials(
-        run: Run[Config2011], train_rec: Recording, test_rec: Recording, save: bool, trials: list[int]
+        run: Run[Pilarski2011Config], train_rec: Recording, test_rec: Recording, save: bool, trials: list[int]
     ) -> dict[str, list]:
         cfg = run.cfg
         runs = _runs(cfg)
@@ -344,7 +351,7 @@ class Pilarski2011(Replication[Config2011]):
                     steps,
                     reward,
                     seed=run.seed(trial, 17),
-                    trace_decay=decay,
+                    reward_trace_decay=decay,
                     progress=run.progress,
                     trainer=cfg.trainer.trainer(task.arm.dt, run.seed(trial, 17)),
                 )
@@ -362,7 +369,7 @@ class Pilarski2011(Replication[Config2011]):
                             "trial": trial + 1,
                             "reward": reward,
                             "steps": steps,
-                            "trace_decay": decay,
+                            "reward_trace_decay": decay,
                             "emg_input": inputs,
                             "joints": list(joints),
                             "data": train_rec.metadata["source"],
@@ -381,13 +388,13 @@ class Pilarski2011(Replication[Config2011]):
                 )
         return results
 
-    def describe(self, cfg: Config2011, results: Results2011) -> str:
+    def describe(self, cfg: Pilarski2011Config, results: Results2011) -> str:
         return (
             "Online human training of a myoelectric prosthesis controller via actor-critic reinforcement "
             f"learning (ICORR 2011); data: {results.train.metadata['source']}."
         )
 
-    def analyse(self, cfg: Config2011, results: Results2011) -> dict[str, Any]:
+    def analyse(self, cfg: Pilarski2011Config, results: Results2011) -> dict[str, Any]:
         """Per run, the mean over trials of the test's and the training's on-target fractions, the final
         reward, the presses and sigma at the start and the end; the still arm's; per participant; the study;
         the claims (:func:`~myolearn.papers.pilarski2011.report.claims_2011`)."""
@@ -409,15 +416,15 @@ class Pilarski2011(Replication[Config2011]):
         metrics["claims"] = quick_label(metrics["claims"], metrics["quick"])
         return metrics
 
-    def tables(self, cfg: Config2011, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
+    def tables(self, cfg: Pilarski2011Config, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
         return tables_2011(metrics, _runs(cfg))
 
-    def figures(self, cfg: Config2011, results: Results2011, metrics: dict[str, Any], report: Any) -> None:
+    def figures(self, cfg: Pilarski2011Config, results: Results2011, metrics: dict[str, Any], report: Any) -> None:
         from .figures import figures
 
         figures(results, metrics, report)
 
-    def summary(self, cfg: Config2011, metrics: dict[str, Any]) -> list[str]:
+    def summary(self, cfg: Pilarski2011Config, metrics: dict[str, Any]) -> list[str]:
         return summary_2011(metrics, _runs(cfg))
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from ...claims import Claim
 from ...report.html import PAPER_HERE_HEADING, paper_here_rows
 from .data import participant_study_rows, participant_tables
 from .study import study_claim, study_summary, study_tables
@@ -37,7 +38,7 @@ TRACK_MARGIN = 0.2
 INPUT_LABELS = {"pairs": "s1, s2 (pairs)", "four": "4 base EMG signals"}
 
 
-def four_emg_claim(metrics: dict[str, Any]) -> dict[str, Any] | None:
+def four_emg_claim(metrics: dict[str, Any]) -> Claim | None:
     """The four-raw-EMG claim (see the module docstring), from the ``goal_four_emg`` run (or the ``goal`` run
     when the run's learners all read the four base signals); None when no run read them."""
     key = "goal_four_emg" if "goal_four_emg" in metrics else ("goal" if metrics.get("emg_input") == "four" else None)
@@ -52,12 +53,12 @@ def four_emg_claim(metrics: dict[str, Any]) -> dict[str, Any] | None:
         }
     margins = {p: b - s for p, (b, s) in sessions.items()}
     pairs = metrics["goal"]["test_both"] if key != "goal" else None
-    return {
-        "claim": "the four base EMG signals as the learner's input (not the two pairs): the goal-reward policy "
+    return Claim(
+        claim="the four base EMG signals as the learner's input (not the two pairs): the goal-reward policy "
         "tracks the target joint angles on the test data"
         + (" of every participant" if "participants" in metrics else ""),
-        "held": all(m >= TRACK_MARGIN for m in margins.values()),
-        "values": {
+        held=all(m >= TRACK_MARGIN for m in margins.values()),
+        values={
             "both": {p: b for p, (b, _) in sessions.items()},
             "still_arm_both": {p: s for p, (_, s) in sessions.items()},
             "margin": margins,
@@ -68,76 +69,76 @@ def four_emg_claim(metrics: dict[str, Any]) -> dict[str, Any] | None:
             "paper": "'also demonstrated the ability to track target joint angles' (no number given)",
             "here": {"both": r["test_both"], "still arm both": base["both"], "pairs' goal run both": pairs},
         },
-    }
+    )
 
 
-def claims_2011(metrics: dict[str, Any], study: dict[str, Any] | None) -> list[dict[str, Any]]:
+def claims_2011(metrics: dict[str, Any], study: dict[str, Any] | None) -> list[Claim]:
     """The 2011 claims from a run's ``metrics`` (:meth:`~myolearn.papers.pilarski2011.replication.Pilarski2011.analyse`)
     and its human-reward study's results (None without a study)."""
     g, h, hl, base = metrics["goal"], metrics["human"], metrics["human_long_trace"], metrics["still_arm_test"]
     joints = metrics["joints"]
-    human_claim = {
-        "claim": "human reward: the learned policy tracks the targets for the majority of the "
+    human_claim = Claim(
+        claim="human reward: the learned policy tracks the targets for the majority of the "
         "evaluation period (the 'human' run's trainer)",
-        "held": all(v > 0.5 for v in h["test_on_target"]),
-        "values": {
+        held=all(v > 0.5 for v in h["test_on_target"]),
+        values={
             "on_target": h["test_on_target"],
             "still_arm": base["on_target"],
             "threshold": "every joint > 0.5 of the test time within 0.1 rad",
             "paper": "the majority of the test session (no number given)",
             "here": dict(zip(joints, h["test_on_target"], strict=True)),
         },
-    }
+    )
     sigma_of, sigma_from = h["sigma_by_activity"], "the 'human' run"
     if study is not None:
         human_claim = study_claim(study, joints)
-        best = human_claim["values"]["best_plausible"]
+        best = human_claim.values["best_plausible"]
         if best is not None:  # the run's own data: the study's first dataset
             sigma_of = study["behaviours"][next(iter(study["behaviours"]))][best]["sigma_by_activity"]
             sigma_from = f"the study's {best!r}"
     checked = {a: sigma_of[a] for a in PAPER_SIGMA if a in sigma_of}
     claims = [
-        {
-            "claim": "goal reward: on the test data the joints stay within their target regions for the majority "
+        Claim(
+            claim="goal reward: on the test data the joints stay within their target regions for the majority "
             "of the evaluation period",
-            "held": all(v > 0.5 for v in g["test_on_target"]),
-            "values": {
+            held=all(v > 0.5 for v in g["test_on_target"]),
+            values={
                 "on_target": g["test_on_target"],
                 "still_arm": base["on_target"],
                 "threshold": "every joint > 0.5 of the test time within 0.1 rad",
                 "paper": "the majority of the evaluation period (Fig. 5; no number given)",
                 "here": dict(zip(joints, g["test_on_target"], strict=True)),
             },
-        },
+        ),
         human_claim,
-        {
-            "claim": "sigma decreases over the course of learning (from sigma_c = 1023)",
-            "held": all(e < s for e, s in zip(g["sigma_end"], g["sigma_start"], strict=True)),
-            "values": {
+        Claim(
+            claim="sigma decreases over the course of learning (from sigma_c = 1023)",
+            held=all(e < s for e, s in zip(g["sigma_end"], g["sigma_start"], strict=True)),
+            values={
                 "start": g["sigma_start"],
                 "end": g["sigma_end"],
                 "threshold": "mean sigma of the last 2000 goal-reward steps < that of the first 2000, each joint",
                 "paper": "1023 at the start (sigma_c), lower at the end (Fig. 7)",
                 "here": {"start": g["sigma_start"], "end": g["sigma_end"]},
             },
-        },
-        {
-            "claim": "a longer human-reward trace (0.995 per step) than the paper's 0.01 changes the result "
+        ),
+        Claim(
+            claim="a longer human-reward trace (0.995 per step) than the paper's 0.01 changes the result "
             "(reported, not a paper claim): held means it tracks better",
-            "held": hl["test_both"] > h["test_both"],
-            "values": {
+            held=hl["test_both"] > h["test_both"],
+            values={
                 "trace_0.01_both": h["test_both"],
                 "trace_0.995_both": hl["test_both"],
                 "threshold": "both joints on target longer with 0.995 than with 0.01",
                 "paper": "(not a paper claim: the paper uses 0.01)",
                 "here": {"0.01": h["test_both"], "0.995": hl["test_both"]},
             },
-        },
-        {
-            "claim": "at the end of human training sigma < 1 (relax), < 200 (reach), < 400 (retract), both joints, "
+        ),
+        Claim(
+            claim="at the end of human training sigma < 1 (relax), < 200 (reach), < 400 (retract), both joints, "
             f"AX-12 units ({sigma_from}; the activities of this data: {', '.join(checked) or 'none'})",
-            "held": bool(checked) and all(max(v) < PAPER_SIGMA[a] for a, v in checked.items()),
-            "values": {
+            held=bool(checked) and all(max(v) < PAPER_SIGMA[a] for a, v in checked.items()),
+            values={
                 "sigma_end": checked,
                 "paper": {a: PAPER_SIGMA[a] for a in checked},
                 "threshold": "the paper's bound, each joint's mean sigma over the steps of that activity in "
@@ -145,7 +146,7 @@ def claims_2011(metrics: dict[str, Any], study: dict[str, Any] | None) -> list[d
                 "all_activities": sigma_of,
                 "here": checked,
             },
-        },
+        ),
     ]
     four = four_emg_claim(metrics)
     return claims + ([four] if four is not None else [])

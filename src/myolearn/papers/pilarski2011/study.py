@@ -16,12 +16,13 @@ studied (:func:`study_claim`).
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, Literal
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
+from ...claims import Claim
 from ...config import ConfigModel
 from .human_reward import MAJORITY, MIN_REACTION, NAMED_BEHAVIOURS, NamedBehaviour, TrainerBehaviour
 
@@ -37,18 +38,18 @@ __all__ = [
     "heat_map_figure",
 ]
 
-HEAT_AXES = ("trace_decay", "lambda_", "reaction_median", "inconsistency", "on_target_rate")
-HeatAxis = Literal["trace_decay", "lambda_", "reaction_median", "inconsistency", "on_target_rate"]
+HEAT_AXES = ("reward_trace_decay", "lambda_", "reaction_median", "inconsistency", "on_target_rate")
+HeatAxis = Literal["reward_trace_decay", "lambda_", "reaction_median", "inconsistency", "on_target_rate"]
 #: each heat map axis's label, with its unit
 AXIS_LABELS = {
-    "trace_decay": "human-reward trace decay (per 5 ms step)",
+    "reward_trace_decay": "human-reward trace decay (per 5 ms step)",
     "lambda_": "lambda (per step)",
     "reaction_median": "trainer's reaction time, median (s)",
     "inconsistency": "wrong-sign rate (fraction of decisions)",
     "on_target_rate": "approval of a held pose (fraction of the full rate)",
 }
 _AXIS_RANGES = {
-    "trace_decay": (0.0, 0.999),
+    "reward_trace_decay": (0.0, 0.999),
     "lambda_": (0.0, 1.0),
     "reaction_median": (0.0, 3.0),
     "inconsistency": (0.0, 1.0),
@@ -59,6 +60,10 @@ _AXIS_RANGES = {
 class HumanRewardStudy(ConfigModel):
     """The study's configuration (the 2011 replication's ``study`` key; a sweep can vary each field)."""
 
+    RENAMED_VALUES: ClassVar[Mapping[str, Mapping[str, str]]] = {
+        axis: {"trace_decay": "reward_trace_decay"} for axis in ("heat_x", "heat_y")
+    }
+
     enabled: bool = Field(True, description="run the study (false: the human-reward claim is the 'human' run's)")
     behaviours: list[str] = Field(
         default_factory=lambda: list(NAMED_BEHAVIOURS),
@@ -67,7 +72,7 @@ class HumanRewardStudy(ConfigModel):
     )
     steps: int | None = Field(None, ge=1, description="training steps per behaviour; None: the run's human_steps")
     heat_base: str = Field("held +/- keys, 0.9 trace", description="the named behaviour the heat map varies")
-    heat_x: HeatAxis = Field("trace_decay", description="the heat map's x parameter")
+    heat_x: HeatAxis = Field("reward_trace_decay", description="the heat map's x parameter")
     heat_x_values: list[float] = Field(
         default_factory=lambda: [0.01, 0.5, 0.9, 0.97, 0.995], min_length=1, description="the heat map's x values"
     )
@@ -93,9 +98,9 @@ class HumanRewardStudy(ConfigModel):
     def cell(self, x: float, y: float) -> NamedBehaviour:
         """The heat map's behaviour at (x, y): ``heat_base`` with the two parameters set."""
         base = NAMED_BEHAVIOURS[self.heat_base]
-        tr, decay, lam = base.trainer.model_dump(), base.trace_decay, base.lambda_
+        tr, decay, lam = base.trainer.model_dump(), base.reward_trace_decay, base.lambda_
         for axis, v in ((self.heat_x, x), (self.heat_y, y)):
-            if axis == "trace_decay":
+            if axis == "reward_trace_decay":
                 decay = float(v)
             elif axis == "lambda_":
                 lam = float(v)
@@ -121,7 +126,7 @@ def run_behaviour(
     trainer_seed: int,
     progress: Callable[[int], Any] | None = None,
 ) -> dict[str, Any]:
-    """Train a fresh 2011 learner (``cfg``: a :class:`~myolearn.papers.pilarski2011.replication.Config2011`, its
+    """Train a fresh 2011 learner (``cfg``: a :class:`~myolearn.papers.pilarski2011.replication.Pilarski2011Config`, its
     lambda replaced by the behaviour's) for ``steps`` steps on ``train_rec`` with ``behaviour``'s trainer and
     trace; evaluate it, learning frozen, on ``test_rec``. Returns the test's on-target fractions per joint
     (``on_target``), both together (``both``), presses per s of training, sigma at the end (AX-12 units)
@@ -140,7 +145,7 @@ def run_behaviour(
         steps,
         "human",
         seed=trainer_seed,
-        trace_decay=behaviour.trace_decay,
+        reward_trace_decay=behaviour.reward_trace_decay,
         progress=progress,
         trainer=trainer,
     )
@@ -199,7 +204,7 @@ def run_study(
 
 
 # ---------------------------------------------------------------------------- the report
-def study_claim(results: dict[str, Any], joints: list[str]) -> dict[str, Any]:
+def study_claim(results: dict[str, Any], joints: list[str]) -> Claim:
     """The human-reward claim: held only if one plausible named behaviour puts every joint within 0.1 rad of
     its target for more than :data:`MAJORITY` of the test session on every dataset studied."""
     datasets = list(results["behaviours"])
@@ -223,12 +228,12 @@ def study_claim(results: dict[str, Any], joints: list[str]) -> dict[str, Any]:
         }
         values["here"] = {"behaviour": best, **values["best_plausible_on_target"]}
     values["threshold"] = f"every joint > {MAJORITY:g} of the test time within 0.1 rad, on every dataset"
-    return {
-        "claim": "human reward: with a trainer behaviour a person can plausibly produce (named), the learned "
+    return Claim(
+        claim="human reward: with a trainer behaviour a person can plausibly produce (named), the learned "
         f"policy tracks the targets for the majority of the test session ({' and '.join(datasets)})",
-        "held": bool(reaching),
-        "values": values,
-    }
+        held=bool(reaching),
+        values=values,
+    )
 
 
 def study_rows(results: dict[str, Any], joints: list[str]) -> list[dict[str, Any]]:
@@ -244,7 +249,7 @@ def study_rows(results: dict[str, Any], joints: list[str]) -> list[dict[str, Any
                     "data": ds,
                     "behaviour": name,
                     "a person can": "yes" if not why else "no: " + "; ".join(why),
-                    "trace decay": b.trace_decay,
+                    "trace decay": b.reward_trace_decay,
                     "lambda": b.lambda_,
                     **{f"test {j} (fraction)": v for j, v in zip(joints, r["on_target"], strict=True)},
                     "test both (fraction)": r["both"],

@@ -186,7 +186,7 @@ def live_parts(preset, cfg, source, learned: dict):
         reward = GoalRewardPart(JOINTS_2011, rc.tolerance, rc.hit, rc.miss)
     elif rc.kind == "human":
         trainer = SimulatedTrainer(dt=1.0 / rate, seed=rc.trainer_seed) if rc.trainer == "simulated" else None
-        reward = HumanRewardPart(JOINTS_2011, rc.decay, rc.threshold, rc.press, trainer)
+        reward = HumanRewardPart(JOINTS_2011, rc.reward_trace_decay, rc.threshold, rc.press, trainer)
     else:
         raise ValueError(f"the 2011 presets take a 'goal' or 'human' reward, not {rc.kind!r}")
     obs = Observation(

@@ -40,7 +40,7 @@ from .data import ACTIVITY_NAMES
 from .system import coder_2011, follow_2011, joint_ranges_2011
 
 if TYPE_CHECKING:
-    from .replication import Config2011, Results2011
+    from .replication import Pilarski2011Config, Results2011
 
 __all__ = [
     "ACTIVITY_WINDOW",
@@ -131,13 +131,13 @@ class Task2011:
 
 
 def train(
-    cfg: Config2011,
+    cfg: Pilarski2011Config,
     task: Task2011,
     ac: ActorCritic,
     steps: int,
     reward: str,
     seed: int,
-    trace_decay: float,
+    reward_trace_decay: float,
     record: int = 2000,
     progress=None,
     trainer: Callable[[np.ndarray, np.ndarray], float] | None = None,
@@ -148,12 +148,12 @@ def train(
 
     ``reward``: ``"goal"`` or ``"human"``; a human reward comes from ``trainer`` (called with the joint
     angles and targets in rad, returning a press or 0), by default the :class:`SimulatedTrainer` seeded
-    ``seed``, through the trace ``trace_decay`` per step.
+    ``seed``, through the trace ``r <- reward_trace_decay r + r_h`` per step.
     """
     goal = GoalReward()
     if trainer is None:
         trainer = SimulatedTrainer(dt=task.arm.dt, seed=seed)
-    trace = HumanRewardTrace(trace_decay)
+    trace = HumanRewardTrace(reward_trace_decay)
     record = min(record, steps)
     T = len(task.s)
     task.arm.reset()

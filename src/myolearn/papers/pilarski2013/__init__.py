@@ -9,8 +9,9 @@ module              what of the paper it holds
 :mod:`.live`        its live parts: the simulated subject as a source, the wrist's target as a task
 :mod:`.wrist`       the compiled wrist loop of the simulated trials
 :mod:`.replication` the replication (configuration and steps, run by the driver)
+:mod:`.simulate`    a trial's simulation: the user's stream, the predictions, the controllers
 :mod:`.readings`    the recordings (myo_readings) read as the paper's signals
-:mod:`.analysis`    the online and offline evaluation and the claims; :mod:`.figures` its figures
+:mod:`.analysis`    the online and offline evaluation; :mod:`.claims` the claims; :mod:`.figures` its figures
 ==================  ==============================================================================
 """
 

@@ -1,6 +1,7 @@
 """The 2013 replication's analysis: per controller the online and offline learning curves, the last steps'
 medians with their notch confidence intervals (over the pooled steps) and their t intervals over trials, the
-anticipation leads, the test of the ACRL methods' difference over trials, and the claims (:func:`analyse`).
+anticipation leads, the test of the ACRL methods' difference over trials, and the metrics with the claims
+(:func:`analyse`; the claims themselves: :mod:`~myolearn.papers.pilarski2013.claims`).
 
 Two kinds of confidence interval, side by side. ``last_ci95`` is the box
 plot's notch (1.57 IQR / sqrt(n)) over the last steps of every trial pooled,
@@ -20,13 +21,20 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .claims import claims_2013
 from .system import ACRL, CONTROLLERS
 
 if TYPE_CHECKING:
-    from .replication import Config2013
+    from .replication import Pilarski2013Config
 
 __all__ = [
     "analyse",
+    "controller_stats",
+    "anticipation_leads",
+    "prelearning_stats",
+    "minutes_to_viable",
+    "end_sigmas",
+    "protocol_steps",
     "lead_times",
     "notch_ci",
     "trial_ci",
@@ -99,7 +107,7 @@ def acrl_difference(medians: dict[str, np.ndarray], paired: bool, alpha: float =
 
 def kept_for_analysis(res: dict[str, dict[str, Any]], full: bool, keep: int) -> dict[str, dict[str, Any]]:
     """What :func:`analyse` and the figures read of a result (of
-    :func:`~myolearn.papers.pilarski2013.replication.run_controllers`, in place): no command or learner; unless
+    :func:`~myolearn.papers.pilarski2013.simulate.run_controllers`, in place): no command or learner; unless
     ``full``, no prediction and the wrist and its target over the last ``keep`` steps only (the anticipation's
     window: :data:`LEAD_MIN`)."""
     for r in res.values():
@@ -139,169 +147,101 @@ def lead_times(
     return np.array(out)
 
 
-def analyse(cfg: Config2013, online: list[dict], offline: list[dict], n_pre: int) -> dict[str, Any]:
-    """Learning curves, final-period statistics, anticipation, the paper's claims and the protocol's steps."""
+def controller_stats(cfg: Pilarski2013Config, runs: list[dict], name: str, n_pre: int) -> dict[str, Any]:
+    """Controller ``name``'s statistics over ``runs`` (the online trials or the offline logs), its reward per
+    step (rad) counted from the end of pre-learning (``n_pre`` steps): the learning curve (``bin_steps`` bins,
+    mean and SD over runs), the last steps' pooled median and notch CI (:func:`notch_ci`), each run's median
+    and the t CI over runs (:func:`trial_ci`), the first and last steps' and the first 20 min's means, the
+    median anticipation lead (s, :func:`anticipation_leads`) and how many runs diverged."""
     k, last = cfg.bin_steps, cfg.last_steps
-    m: dict[str, Any] = {"online": {}, "offline": {}}
-    for phase, runs in (("online", online), ("offline", offline)):
-        for name in CONTROLLERS:
-            rw = np.stack([r[name]["reward"][n_pre:] for r in runs])
-            curve = np.stack([_bins(x, k) for x in rw])
-            pooled_last = rw[:, -last:].ravel()
-            med, lo, hi = notch_ci(pooled_last)
-            per_trial = np.median(rw[:, -last:], axis=1)
-            t_mean, t_lo, t_hi = trial_ci(per_trial)
-            leads = np.concatenate(
-                [
-                    lead_times(
-                        r[name]["theta"][-int(LEAD_MIN * 60 * cfg.rate) :],
-                        r[name]["target"][-int(LEAD_MIN * 60 * cfg.rate) :],
-                        cfg.rate,
-                    )
-                    for r in runs
-                ]
-            )
-            m[phase][name] = {
-                "curve_mean": curve.mean(axis=0).tolist(),
-                "curve_std": curve.std(axis=0).tolist(),
-                "last_median": med,
-                "last_ci95": [lo, hi],
-                "trial_medians": per_trial.tolist(),
-                "trials_mean": t_mean,
-                "trials_ci95": None if t_lo is None else [t_lo, t_hi],
-                "last_mean": float(pooled_last.mean()),
-                "first_mean": float(rw[:, :last].mean()),
-                "first20min_mean": float(rw[:, : int(20 * 60 * cfg.rate)].mean()),
-                "lead_s_median": float(np.median(leads)) if len(leads) else None,
-                "lead_events": int(len(leads)),
-                "diverged": sum("diverged_at" in r[name] for r in runs),
-            }
+    rw = np.stack([r[name]["reward"][n_pre:] for r in runs])
+    curve = np.stack([_bins(x, k) for x in rw])
+    pooled_last = rw[:, -last:].ravel()
+    med, lo, hi = notch_ci(pooled_last)
+    per_trial = np.median(rw[:, -last:], axis=1)
+    t_mean, t_lo, t_hi = trial_ci(per_trial)
+    leads = anticipation_leads(cfg, runs, name)
+    return {
+        "curve_mean": curve.mean(axis=0).tolist(),
+        "curve_std": curve.std(axis=0).tolist(),
+        "last_median": med,
+        "last_ci95": [lo, hi],
+        "trial_medians": per_trial.tolist(),
+        "trials_mean": t_mean,
+        "trials_ci95": None if t_lo is None else [t_lo, t_hi],
+        "last_mean": float(pooled_last.mean()),
+        "first_mean": float(rw[:, :last].mean()),
+        "first20min_mean": float(rw[:, : int(20 * 60 * cfg.rate)].mean()),
+        "lead_s_median": float(np.median(leads)) if len(leads) else None,
+        "lead_events": int(len(leads)),
+        "diverged": sum("diverged_at" in r[name] for r in runs),
+    }
+
+
+def anticipation_leads(cfg: Pilarski2013Config, runs: list[dict], name: str) -> np.ndarray:
+    """Controller ``name``'s leads (s, :func:`lead_times`) over the last :data:`LEAD_MIN` min of each of
+    ``runs``, pooled."""
+    keep = int(LEAD_MIN * 60 * cfg.rate)
+    return np.concatenate([lead_times(r[name]["theta"][-keep:], r[name]["target"][-keep:], cfg.rate) for r in runs])
+
+
+def prelearning_stats(online: list[dict], n_pre: int) -> dict[str, float]:
+    """Direct W-Reactive's reward per step (rad) in pre-learning, pooled over the online trials: the median and
+    its notch CI (:func:`notch_ci`), and the mean."""
     pre = np.concatenate([r["Direct W-Reactive"]["reward"][:n_pre] for r in online])
-    m["prelearning_reactive"] = dict(zip(("median", "ci_low", "ci_high"), notch_ci(pre), strict=True))
-    m["prelearning_reactive"]["mean"] = float(pre.mean())
-    # viable: the prediction Direct W-Predictive steers by, |P_w* (1 - gamma_p) - target| averaged over 1000 steps
-    # (33 s), first within 1.5 times its mean over the last steps; minutes from the start of learning (the
-    # predictions learn from the first step of pre-learning) and from the start of the learning phase
+    out = dict(zip(("median", "ci_low", "ci_high"), notch_ci(pre), strict=True))
+    out["mean"] = float(pre.mean())
+    return out
+
+
+def minutes_to_viable(cfg: Pilarski2013Config, online: list[dict]) -> float | None:
+    """When Direct W-Predictive's policy became viable, in min from the start of learning (the predictions
+    learn from the first step of pre-learning); None if never.
+
+    The error of the goal it steers to, ``|P_w* (1 - gamma_p) - target|`` (rad, mean over the online trials),
+    averaged over 1000 steps (33 s at 30 Hz): viable at the end of the first such window within 1.5 times the
+    error's mean over the last ``last_steps`` steps."""
     err = np.mean(
         [np.abs(r["Direct W-Predictive"]["prediction"] - r["Direct W-Predictive"]["target"]) for r in online], axis=0
     )
     win = min(1000, len(err))
     run_mean = np.convolve(err, np.ones(win) / win, mode="valid")
-    ok = np.flatnonzero(run_mean <= 1.5 * err[-last:].mean())
-    t_viable = None if len(ok) == 0 else float((ok[0] + win) / cfg.rate / 60)  # the end of the first such window
-    on, off = m["online"], m["offline"]
-    dp, dr = on["Direct W-Predictive"], on["Direct W-Reactive"]
-    test = acrl_difference({a: np.array(on[a]["trial_medians"]) for a in ACRL}, paired=cfg.users == "paired")
-    sigmas = {a: float(np.mean([r[a]["sigma_end"][0] for r in online])) for a in ACRL}
-    claims = [
-        {
-            "claim": "Direct W-Predictive learns a viable policy in about 2.5 min (from the start of learning)",
-            "held": t_viable is not None and t_viable <= 3.0,
-            "values": {
-                "here": {
-                    "minutes_from_start": t_viable,
-                    "minutes_into_learning_phase": None if t_viable is None else t_viable - n_pre / cfg.rate / 60,
-                },
-                "paper": "~2.5 min",
-                "threshold": "<= 3.0 min",
-                "viable_means": "the 33 s mean |prediction - target| of the wrist within 1.5x its mean over the "
-                f"last {last} steps; minutes from the first step of pre-learning",
-            },
-        },
-        {
-            "claim": f"Direct W-Predictive earns more reward than every ACRL method (last {last} steps)",
-            "held": all(dp["last_median"] > on[a]["last_median"] for a in ACRL),
-            "values": {
-                "here": {n: on[n]["last_median"] for n in ("Direct W-Predictive", *ACRL)},
-                "paper": "more reward in all cases than ACRL (Fig. 3)",
-                "threshold": "median reward greater",
-            },
-        },
-        {
-            "claim": "no significant difference in reward among the ACRL methods online (over trials)",
-            "held": test["significant"] is False,
-            "values": {
-                "here": {**test, "trial_medians": {a: on[a]["trial_medians"] for a in ACRL}},
-                "paper": "for this number of runs (n = 4), no statistically significant quantitative differences "
-                "in received reward were observed between the ACRL methods after 20min",
-                "threshold": f"p >= {test['alpha']} ({test['test']} over each trial's median reward of the last "
-                f"{last} learning steps; no test, not held, below 2 trials)",
-            },
-        },
-        {
-            "claim": "Direct W-Predictive keeps improving over learning and approaches Direct W-Reactive",
-            "held": dp["last_mean"] > dp["first_mean"]
-            and dr["last_mean"] - dp["last_mean"] < dr["first_mean"] - dp["first_mean"],
-            "values": {
-                "here": {
-                    "first": dp["first_mean"],
-                    "last": dp["last_mean"],
-                    "gap_to_reactive_first": dr["first_mean"] - dp["first_mean"],
-                    "gap_to_reactive_last": dr["last_mean"] - dp["last_mean"],
-                },
-                "paper": "continued performance increases; compared favourably to Direct W-Reactive",
-                "threshold": f"mean reward of the last {last} learning steps > the first's, and the gap to "
-                "Direct W-Reactive smaller",
-            },
-        },
-        {
-            "claim": "the ACRL methods improve over learning",
-            "held": all(on[a]["last_mean"] > on[a]["first_mean"] for a in ACRL),
-            "values": {
-                "here": {a: {"first": on[a]["first_mean"], "last": on[a]["last_mean"]} for a in ACRL},
-                "paper": "slowly converging toward policies that produce lower error (Fig. 3a)",
-                "threshold": f"mean reward of the last {last} learning steps > the first's",
-            },
-        },
-        {
-            "claim": "offline, W-Predictive ACRL learns fastest of the ACRL methods",
-            "held": off["W-Predictive ACRL"]["first20min_mean"] > max(off[a]["first20min_mean"] for a in ACRL[:2]),
-            "values": {
-                "here": {a: off[a]["first20min_mean"] for a in ACRL},
-                "paper": "a statistically significant increase in learning speed (Fig. 4a)",
-                "threshold": "the highest mean reward over the first 20 min offline",
-            },
-        },
-        {
-            "claim": "offline, after the passes the ACRL methods converged to tightly track the target",
-            "held": all(-off[a]["last_median"] <= 0.1 for a in ACRL),
-            "values": {
-                "here": {a: -off[a]["last_median"] for a in ACRL},
-                "paper": "after 2.5 passes",
-                "threshold": f"median |wrist error| of the last {last} offline steps <= 0.1 rad",
-            },
-        },
-        {
-            "claim": "the ACRL actors still explore late in online learning (sigma >= 0.3)",
-            "held": all(v >= 0.3 for v in sigmas.values()),
-            "values": {
-                "here": sigmas,
-                "paper": ">= 0.3 at 17 min",
-                "threshold": "sigma >= 0.3 rad/s at the end of "
-                "online learning (the last step's state, mean over trials)",
-            },
-        },
-        {
-            "claim": "the predictive controllers start moving before the target changes, the reactive one after",
-            "held": (dp["lead_s_median"] or -1) > 0 > (dr["lead_s_median"] or 1),
-            "values": {
-                "here": {n: on[n]["lead_s_median"] for n in CONTROLLERS},
-                "paper": "consistently started wrist motion before the target changed (Fig. 6)",
-                "threshold": "median lead > 0 s (predictive), < 0 s (reactive)",
-            },
-        },
-    ]
-    m["claims"] = claims
+    ok = np.flatnonzero(run_mean <= 1.5 * err[-cfg.last_steps :].mean())
+    return None if len(ok) == 0 else float((ok[0] + win) / cfg.rate / 60)  # the end of the first such window
+
+
+def end_sigmas(online: list[dict]) -> dict[str, float]:
+    """Each ACRL actor's exploration sigma (rad/s) at the end of online learning, the mean over trials."""
+    return {a: float(np.mean([r[a]["sigma_end"][0] for r in online])) for a in ACRL}
+
+
+def protocol_steps(cfg: Pilarski2013Config, n_pre: int, n_logs: int) -> dict[str, Any]:
+    """The protocol as run: the steps of pre-learning and learning, the rate (Hz), the trials and users, the
+    offline logs (``n_logs``) and their steps."""
     n_learn = int(round(cfg.learning_min * 60 * cfg.rate))
-    m["protocol"] = {
+    return {
         "steps_prelearning": n_pre,
         "steps_learning": n_learn,
         "rate_hz": cfg.rate,
         "trials": cfg.trials,
         "users": cfg.users,
-        "offline_logs": len(offline),
+        "offline_logs": n_logs,
         "offline_steps": int(round(cfg.offline_passes * n_learn)),
     }
+
+
+def analyse(cfg: Pilarski2013Config, online: list[dict], offline: list[dict], n_pre: int) -> dict[str, Any]:
+    """The metrics: per phase and controller its statistics (:func:`controller_stats`), pre-learning's
+    (:func:`prelearning_stats`), the paper's claims (:func:`~myolearn.papers.pilarski2013.claims.claims_2013`)
+    and the protocol's steps (:func:`protocol_steps`)."""
+    m: dict[str, Any] = {
+        phase: {name: controller_stats(cfg, runs, name, n_pre) for name in CONTROLLERS}
+        for phase, runs in (("online", online), ("offline", offline))
+    }
+    m["prelearning_reactive"] = prelearning_stats(online, n_pre)
+    test = acrl_difference({a: np.array(m["online"][a]["trial_medians"]) for a in ACRL}, paired=cfg.users == "paired")
+    m["claims"] = claims_2013(cfg, m, n_pre, minutes_to_viable(cfg, online), test, end_sigmas(online))
+    m["protocol"] = protocol_steps(cfg, n_pre, len(offline))
     return m
 
 

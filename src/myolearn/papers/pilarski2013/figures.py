@@ -10,7 +10,7 @@ __all__ = ["figures"]
 
 
 def figures(cfg, report, online, offline, metrics, n_pre) -> None:
-    """Draw the 2013 figures into ``report`` (``cfg``: a Config2013; the online and offline trials' results)."""
+    """Draw the 2013 figures into ``report`` (``cfg``: a Pilarski2013Config; the online and offline trials' results)."""
     import matplotlib.pyplot as plt
 
     colours = dict(zip(CONTROLLERS, ("#555555", "#d62728", "#1f77b4", "#2ca02c", "#9467bd"), strict=True))

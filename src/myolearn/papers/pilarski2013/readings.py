@@ -1,4 +1,4 @@
-"""Readings of the 2013 paper that could change its results: the tile coding and the trace decay.
+"""Readings of the 2013 paper that could change its results: the tile coding and the traces' form.
 
 The paper's tile coding is "two levels on each signal axis". Two readings:
 
@@ -16,8 +16,8 @@ form as an ablation (``"lambda"``: the predictions' traces and the ACRL
 learners' both).
 
 :func:`prediction_learners` and :func:`acrl_learner_for` build the learners
-of a :class:`~myolearn.papers.pilarski2013.replication.Config2013` under its
-``tiling`` and ``trace_decay``: the live presets' own learners for the
+of a :class:`~myolearn.papers.pilarski2013.replication.Pilarski2013Config` under its
+``tiling`` and ``trace_form``: the live presets' own learners for the
 presets' reading (``joint``, ``gamma_lambda``), otherwise the same
 parameters with the reading's coder and decay (no live preset takes them).
 :data:`READINGS` are the other readings a run makes beside its own, over the
@@ -79,7 +79,7 @@ __all__ = [
 READINGS: dict[str, tuple[dict[str, str], str]] = {
     "per_axis_tiles": ({"tiling": "per_axis"}, "each input tiled alone at both resolutions, plus the bias"),
     "printed_trace_decay": (
-        {"trace_decay": "lambda"},
+        {"trace_form": "lambda"},
         "traces decay by lambda alone (the printed pseudocode; lambda_p = 0.999)",
     ),
 }
@@ -143,7 +143,7 @@ def session_name(cfg: Any, k: int, q: int) -> str:
 
 def is_preset_reading(cfg: Any) -> bool:
     """Whether ``cfg``'s reading is the live presets' (joint tilings, traces decaying by gamma lambda)."""
-    return cfg.tiling == "joint" and cfg.trace_decay == "gamma_lambda"
+    return cfg.tiling == "joint" and cfg.trace_form == "gamma_lambda"
 
 
 def _ranges(names: Sequence[str]) -> list[tuple[float, float]]:
@@ -170,7 +170,7 @@ def prediction_learners(cfg: Any) -> tuple[TileCoder, Horde]:
         coder = prediction_coder()
         return coder, prediction_horde(cfg, coder)
     coder = coder_for(PRED_INPUTS, (4, 9), 8, cfg.tiling)
-    return coder, prediction_horde(cfg, coder, trace_decay=cfg.trace_decay)
+    return coder, prediction_horde(cfg, coder, trace_form=cfg.trace_form)
 
 
 def acrl_learner_for(cfg: Any, name: str, seed: int, sigma_frac: float) -> ActorCritic:
@@ -179,7 +179,7 @@ def acrl_learner_for(cfg: Any, name: str, seed: int, sigma_frac: float) -> Actor
     if is_preset_reading(cfg):
         return acrl_learner(cfg, name, seed, sigma_frac)
     coder = acrl_coder(name) if cfg.tiling == "joint" else coder_for(STATE[name], (3, 5), 5, cfg.tiling)
-    return acrl_learner(cfg, name, seed, sigma_frac, coder=coder, trace_decay=cfg.trace_decay)
+    return acrl_learner(cfg, name, seed, sigma_frac, coder=coder, trace_form=cfg.trace_form)
 
 
 def acrl_ranking(phase: dict[str, Any]) -> list[str]:
@@ -197,7 +197,7 @@ def reading_summary(m: dict[str, Any]) -> dict[str, Any]:
         **{p: {n: {k: m[p][n][k] for k in keep} for n in CONTROLLERS} for p in ("online", "offline")},
         "acrl_ranking_online": acrl_ranking(m["online"]),
         "acrl_ranking_offline": acrl_ranking(m["offline"]),
-        "claims": [{"claim": c["claim"], "held": c["held"]} for c in m["claims"]],
+        "claims": [{"claim": c.claim, "held": c.held} for c in m["claims"]],
     }
 
 

@@ -20,19 +20,14 @@ in ``docs/replications/pilarski2013.md``.
 
 from __future__ import annotations
 
-import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
-from ...control import WristTarget
-from ...control.envs import WristEnv
-from ...control.subject import SplicedEMG
 from ...learn import Horde
 from ...replicate.driver import Replication, ReplicationConfig, Run
 from ...report.html import PAPER_HERE_HEADING, is_quick, paper_here_rows, quick_label
@@ -42,7 +37,6 @@ from .readings import (
     READINGS,
     READINGS_HEADING,
     WRITTEN_BEFORE_USERS,
-    acrl_learner_for,
     is_preset_reading,
     prediction_learners,
     reading_rows,
@@ -52,22 +46,19 @@ from .readings import (
     session_seeds,
     sessions,
 )
+from .simulate import predictions, run_controllers, user_stream
 from .system import (
     ACRL,
     CONTROLLER_SLUGS,
     CONTROLLERS,
-    PRED_INPUTS,
-    RANGES,
-    STATE,
     ACRL2013Params,
     Prediction2013Params,
     acrl_coder,
     prediction_coder,
 )
-from .wrist import WristActuator, run_wrist
 
 __all__ = [
-    "Config2013",
+    "Pilarski2013Config",
     "Pilarski2013",
     "REPLICATION",
     "CONTROLLERS",
@@ -84,8 +75,9 @@ __all__ = [
 ]
 
 
-class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
-    """Everything a 2013 run depends on (written to ``config.json``; ``load_config(Config2013, path)`` reads it).
+class Pilarski2013Config(ACRL2013Params, Prediction2013Params, ReplicationConfig):
+    """Everything a 2013 run depends on (written to ``config.json``; ``load_config(Pilarski2013Config, path)``
+    reads it).
 
     The learners' parameters are the live presets' models:
     :class:`~myolearn.papers.pilarski2013.system.Prediction2013Params`
@@ -134,7 +126,7 @@ class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
         description="'two levels on each signal axis': joint "
         "tilings of all inputs (the live presets'), or each input alone",
     )
-    trace_decay: Literal["gamma_lambda", "lambda"] = Field(
+    trace_form: Literal["gamma_lambda", "lambda"] = Field(
         "gamma_lambda", description="traces decay by gamma lambda, or by lambda alone (the printed pseudocode)"
     )
     readings: list[Literal["per_axis_tiles", "printed_trace_decay"]] = Field(
@@ -205,114 +197,7 @@ class Config2013(ACRL2013Params, Prediction2013Params, ReplicationConfig):
 
     #: the quick run (tests, CI): 2 trials of 8 min, 1.5 offline passes (over 2 x 4 logs)
     QUICK: ClassVar[Mapping[str, Any]] = {"trials": 2, "learning_min": 8.0, "offline_passes": 1.5}
-
-
-# ---------------------------------------------------------------------------- the user's stream
-def user_stream(cfg: Config2013, seed: int, progress=None) -> dict[str, np.ndarray]:
-    """Simulate the closed-loop user for pre-learning + learning; returns per-step signals."""
-    emg = None
-    if cfg.emg == "spliced":  # the model makes sure data is given
-        folder = Path(cfg.data) / "myo_readings" / "_readings_right_hand" / "12345-1"
-        emg = SplicedEMG.from_myo_session(folder, seed=seed)
-    env = WristEnv(dt=1.0 / cfg.rate, emg=emg)
-    env.reset(seed=seed)
-    target = WristTarget()
-    T = int(round((cfg.prelearning_min + cfg.learning_min) * 60 * cfg.rate))
-    out = {k: np.zeros(T) for k in ("elbow", "hand", "d_elbow", "d_hand", "ch12", "ch34", "target")}
-    arm = env.arm
-    for t in range(T):
-        v_user, _ = env.user_step()
-        arm.step([v_user[0], v_user[1], 0.0])
-        p, v = arm.servo.position, arm.servo.velocity
-        out["elbow"][t], out["hand"][t] = p[0], p[1]
-        out["d_elbow"][t], out["d_hand"][t] = v[0], v[1]
-        out["ch12"][t], out["ch34"][t] = env.emg_diff
-        out["target"][t] = target(p[0], p[1])
-        if progress is not None and t % 1000 == 0:
-            progress(1000)
-    out["n_pre"] = np.array(int(round(cfg.prelearning_min * 60 * cfg.rate)))
-    return out
-
-
-def _held_after_divergence(
-    e: FloatingPointError, O: np.ndarray, target: np.ndarray, mode: np.ndarray, goal: np.ndarray, **kw: Any
-) -> dict[str, Any]:
-    """A run whose learner (``kw["learner"]``, a fresh one) diverged at step t (``e``, from :func:`run_wrist`):
-    the steps before t again (the same seed: the same steps; the learner left as before t), then the controller
-    stops and the wrist holds its angle to the end, rewarded ``-|next target - wrist|`` as in the loop;
-    ``diverged_at`` = t."""
-    m = re.search(r"at step (\d+)", str(e))
-    if m is None or int(m.group(1)) < 1:
-        raise e
-    t = int(m.group(1))
-    r = run_wrist(O[:t], target[:t], mode[:t], goal=goal[:t], **kw)
-    theta = np.r_[r["theta"], np.full(len(target) - t, r["theta"][-1])]
-    nxt = np.r_[target[1:], target[-1:]]
-    return {"theta": theta, "reward": -np.abs(nxt - theta), "diverged_at": t}
-
-
-def predictions(cfg: Config2013, s: dict[str, np.ndarray], order: np.ndarray) -> tuple[np.ndarray, Horde]:
-    """Online normalised predictions P (1 - gamma_p) of elbow, hand and wrist target along ``order``, and the
-    prediction learners (:func:`~myolearn.papers.pilarski2013.system.prediction_horde`) that made them.
-
-    ``order`` lists the stream's steps in the order they are experienced
-    (one pass online; pre-learning then several passes offline). The
-    prediction learners start at the first step (in pre-learning).
-    """
-    coder, h = prediction_learners(cfg)  # the live preset's, or the configured reading's
-    X = coder.indices_batch(np.stack([s[k][order] for k in PRED_INPUTS], axis=1))
-    sig = np.stack([s["elbow"][order], s["hand"][order], s["target"][order]], axis=1)
-    P = h.learn_batch(X, sig[1:])  # cumulant of step t -> t+1 is the signal at t+1
-    return P * (1.0 - cfg.gamma_p), h
-
-
-def run_controllers(
-    cfg: Config2013,
-    s: dict[str, np.ndarray],
-    order: np.ndarray,
-    n_pre: int,
-    P: np.ndarray,
-    sigma_frac: float,
-    seed: int,
-    only: Sequence[str] = CONTROLLERS,
-) -> dict[str, dict[str, np.ndarray]]:
-    """The controllers ``only`` (default: every one) through the steps ``order`` (the first ``n_pre`` under
-    Direct W-Reactive); an ACRL controller's result holds its trained learner as ``"learner"``; controller i of
-    :data:`CONTROLLERS` draws from ``100 seed + i``."""
-    target = s["target"][order]
-    cols = {k: s[k][order] for k in RANGES if k != "wrist"}
-    cols.update({"P_elbow": P[:, 0], "P_hand": P[:, 1], "P_wrist": P[:, 2], "wrist": np.zeros(len(order))})
-    act = WristActuator(dt=1.0 / cfg.rate, gain=cfg.direct_gain, delay=cfg.wrist_delay, v_max=cfg.v_max)
-    T = len(order)
-    res = {}
-    for i, name in enumerate(CONTROLLERS):
-        if name not in only:
-            continue
-        mode = np.zeros(T, dtype=np.int64)
-        goal = target.copy()
-        if name == "Direct W-Predictive":
-            goal[n_pre:] = P[n_pre:, 2]
-        learner = None
-        O = np.zeros((T, 1))
-        w_col = -1
-        if name in ACRL:
-            mode[n_pre:] = 1
-            names = STATE[name]
-            O = np.stack([cols[k] for k in names], axis=1)
-            w_col = names.index("wrist")
-            learner = acrl_learner_for(cfg, name, seed * 100 + i, sigma_frac)
-        try:
-            r = run_wrist(O, target, mode, goal=goal, learner=learner, w_col=w_col, actuator=act)
-        except FloatingPointError as e:  # the learner diverged: its controller stops, the wrist holds
-            learner = acrl_learner_for(cfg, name, seed * 100 + i, sigma_frac)
-            r = _held_after_divergence(e, O, target, mode, goal, learner=learner, w_col=w_col, actuator=act)
-        r["target"] = target
-        r["prediction"] = P[:, 2]
-        if learner is not None:
-            r["sigma_end"] = learner.sigma.copy()
-            r["learner"] = learner
-        res[name] = r
-    return res
+    RENAMED: ClassVar[Mapping[str, str]] = {"trace_decay": "trace_form"}
 
 
 # ---------------------------------------------------------------------------- the replication's steps
@@ -329,7 +214,7 @@ class Results2013:
     readings: dict[str, tuple[list, list]] | None = None
 
 
-class Pilarski2013(Replication[Config2013]):
+class Pilarski2013(Replication[Pilarski2013Config]):
     """The 2013 protocol (see the module docstring), on the driver's per-trial path. Seeds: session q of trial
     k (:func:`sessions`) draws its user from ``u = seed(k, 50 q)`` (paired: q = 0, ``seed(k)``), the ACRL
     learners run on it ``100 u + i`` (i: the controller's place in :data:`CONTROLLERS`) online and ``100 (u +
@@ -341,19 +226,19 @@ class Pilarski2013(Replication[Config2013]):
         "Real-time prediction learning for the simultaneous actuation of multiple prosthetic joints (ICORR "
         "2013), replicated with a simulated user and arm."
     )
-    config = Config2013
+    config = Pilarski2013Config
     notes = NOTES
 
-    def work(self, cfg: Config2013) -> int:
+    def work(self, cfg: Pilarski2013Config) -> int:
         """Steps of the simulated users, over every trial's sessions (:func:`sessions`)."""
         T = int(round((cfg.prelearning_min + cfg.learning_min) * 60 * cfg.rate))
         return T * sum(len(session_seeds(cfg, k, lambda k, o: o)) for k in range(cfg.trials))
 
-    def trial_count(self, cfg: Config2013) -> int:
+    def trial_count(self, cfg: Pilarski2013Config) -> int:
         """The online trials: each is independent (``myolearn replicate pilarski2013 --workers N``)."""
         return cfg.trials
 
-    def trial(self, run: Run[Config2013], k: int) -> dict[str, Any]:
+    def trial(self, run: Run[Pilarski2013Config], k: int) -> dict[str, Any]:
         """Trial ``k``: its users' sessions (:func:`sessions`), the controllers online each on its session,
         then the offline study over the trial's logs; this reading's learners saved when each phase ends, the
         other readings' run over the same sessions."""
@@ -392,7 +277,7 @@ class Pilarski2013(Replication[Config2013]):
                 out["online"], out["offline"] = pair
         return out
 
-    def combine(self, run: Run[Config2013], results: list[dict[str, Any]]) -> Results2013:
+    def combine(self, run: Run[Pilarski2013Config], results: list[dict[str, Any]]) -> Results2013:
         """The trials' results (in trial order) as :class:`Results2013`: the offline logs in their order."""
         readings = {
             name: ([r["readings"][name][0] for r in results], [x for r in results for x in r["readings"][name][1]])
@@ -404,7 +289,7 @@ class Pilarski2013(Replication[Config2013]):
 
     @staticmethod
     def _save(
-        run: Run[Config2013],
+        run: Run[Pilarski2013Config],
         trial: int,
         phase: str,
         horde: Horde,
@@ -444,11 +329,11 @@ class Pilarski2013(Replication[Config2013]):
                 **where,
             )
 
-    def analyse(self, cfg: Config2013, results: Results2013) -> dict[str, Any]:
+    def analyse(self, cfg: Pilarski2013Config, results: Results2013) -> dict[str, Any]:
         """:func:`analyse`, and each other reading's summary under ``"readings"`` (this run's first)."""
         m = analyse(cfg, results.online, results.offline, results.n_pre)
         if results.readings:
-            m["readings"] = {f"{cfg.tiling} tiles, {cfg.trace_decay} decay (this run)": reading_summary(m)}
+            m["readings"] = {f"{cfg.tiling} tiles, {cfg.trace_form} decay (this run)": reading_summary(m)}
             for name, (on, off) in results.readings.items():
                 m["readings"][name] = reading_summary(
                     analyse(cfg.with_updates(**READINGS[name][0]), on, off, results.n_pre)
@@ -457,19 +342,19 @@ class Pilarski2013(Replication[Config2013]):
         m["claims"] = quick_label(m["claims"], m["quick"])
         return m
 
-    def tables(self, cfg: Config2013, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
+    def tables(self, cfg: Pilarski2013Config, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
         readings = metrics.get("readings")
         return [
             (PAPER_HERE_HEADING, paper_here_rows(metrics["claims"])),
             (f"Summary (reward per step = -|wrist error| in rad; last {cfg.last_steps} steps)", summary_rows(metrics)),
         ] + ([(READINGS_HEADING, reading_rows(readings))] if readings else [])
 
-    def figures(self, cfg: Config2013, results: Results2013, metrics: dict[str, Any], report: Any) -> None:
+    def figures(self, cfg: Pilarski2013Config, results: Results2013, metrics: dict[str, Any], report: Any) -> None:
         from .figures import figures
 
         figures(cfg, report, results.online, results.offline, metrics, results.n_pre)
 
-    def summary(self, cfg: Config2013, metrics: dict[str, Any]) -> list[str]:
+    def summary(self, cfg: Pilarski2013Config, metrics: dict[str, Any]) -> list[str]:
         """Per controller: the pooled medians (rad), the online trials' t 95% CI and the lead (s)."""
         on, off = metrics["online"], metrics["offline"]
         lines = [

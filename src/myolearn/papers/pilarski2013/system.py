@@ -122,16 +122,16 @@ def acrl_coder(name: str) -> TileCoder:
 
 
 def prediction_horde(
-    params: Prediction2013Params, coder: TileCoder | None = None, trace_decay: str = "gamma_lambda"
+    params: Prediction2013Params, coder: TileCoder | None = None, trace_form: str = "gamma_lambda"
 ) -> Horde:
-    """Three GVFs (P_elbow, P_hand, P_wrist), replacing traces decaying by gamma_p lambda_p (``trace_decay``
+    """Three GVFs (P_elbow, P_hand, P_wrist), replacing traces decaying by gamma_p lambda_p (``trace_form``
     "lambda": by lambda_p alone, the paper's printed reading); over ``coder`` (default :func:`prediction_coder`)."""
     coder = coder or prediction_coder()
     m = coder.n_active
     return Horde(
         coder.n_features,
         [GVF(n, params.gamma_p, params.lambda_p, params.alpha_p / m) for n in ("P_elbow", "P_hand", "P_wrist")],
-        trace_decay=trace_decay,
+        trace_form=trace_form,
     )
 
 
@@ -141,10 +141,10 @@ def acrl_learner(
     seed: int,
     sigma_frac: float | None = None,
     coder: TileCoder | None = None,
-    trace_decay: str = "gamma_lambda",
+    trace_form: str = "gamma_lambda",
 ) -> ActorCritic:
     """An ACRL wrist learner: replacing critic trace, the 2013 sigma update, sigma = exp(w_sigma.x); over
-    ``coder`` (default :func:`acrl_coder`), its traces decaying by ``trace_decay`` (as :func:`prediction_horde`)."""
+    ``coder`` (default :func:`acrl_coder`), its traces decaying by ``trace_form`` (as :func:`prediction_horde`)."""
     coder = coder or acrl_coder(name)
     m = coder.n_active
     frac = params.alpha_sigma if sigma_frac is None else sigma_frac
@@ -166,7 +166,7 @@ def acrl_learner(
         action_high=params.v_max,
         hold_steps=params.hold_steps,
         seed=seed,
-        trace_decay=trace_decay,
+        trace_form=trace_form,
     )
 
 

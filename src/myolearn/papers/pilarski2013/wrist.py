@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from ...arms.servo import servo_update
-from ...learn.actor_critic import AC_A_OUT, ActorCritic, ac_parts, ac_step_core
+from ...learn.actor_critic import ActorCritic, ac_parts, ac_step_core
 
 __all__ = ["WristActuator", "run_wrist"]
 
@@ -81,7 +81,7 @@ def _wrist_loop(
     theta, vel, r, head = state[0], state[1], state[2], int(state[3])
     obs = np.empty(O.shape[1])
     tc, la, sc = ac_parts(p)  # once (p is rebuilt, and this loop called again, after a status)
-    a_out = la[AC_A_OUT]
+    a_out = la.a_out
     for t in range(start, T):
         if mode[t] == 1:
             for j in range(O.shape[1]):

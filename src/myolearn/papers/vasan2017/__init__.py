@@ -7,6 +7,8 @@ module                what of the paper it holds
 :mod:`.demonstrator`  the simulated demonstrator: the objects, their poses, the demonstrations
 :mod:`.system`        the three GVFs (a Horde) and their tile coder, the live source and controller
 :mod:`.replication`   the replication (configuration and steps, run by the driver)
+:mod:`.analysis`      the test's errors, the time to accurate predictions, the claims
+:mod:`.figures`       the prediction figures
 ====================  ============================================================================
 """
 

@@ -50,6 +50,6 @@ class Vasan2017(Paper):
         return coders(cfg)
 
     def live_parts(self, preset: Preset, cfg, source, learned: dict[str, Any]):
-        from .system import live_parts
+        from .live import live_parts
 
         return live_parts(preset, cfg, source, learned)

@@ -14,7 +14,7 @@ in blocks (:func:`demonstrations`; 15 min per object to train, two passes,
 training as ``checkpoints/vision.npz`` and ``no-vision.npz``
 (:data:`CHECKPOINTS_VASAN`).
 
-Two readings are configuration (:class:`ConfigVasan`). ``vision_encoding``
+Two readings are configuration (:class:`Vasan2017Config`). ``vision_encoding``
 (the GVFs' :class:`~myolearn.papers.vasan2017.system.VasanParams`):
 ``"continuous"`` (the default, because it is the paper's: "4 continuous
 signals were provided to the tile coder") tiles the class over [0, 3] like
@@ -40,16 +40,17 @@ import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
 from pydantic_core import PydanticCustomError
 
-from ...learn import Horde, discounted_returns
+from ...learn import Horde
 from ...replicate.driver import Replication, ReplicationConfig, Run
 from ...report.html import PAPER_HERE_HEADING, is_quick, paper_here_rows, quick_label
 from ...signals import ColourClassifier, SceneRenderer
-from . import system as lfd
-from .demonstrator import DEMO_JOINTS, OBJECT_NAMES, OBJECT_POSES, Demonstrator
+from .analysis import analyse, other_encoding
+from .demonstrations import play_demonstrations, record_demonstrations
+from .demonstrator import DEMO_JOINTS, OBJECT_POSES, Demonstrator
 from .system import ELBOW_RANGE, VasanParams, camera_classes, coder_vasan, horde_vasan
 
 __all__ = [
-    "ConfigVasan",
+    "Vasan2017Config",
     "Vasan2017",
     "REPLICATION",
     "run_vasan",
@@ -60,13 +61,12 @@ __all__ = [
 ]
 
 JOINTS = DEMO_JOINTS
-NAMES = OBJECT_NAMES
 #: checkpoint file (in the run folder's ``checkpoints/``) -> the GVFs it holds
 CHECKPOINTS_VASAN = {"vision.npz": "with the camera's object class", "no-vision.npz": "the object class held at 0"}
 
 
-class ConfigVasan(VasanParams, ReplicationConfig):
-    """Everything a Vasan and Pilarski run depends on (written to ``config.json``; ``load_config(ConfigVasan,
+class Vasan2017Config(VasanParams, ReplicationConfig):
+    """Everything a Vasan and Pilarski run depends on (written to ``config.json``; ``load_config(Vasan2017Config,
     path)`` reads it).
 
     The GVFs' parameters (``gamma``, ``lambda_``, ``alpha``, ``tilings``,
@@ -135,7 +135,9 @@ class ConfigVasan(VasanParams, ReplicationConfig):
     QUICK: ClassVar[Mapping[str, Any]] = {"train_min": 3.0, "test_min": 1.0}
 
 
-def demonstrations(cfg: ConfigVasan, minutes: float, seed: int, classifier: ColourClassifier) -> dict[str, np.ndarray]:
+def demonstrations(
+    cfg: Vasan2017Config, minutes: float, seed: int, classifier: ColourClassifier
+) -> dict[str, np.ndarray]:
     """Simulated demonstrations of each object in turn (:class:`~myolearn.papers.vasan2017.demonstrator.Demonstrator`):
     the elbow, the class seen by the camera, the EMG difference and the targets.
 
@@ -173,7 +175,7 @@ def _inputs(d, vision: bool) -> np.ndarray:
     return np.stack([d["elbow"], np.clip(d["d_elbow"], -1.5, 1.5), cls, np.clip(d["emg_diff"], -1, 1)], axis=1)
 
 
-def _learn(cfg: ConfigVasan, train, test, vision: bool, save=None) -> dict[str, Any]:
+def _learn(cfg: Vasan2017Config, train, test, vision: bool, save=None) -> dict[str, Any]:
     """The GVFs (:func:`~myolearn.papers.vasan2017.system.horde_vasan`) trained on ``train`` then run on
     ``test``; ``save(horde)`` is called with the trained GVFs before the test."""
     coder = coder_vasan(cfg)
@@ -203,13 +205,8 @@ def _session_of_vasan(path) -> bool:
         return False
 
 
-def _other(cfg: ConfigVasan) -> str:
-    """The ``vision_encoding`` the run does not use (its row in the report)."""
-    return "context" if cfg.vision_encoding == "continuous" else "continuous"
-
-
 # ---------------------------------------------------------------------------- the replication's steps
-class Vasan2017(Replication[ConfigVasan]):
+class Vasan2017(Replication[Vasan2017Config]):
     """The study (see the module docstring). Seeds, per trial k: the training demonstrations ``seed(k)``
     (their camera ``seed(k) + 11``), the test's ``seed(k) + 1`` (``+ 12``), the classifier's labelled
     frames ``seed(k) + 101``."""
@@ -220,7 +217,7 @@ class Vasan2017(Replication[ConfigVasan]):
         "Context-aware learning from demonstration: using camera data to support the synergistic control of a "
         "multi-joint prosthetic arm; replicated with simulated demonstrations and rendered camera frames."
     )
-    config = ConfigVasan
+    config = Vasan2017Config
     unit = "phase"
     notes = [
         "Rate 100 Hz, so gamma = 0.99 is the paper's 1 s time scale.",
@@ -242,16 +239,16 @@ class Vasan2017(Replication[ConfigVasan]):
         "the recorded future is too short.",
     ]
 
-    def work(self, cfg: ConfigVasan) -> int:
+    def work(self, cfg: Vasan2017Config) -> int:
         """Phases: per trial, the two demonstrations and the three learners (with and without vision, and with
         vision under the other ``vision_encoding``)."""
         return cfg.trials * 5
 
-    def trial_count(self, cfg: ConfigVasan) -> int:
+    def trial_count(self, cfg: Vasan2017Config) -> int:
         """The trials are independent (``replicate --workers N`` runs them on N processes)."""
         return cfg.trials
 
-    def prepare(self, run: Run[ConfigVasan]) -> None:
+    def prepare(self, run: Run[Vasan2017Config]) -> None:
         """``source="rosbag2"``: the run folder's earlier ``recordings/`` (this replication's) is the earlier
         run's: replaced; one holding anything else is refused (FileExistsError naming it), left alone."""
         folder = run.out / "recordings"
@@ -260,7 +257,7 @@ class Vasan2017(Replication[ConfigVasan]):
                 raise FileExistsError(f"{folder}: holds files that are not this replication's recordings")
             shutil.rmtree(folder)
 
-    def trial(self, run: Run[ConfigVasan], trial: int) -> dict[str, Any]:
+    def trial(self, run: Run[Vasan2017Config], trial: int) -> dict[str, Any]:
         """One trial: the classifier calibrated, the training and test demonstrations, then the GVFs with and
         without vision (saved after training, before the test), and with the other vision encoding."""
         cfg = run.cfg
@@ -293,12 +290,12 @@ class Vasan2017(Replication[ConfigVasan]):
 
             res["vision" if vision else "no_vision"] = _learn(cfg, train, test, vision, save)
             run.progress()
-        res["vision_other"] = _learn(cfg.model_copy(update={"vision_encoding": _other(cfg)}), train, test, True)
+        res["vision_other"] = _learn(cfg.model_copy(update={"vision_encoding": other_encoding(cfg)}), train, test, True)
         run.progress()
         return res
 
     @staticmethod
-    def _source(run: Run[ConfigVasan], phase: str, trial: int, d: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    def _source(run: Run[Vasan2017Config], phase: str, trial: int, d: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """``d`` itself (``source="arrays"``), or ``d`` recorded to ``recordings/<phase>[-trialK]`` and played
         back (``"rosbag2"``; :meth:`prepare` cleared the earlier run's)."""
         cfg = run.cfg
@@ -306,118 +303,19 @@ class Vasan2017(Replication[ConfigVasan]):
             return d
         path = run.out / "recordings" / (phase if trial == 0 else f"{phase}-trial{trial + 1}")
         meta = {"phase": phase, "trial": trial + 1, "config": cfg.to_json()}
-        return lfd.play_demonstrations(lfd.record_demonstrations(d, path, cfg.rate, cfg.camera_fps, meta), cfg.rate)
+        return play_demonstrations(record_demonstrations(d, path, cfg.rate, cfg.camera_fps, meta), cfg.rate)
 
-    def analyse(self, cfg: ConfigVasan, results: list[dict[str, Any]]) -> dict[str, Any]:
-        """Per joint, the test's error against the true discounted return and the target, with and without
-        vision (and with the weights frozen); when the predictions became accurate; the claims."""
-        metrics: dict[str, Any] = {"joints": {}, "class_accuracy": [r["class_accuracy"] for r in results]}
-        for j, name in enumerate(JOINTS):
-            row = {}
-            for key in ("vision", "no_vision", "vision_other"):
-                rr, rt, rf = [], [], []
-                for r in results:
-                    G = discounted_returns(r["test"][name], cfg.gamma) * (1 - cfg.gamma)
-                    keep = slice(0, len(G) - int(5 / (1 - cfg.gamma)))  # drop the last 5 time scales: G is cut there
-                    P = r[key]["test"][:, j]
-                    rr.append(np.sqrt(np.mean((P[keep] - G[keep]) ** 2)))
-                    rt.append(np.sqrt(np.mean((P - r["test"][name]) ** 2)))
-                    rf.append(np.sqrt(np.mean((r[key]["frozen"][keep, j] - G[keep]) ** 2)))
-                row[key] = {
-                    "rmse_vs_return": float(np.mean(rr)),
-                    "rmse_vs_target": float(np.mean(rt)),
-                    "frozen_rmse_vs_return": float(np.mean(rf)),
-                }
-            row["ratio"] = row["vision"]["rmse_vs_return"] / row["no_vision"]["rmse_vs_return"]
-            row["encoding_ratio"] = row["vision_other"]["rmse_vs_return"] / row["vision"]["rmse_vs_return"]
-            consts = []  # a constant prediction, the test return's mean: what "anticipating" must beat
-            for r in results:
-                G = discounted_returns(r["test"][name], cfg.gamma) * (1 - cfg.gamma)
-                G = G[: len(G) - int(5 / (1 - cfg.gamma))]
-                consts.append(np.sqrt(np.mean((G - G.mean()) ** 2)))
-            row["constant_rmse"] = float(np.mean(consts))
-            metrics["joints"][name] = row
-        # when the vision predictions became accurate, per object block of the first training pass (so the check
-        # covers all three objects, not the first block alone): minutes from the block's start until the 1-min
-        # RMSE against the true return first comes within 1.5x that of the block's last minute
-        r0 = results[0]
-        n_tr = len(r0["train"]["hand"])
-        G_tr = np.stack([discounted_returns(r0["train"][n], cfg.gamma) * (1 - cfg.gamma) for n in JOINTS], axis=1)
-        err = np.sqrt(((r0["vision"]["train"][:n_tr] - G_tr[:n_tr]) ** 2).mean(axis=1))
-        win = int(60 * cfg.rate)
-        per_object: dict[str, float | None] = {}
-        for k, name in NAMES.items():
-            rows = np.flatnonzero(r0["train"]["object"] == k)
-            e = err[rows[0] : rows[-1] + 1] if len(rows) else err[:0]
-            roll = np.array([e[i : i + win].mean() for i in range(0, len(e) - win + 1, win)])
-            per_object[name] = float(np.flatnonzero(roll <= 1.5 * roll[-1])[0] + 1) if len(roll) else None
-        t_acc = None if None in per_object.values() else max(per_object.values())
-        metrics["minutes_to_accurate"] = {"per_object": per_object, "all_objects": t_acc}
-        ratios = {n: metrics["joints"][n]["ratio"] for n in JOINTS}
-        metrics["claims"] = [
-            {
-                "claim": "accurate predictions after about 5-6 min of real-time sampling and learning, for each of the "
-                "three objects",
-                "held": t_acc is not None and t_acc <= 7.0,
-                "values": {
-                    "here": per_object,
-                    "paper": "5-6 min",
-                    "threshold": "every object's block: <= 7 min until "
-                    "the 1-min RMSE vs the true return is within 1.5x its last minute's",
-                    "training_minutes_per_object": cfg.train_min,
-                },
-            },
-            {
-                "claim": "the system anticipates the joint trajectories for all three objects: each joint's test "
-                "prediction is closer to the true return than a constant (the mean) is",
-                "held": all(
-                    metrics["joints"][n]["vision"]["rmse_vs_return"] < metrics["joints"][n]["constant_rmse"]
-                    for n in JOINTS
-                ),
-                "values": {
-                    "here": {
-                        n: [metrics["joints"][n]["vision"]["rmse_vs_return"], metrics["joints"][n]["constant_rmse"]]
-                        for n in JOINTS
-                    },
-                    "paper": "successfully anticipate the joint trajectories for all three objects (Fig. 4)",
-                    "threshold": "RMSE (with vision) < the RMSE of the test return's mean",
-                },
-            },
-            {
-                "claim": "(this project's comparison, not the paper's) vision context lets the GVFs tell apart "
-                "synergies with the same EMG: prediction error with vision at least 20 % below the "
-                "no-vision GVFs' for every joint",
-                "held": all(v < 0.8 for v in ratios.values()),
-                "values": {
-                    "here": ratios,
-                    "paper": "(not in the paper: it reports no run without vision)",
-                    "threshold": "RMSE ratio with / without vision < 0.8",
-                },
-            },
-            {
-                "claim": "(this project's check) the object class tiled as one of the paper's four continuous "
-                "signals or as a per-class context input gives the same test error within 5 % on every joint (at "
-                "N = 10 both partition the inputs alike; only the hash collisions differ)",
-                "held": all(abs(metrics["joints"][n]["encoding_ratio"] - 1) < 0.05 for n in JOINTS),
-                "values": {
-                    "here": {
-                        n: {
-                            cfg.vision_encoding: metrics["joints"][n]["vision"]["rmse_vs_return"],
-                            _other(cfg): metrics["joints"][n]["vision_other"]["rmse_vs_return"],
-                        }
-                        for n in JOINTS
-                    },
-                    "paper": "'4 continuous signals were provided to the tile coder', the class among them",
-                    "threshold": f"|RMSE ({_other(cfg)}) / RMSE ({cfg.vision_encoding}) - 1| < 0.05, with vision",
-                },
-            },
-        ]
+    def analyse(self, cfg: Vasan2017Config, results: list[dict[str, Any]]) -> dict[str, Any]:
+        """:func:`~myolearn.papers.vasan2017.analysis.analyse`: per joint, the test's error against the true
+        discounted return and the target, with and without vision (and with the weights frozen); when the
+        predictions became accurate; the claims (labelled in a quick run)."""
+        metrics = analyse(cfg, results)
         metrics["quick"] = is_quick(cfg)
         metrics["claims"] = quick_label(metrics["claims"], metrics["quick"])
         return metrics
 
-    def tables(self, cfg: ConfigVasan, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
-        js = metrics["joints"]
+    def tables(self, cfg: Vasan2017Config, metrics: dict[str, Any]) -> list[tuple[str, list[dict[str, Any]]]]:
+        js, other = metrics["joints"], other_encoding(cfg)
         return [
             (PAPER_HERE_HEADING, paper_here_rows(metrics["claims"])),
             (
@@ -434,52 +332,21 @@ class Vasan2017(Replication[ConfigVasan]):
                             js[n]["vision"]["frozen_rmse_vs_return"],
                             js[n]["no_vision"]["frozen_rmse_vs_return"],
                         ],
-                        f"with vision vs return, the class {_other(cfg)}": js[n]["vision_other"]["rmse_vs_return"],
+                        f"with vision vs return, the class {other}": js[n]["vision_other"]["rmse_vs_return"],
                     }
                     for n in JOINTS
                 ],
             ),
         ]
 
-    def figures(self, cfg: ConfigVasan, results: list[dict[str, Any]], metrics: dict[str, Any], report: Any) -> None:
-        import matplotlib.pyplot as plt
+    def figures(
+        self, cfg: Vasan2017Config, results: list[dict[str, Any]], metrics: dict[str, Any], report: Any
+    ) -> None:
+        from .figures import figures
 
-        r0 = results[0]
-        for j, name in enumerate(JOINTS):
-            fig, axes = plt.subplots(1, 2, figsize=(13, 3.4), sharey=True)
-            span = int(40 * cfg.rate)
-            for ax, phase in zip(axes, ("train", "test"), strict=True):
-                data = r0[phase]
-                n = len(data[name])
-                if phase == "train":  # the end of the second pass, last object
-                    tgt, pv, pn = (
-                        data[name][-span:],
-                        r0["vision"]["train"][-span:, j],
-                        r0["no_vision"]["train"][-span:, j],
-                    )
-                else:  # the start of each object's test block
-                    each = min(span // 3, n // 3)  # 40 s in all, or each block whole when the test is shorter
-                    idx = np.concatenate([np.arange(int(k * n / 3), int(k * n / 3) + each) for k in range(3)])
-                    tgt, pv, pn = data[name][idx], r0["vision"]["test"][idx, j], r0["no_vision"]["test"][idx, j]
-                t = np.arange(len(tgt)) / cfg.rate
-                ax.plot(t, tgt, color="0.6", lw=2, label="target")
-                ax.plot(t, pv, color="#d62728", lw=1.1, label="prediction, with vision")
-                ax.plot(t, pn, color="#1f77b4", lw=1, ls="--", label="prediction, without vision (this project's)")
-                ax.set_title(
-                    f"{name.replace('_', ' ')}: {'training (end)' if phase == 'train' else 'testing (3 objects)'}"
-                )
-                ax.set_xlabel("time (s)" if phase == "train" else "time, 3 object blocks joined (s)")
-            axes[0].set_ylabel("open fraction" if name == "hand" else f"{name.replace('_', ' ')} (rad)")
-            axes[1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)  # off the data
-            fig.tight_layout()
-            report.figure(
-                fig,
-                f"predictions_{name}",
-                f"Like Fig. {4 + j}: target (grey) and normalised predictions "
-                f"P (1 - gamma) at a 1 s time scale, with (red) and without (blue) the vision input.",
-            )
+        figures(cfg, results, report)
 
-    def summary(self, cfg: ConfigVasan, metrics: dict[str, Any]) -> list[str]:
+    def summary(self, cfg: Vasan2017Config, metrics: dict[str, Any]) -> list[str]:
         js = metrics["joints"]
         return (
             [

@@ -6,14 +6,16 @@ seconds, rates in Hz, angles in rad, Dynamixel positions in counts.
 ``None`` for a value the preset decides (the rate, the arm model, the
 reward) means "the preset's". Checks that need the file system (a path
 exists, a CPU is available) run in the models too, so every mistake is
-caught before anything moves.
+caught before anything moves. (The console's settings are the web
+package's: :class:`myolearn.web.settings.ConsoleConfig`.)
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, ClassVar, Literal
 
 from pydantic import Field, field_validator, model_validator
 
@@ -39,7 +41,6 @@ __all__ = [
     "CueConfig",
     "RecordConfig",
     "PublishConfig",
-    "ConsoleConfig",
     "LoopConfig",
     "CalibrationConfig",
 ]
@@ -305,10 +306,13 @@ class MarkersConfig(ConfigModel):
 
 
 class HumanRewardConfig(ConfigModel):
-    """2011: a trainer's +/- key presses carried by the trace ``r_{t+1} = decay r_t + r_h``."""
+    """2011: a trainer's +/- key presses carried by the trace ``r_{t+1} = reward_trace_decay r_t + r_h``
+    (``reward_trace_decay`` as in the 2011 replication's configuration)."""
+
+    RENAMED: ClassVar[Mapping[str, str]] = {"decay": "reward_trace_decay"}
 
     kind: Literal["human"] = "human"
-    decay: float = Field(0.01, ge=0, lt=1, description="the trace's decay per step (the paper: 0.01)")
+    reward_trace_decay: float = Field(0.01, ge=0, lt=1, description="the trace's decay per step (the paper: 0.01)")
     threshold: float = Field(1e-3, ge=0, description="the trace is zero once below this")
     press: float = Field(0.5, gt=0, description="the value of a press (the paper: 0.5)")
     markers: MarkersConfig | None = None
@@ -371,30 +375,6 @@ class PublishConfig(ConfigModel):
     type: Name = "Control"
     topics: list[Annotated[str, Field(pattern=r"^/")]] | None = Field(
         None, description="topics to publish (default: commands, reward, predictions)"
-    )
-
-
-class ConsoleConfig(ConfigModel):
-    """The trainer's console: a web page served by the session (its own process).
-
-    Its token (needed on any address but loopback) is best given outside
-    the config: ``myolearn live --token-file PATH`` or the environment
-    variable ``MYOLEARN_CONSOLE_TOKEN`` (both win over ``token``);
-    ``token`` here makes this config a secret. Either way the token is
-    never recorded (the session's metadata carries ``token: null``); see
-    :mod:`myolearn.web.access`.
-    """
-
-    enabled: bool = True
-    host: Name = "127.0.0.1"
-    port: int = Field(0, ge=0, le=65535, description="0: a free port")
-    token: str | None = Field(
-        None,
-        min_length=8,
-        max_length=256,
-        pattern=r"^[A-Za-z0-9_.~-]+$",
-        description="needed on any address but loopback (URL-safe characters); never recorded. "
-        "Prefer --token-file or MYOLEARN_CONSOLE_TOKEN",
     )
 
 
