@@ -201,3 +201,25 @@ def test_missing_labels_are_numbered_and_repeated_ones_all_numbered():
         labels, units, kinds = channel_metadata(info)
         assert labels == (want or [f"ch{i + 1}" for i in range(len(given))])
         assert units == [""] * len(given) and kinds == ["emg"] * len(given)
+
+
+def test_the_streams_on_the_network_are_listed_with_their_channels(capsys):
+    """``myolearn streams``: what a person checks before a session (the armband's bridge is up, its channels)."""
+    from myolearn.cli import main
+    from myolearn.io.lsl import list_streams
+
+    tag = uuid.uuid4().hex[:8]
+    emg = _outlet(f"armband-{tag}", f"src-{tag}", n=8, labels=[f"EMG{i}" for i in range(1, 9)])
+    info = pylsl.StreamInfo(f"markers-{tag}", f"Markers{tag}", 1, 0.0, pylsl.cf_string, f"mk-{tag}")
+    markers = pylsl.StreamOutlet(info)
+    found = {s.name: s for s in list_streams(wait=2.0) if s.name.endswith(tag)}
+    a, m = found[f"armband-{tag}"], found[f"markers-{tag}"]
+    assert (a.type, a.channels, a.rate, a.format, a.source_id) == ("EMG", 8, 200.0, "float32", f"src-{tag}")
+    assert a.labels == tuple(f"EMG{i}" for i in range(1, 9))
+    assert (m.channels, m.rate, m.format, m.labels) == (1, 0.0, "string", ("ch1",))
+    assert main(["streams", "--wait", "2", "--type", f"Markers{tag}"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 2 and out[1].split()[:5] == [f"markers-{tag}", f"Markers{tag}", "1", "irregular", "string"]
+    assert main(["streams", "--wait", "0.5", "--type", f"none-{tag}"]) == 1
+    assert f"no LSL stream of type 'none-{tag}' answered within 0.5 s" in capsys.readouterr().err
+    del emg, markers

@@ -176,6 +176,61 @@ def _cmd_arm_virtual(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_arm_ping(args: argparse.Namespace) -> int:
+    """``myolearn arm ping``: which servos answer (reads only); exit 1 when a servo of the profile is missing."""
+    from .arms.ping import ping_servos
+    from .arms.profiles import get_profile
+
+    p = get_profile(args.profile) if args.profile else None
+    protocol = args.protocol or (int(p.protocol) if p else None)
+    ids = args.ids or (list(p.ids) if p else None)
+    if protocol is None or not ids:
+        print("myolearn arm ping: error: give --profile, or --protocol and --ids", file=sys.stderr)
+        return 2
+    baudrate = args.baudrate or (p.baudrate if p else 1_000_000)
+    try:
+        found = ping_servos(args.port, protocol, ids, baudrate=baudrate, timeout_ms=args.timeout_ms)
+    except (OSError, ValueError) as e:
+        print(f"myolearn arm ping: error: {e}", file=sys.stderr)
+        return 2
+    joint = dict(zip(p.ids, p.joints, strict=True)) if p else {}
+    limits = dict(zip(p.ids, p.count_limits, strict=True)) if p else {}
+    print(f"{args.port}: Protocol {protocol}.0, {baudrate} bit/s" + (f", profile {p.name} ({p.servo})" if p else ""))
+    print(f"{'id':>3}  {'joint':17s} {'model':14s} {'limits (counts)':>16s}  {'position':>8s}  profile's limits")
+    for i in ids:
+        s = found[i]
+        if s is None:
+            print(f"{i:>3}  {joint.get(i, ''):17s} no answer")
+            continue
+        mine = limits.get(i)
+        print(
+            f"{i:>3}  {joint.get(i, ''):17s} {s.model:14s} {f'{s.limits[0]}-{s.limits[1]}':>16s}  {s.position:>8d}  "
+            + (f"{mine[0]}-{mine[1]}" if mine else "")
+        )
+    missing = [i for i in ids if found[i] is None]
+    if missing:
+        print(f"no answer from {len(missing)} of {len(ids)} servo(s): ids {missing}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _cmd_streams(args: argparse.Namespace) -> int:
+    """``myolearn streams``: the LSL streams on the network (exit 1 when there is none)."""
+    from .io.lsl import list_streams
+
+    found = list_streams(wait=args.wait, type=args.type)
+    if not found:
+        what = f"of type {args.type!r} " if args.type else ""
+        print(f"no LSL stream {what}answered within {args.wait:g} s", file=sys.stderr)
+        return 1
+    print(f"{'name':24s} {'type':10s} {'channels':>8s} {'rate':>9s}  {'format':9s} {'host':16s} labels")
+    for s in found:
+        rate = "irregular" if s.rate == 0 else f"{s.rate:g} Hz"
+        shown = ", ".join(s.labels[:8]) + (f", ... ({len(s.labels)})" if len(s.labels) > 8 else "")
+        print(f"{s.name:24s} {s.type:10s} {s.channels:>8d} {rate:>9s}  {s.format:9s} {s.hostname:16s} {shown}")
+    return 0
+
+
 def _cmd_schema(args: argparse.Namespace) -> int:
     from .live import LiveConfig
     from .papers import EXPERIMENTS
@@ -277,7 +332,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     lv.set_defaults(func=_cmd_live)
 
-    arm = sub.add_parser("arm", help="arm tools: a virtual Dynamixel bus", description="Tools for the arms.")
+    arm = sub.add_parser(
+        "arm", help="arm tools: ping the servos, a virtual Dynamixel bus", description="Tools for the arms."
+    )
     arm_sub = arm.add_subparsers(dest="arm_command", metavar="TOOL", required=True)
     av = arm_sub.add_parser(
         "virtual",
@@ -291,6 +348,31 @@ def build_parser() -> argparse.ArgumentParser:
     av.add_argument("--log-period", type=float, default=0.005, metavar="S", help="s between logged states")
     av.add_argument("--positions", type=int, nargs="+", metavar="COUNT", help="initial positions (counts)")
     av.set_defaults(func=_cmd_arm_virtual)
+    ap = arm_sub.add_parser(
+        "ping",
+        help="which servos answer on a port: ids, models, limits, positions (reads only)",
+        description="Ping servos on a Dynamixel bus and read their model, position limits and present position. "
+        "Only reads: nothing is written and nothing moves. Exit 1 when a servo of the profile does not answer.",
+    )
+    ap.add_argument("--port", required=True, metavar="PATH", help="the serial device (e.g. /dev/ttyUSB0)")
+    ap.add_argument("--profile", choices=("smart_arm", "bento", "bento_mx2"), help="the arm: its ids and protocol")
+    ap.add_argument("--protocol", type=int, choices=(1, 2), help="Dynamixel protocol (default: the profile's)")
+    ap.add_argument("--ids", type=int, nargs="+", metavar="ID", help="servo ids (default: the profile's)")
+    ap.add_argument("--baudrate", type=int, metavar="BPS", help="bit/s (default: the profile's, else 1000000)")
+    ap.add_argument(
+        "--timeout-ms", type=float, default=10.0, metavar="MS", help="ms to wait for an answer (default 10)"
+    )
+    ap.set_defaults(func=_cmd_arm_ping)
+
+    st = sub.add_parser(
+        "streams",
+        help="list the Lab Streaming Layer streams on the network (name, type, channels, rate)",
+        description="List the LSL streams that answer (an armband's bridge, a recording played back): name, "
+        "type, channel count, nominal rate, format, host and the channels' labels. Exit 1 when there is none.",
+    )
+    st.add_argument("--wait", type=float, default=1.0, metavar="S", help="s to wait for answers (default 1)")
+    st.add_argument("--type", metavar="T", help="only streams of this type (e.g. EMG)")
+    st.set_defaults(func=_cmd_streams)
 
     sc = sub.add_parser(
         "schema",

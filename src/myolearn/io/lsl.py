@@ -24,10 +24,11 @@ labels repeat (a file would be refused), every channel is numbered.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LSLInput", "LSLOutput", "channel_metadata", "describe_channels"]
+__all__ = ["LSLInput", "LSLOutput", "StreamSummary", "channel_metadata", "describe_channels", "list_streams"]
 
 
 def _pylsl():
@@ -81,6 +82,56 @@ def channel_metadata(info) -> tuple[list[str], list[str], list[str]]:
     if len(set(labels)) != n:  # repeated labels name no channel: numbered instead
         labels = [f"ch{i + 1}" for i in range(n)]
     return labels, units, kinds
+
+
+@dataclass(frozen=True)
+class StreamSummary:
+    """One LSL stream on the network, as ``myolearn streams`` lists it: ``channels`` its count, ``rate`` its
+    nominal rate (Hz; 0: irregular), ``format`` its channel format (``float32``...), ``labels`` its channels'
+    labels (the XDF convention; ``ch<i>`` where none)."""
+
+    name: str
+    type: str
+    channels: int
+    rate: float
+    format: str
+    source_id: str
+    hostname: str
+    labels: tuple[str, ...]
+
+
+_FORMATS = {1: "float32", 2: "double64", 3: "string", 4: "int32", 5: "int16", 6: "int8", 7: "int64"}
+
+
+def list_streams(wait: float = 1.0, type: str | None = None, labels: bool = True) -> list[StreamSummary]:
+    """The LSL streams that answer within ``wait`` s (of ``type`` only, if given), sorted by type and name.
+
+    With ``labels``, each stream's full info is fetched (at most 1 s each) for its channels' labels."""
+    pylsl = _pylsl()
+    found = pylsl.resolve_byprop("type", type, timeout=wait) if type else pylsl.resolve_streams(wait_time=wait)
+    out = []
+    for info in found:
+        names: tuple[str, ...] = tuple(f"ch{i + 1}" for i in range(info.channel_count()))
+        if labels:
+            try:
+                inlet = pylsl.StreamInlet(info)
+                names = tuple(channel_metadata(inlet.info(timeout=1.0))[0])
+                inlet.close_stream()
+            except Exception:  # a stream gone between the answer and the info: listed without its labels
+                pass
+        out.append(
+            StreamSummary(
+                info.name(),
+                info.type(),
+                info.channel_count(),
+                float(info.nominal_srate()),
+                _FORMATS.get(info.channel_format(), str(info.channel_format())),
+                info.source_id(),
+                info.hostname(),
+                names,
+            )
+        )
+    return sorted(out, key=lambda s: (s.type, s.name, s.source_id))
 
 
 class LSLInput:
