@@ -397,3 +397,32 @@ def test_a_packet_after_a_corrupt_one_in_the_same_read_is_answered():
                 answer += os.read(fd, 64)
         os.close(fd)
         assert answer[:7] == bytes([0xFF, 0xFF, 1, 4, 0, 300 & 0xFF, 300 >> 8]) and vb.bad == 1
+
+
+def test_the_logs_reader_leaves_a_line_being_appended_for_later(tmp_path, monkeypatch):
+    """The reader meets half a line, then the servo process finishes it: the rest is not read as a line (the
+    race that once failed a kill test), and a torn line inside the log is still an error."""
+
+    class Growing:  # what iterating a file gives while its writer appends: the line's rest arrives after it
+        def __init__(self, lines):
+            self.lines = lines
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *a):
+            return False
+
+        def __iter__(self):
+            return iter(self.lines)
+
+        def read(self, n=-1):
+            return "x"  # more follows
+
+    log = tmp_path / "log"
+    log.write_text("")
+    monkeypatch.setattr("builtins.open", lambda *a, **k: Growing(['{"t": 0.1}\n', '{"t": 0.2, "i', 'd": 2}\n']))
+    assert kill_test.read_log(log) == [{"t": 0.1}]
+    monkeypatch.setattr("builtins.open", lambda *a, **k: Growing(['{"t": 0.1}\n', '{"t": 0.2, "i\n', '{"t": 3}\n']))
+    with pytest.raises(json.JSONDecodeError):
+        kill_test.read_log(log)

@@ -60,8 +60,10 @@ def read_log(path: Path) -> list[dict]:
         for line in f:
             try:
                 out.append(json.loads(line))
-            except json.JSONDecodeError:  # (read while the servo process was writing it)
-                if line.endswith("\n") and f.read(1):
+            except json.JSONDecodeError:
+                if not line.endswith("\n"):  # being appended as it is read: it and the rest are left for later
+                    break  # (iterating on would read the rest of this line as a line of its own)
+                if f.read(1):
                     raise
     return out
 
