@@ -81,7 +81,9 @@ class _Experiments(Mapping[str, Experiment]):
     """Every registered paper's replication by name (the paper's module imported only when used)."""
 
     def __getitem__(self, name: str) -> Experiment:
-        return Experiment(paper(name)) if name in PAPERS else {}[name]
+        if name not in PAPERS:
+            raise KeyError(name)
+        return Experiment(PAPERS[name])
 
     def __iter__(self) -> Iterator[str]:
         return iter(PAPERS)

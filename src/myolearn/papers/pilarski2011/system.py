@@ -157,11 +157,6 @@ def learners(cfg) -> dict[str, ActorCritic]:
     return {"actor_critic": learner_2011(o.learner, coder_2011(), seed=o.seed)}
 
 
-def coders(cfg) -> dict:
-    """The coders kept outside the learners (none: the actor-critic holds its tile coder)."""
-    return {}
-
-
 def live_parts(preset, cfg, source, learned: dict):
     """Source (simulated if None), task, reward and controller of a 2011 live session."""
     from ...control.cues import CueSchedule
